@@ -1,0 +1,63 @@
+"""The `xdrone` program: one subcommand per job, each in its own module under xdrone/commands.
+
+Subcommand modules are imported lazily, so `xdrone --help` and the light subcommands do not
+pay for importing torch or JSBSim.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from xdrone.errors import XdroneError
+
+# name -> (module, one-line help). Each module defines `add_arguments(parser)` and `run(args) -> int`.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "train": ("xdrone.commands.train", "train one DQN agent on a grid task"),
+    "reproduce": ("xdrone.commands.reproduce", "reproduce the paper: both tasks x 5 agents, logs, results and figures"),
+    "explain": ("xdrone.commands.explain", "print the success probabilities and the explanation for one state"),
+    "vehicle": ("xdrone.commands.vehicle", "run the simulated ArduCopter-compatible vehicle (JSBSim F450)"),
+    "fly": ("xdrone.commands.fly", "fly a trained agent through a MAVLink vehicle"),
+    "station": ("xdrone.commands.station", "ground station: explain every decision as STATUSTEXT"),
+    "why": ("xdrone.commands.why", "counterfactual question about one decision in a log"),
+    "replay": ("xdrone.commands.replay", "regenerate the explanations offline from a .tlog"),
+    "mission": ("xdrone.commands.mission", "run a scripted mission (vehicle, station and pilot as processes)"),
+    "demo": ("xdrone.commands.demo", "the default demo with the shipped models"),
+}
+
+
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
+    """Build the top-level parser; only the chosen subcommand's module is imported."""
+    parser = argparse.ArgumentParser(prog="xdrone", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == chosen:
+            mod = importlib.import_module(module)
+            mod.add_arguments(p)
+            p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `xdrone` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except XdroneError as exc:
+        print(f"xdrone {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"xdrone {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
