@@ -1,0 +1,123 @@
+"""Explanation templates: the paper's sentence, its counterfactual "why not X" form, and short forms.
+
+The paper's template (sec. 5.1): "I moved left because it has a success probability of 97 %,
+whereas moving right only has a success probability of 88 %". Comparisons use the rounded
+percentages the reader sees, so a sentence never says "97 % > 97 %".
+
+Short forms fit one MAVLink STATUSTEXT (50 characters): "Left 97% > right 88%", with an
+optional "#<step> " prefix so that consecutive texts differ (MAVProxy drops a text identical to
+the previous one within 2 s).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from introspection.actions import ACTIONS, N_ACTIONS, action_index
+
+STATUSTEXT_LEN = 50
+"""Characters in one MAVLink STATUSTEXT."""
+
+
+def percent(p: float) -> int:
+    """A probability as a whole percentage, rounding halves up (0.975 -> 98)."""
+    return int(math.floor(float(p) * 100.0 + 0.5))
+
+
+def _check_probs(probs: ArrayLike) -> np.ndarray:
+    arr = np.asarray(probs, dtype=float)
+    if arr.shape != (N_ACTIONS,):
+        raise ValueError(f"expected {N_ACTIONS} probabilities (one per action), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.any(arr > 1):
+        raise ValueError(f"probabilities must lie in [0, 1], got {arr.tolist()!r}")
+    return arr
+
+
+def runner_up(probs: ArrayLike, chosen: int | str) -> int:
+    """The best action other than the chosen one (lowest index on ties)."""
+    arr = _check_probs(probs)
+    c = action_index(chosen)
+    others = [i for i in range(N_ACTIONS) if i != c]
+    return max(others, key=lambda i: (arr[i], -i))
+
+
+def _compare(probs: np.ndarray, chosen: int, other: int) -> tuple[int, int, str]:
+    pc, po = percent(probs[chosen]), percent(probs[other])
+    return pc, po, ">" if pc > po else "=" if pc == po else "<"
+
+
+def _sentence(probs: np.ndarray, c: int, o: int) -> str:
+    pc, po, rel = _compare(probs, c, o)
+    chosen, other = ACTIONS[c], ACTIONS[o]
+    if rel == ">":
+        return (f"I moved {chosen} because it has a success probability of {pc} %, "
+                f"whereas moving {other} only has a success probability of {po} %")
+    if rel == "=":
+        return (f"I moved {chosen}, which has a success probability of {pc} %; "
+                f"moving {other} has the same success probability of {po} %")
+    return (f"I moved {chosen} although it has a success probability of only {pc} %, "
+            f"whereas moving {other} has a success probability of {po} %")
+
+
+def explain_choice(probs: ArrayLike, chosen: int | str) -> str:
+    """Standalone explanation: the chosen move against the best alternative, in the paper's words."""
+    arr = _check_probs(probs)
+    c = action_index(chosen)
+    return _sentence(arr, c, runner_up(arr, c))
+
+
+def explain_why_not(probs: ArrayLike, chosen: int | str, instead: int | str) -> str:
+    """Counterfactual answer to "why not <instead>?" for a decision that chose `chosen`."""
+    arr = _check_probs(probs)
+    c, o = action_index(chosen), action_index(instead)
+    if c == o:
+        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    pc, po, rel = _compare(arr, c, o)
+    if rel == ">":
+        return _sentence(arr, c, o)
+    if rel == "=":
+        return (f"Moving {ACTIONS[o]} would have been as good: it has a success probability of {po} %, "
+                f"the same as moving {ACTIONS[c]}, which I chose")
+    return (f"Moving {ACTIONS[o]} would have been better: it has a success probability of {po} %, "
+            f"whereas moving {ACTIONS[c]}, which I chose, only has {pc} %")
+
+
+def explain_all(probs: ArrayLike, chosen: int | str, step: int | None = None) -> str:
+    """The long text of the live station: step, the standalone sentence, and the other moves."""
+    arr = _check_probs(probs)
+    c = action_index(chosen)
+    o = runner_up(arr, c)
+    rest = ", ".join(f"{ACTIONS[i]} {percent(arr[i])} %" for i in range(N_ACTIONS) if i not in (c, o))
+    prefix = "" if step is None else f"Step {int(step)}: "
+    return f"{prefix}{_sentence(arr, c, o)} ({rest})."
+
+
+def _fit(text: str) -> str:
+    if len(text) > STATUSTEXT_LEN:  # cannot happen with 4 action names and a 64-bit step; guard anyway
+        raise ValueError(f"short form longer than {STATUSTEXT_LEN} characters: {text!r}")
+    return text
+
+
+def short_choice(probs: ArrayLike, chosen: int | str, step: int | None = None) -> str:
+    """Short form within 50 characters: "#12 Left 97% > forward 90%" (the runner-up)."""
+    arr = _check_probs(probs)
+    c = action_index(chosen)
+    o = runner_up(arr, c)
+    pc, po, rel = _compare(arr, c, o)
+    prefix = "" if step is None else f"#{int(step)} "
+    return _fit(f"{prefix}{ACTIONS[c].capitalize()} {pc}% {rel} {ACTIONS[o]} {po}%")
+
+
+def short_why_not(probs: ArrayLike, chosen: int | str, instead: int | str, step: int | None = None) -> str:
+    """Short counterfactual within 50 characters: "#12 Why not right? 88% < left 97%"."""
+    arr = _check_probs(probs)
+    c, o = action_index(chosen), action_index(instead)
+    if c == o:
+        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    pc, po, rel = _compare(arr, c, o)
+    flipped = {">": "<", "=": "=", "<": ">"}[rel]
+    prefix = "" if step is None else f"#{int(step)} "
+    return _fit(f"{prefix}Why not {ACTIONS[o]}? {po}% {flipped} {ACTIONS[c]} {pc}%")

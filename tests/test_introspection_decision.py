@@ -1,0 +1,81 @@
+"""The DEBUG_FLOAT_ARRAY decision layout: round trip through real MAVLink 2 bytes, and rejects."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from introspection.decision import N_FLOATS, Decision, is_decision
+
+DECISION = Decision(step=70_001, action=2, q=(1.5, -2.25, 3.125, 0.5), r_max=100.0, task=1, sigma=0.25,
+                    episode=3, obs_mode=1, x_cell=38, y_cell=2, distance_bin=17, last_change=-1, prev_action=1,
+                    north=38.5, east=2.5, range_m=17.25, found=4, time_usec=123_456_789)
+
+
+def _wire(msg, sysid=253, compid=191):
+    sender = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+    buf = msg.pack(sender)
+    parser = mavlink2.MAVLink(None)
+    parser.robust_parsing = True
+    out = parser.parse_buffer(buf)
+    assert out and len(out) == 1
+    return out[0]
+
+
+def test_round_trip_through_mavlink2_bytes():
+    msg = _wire(DECISION.encode())
+    assert msg.get_type() == "DEBUG_FLOAT_ARRAY" and is_decision(msg)
+    assert msg.array_id == 70_001 % 65536
+    assert Decision.from_message(msg) == DECISION  # the values above are exact in float32
+
+
+def test_layout_indices_follow_the_interface_document():
+    data = DECISION.to_floats()
+    assert len(data) == N_FLOATS == 58
+    assert data[:7] == [1.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
+    assert data[7:11] == [1.5, -2.25, 3.125, 0.5]
+    assert data[11:21] == [1.0, 38.0, 2.0, 17.0, -1.0, 1.0, 38.5, 2.5, 17.25, 4.0]
+    assert all(v == 0.0 for v in data[21:])
+
+
+def test_state_key_paper_and_history_mode():
+    assert DECISION.state_key == (38, 2, 17, -1, 1)
+    assert dataclasses.replace(DECISION, obs_mode=0).state_key == (38, 2, 17)
+
+
+def test_encode_with_a_connection_object():
+    mav = mavlink2.MAVLink(None, srcSystem=253, srcComponent=191)
+    assert Decision.from_message(_wire(DECISION.encode(mav))) == DECISION
+
+
+def test_other_messages_are_not_decisions():
+    other = mavlink2.MAVLink_debug_float_array_message(0, b"other", 0, [0.0] * 58)
+    assert not is_decision(_wire(other))
+    with pytest.raises(ValueError, match="not a decision"):
+        Decision.from_message(_wire(other))
+    assert not is_decision(_wire(mavlink2.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)))
+
+
+@pytest.mark.parametrize("index, value, match", [
+    (0, 2.0, "layout version"),
+    (6, 4.0, "unknown action"),
+    (6, 0.5, "whole number"),
+    (8, float("nan"), "finite"),
+    (2, 0.0, "R_M"),
+    (1, 5.0, "task"),
+])
+def test_bad_payloads_are_rejected(index, value, match):
+    data = DECISION.to_floats()
+    data[index] = value
+    msg = _wire(mavlink2.MAVLink_debug_float_array_message(0, b"xrl", 0, data))
+    with pytest.raises(ValueError, match=match):
+        Decision.from_message(msg)
+
+
+def test_bad_decisions_cannot_be_built():
+    with pytest.raises(ValueError, match="4 Q-values"):
+        Decision(step=0, action=0, q=(1.0, 2.0), r_max=100.0)
+    with pytest.raises(ValueError, match="unknown action"):
+        Decision(step=0, action=7, q=(1.0,) * 4, r_max=100.0)
