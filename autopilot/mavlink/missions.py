@@ -1,0 +1,267 @@
+"""The MAVLink mission protocol: upload, download, clear, set-current, with wall-clock retries.
+
+Upload: MISSION_COUNT -> MISSION_REQUEST_INT(0) -> MISSION_ITEM_INT(0) -> ... -> MISSION_ACK.
+The deprecated MISSION_REQUEST / MISSION_ITEM (float latitude) are accepted as well, and a
+download answers MISSION_REQUEST with MISSION_ITEM. As in ArduPilot, item 0 is home: it is
+accepted (and ignored) on upload and reported as the current home on download.
+
+A request that gets no item is sent again after ``RESEND_S`` of WALL-CLOCK time (a peer that
+is alive answers in milliseconds whatever the simulation speed; see design.md "Two clocks");
+after ``MAX_RESENDS`` the upload is cancelled with a MISSION_ACK and a STATUSTEXT.
+
+The protocol works on ``WireItem`` lists; a ``MissionStore`` (the endpoint's adapter to the
+Vehicle) keeps and executes them. Only the MISSION type is stored: FENCE and RALLY lists are
+reported empty and uploads of them refused as unsupported.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+from autopilot.mavlink.dialect import mavlink
+
+M = mavlink
+RESEND_S = 1.0
+"""Wall-clock seconds before a MISSION_REQUEST_INT is sent again."""
+MAX_RESENDS = 5
+"""Resends of one request before the upload is given up."""
+MAX_ITEMS = 700
+"""Largest mission accepted (ArduCopter's storage holds about this many)."""
+
+GLOBAL_FRAMES = frozenset({
+    M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_INT,
+    M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT})
+
+
+@dataclass
+class WireItem:
+    """One mission item as it travels: x/y are degrees in global frames, metres otherwise."""
+
+    seq: int
+    frame: int
+    command: int
+    current: int = 0
+    autocontinue: int = 1
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+    @classmethod
+    def from_msg(cls, msg) -> "WireItem":
+        """From MISSION_ITEM_INT (scaled ints) or MISSION_ITEM (floats)."""
+        x, y = float(msg.x), float(msg.y)
+        if msg.get_type() == "MISSION_ITEM_INT":
+            scale = 1e7 if msg.frame in GLOBAL_FRAMES else 1e4
+            if msg.frame != M.MAV_FRAME_MISSION:
+                x, y = x / scale, y / scale
+        return cls(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue, float(msg.param1),
+                   float(msg.param2), float(msg.param3), float(msg.param4), x, y, float(msg.z))
+
+    def problem(self) -> str | None:
+        """Why the item cannot be flown, judged on its encoding alone (None when fine)."""
+        values = (self.param1, self.param2, self.param3, self.param4, self.x, self.y, self.z)
+        # NaN is legal in params 1-4 (MAVLink: "use current"), never in the position
+        if not all(math.isfinite(v) for v in (self.x, self.y, self.z)):
+            return "position is not a finite number"
+        if any(math.isinf(v) for v in values):
+            return "a parameter is infinite"
+        if self.frame in GLOBAL_FRAMES and self.command != M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            if not (-90.0 <= self.x <= 90.0 and -180.0 <= self.y <= 180.0):
+                return f"latitude/longitude {self.x:g}, {self.y:g} out of range"
+        return None
+
+    def to_int_msg(self, target_system: int, target_component: int) -> "mavlink.MAVLink_mission_item_int_message":
+        """As MISSION_ITEM_INT for a download."""
+        x, y = self.x, self.y
+        if self.frame != M.MAV_FRAME_MISSION:
+            scale = 1e7 if self.frame in GLOBAL_FRAMES else 1e4
+            x, y = x * scale, y * scale
+        return M.MAVLink_mission_item_int_message(
+            target_system, target_component, self.seq, self.frame, self.command, self.current, self.autocontinue,
+            self.param1, self.param2, self.param3, self.param4, _i32(x), _i32(y), self.z, M.MAV_MISSION_TYPE_MISSION)
+
+    def to_float_msg(self, target_system: int, target_component: int) -> "mavlink.MAVLink_mission_item_message":
+        """As the deprecated MISSION_ITEM for a download."""
+        return M.MAVLink_mission_item_message(
+            target_system, target_component, self.seq, self.frame, self.command, self.current, self.autocontinue,
+            self.param1, self.param2, self.param3, self.param4, self.x, self.y, self.z, M.MAV_MISSION_TYPE_MISSION)
+
+
+def _i32(v: float) -> int:
+    return max(-2**31, min(2**31 - 1, int(round(v))))
+
+
+class MissionStore(Protocol):
+    """Where the mission lives (the endpoint adapts the Vehicle to this)."""
+
+    def items(self) -> list[WireItem]:
+        """The stored mission, item 0 = home."""
+
+    def replace(self, items: list[WireItem]) -> tuple[int, str | None]:
+        """Store a new mission; (MAV_MISSION_RESULT, reason when refused)."""
+
+    def clear(self) -> None:
+        """Remove the mission."""
+
+    def set_current(self, seq: int) -> str | None:
+        """Make `seq` the current item; the reason when refused."""
+
+
+@dataclass
+class _Upload:
+    peer: object
+    sysid: int
+    compid: int
+    count: int
+    items: list
+    last_request: float
+    resends: int = 0
+
+
+class MissionProtocol:
+    """The mission protocol state machine of the vehicle (one upload at a time)."""
+
+    def __init__(self, store: MissionStore, send: Callable[..., None], statustext: Callable[..., None],
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.store = store
+        self.send = send
+        self.statustext = statustext
+        self.clock = clock
+        self.upload: _Upload | None = None
+
+    # ---- dispatch
+    def handle(self, peer, msg) -> bool:
+        """Handle a mission message; False when it is not one."""
+        handler = self._handlers.get(msg.get_type())
+        if handler is None:
+            return False
+        handler(self, peer, msg)
+        return True
+
+    def _ack(self, peer, msg, result: int, mission_type: int = M.MAV_MISSION_TYPE_MISSION) -> None:
+        self.send(M.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(), result, mission_type), peer)
+
+    # ---- upload
+    def _count(self, peer, msg) -> None:
+        mtype = getattr(msg, "mission_type", 0)
+        if mtype != M.MAV_MISSION_TYPE_MISSION:
+            self._ack(peer, msg, M.MAV_MISSION_UNSUPPORTED, mtype)
+            return
+        if self.upload is not None and self.upload.peer is not peer:
+            self.statustext(M.MAV_SEVERITY_WARNING, "Mission: another upload is in progress", peer)
+            self._ack(peer, msg, M.MAV_MISSION_DENIED)
+            return
+        if msg.count == 0:
+            self.upload = None
+            self.store.clear()
+            self._ack(peer, msg, M.MAV_MISSION_ACCEPTED)
+            return
+        if msg.count > MAX_ITEMS:
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Mission: {msg.count} items is more than {MAX_ITEMS}", peer)
+            self._ack(peer, msg, M.MAV_MISSION_NO_SPACE)
+            return
+        self.upload = _Upload(peer, msg.get_srcSystem(), msg.get_srcComponent(), msg.count, [], 0.0)
+        self._request(self.upload)
+
+    def _request(self, up: _Upload) -> None:
+        seq = len(up.items)
+        up.last_request = self.clock()
+        self.send(M.MAVLink_mission_request_int_message(up.sysid, up.compid, seq, M.MAV_MISSION_TYPE_MISSION), up.peer)
+
+    def _item(self, peer, msg) -> None:
+        up = self.upload
+        if up is None or peer is not up.peer or getattr(msg, "mission_type", 0) != M.MAV_MISSION_TYPE_MISSION:
+            return  # not part of an upload from this peer: nothing was asked for
+        expected = len(up.items)
+        if msg.seq < expected:
+            return  # a duplicate answer to a resent request
+        if msg.seq > expected:
+            self._request(up)  # one got lost: ask again for the one we need
+            return
+        item = WireItem.from_msg(msg)
+        problem = item.problem() if item.seq > 0 else None  # item 0 is home and is not used
+        if problem:
+            self.upload = None
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Mission: item {item.seq} refused: {problem}", peer)
+            self._ack(peer, msg, M.MAV_MISSION_INVALID)
+            return
+        up.items.append(item)
+        up.resends = 0
+        if len(up.items) < up.count:
+            self._request(up)
+            return
+        self.upload = None
+        result, reason = self.store.replace(up.items)
+        if reason:
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Mission: {reason}", peer)
+        self._ack(peer, msg, result)
+
+    # ---- download
+    def _request_list(self, peer, msg) -> None:
+        mtype = getattr(msg, "mission_type", 0)
+        count = len(self.store.items()) if mtype == M.MAV_MISSION_TYPE_MISSION else 0
+        self.send(M.MAVLink_mission_count_message(msg.get_srcSystem(), msg.get_srcComponent(), count, mtype), peer)
+
+    def _request_item(self, peer, msg) -> None:
+        mtype = getattr(msg, "mission_type", 0)
+        items = self.store.items() if mtype == M.MAV_MISSION_TYPE_MISSION else []
+        if not 0 <= msg.seq < len(items):
+            self._ack(peer, msg, M.MAV_MISSION_INVALID_SEQUENCE, mtype)
+            return
+        item = items[msg.seq]
+        if msg.get_type() == "MISSION_REQUEST_INT":
+            self.send(item.to_int_msg(msg.get_srcSystem(), msg.get_srcComponent()), peer)
+        else:
+            self.send(item.to_float_msg(msg.get_srcSystem(), msg.get_srcComponent()), peer)
+
+    # ---- the rest
+    def _clear(self, peer, msg) -> None:
+        mtype = getattr(msg, "mission_type", 0)
+        if mtype in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_ALL):
+            self.upload = None
+            self.store.clear()
+        self._ack(peer, msg, M.MAV_MISSION_ACCEPTED, mtype)
+
+    def _set_current(self, peer, msg) -> None:
+        reason = self.store.set_current(msg.seq)
+        if reason:
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Mission: {reason}", peer)
+
+    def _peer_ack(self, peer, msg) -> None:
+        if self.upload is not None and self.upload.peer is peer:
+            # the GCS gave up (or answered with an error) during its own upload
+            self.upload = None
+
+    _handlers = {
+        "MISSION_COUNT": _count,
+        "MISSION_ITEM_INT": _item,
+        "MISSION_ITEM": _item,
+        "MISSION_REQUEST_LIST": _request_list,
+        "MISSION_REQUEST_INT": _request_item,
+        "MISSION_REQUEST": _request_item,
+        "MISSION_CLEAR_ALL": _clear,
+        "MISSION_SET_CURRENT": _set_current,
+        "MISSION_ACK": _peer_ack,
+    }
+
+    def service(self) -> None:
+        """Resend an unanswered request, or give up on a silent peer (wall-clock)."""
+        up = self.upload
+        if up is None or self.clock() - up.last_request < RESEND_S:
+            return
+        if up.resends >= MAX_RESENDS:
+            self.upload = None
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Mission: upload timed out waiting for item {len(up.items)}",
+                            up.peer)
+            self.send(M.MAVLink_mission_ack_message(up.sysid, up.compid, M.MAV_MISSION_OPERATION_CANCELLED,
+                                                    M.MAV_MISSION_TYPE_MISSION), up.peer)
+            return
+        up.resends += 1
+        self._request(up)

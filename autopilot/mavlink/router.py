@@ -1,0 +1,64 @@
+"""Forwarding between links and peers, following ArduPilot's MAVLink routing rules.
+
+A message from a peer is forwarded, byte for byte (its own sequence number and ids kept), to
+every other peer on every link unless it is addressed to the vehicle alone:
+
+- no ``target_system`` field, or ``target_system == 0`` (broadcast): forwarded to all others
+  (and also handled by the vehicle);
+- ``target_system`` is the vehicle: handled, not forwarded;
+- ``target_system`` is someone else: forwarded to the peers that system has been heard on, or
+  to all others while it has not been heard yet (the first messages between two clients).
+
+Peers on the same ``udpin`` link are routed to each other too, because several clients
+pointed at 14550 (MAVProxy, the pilot, our ground station) expect to hear each other.
+"""
+
+from __future__ import annotations
+
+from autopilot.mavlink.links import Link, Peer
+
+
+class Router:
+    """Learns which system is behind which peer and forwards what is not for us alone."""
+
+    def __init__(self, links: list[Link], system: int = 1) -> None:
+        self.links = links
+        self.system = system
+        self.routes: dict[int, set[Peer]] = {}
+
+    def learn(self, peer: Peer, msg) -> None:
+        """Remember that the message's source system is reachable through `peer`."""
+        src = msg.get_srcSystem()
+        if src not in peer.systems:
+            peer.systems.add(src)
+            self.routes.setdefault(src, set()).add(peer)
+
+    def for_us(self, msg) -> bool:
+        """True when the vehicle should handle the message (addressed to it or broadcast)."""
+        target = getattr(msg, "target_system", 0)
+        return target in (0, self.system)
+
+    def forward(self, origin: Peer, msg) -> None:
+        """Forward the raw bytes of `msg` from `origin` to wherever the rules say."""
+        target = getattr(msg, "target_system", 0)
+        if target == self.system:
+            return
+        buf = msg.get_msgbuf()
+        if target:
+            known = [p for p in self.routes.get(target, ()) if p is not origin and _alive(p)]
+            if known:
+                for peer in known:
+                    peer.send(buf)
+                return
+        for link in self.links:
+            link.send_all(buf, exclude=origin)
+
+    def forget(self, peer: Peer) -> None:
+        """Drop a peer from the routes (e.g. a closed TCP client)."""
+        for src in peer.systems:
+            self.routes.get(src, set()).discard(peer)
+
+
+def _alive(peer: Peer) -> bool:
+    """A peer still listed on its link (closed TCP clients and evicted UDP senders are not)."""
+    return peer in peer.link.peers

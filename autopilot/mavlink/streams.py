@@ -1,0 +1,129 @@
+"""Telemetry stream rates of one link, counted on simulation time, capped on wall-clock time.
+
+Rates are kept per link, as ArduPilot keeps them per channel (its SRx_ parameters), so
+MAVProxy asking for everything at 4 Hz on 14550 does not slow down the pilot's position
+feed on 14540.
+
+Intervals are simulation time: at ``--speedup 10`` a 10 Hz stream arrives 100 times per
+wall-clock second, carrying 10 Hz of simulated flight. The wall-clock cap (default
+``WALL_CAP_HZ`` per stream and link) keeps ``--speedup max`` from flooding slow Python
+clients: a stream is never sent more often than that in wall-clock time, whatever its
+simulated rate, so at very high speedups clients see fewer samples per simulated second, not
+a growing backlog. Events (STATUSTEXT, COMMAND_ACK, MISSION_ITEM_REACHED, parameter and
+mission replies) are never capped.
+"""
+
+from __future__ import annotations
+
+import math
+
+from autopilot.mavlink.dialect import mavlink
+
+WALL_CAP_HZ = 200.0
+"""Default wall-clock ceiling of any one stream on one link."""
+
+M = mavlink
+DEFAULT_RATES_HZ: dict[int, float] = {
+    M.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+    M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
+    M.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+    M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 4.0,
+    M.MAVLINK_MSG_ID_DISTANCE_SENSOR: 10.0,
+}
+"""Simulated-time rates a link starts with (what the endpoint can generate)."""
+
+# REQUEST_DATA_STREAM groups, as ArduCopter assigns its messages to them.
+DATA_STREAM_GROUPS: dict[int, tuple[int, ...]] = {
+    M.MAV_DATA_STREAM_EXTENDED_STATUS: (
+        M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_GPS_RAW_INT, M.MAVLINK_MSG_ID_MISSION_CURRENT,
+        M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED),
+    M.MAV_DATA_STREAM_POSITION: (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED),
+    M.MAV_DATA_STREAM_EXTRA1: (M.MAVLINK_MSG_ID_ATTITUDE,),
+    M.MAV_DATA_STREAM_EXTRA2: (M.MAVLINK_MSG_ID_VFR_HUD,),
+    M.MAV_DATA_STREAM_EXTRA3: (
+        M.MAVLINK_MSG_ID_SYSTEM_TIME, M.MAVLINK_MSG_ID_DISTANCE_SENSOR, M.MAVLINK_MSG_ID_BATTERY_STATUS,
+        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE),
+}
+MAX_RATE_HZ = 400.0
+"""Fastest simulated-time rate a client may ask for (the physics runs at 240 Hz anyway)."""
+
+
+class StreamSchedule:
+    """Which telemetry messages of one link are due now."""
+
+    def __init__(self, rates_hz: dict[int, float] | None = None, wall_cap_hz: float = WALL_CAP_HZ) -> None:
+        self.defaults = dict(DEFAULT_RATES_HZ if rates_hz is None else rates_hz)
+        self.period: dict[int, float] = {}
+        self.next_sim: dict[int, float] = {}
+        self.last_wall: dict[int, float] = {}
+        self.min_wall = 1.0 / wall_cap_hz if wall_cap_hz and wall_cap_hz > 0 else 0.0
+        for msg_id, hz in self.defaults.items():
+            self.set_rate(msg_id, hz)
+
+    def supported(self, msg_id: int) -> bool:
+        """True for messages this link can stream."""
+        return msg_id in self.defaults
+
+    def set_rate(self, msg_id: int, hz: float) -> None:
+        """Stream `msg_id` at `hz` in simulation time; 0 stops it."""
+        if not math.isfinite(hz) or hz <= 0:
+            self.period.pop(msg_id, None)
+            self.next_sim.pop(msg_id, None)
+            return
+        self.period[msg_id] = 1.0 / min(hz, MAX_RATE_HZ)
+        self.next_sim.setdefault(msg_id, 0.0)
+
+    def set_interval_us(self, msg_id: int, interval_us: float) -> bool:
+        """SET_MESSAGE_INTERVAL semantics: -1 stops, 0 restores the default; False if unsupported."""
+        if not self.supported(msg_id) or not math.isfinite(interval_us):
+            return False
+        if interval_us == -1:
+            self.set_rate(msg_id, 0.0)
+        elif interval_us == 0:
+            self.set_rate(msg_id, self.defaults[msg_id])
+        elif interval_us > 0:
+            self.set_rate(msg_id, 1e6 / interval_us)
+        else:
+            return False
+        return True
+
+    def interval_us(self, msg_id: int) -> int:
+        """MESSAGE_INTERVAL reply value: the interval in microseconds, -1 when stopped, 0 unknown."""
+        if not self.supported(msg_id):
+            return 0
+        period = self.period.get(msg_id)
+        return -1 if period is None else int(round(period * 1e6))
+
+    def request_data_stream(self, stream_id: int, rate_hz: float, start: bool) -> None:
+        """REQUEST_DATA_STREAM: set every message of a group (or all groups) to `rate_hz`."""
+        hz = rate_hz if start else 0.0
+        groups = DATA_STREAM_GROUPS.values() if stream_id == M.MAV_DATA_STREAM_ALL else (
+            DATA_STREAM_GROUPS.get(stream_id, ()),)
+        for group in groups:
+            for msg_id in group:
+                self.set_rate(msg_id, hz)
+
+    def due(self, sim_t: float, wall_t: float) -> list[int]:
+        """Messages to send now; advances their schedules."""
+        out = []
+        min_wall = self.min_wall
+        for msg_id, period in self.period.items():
+            nxt = self.next_sim[msg_id]
+            if nxt - sim_t > period + 1.0:  # simulation time went backwards (vehicle reset)
+                nxt = sim_t
+            if sim_t < nxt or wall_t - self.last_wall.get(msg_id, -1e9) < min_wall:
+                continue
+            nxt += period
+            self.next_sim[msg_id] = nxt if nxt > sim_t else sim_t + period
+            self.last_wall[msg_id] = wall_t
+            out.append(msg_id)
+        return out
