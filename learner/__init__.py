@@ -1,0 +1,15 @@
+"""Gymnasium environments, DQN training, Q-value probes, evaluation and the MAVLink pilot.
+
+Importing this package registers the environments:
+`xdrone/MailboxEpisodic-v0` and `xdrone/MailboxNonEpisodic-v0` (grid backend).
+"""
+
+from gymnasium.envs.registration import register, registry
+
+_ENVS = {
+    "xdrone/MailboxEpisodic-v0": {"task": "episodic"},
+    "xdrone/MailboxNonEpisodic-v0": {"task": "non-episodic"},
+}
+for _id, _kw in _ENVS.items():
+    if _id not in registry:
+        register(id=_id, entry_point="learner.grid_env:make_grid_env", kwargs=_kw)

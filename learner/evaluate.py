@@ -1,0 +1,73 @@
+"""Evaluation of a trained agent: success rate and path length against the optimal Manhattan path."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from learner.grid_env import make_grid_env
+from learner.probes import q_values
+from learner.search_env import EPISODE_LIMIT
+
+EVAL_SEED = 1_000_000
+"""Evaluation episodes use seeds EVAL_SEED + i, disjoint from the training seeds."""
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """Greedy-policy results over a number of episodes."""
+
+    episodes: int
+    success_rate: float
+    mean_steps: float
+    """Mean steps of the successful episodes (NaN if none)."""
+    mean_optimal: float
+    """Mean Manhattan distance (in moves) from start to mailbox of the successful episodes."""
+    mean_ratio: float
+    """Mean of steps / optimal over successful episodes (1.0 = always the shortest path)."""
+
+    def as_dict(self) -> dict:
+        """Plain dict for JSON (NaN becomes None)."""
+        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in asdict(self).items()}
+
+
+def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = EVAL_SEED,
+             limit: int = EPISODE_LIMIT) -> EvalResult:
+    """Run `episodes` greedy episodes side by side (one batched Q-network call per step).
+
+    An episode ends at the first find or after `limit` steps; in the non-episodic task this
+    measures the search for one mailbox from a fresh start.
+    """
+    envs = [make_grid_env(task, obs_mode, max_episode_steps=limit) for _ in range(episodes)]
+    obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)])
+    optimal = np.array([_manhattan(e) for e in envs], dtype=float)
+    steps = np.full(episodes, -1)
+    active = np.ones(episodes, dtype=bool)
+    for t in range(1, limit + 1):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        actions = q_values(model, obs[idx]).argmax(axis=1)
+        for i, a in zip(idx, actions):
+            o, _, _, _, info = envs[i].step(int(a))
+            obs[i] = o
+            if info["found"]:
+                steps[i] = t
+                active[i] = False
+            elif t >= limit:
+                active[i] = False
+    ok = steps > 0
+    if ok.any():
+        mean_steps, mean_opt = float(steps[ok].mean()), float(optimal[ok].mean())
+        ratio = float((steps[ok] / np.maximum(optimal[ok], 1)).mean())
+    else:
+        mean_steps = mean_opt = ratio = float("nan")
+    return EvalResult(episodes, float(ok.mean()), mean_steps, mean_opt, ratio)
+
+
+def _manhattan(env) -> int:
+    cfg = env.backend.config
+    n, e = env.backend.cell
+    mn, me = (int(v // cfg.cell) for v in env.backend.world.mailbox)
+    return abs(n - mn) + abs(e - me)

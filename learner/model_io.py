@@ -1,0 +1,54 @@
+"""Loading a trained agent with clear errors, and what task and observation mode it was trained for."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from xdrone.errors import XdroneError
+
+
+@dataclass
+class LoadedAgent:
+    """A trained DQN and the task and observation mode it expects."""
+
+    model: object
+    task: str
+    obs_mode: str
+    path: Path
+
+
+def load_agent(path: str | Path, task: str | None = None) -> LoadedAgent:
+    """Load a SB3 DQN zip; the task comes from its train.json (or `task`), the mode from its input size."""
+    p = Path(path)
+    if not p.exists():
+        raise XdroneError(f"model file {p} does not exist")
+    if p.is_dir():
+        p = p / "model.zip"
+        if not p.exists():
+            raise XdroneError(f"{path} is a folder without model.zip")
+    if not zipfile.is_zipfile(p):
+        raise XdroneError(f"model file {p} is not a Stable-Baselines3 model (not a zip archive)")
+    from stable_baselines3 import DQN
+
+    try:
+        model = DQN.load(p, device="cpu")
+    except Exception as exc:  # SB3 raises many kinds for a damaged archive
+        raise XdroneError(f"model file {p} could not be loaded: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
+    shape = getattr(model.observation_space, "shape", None)
+    modes = {(3,): "paper", (8,): "history"}
+    if shape not in modes or getattr(model.action_space, "n", None) != 4:
+        raise XdroneError(f"model {p} was not trained on a mailbox task (observation shape {shape})")
+    meta_path = p.with_name("train.json")
+    meta_task = None
+    if meta_path.exists():
+        try:
+            meta_task = json.loads(meta_path.read_text()).get("task")
+        except (json.JSONDecodeError, OSError):
+            meta_task = None
+    chosen = task or meta_task or "episodic"
+    if chosen not in ("episodic", "non-episodic"):
+        raise XdroneError(f"unknown task {chosen!r}; choose episodic or non-episodic")
+    return LoadedAgent(model, chosen, modes[shape], p)

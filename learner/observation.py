@@ -1,0 +1,109 @@
+"""The observation: one implementation for the grid backend, the flight backend and the pilot.
+
+Modes:
+- `paper`: (x, y, distance), discretised, as in the paper: the drone's cell indices north and
+  east and the range to the mailbox rounded to `distance_bin` metres.
+- `history`: the paper's three plus the sign of the last distance change (-1, 0, +1) and the
+  previous action (one-hot, all zeros before the first move). The paper's observation does
+  not say in which direction the mailbox lies, so an agent on it cannot do much better than a
+  random walk; one step of history lets it follow the range gradient.
+
+Each component is divided by its range so the network sees values in [0, 1] (the sign in
+[-1, 1]); the discrete values themselves are kept in `ObservationBuilder.discrete` for logs and
+the decision messages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+
+from flightsim.world import WorldConfig
+
+OBS_MODES = ("paper", "history")
+N_ACTIONS = 4
+
+
+@dataclass(frozen=True)
+class Discrete:
+    """The discrete state of one step (what the tracker keys on)."""
+
+    x: int
+    y: int
+    d: int
+    delta: int = 0
+    prev_action: int = -1
+
+    def key(self, mode: str) -> tuple[int, ...]:
+        """The hashable state used for the per-state normalisation."""
+        return (self.x, self.y, self.d) if mode == "paper" else (self.x, self.y, self.d, self.delta, self.prev_action)
+
+
+def check_mode(mode: str) -> str:
+    """Return `mode` if it is a known observation mode, else raise ValueError naming the choices."""
+    if mode not in OBS_MODES:
+        raise ValueError(f"unknown observation mode {mode!r}; choose one of {', '.join(OBS_MODES)}")
+    return mode
+
+
+def distance_bins(config: WorldConfig, distance_bin: float = 1.0) -> int:
+    """Largest distance bin index inside the square."""
+    return int(round(config.max_range / distance_bin))
+
+
+def discretise(config: WorldConfig, north: float, east: float, range_m: float, distance_bin: float = 1.0) -> tuple[int, int, int]:
+    """Cell indices of a position and the range rounded to the distance bin, clipped to the square."""
+    last = config.cells - 1
+    x = min(max(int(np.floor(north / config.cell)), 0), last)
+    y = min(max(int(np.floor(east / config.cell)), 0), last)
+    d = min(max(int(round(range_m / distance_bin)), 0), distance_bins(config, distance_bin))
+    return x, y, d
+
+
+def observation_space(mode: str, config: WorldConfig) -> spaces.Box:
+    """The Box of one observation mode."""
+    if check_mode(mode) == "paper":
+        return spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+    low = np.array([0, 0, 0, -1, 0, 0, 0, 0], dtype=np.float32)
+    return spaces.Box(low, np.ones(8, dtype=np.float32), dtype=np.float32)
+
+
+def encode(mode: str, s: Discrete, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """The network input for a discrete state."""
+    last = max(config.cells - 1, 1)
+    base = [s.x / last, s.y / last, s.d / max(distance_bins(config, distance_bin), 1)]
+    if mode == "paper":
+        return np.array(base, dtype=np.float32)
+    onehot = [0.0] * N_ACTIONS
+    if s.prev_action >= 0:
+        onehot[s.prev_action] = 1.0
+    return np.array(base + [float(s.delta)] + onehot, dtype=np.float32)
+
+
+class ObservationBuilder:
+    """Builds successive observations from (position, range) readings and the actions taken."""
+
+    def __init__(self, mode: str, config: WorldConfig, distance_bin: float = 1.0) -> None:
+        self.mode = check_mode(mode)
+        self.config = config
+        self.distance_bin = distance_bin
+        self.space = observation_space(mode, config)
+        self.discrete = Discrete(0, 0, 0)
+
+    def reset(self, north: float, east: float, range_m: float) -> np.ndarray:
+        """First observation of an episode: no distance change, no previous action."""
+        self.discrete = Discrete(*discretise(self.config, north, east, range_m, self.distance_bin))
+        return self.observation()
+
+    def step(self, action: int, north: float, east: float, range_m: float, delta: int) -> np.ndarray:
+        """Observation after `action`; `delta` is the sign of the searched mailbox's range change."""
+        x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
+        delta = 0 if self.mode == "paper" else int(delta)
+        self.discrete = Discrete(x, y, d, delta, action if self.mode == "history" else -1)
+        return self.observation()
+
+    def observation(self) -> np.ndarray:
+        """The current observation as the network sees it."""
+        return encode(self.mode, self.discrete, self.config, self.distance_bin)

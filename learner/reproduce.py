@@ -1,0 +1,179 @@
+"""The paper's experiment: both tasks x N agents, probe logs, probabilities, evaluation, results."""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from introspection.actions import ACTIONS
+from introspection.explain import explain_choice, explain_why_not
+from introspection.normalize import normalize_history
+from introspection.transform import success_probability
+from learner.dqn_config import PAPER, DQNSettings
+from learner.rewards import max_reward
+from learner.search_env import TASKS
+
+# Probes shown per task, as in the paper's three figures.
+FIGURES = (("episodic", "bottom_right"), ("non-episodic", "top_left"), ("non-episodic", "bottom_right"))
+TASK_PROBES = {"episodic": ("bottom_right",), "non-episodic": ("top_left", "bottom_right")}
+
+PAPER_REPORTS = {
+    "episodic": {"bottom_right": {"left": 0.97, "forward": 0.97, "right": 0.88, "backward": 0.88}},
+    "non-episodic": {"bottom_right": {"forward": 0.97, "left": 0.95},
+                     "top_left": {"right": 0.95, "forward": 0.86}},
+}
+"""What the paper states in its text (figures are not numbered beyond these)."""
+
+
+@dataclass
+class Job:
+    """One agent to train."""
+
+    task: str
+    obs_mode: str
+    seed: int
+    out: Path
+    steps: int | None = None
+    settings: DQNSettings = field(default_factory=lambda: PAPER)
+
+
+_progress_queue = None
+
+
+def _init_worker(queue) -> None:
+    global _progress_queue
+    _progress_queue = queue
+
+
+def _report(n: int) -> None:
+    if _progress_queue is not None:
+        _progress_queue.put(n)
+
+
+def run_job(job: Job, eval_episodes: int = 200) -> dict:
+    """Train, log, evaluate one agent (runs in a worker process)."""
+    from stable_baselines3 import DQN  # noqa: F401  (imported in the worker, not the parent)
+
+    from learner.evaluate import evaluate
+    from learner.train import train_agent
+
+    res = train_agent(job.task, job.obs_mode, job.seed, job.out, job.settings, job.steps, progress=_report)
+    from stable_baselines3 import DQN as _DQN
+
+    model = _DQN.load(res.model_path, device="cpu")
+    ev = evaluate(model, job.task, job.obs_mode, episodes=eval_episodes)
+    probs = probe_probabilities(res.rows, job.task)
+    write_problog(job.out / "problog.csv", res.rows, probs)
+    return {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
+            "eval": ev.as_dict(), "final": {p: dict(zip(ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v}}
+
+
+def probe_probabilities(rows: list, task: str) -> dict[str, list[tuple[int, np.ndarray]]]:
+    """Per probe: (step, P per action) for every logged row, normalised over that probe's history."""
+    r_max = max_reward(task)
+    out: dict[str, list[tuple[int, np.ndarray]]] = {}
+    for probe in sorted({r[2] for r in rows}):
+        sel = [r for r in rows if r[2] == probe]
+        q = np.array([r[3:7] for r in sel], dtype=float)
+        p = success_probability(normalize_history(q, r_max), r_max)
+        out[probe] = [(int(r[0]), row) for r, row in zip(sel, p)]
+    return out
+
+
+def write_problog(path: Path, rows: list, probs: dict) -> None:
+    """The probe log with the success probabilities beside the Q-values."""
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["step", "episode", "probe", *(f"q_{a}" for a in ACTIONS), *(f"p_{a}" for a in ACTIONS)])
+        idx = {p: 0 for p in probs}
+        for r in rows:
+            p = probs[r[2]][idx[r[2]]][1]
+            idx[r[2]] += 1
+            w.writerow([*r, *(f"{v:.6f}" for v in p)])
+
+
+def plan(out: Path, seeds: list[int], obs_modes: list[str], steps: int | None, tasks=TASKS) -> list[Job]:
+    """The jobs of one reproduction."""
+    return [Job(t, m, s, out / m / t / f"seed{s}", steps) for m in obs_modes for t in tasks for s in seeds]
+
+
+def run_all(jobs: list[Job], n_jobs: int = 2, eval_episodes: int = 200, show_progress: bool = True) -> list[dict]:
+    """Run the jobs on `n_jobs` worker processes with a progress bar over all their steps."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    total = sum(j.steps or j.settings.total_timesteps for j in jobs)
+    ctx = mp.get_context("spawn")
+    queue = ctx.Manager().Queue()
+    results: list[dict] = []
+    columns = (TextColumn("[bold]training"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
+               TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, disable=not show_progress, transient=False) as bar, \
+            ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(queue,)) as pool:
+        task_id = bar.add_task("train", total=total)
+        futures = [pool.submit(run_job, j, eval_episodes) for j in jobs]
+        pending = set(futures)
+        while pending:
+            while not queue.empty():
+                bar.advance(task_id, queue.get())
+            done = [f for f in pending if f.done()]
+            for f in done:
+                results.append(f.result())
+                pending.discard(f)
+            if pending:
+                try:
+                    bar.advance(task_id, queue.get(timeout=0.2))
+                except Exception:
+                    pass
+        bar.update(task_id, completed=total)
+    return sorted(results, key=lambda r: (r["obs_mode"], r["task"], r["seed"]))
+
+
+def summarise(results: list[dict], obs_modes: list[str]) -> dict:
+    """The results.json body: per mode, task, probe and action the final mean/std P; per agent the evaluation."""
+    summary: dict = {"paper_reports": PAPER_REPORTS, "modes": {}}
+    for mode in obs_modes:
+        per_task = {}
+        for task in TASKS:
+            rs = [r for r in results if r["obs_mode"] == mode and r["task"] == task]
+            if not rs:
+                continue
+            probes = {}
+            for probe in TASK_PROBES[task]:
+                vals = np.array([[r["final"][probe][a] for a in ACTIONS] for r in rs if probe in r["final"]])
+                if vals.size:
+                    probes[probe] = {a: {"mean": float(vals[:, i].mean()), "std": float(vals[:, i].std())}
+                                     for i, a in enumerate(ACTIONS)}
+            agents = [{"seed": r["seed"], **r["eval"]} for r in rs]
+            rates = [a["success_rate"] for a in agents]
+            per_task[task] = {"r_max": max_reward(task), "probes": probes, "agents": agents,
+                              "success_rate_mean": float(np.mean(rates)), "success_rate_std": float(np.std(rates))}
+        summary["modes"][mode] = per_task
+    return summary
+
+
+def explanation_lines(summary: dict) -> list[str]:
+    """The paper-style sentences at the probe states, from the mean final probabilities."""
+    lines = []
+    for mode, tasks in summary["modes"].items():
+        for task, t in tasks.items():
+            for probe, acts in t["probes"].items():
+                p = np.array([acts[a]["mean"] for a in ACTIONS])
+                best, worst = int(p.argmax()), int(p.argmin())
+                where = probe.replace("_", "-")
+                lines.append(f"[{mode}, {task}, {where}] {explain_choice(p, best)}.")
+                if worst != best:
+                    lines.append(f"[{mode}, {task}, {where}] Why not {ACTIONS[worst]}? {explain_why_not(p, best, worst)}.")
+    return lines
+
+
+def write_results(out: Path, summary: dict) -> Path:
+    """Write results.json."""
+    path = out / "results.json"
+    path.write_text(json.dumps(summary, indent=2))
+    return path

@@ -1,0 +1,87 @@
+"""The paper's two reward functions, and R_M derived from them.
+
+How the cases combine on one step (the paper lists them without saying):
+the terms are added. Every step pays `step` (episodic: -0.1). A move out of the square is
+refused (the drone stays), pays `outside` (-100) and no distance term. Otherwise the step
+pays `closer` (+1) when the distance decreased and `farther` (episodic: -1) when it
+increased, nothing when it is unchanged. A find pays `found` (+100) on top; a find always
+counts as "closer" (the range to the searched mailbox fell below the found radius, and in the
+non-episodic task the range reported afterwards is already to the new mailbox). The step
+that reaches the time limit without a find pays `time_limit` (-100) on top.
+So an episodic find pays -0.1 + 1 + 100 = 100.9 and a non-episodic find 1 + 100 = 101.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+
+@dataclass(frozen=True)
+class RewardSpec:
+    """The reward terms of one task."""
+
+    step: float
+    time_limit: float
+    outside: float
+    closer: float
+    farther: float
+    found: float
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """What happened on one step, as far as the reward is concerned."""
+
+    refused: bool = False
+    closer: bool = False
+    farther: bool = False
+    found: bool = False
+    time_limit: bool = False
+
+
+EPISODIC = RewardSpec(step=-0.1, time_limit=-100.0, outside=-100.0, closer=1.0, farther=-1.0, found=100.0)
+NON_EPISODIC = RewardSpec(step=0.0, time_limit=0.0, outside=-100.0, closer=1.0, farther=0.0, found=100.0)
+REWARDS: dict[str, RewardSpec] = {"episodic": EPISODIC, "non-episodic": NON_EPISODIC}
+
+
+def outcome(refused: bool, range_before: float, range_after: float, found: bool, time_limit: bool = False) -> StepOutcome:
+    """Classify a step from the ranges before and after the move."""
+    if refused:
+        return StepOutcome(refused=True, time_limit=time_limit)
+    closer = found or range_after < range_before
+    return StepOutcome(closer=closer, farther=(not closer) and range_after > range_before, found=found,
+                       time_limit=time_limit and not found)
+
+
+def step_reward(spec: RewardSpec, o: StepOutcome) -> float:
+    """The reward of one step: the sum of the terms that apply (see the module docstring)."""
+    r = spec.step
+    if o.refused:
+        r += spec.outside
+    else:
+        r += spec.closer if o.closer else 0.0
+        r += spec.farther if o.farther else 0.0
+        r += spec.found if o.found else 0.0
+    if o.time_limit and not o.found:
+        r += spec.time_limit
+    return r
+
+
+def feasible_outcomes() -> list[StepOutcome]:
+    """Every step outcome that can happen (a find implies a non-refused, closer move)."""
+    out = []
+    for refused, closer, farther, found, tl in product((False, True), repeat=5):
+        if (closer and farther) or (refused and (closer or farther or found)) or (found and not closer) \
+                or (found and tl):
+            continue
+        out.append(StepOutcome(refused, closer, farther, found, tl))
+    return out
+
+
+def max_reward(task: str) -> float:
+    """R_M of the introspection transform: the terminal reward (episodic), else the largest one-step reward."""
+    spec = REWARDS[task]
+    if task == "episodic":
+        return spec.found
+    return max(step_reward(spec, o) for o in feasible_outcomes())

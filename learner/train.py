@@ -1,0 +1,58 @@
+"""Training one DQN agent on a grid task, with the Q-value probes logged."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import torch
+from stable_baselines3 import DQN
+
+from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
+from learner.grid_env import make_grid_env
+from learner.policy import DQNMlpPolicy
+from learner.probes import QProbeCallback, default_probes, probe_observations
+from learner.search_env import check_task
+from learner.observation import check_mode
+
+
+@dataclass
+class TrainResult:
+    """Where one run's artefacts are, and the logged probe rows."""
+
+    model_path: Path
+    qlog_path: Path
+    rows: list
+
+
+def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSettings = PAPER,
+                steps: int | None = None, progress: Callable[[int], None] | None = None,
+                threads: int = 1) -> TrainResult:
+    """Train one agent with the paper's settings; save the model, the probe log and the settings."""
+    check_task(task)
+    check_mode(obs_mode)
+    # One thread per agent: the 64x64 network is far too small to gain from intra-op threads,
+    # and parallel agents (xdrone reproduce --jobs) would otherwise fight over the cores.
+    torch.set_num_threads(threads)
+    total = steps if steps is not None else settings.total_timesteps
+    # Keep the paper's proportion when the run is shortened (9 750 of 35 000 steps).
+    learning_starts = settings.learning_starts if steps is None else int(round(total * settings.learning_starts / settings.total_timesteps))
+    env = make_grid_env(task, obs_mode)
+    env.reset(seed=seed)
+    kwargs = settings.dqn_kwargs() | {"learning_starts": learning_starts}
+    model = DQN(DQNMlpPolicy, env, seed=seed, verbose=0, device="cpu", **kwargs)
+    probes = default_probes(env.backend.config)
+    out.mkdir(parents=True, exist_ok=True)
+    cb = QProbeCallback(probes, probe_observations(probes, obs_mode, env.backend.config),
+                        episodic=(task == "episodic"), interval=PROBE_INTERVAL, start=learning_starts,
+                        csv_path=out / "qlog.csv", progress=progress)
+    model.learn(total_timesteps=total, callback=cb)
+    model_path = out / "model.zip"
+    model.save(model_path)
+    meta = {"task": task, "obs_mode": obs_mode, "seed": seed, "total_timesteps": total,
+            "learning_starts": learning_starts, "settings": settings.as_dict(),
+            "probes": [p.__dict__ for p in probes]}
+    (out / "train.json").write_text(json.dumps(meta, indent=2))
+    return TrainResult(model_path, out / "qlog.csv", cb.rows)

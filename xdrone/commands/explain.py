@@ -1,0 +1,60 @@
+"""`xdrone explain`: the four success probabilities and the explanation for one state."""
+
+from __future__ import annotations
+
+import argparse
+
+from xdrone.errors import XdroneError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of `xdrone explain`."""
+    p.add_argument("--model", required=True, help="a trained model (model.zip or its folder)")
+    p.add_argument("--x", type=int, required=True, help="north cell index (0..39)")
+    p.add_argument("--y", type=int, required=True, help="east cell index (0..39)")
+    p.add_argument("--distance", type=float, required=True, help="range to the mailbox in metres")
+    p.add_argument("--task", default=None, help="episodic or non-episodic (default: from the model's train.json)")
+    p.add_argument("--delta", type=int, default=0, choices=(-1, 0, 1), help="history mode: last distance change")
+    p.add_argument("--prev", default=None, help="history mode: previous action name")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the probabilities and the sentences for one state."""
+    import numpy as np
+
+    from flightsim.world import WorldConfig
+    from introspection.actions import ACTIONS, action_index
+    from introspection.explain import explain_choice, explain_why_not
+    from learner.model_io import load_agent
+    from learner.observation import Discrete, discretise, encode
+    from learner.probes import q_values
+    from learner.rewards import max_reward
+    from learner.training_history import probabilities_for
+
+    cfg = WorldConfig()
+    if not (0 <= args.x < cfg.cells and 0 <= args.y < cfg.cells):
+        raise XdroneError(f"--x and --y must be cell indices 0..{cfg.cells - 1}, got ({args.x}, {args.y})")
+    if not (np.isfinite(args.distance) and 0 <= args.distance <= cfg.max_range):
+        raise XdroneError(f"--distance must be in [0, {cfg.max_range:.1f}] m, got {args.distance}")
+    try:
+        prev = -1 if args.prev is None else action_index(args.prev)
+    except ValueError as exc:
+        raise XdroneError(str(exc)) from None
+    agent = load_agent(args.model, args.task)
+    x, y, d = discretise(cfg, cfg.cell_centre(args.x), cfg.cell_centre(args.y), args.distance)
+    state = Discrete(x, y, d, args.delta, prev)
+    obs = encode(agent.obs_mode, state, cfg)
+    q = q_values(agent.model, obs[None])[0]
+    p, source = probabilities_for(agent, state, q, max_reward(agent.task))
+    chosen = int(q.argmax())
+    print(f"state: x={x} y={y} distance={d} m ({agent.obs_mode} observation, {agent.task} task)")
+    for i, a in enumerate(ACTIONS):
+        mark = "  <- chosen" if i == chosen else ""
+        print(f"  {a:<9} Q = {q[i]:9.3f}   P = {p[i] * 100:5.1f} %{mark}")
+    print(f"(normalised over {source})")
+    print(explain_choice(p, chosen) + ".")
+    for i in np.argsort(p):
+        if i != chosen:
+            print(f"Why not {ACTIONS[i]}? " + explain_why_not(p, chosen, int(i)) + ".")
+            break
+    return 0

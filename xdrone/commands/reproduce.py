@@ -1,0 +1,87 @@
+"""`xdrone reproduce`: the paper's experiment, both tasks x 5 agents, with logs, results and figures."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from xdrone.errors import XdroneError
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected integers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one seed")
+    return values
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of `xdrone reproduce`."""
+    p.add_argument("--steps", type=int, default=None, help="time steps per agent (default: the paper's 35 000)")
+    p.add_argument("--seeds", type=_int_list, default=[0, 1, 2, 3, 4], help="agent seeds, e.g. '0,1,2,3,4' (default 5 agents)")
+    p.add_argument("--obs", default="paper", help="observation mode(s): paper, history or 'paper,history' (default paper)")
+    p.add_argument("--jobs", type=int, default=2, help="agents trained at once (default 2, one per core)")
+    p.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output folder (default runs/reproduce)")
+    p.add_argument("--eval-episodes", type=int, default=200)
+    p.add_argument("--tasks", default="episodic,non-episodic", help=argparse.SUPPRESS)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train all agents, write logs, results.json and figures, print the explanations."""
+    from learner.observation import OBS_MODES
+    from learner.search_env import TASKS
+
+    modes = [m.strip() for m in args.obs.split(",") if m.strip()]
+    for m in modes or [""]:
+        if m not in OBS_MODES:
+            raise XdroneError(f"unknown observation mode {m!r}; choose from {', '.join(OBS_MODES)}")
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    for t in tasks:
+        if t not in TASKS:
+            raise XdroneError(f"unknown task {t!r}; choose from {', '.join(TASKS)}")
+    if args.steps is not None and args.steps < 100:
+        raise XdroneError(f"--steps must be at least 100, got {args.steps}")
+    if args.jobs < 1:
+        raise XdroneError(f"--jobs must be at least 1, got {args.jobs}")
+    reproduce(args.out, args.seeds, modes, args.steps, args.jobs, args.eval_episodes, tasks)
+    return 0
+
+
+def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, jobs: int,
+              eval_episodes: int = 200, tasks: list[str] | None = None, quiet: bool = False) -> dict:
+    """Run the whole protocol and write its artefacts under `out`; return the summary."""
+    from learner.figures import probability_figure
+    from learner.reproduce import FIGURES, explanation_lines, plan, run_all, summarise, write_results
+    from learner.search_env import TASKS
+
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    job_list = plan(out, seeds, modes, steps, tuple(tasks or TASKS))
+    results = run_all(job_list, n_jobs=jobs, eval_episodes=eval_episodes, show_progress=not quiet)
+    summary = summarise(results, modes)
+    summary["protocol"] = {"seeds": seeds, "steps": steps or 35_000, "obs_modes": modes, "jobs": jobs,
+                           "eval_episodes": eval_episodes, "wall_time_s": None}
+    figures = []
+    for mode in modes:
+        for task, probe in FIGURES:
+            logs = [j.out / "problog.csv" for j in job_list if j.obs_mode == mode and j.task == task]
+            if logs:
+                title = f"{task}, {probe.replace('_', '-')} ({mode} observation)"
+                figures.append(probability_figure(logs, probe, title, out / "figures" / f"{mode}-{task}-{probe}.png"))
+    summary["protocol"]["wall_time_s"] = round(time.perf_counter() - t0, 1)
+    summary["figures"] = [str(f) for f in figures]
+    path = write_results(out, summary)
+    if not quiet:
+        for line in explanation_lines(summary):
+            print(line)
+        for mode, per_task in summary["modes"].items():
+            for task, t in per_task.items():
+                print(f"[{mode}, {task}] evaluation success rate {t['success_rate_mean'] * 100:.1f} % "
+                      f"± {t['success_rate_std'] * 100:.1f} over {len(t['agents'])} agents")
+        print(f"results: {path}")
+        print(f"output: {out}  ({summary['protocol']['wall_time_s']} s)")
+    return summary
