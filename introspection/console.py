@@ -1,0 +1,152 @@
+"""The station's terminal view (rich): the square, the drone and its path, the mailbox, the bars, the texts.
+
+`ConsoleView` only keeps state and renders it; the station feeds it messages and explanations.
+The mailbox is "known" when found (the drone's position at the find) and, between finds,
+estimated from the range readings by least squares once three non-collinear readings exist
+(the range is the only information the drone has about it).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+from rich.console import Group
+from rich.panel import Panel
+from rich.table import Table
+from rich.text import Text
+
+from introspection.actions import ACTIONS
+from introspection.explainer import Explanation
+from introspection.mavlink import mavutil
+from introspection.statustext import Reassembler
+
+BAR_WIDTH = 24
+GRID_COLS = 40
+GRID_ROWS = 20
+
+
+def estimate_mailbox(readings: list[tuple[float, float, float]]) -> tuple[float, float] | None:
+    """Least-squares position (north, east) from (north, east, range) readings; None if ill-posed."""
+    if len(readings) < 3:
+        return None
+    pts = np.asarray(readings, dtype=float)
+    x0, y0, r0 = pts[0]
+    # |p - x_i|^2 = r_i^2 minus the first equation is linear in p.
+    a = 2.0 * (pts[1:, :2] - pts[0, :2])
+    rhs = r0 ** 2 - pts[1:, 2] ** 2 + (pts[1:, :2] ** 2).sum(axis=1) - (x0 ** 2 + y0 ** 2)
+    if np.linalg.matrix_rank(a, tol=1e-6) < 2:
+        return None  # all readings on one line: mirror ambiguity
+    sol, *_ = np.linalg.lstsq(a, rhs, rcond=None)
+    return float(sol[0]), float(sol[1])
+
+
+def bar(p: float, width: int = BAR_WIDTH) -> str:
+    """A horizontal bar for a probability."""
+    filled = int(round(max(0.0, min(1.0, p)) * width))
+    return "█" * filled + "░" * (width - filled)
+
+
+class ConsoleView:
+    """State of the console and its rendering."""
+
+    def __init__(self, size: float = 40.0, max_texts: int = 8) -> None:
+        self.size = float(size)
+        self.position: tuple[float, float] | None = None
+        self.path: deque[tuple[float, float]] = deque(maxlen=5000)
+        self.found_at: list[tuple[float, float]] = []
+        self.readings: list[tuple[float, float, float]] = []
+        self.found = 0
+        self.mode = "?"
+        self.armed: bool | None = None
+        self.vehicle_seen = 0.0
+        self.last: Explanation | None = None
+        self.texts: deque[str] = deque(maxlen=max_texts)
+        self._statustexts = Reassembler()
+
+    # -- inputs ------------------------------------------------------------------------------
+    def observe(self, msg: Any) -> None:
+        """Take what the view shows from a received message."""
+        mtype = msg.get_type()
+        if mtype == "HEARTBEAT":
+            if msg.type != mavutil.mavlink.MAV_TYPE_GCS:  # the vehicle, not a pilot or another station
+                self.mode = mavutil.mode_string_v10(msg)
+                self.armed = bool(msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                self.vehicle_seen = time.monotonic()
+        elif mtype == "LOCAL_POSITION_NED":
+            self.position = (float(msg.x), float(msg.y))
+        elif mtype == "STATUSTEXT":
+            whole = self._statustexts.add(msg)
+            if whole is not None:
+                self.texts.append(f"[{whole.sysid}] {whole.text}")
+
+    def add_explanation(self, explanation: Explanation) -> None:
+        """Show a new decision: bars, path, mailbox, text."""
+        d = explanation.decision
+        self.last = explanation
+        self.position = (d.north, d.east)
+        self.path.append(self.position)
+        if d.found > self.found:
+            self.found_at.append(self.position)
+            self.readings.clear()  # a new mailbox: earlier ranges were to the old one
+        self.found = d.found
+        self.readings.append((d.north, d.east, d.range_m))
+        del self.readings[:-40]
+        self.texts.append(explanation.long)
+
+    # -- rendering ---------------------------------------------------------------------------
+    def _cell(self, north: float, east: float) -> tuple[int, int] | None:
+        col = int(east / self.size * GRID_COLS)
+        row = GRID_ROWS - 1 - int(north / self.size * GRID_ROWS)  # north up
+        if 0 <= col < GRID_COLS and 0 <= row < GRID_ROWS:
+            return row, col
+        return None
+
+    def render_square(self) -> Panel:
+        """The square seen from above, north up: path, found mailboxes, the estimate, the drone."""
+        grid = [[(" ", "")] * GRID_COLS for _ in range(GRID_ROWS)]
+
+        def put(point: tuple[float, float] | None, char: str, style: str) -> None:
+            cell = self._cell(*point) if point is not None else None
+            if cell is not None:
+                grid[cell[0]][cell[1]] = (char, style)
+
+        for p in self.path:
+            put(p, "·", "blue")
+        estimate = estimate_mailbox(self.readings)
+        put(estimate, "?", "yellow")
+        for p in self.found_at:
+            put(p, "M", "bold green")
+        put(self.position, "@", "bold cyan")
+        text = Text()
+        for r, row in enumerate(grid):
+            for char, style in row:
+                text.append(char, style=style)
+            if r < GRID_ROWS - 1:
+                text.append("\n")
+        return Panel(text, title=f"{self.size:g} m square (north up)", subtitle="@ drone  · path  M found  ? estimate",
+                     expand=False)
+
+    def render_bars(self) -> Panel:
+        """A bar per action with its success probability; the chosen one highlighted."""
+        table = Table.grid(padding=(0, 1))
+        d = self.last.decision if self.last else None
+        for i, name in enumerate(ACTIONS):
+            p = self.last.probabilities[i] if self.last else 0.0
+            style = "bold green" if d is not None and d.action == i else ""
+            table.add_row(Text(name, style=style), Text(bar(p), style=style or "dim"), Text(f"{p * 100:5.1f} %", style=style))
+        armed = "?" if self.armed is None else ("ARMED" if self.armed else "disarmed")
+        info = Text(f"mode {self.mode}  {armed}\n")
+        if d is not None:
+            info.append(f"{d.task_name}  episode {d.episode}  step {d.step}\n")
+            info.append(f"range {d.range_m:.1f} m  found {d.found}")
+        return Panel(Group(table, info), title="success probabilities", expand=False)
+
+    def render(self) -> Group:
+        """The whole view."""
+        top = Table.grid(padding=(0, 1))
+        top.add_row(self.render_square(), self.render_bars())
+        log = Text("\n".join(self.texts) if self.texts else "waiting for decisions ...")
+        return Group(top, Panel(log, title="explanations"))

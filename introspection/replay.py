@@ -1,0 +1,140 @@
+"""Offline replay of a .tlog: the same explanations as the live station, from the same core.
+
+The log is read with pymavlink's own tlog reader (robust parsing: corrupt bytes come back as
+BAD_DATA and the reader resynchronises on the next packet and timestamp). Bytes that belong to no
+good, timestamped packet are counted: file size minus (8 + packet length) of every good message,
+so a truncated tail counts too.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from introspection.decision import is_decision
+from introspection.explainer import Explainer, Explanation
+from introspection.mavlink import STATION_COMPID, STATION_SYSID, mavutil
+from introspection.statustext import Reassembler, StatusText
+
+TIMESTAMP_BYTES = 8
+
+
+@dataclass
+class ReplayResult:
+    """Everything a replay found in one log."""
+
+    path: Path
+    size: int = 0
+    messages: int = 0
+    good_bytes: int = 0
+    bad_packets: int = 0
+    explanations: list[Explanation] = field(default_factory=list)
+    invalid_decisions: list[str] = field(default_factory=list)
+    texts: list[StatusText] = field(default_factory=list)
+
+    @property
+    def bad_bytes(self) -> int:
+        """Bytes of the file that belong to no good timestamped packet (corruption, truncation)."""
+        return max(0, self.size - self.good_bytes)
+
+    def regenerated_texts(self) -> list[str]:
+        """The station texts the replay regenerates, in the order the live station sends them."""
+        return [text for e in self.explanations for text in e.texts]
+
+    def station_texts(self, sysid: int = STATION_SYSID, compid: int = STATION_COMPID) -> list[str]:
+        """The (reassembled) STATUSTEXTs a live station with these ids sent, as recorded in the log."""
+        return [t.text for t in self.texts if t.sysid == sysid and t.compid == compid]
+
+    def live_match(self) -> bool | None:
+        """True/False: the log's live station texts equal the regenerated ones; None: no live texts in the log."""
+        live = self.station_texts()
+        return None if not live else live == self.regenerated_texts()
+
+
+def iter_log(path: str | Path) -> Iterator[Any]:
+    """Every message of a tlog (BAD_DATA included), through pymavlink's reader."""
+    conn = mavutil.mavlink_connection(str(path), dialect="ardupilotmega", robust_parsing=True)
+    try:
+        while True:
+            msg = conn.recv_msg()
+            if msg is None:
+                return
+            yield msg
+    finally:
+        conn.close()
+
+
+def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayResult:
+    """Read a tlog, explain every decision in it, reassemble its STATUSTEXTs; OSError if unreadable."""
+    path = Path(path)
+    result = ReplayResult(path, size=os.path.getsize(path))
+    explainer = explainer or Explainer()
+    texts = Reassembler()
+    for msg in iter_log(path):
+        mtype = msg.get_type()
+        if mtype == "BAD_DATA":
+            result.bad_packets += 1
+            continue
+        result.messages += 1
+        result.good_bytes += TIMESTAMP_BYTES + len(msg.get_msgbuf())
+        if mtype == "STATUSTEXT":
+            whole = texts.add(msg)
+            if whole is not None:
+                result.texts.append(whole)
+        elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
+            try:
+                result.explanations.append(explainer.explain_message(msg))
+            except ValueError as exc:
+                result.invalid_decisions.append(f"{msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")
+    result.texts.extend(texts.flush())
+    return result
+
+
+CSV_FIELDS = ["sysid", "compid", "time_usec", "task", "episode", "step", "action", "state", "north", "east",
+              "range_m", "found", "q_left", "q_right", "q_forward", "q_backward",
+              "p_left", "p_right", "p_forward", "p_backward", "degenerate", "short", "long"]
+
+
+def write_csv(result: ReplayResult, path: str | Path) -> Path:
+    """One row per decision: state, Q-values, probabilities and both texts."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        for e in result.explanations:
+            row = e.as_row()
+            row["state"] = " ".join(map(str, row["state"]))
+            writer.writerow(row)
+    return path
+
+
+def summary(result: ReplayResult) -> dict[str, Any]:
+    """The counts of a replay, for JSON and the closing line."""
+    return {
+        "log": str(result.path), "bytes": result.size, "messages": result.messages,
+        "bad_bytes": result.bad_bytes, "bad_packets": result.bad_packets,
+        "decisions": len(result.explanations), "invalid_decisions": len(result.invalid_decisions),
+        "statustexts": len(result.texts), "live_station_texts": len(result.station_texts()),
+        "live_match": result.live_match(),
+    }
+
+
+def write_json(result: ReplayResult, path: str | Path) -> Path:
+    """Summary, every decision's record, and every reassembled STATUSTEXT in the log."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    doc = {
+        "summary": summary(result),
+        "decisions": [e.as_row() for e in result.explanations],
+        "invalid_decisions": result.invalid_decisions,
+        "statustexts": [{"sysid": t.sysid, "compid": t.compid, "severity": t.severity, "text": t.text,
+                         "complete": t.complete, "timestamp": t.timestamp} for t in result.texts],
+    }
+    path.write_text(json.dumps(doc, indent=1) + "\n")
+    return path

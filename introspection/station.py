@@ -1,0 +1,171 @@
+"""The live ground station: every decision on the network becomes STATUSTEXT and NAMED_VALUE_FLOAT.
+
+For each DEBUG_FLOAT_ARRAY "xrl" it sends, from its own system/component id (252/190):
+one NAMED_VALUE_FLOAT per action ("P_left" ...), the short form (<= 50 characters, id 0), then
+the long text as MAVLink 2 chunks. Everything is sent from one thread and the chunks of one text
+go out back to back, so two chunked texts never interleave; every text starts with the step
+number, so consecutive texts differ (MAVProxy drops a repeat within 2 s). Every message
+received or sent is recorded in a .tlog.
+"""
+
+from __future__ import annotations
+
+import select
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from introspection.decision import is_decision
+from introspection.explainer import Explainer, Explanation
+from introspection.mavlink import STATION_COMPID, STATION_SYSID, mavlink
+from introspection.statustext import CHUNK, TextIds, split_text
+from introspection.tlog import TlogWriter
+
+HEARTBEAT_PERIOD = 1.0
+"""Seconds between our heartbeats (wall clock: it tells other processes we are alive)."""
+
+
+class Station:
+    """Explains decisions arriving on one or more pymavlink connections and answers on all of them."""
+
+    def __init__(self, conns: Sequence[Any], tlog: TlogWriter | None = None, explainer: Explainer | None = None,
+                 on_message: Callable[[Any], None] | None = None,
+                 on_explanation: Callable[[Explanation], None] | None = None,
+                 on_warning: Callable[[str], None] | None = None) -> None:
+        self.conns = list(conns)
+        self.tlog = tlog
+        self.explainer = explainer or Explainer()
+        self.on_message = on_message
+        self.on_explanation = on_explanation
+        self.on_warning = on_warning or (lambda text: print(f"station: {text}", file=sys.stderr, flush=True))
+        self.text_ids = TextIds()
+        self.decisions = 0
+        self.bad_decisions = 0
+        self.messages = 0
+        self.bad_bytes = 0
+        self.last_message_time = time.monotonic()
+        self._next_heartbeat = 0.0
+        self._eof = [False] * len(self.conns)
+        # Log files are read, never written to; with only those, pack our messages ourselves for the tlog.
+        self._outputs = [c for c in self.conns if not self._is_file(c)]
+        self._packer = mavlink.MAVLink(None, srcSystem=STATION_SYSID, srcComponent=STATION_COMPID)
+
+    # -- sending -----------------------------------------------------------------------------
+    def send(self, msg: Any) -> None:
+        """Send one message on every connection and record it once."""
+        for conn in self._outputs:
+            conn.mav.send(msg)
+        if self.tlog is not None:
+            if not self._outputs:
+                msg.pack(self._packer)
+            self.tlog.write(msg)
+
+    def send_text(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        """One text as STATUSTEXT: alone when it fits, else as consecutive chunks sharing a fresh id."""
+        text_id = self.text_ids.next() if len(text.encode("ascii", "replace")) > CHUNK else 0
+        for chunk, cid, seq in split_text(text, text_id):
+            self.send(mavlink.MAVLink_statustext_message(severity, chunk, cid, seq))
+
+    def emit(self, explanation: Explanation) -> None:
+        """The messages of one explanation: a NAMED_VALUE_FLOAT per action, the short text, the long text."""
+        boot_ms = (explanation.decision.time_usec // 1000) % (1 << 32)
+        # The short form first: it is what the latency benchmark and most ground stations show.
+        self.send_text(explanation.short)
+        for name, value in explanation.named_values():
+            self.send(mavlink.MAVLink_named_value_float_message(boot_ms, name.encode(), value))
+        self.send_text(explanation.long)
+        if self.tlog is not None:
+            self.tlog.flush()
+
+    def heartbeat(self, now: float | None = None) -> None:
+        """Send our heartbeat when it is due."""
+        now = time.monotonic() if now is None else now
+        if now >= self._next_heartbeat:
+            self._next_heartbeat = now + HEARTBEAT_PERIOD
+            # Recorded too, so the log shows the station was there (MAVProxy logs its own heartbeats).
+            self.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
+                                                        0, 0, mavlink.MAV_STATE_ACTIVE, 3))
+
+    # -- receiving ---------------------------------------------------------------------------
+    def handle(self, msg: Any) -> None:
+        """Process one received message."""
+        mtype = msg.get_type()
+        if mtype == "BAD_DATA":
+            self.bad_bytes += len(getattr(msg, "data", b"") or b"")
+            return
+        if msg.get_srcSystem() == STATION_SYSID and msg.get_srcComponent() == STATION_COMPID:
+            return  # our own messages echoed back (e.g. by a router): already recorded when sent
+        self.messages += 1
+        self.last_message_time = time.monotonic()
+        if self.tlog is not None:
+            self.tlog.write(msg, getattr(msg, "_timestamp", None))
+        if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
+            try:
+                explanation = self.explainer.explain_message(msg)
+            except ValueError as exc:
+                self.bad_decisions += 1
+                self.on_warning(f"ignored a bad decision from {msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")
+                return
+            self.decisions += 1
+            self.emit(explanation)
+            if self.on_explanation is not None:
+                self.on_explanation(explanation)
+        if self.on_message is not None:
+            self.on_message(msg)
+
+    def poll(self, timeout: float) -> int:
+        """Wait up to `timeout` s for input, process everything available; return the messages handled."""
+        fds = {conn.fd: conn for conn, eof in zip(self.conns, self._eof)
+               if not eof and getattr(conn, "fd", None) is not None}
+        ready: list[Any] = []
+        if fds:
+            try:
+                readable, _, _ = select.select(list(fds), [], [], timeout)
+            except (OSError, ValueError):
+                readable = list(fds)
+            ready = [fds[fd] for fd in readable]
+        # Files and devices without a usable fd are simply read.
+        ready += [c for c, eof in zip(self.conns, self._eof) if not eof and getattr(c, "fd", None) is None]
+        handled = 0
+        for conn in ready:
+            while True:
+                msg = conn.recv_msg()
+                if msg is None:
+                    if self._is_file(conn):
+                        self._eof[self.conns.index(conn)] = True
+                    break
+                self.handle(msg)
+                handled += 1
+        return handled
+
+    @staticmethod
+    def _is_file(conn: Any) -> bool:
+        return conn.__class__.__name__ == "mavlogfile"
+
+    @property
+    def finished(self) -> bool:
+        """True when every connection is a file that has been read to its end."""
+        return all(self._eof)
+
+    def run(self, should_stop: Callable[[], bool], duration: float | None = None,
+            max_decisions: int | None = None, idle_timeout: float | None = None,
+            on_tick: Callable[[], None] | None = None) -> str:
+        """Serve until stopped; return why it stopped ("stopped", "duration", "decisions", "idle", "eof")."""
+        start = time.monotonic()
+        while True:
+            now = time.monotonic()
+            if should_stop():
+                return "stopped"
+            if duration is not None and now - start >= duration:
+                return "duration"
+            if max_decisions is not None and self.decisions >= max_decisions:
+                return "decisions"
+            if idle_timeout is not None and now - self.last_message_time >= idle_timeout:
+                return "idle"
+            if self.finished:
+                return "eof"
+            self.heartbeat(now)
+            self.poll(0.05)
+            if on_tick is not None:
+                on_tick()

@@ -1,0 +1,74 @@
+"""`xdrone replay`: regenerate the ground station's explanations offline from a .tlog."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from xdrone.errors import XdroneError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of `xdrone replay`."""
+    parser.add_argument("log", type=Path, metavar="FILE.tlog", help="telemetry log (MAVProxy / xdrone station format)")
+    parser.add_argument("--csv", type=Path, metavar="OUT", help="write one row per decision to this CSV file")
+    parser.add_argument("--json", type=Path, metavar="OUT", help="write the summary, decisions and texts to this JSON file")
+    parser.add_argument("--short", action="store_true", help="print the 50-character short forms instead of the sentences")
+    parser.add_argument("--texts", action="store_true", help="also print every (reassembled) STATUSTEXT found in the log")
+
+
+def load(path: Path):
+    """Replay a log, turning unreadable files into one-line errors."""
+    from introspection.replay import replay_log
+
+    if not path.is_file():
+        raise XdroneError(f"{path}: no such log file")
+    try:
+        return replay_log(path)
+    except OSError as exc:
+        raise XdroneError(f"{path}: cannot read: {exc.strerror or exc}") from None
+
+
+def describe_damage(result) -> str:
+    """' (N bad bytes skipped)' when the log was damaged, else ''."""
+    return f"; skipped {result.bad_bytes} bad bytes" if result.bad_bytes else ""
+
+
+def require_decisions(result) -> None:
+    """XdroneError when a log holds no decisions (e.g. from another vehicle)."""
+    if not result.explanations:
+        what = f"{result.messages} messages" + describe_damage(result)
+        raise XdroneError(f"{result.path}: no agent decisions (DEBUG_FLOAT_ARRAY \"xrl\") in this log ({what})")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the regenerated explanations; write CSV/JSON; report bad bytes and the match with the live texts."""
+    from introspection.replay import write_csv, write_json
+
+    result = load(args.log)
+    require_decisions(result)
+    for e in result.explanations:
+        print(e.short if args.short else e.long)
+    if args.texts:
+        for t in result.texts:
+            print(f"STATUSTEXT {t.sysid}/{t.compid}: {t.text}" + ("" if t.complete else " [incomplete]"))
+    written = []
+    try:
+        if args.csv:
+            written.append(write_csv(result, args.csv))
+        if args.json:
+            written.append(write_json(result, args.json))
+    except OSError as exc:
+        raise XdroneError(f"cannot write {exc.filename}: {exc.strerror}") from None
+    live = result.live_match()
+    verdict = {None: "no live station texts in the log",
+               True: f"identical to the {len(result.station_texts())} live station texts in the log",
+               False: "DIFFERENT from the live station texts in the log"}[live]
+    print(f"replay: {len(result.explanations)} decisions from {result.messages} messages"
+          f"{describe_damage(result)}; {verdict}", file=sys.stderr)
+    for w in result.invalid_decisions:
+        print(f"replay: ignored a bad decision from {w}", file=sys.stderr)
+    for path in written:
+        print(f"replay: wrote {path}", file=sys.stderr)
+    return 1 if live is False else 0

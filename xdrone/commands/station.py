@@ -1,0 +1,114 @@
+"""`xdrone station`: listen to the MAVLink network and explain every decision as STATUSTEXT."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from pathlib import Path
+
+from xdrone.errors import XdroneError
+
+
+def default_tlog() -> Path:
+    """runs/station-<UTC time>/session.tlog"""
+    return Path("runs") / time.strftime("station-%Y%m%d-%H%M%S", time.gmtime()) / "session.tlog"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of `xdrone station`."""
+    parser.add_argument("--connect", action="append", metavar="CONN",
+                        help="pymavlink connection string (udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
+                             "or a file); repeat to serve several links (default udpin:0.0.0.0:14550)")
+    parser.add_argument("--tlog", type=Path, help="telemetry log to write (default runs/station-<time>/session.tlog)")
+    parser.add_argument("--no-console", action="store_true", help="no terminal view: print one line per explanation")
+    parser.add_argument("--size", type=float, default=40.0, help="side of the search square in metres, for the view")
+    parser.add_argument("--duration", type=float, help="stop after this many seconds (wall clock)")
+    parser.add_argument("--max-decisions", type=int, help="stop after explaining this many decisions")
+    parser.add_argument("--idle-timeout", type=float, help="stop when nothing was received for this many seconds")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the ground station until stopped (Ctrl-C, SIGTERM, --duration, --max-decisions, --idle-timeout)."""
+    from introspection.mavlink import check_connection_string, connect
+    from introspection.tlog import TlogWriter
+
+    conns_spec = args.connect or ["udpin:0.0.0.0:14550"]
+    for spec in conns_spec:
+        try:
+            check_connection_string(spec)
+        except ValueError as exc:
+            raise XdroneError(str(exc)) from None
+    for name in ("duration", "idle_timeout"):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            raise XdroneError(f"--{name.replace('_', '-')} must be a positive number of seconds")
+    if args.max_decisions is not None and args.max_decisions < 1:
+        raise XdroneError("--max-decisions must be at least 1")
+    if not args.size > 0:
+        raise XdroneError("--size must be a positive number of metres")
+
+    conns = []
+    try:
+        for spec in conns_spec:
+            try:
+                conns.append(connect(spec))
+            except Exception as exc:  # pymavlink raises OSError, ValueError, serial errors ...
+                raise XdroneError(f"cannot open {spec}: {exc}") from None
+        tlog_path = args.tlog or default_tlog()
+        try:
+            tlog = TlogWriter(tlog_path)
+        except OSError as exc:
+            raise XdroneError(f"cannot write the tlog {tlog_path}: {exc.strerror or exc}") from None
+        stop = {"flag": False}
+
+        def request_stop(signum, frame):  # SIGTERM from a mission runner: close the log cleanly
+            stop["flag"] = True
+
+        signal.signal(signal.SIGTERM, request_stop)
+        with tlog:
+            reason, station = _serve(args, conns, tlog, lambda: stop["flag"])
+        print(f"station: {reason}; explained {station.decisions} decisions "
+              f"({station.bad_decisions} bad) from {station.messages} messages", file=sys.stderr)
+        print(f"station: tlog {tlog_path}", flush=True)
+        return 0
+    finally:
+        for conn in conns:
+            try:
+                conn.close()
+            except Exception:
+                pass
+
+
+def _serve(args, conns, tlog, should_stop):
+    """Run the station with or without the console; return (why it stopped, the station)."""
+    from introspection.console import ConsoleView
+    from introspection.station import Station
+
+    kwargs = dict(duration=args.duration, max_decisions=args.max_decisions, idle_timeout=args.idle_timeout)
+    if args.no_console:
+        station = Station(conns, tlog, on_explanation=lambda e: print(e.long, flush=True))
+        try:
+            reason = station.run(should_stop, **kwargs)
+        except KeyboardInterrupt:
+            reason = "interrupted"
+    else:
+        from rich.live import Live
+
+        view = ConsoleView(size=args.size)
+        station = Station(conns, tlog, on_message=view.observe, on_explanation=view.add_explanation,
+                          on_warning=lambda text: view.texts.append(f"! {text}"))
+        last = [0.0]
+        with Live(view.render(), auto_refresh=False, transient=False) as live:
+            def tick() -> None:
+                now = time.monotonic()
+                if now - last[0] >= 0.1:  # 10 Hz is plenty for a human and keeps the loop responsive
+                    last[0] = now
+                    live.update(view.render(), refresh=True)
+            try:
+                reason = station.run(should_stop, on_tick=tick, **kwargs)
+            except KeyboardInterrupt:
+                reason = "interrupted"
+            live.update(view.render(), refresh=True)
+    return reason, station
