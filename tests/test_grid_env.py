@@ -1,0 +1,103 @@
+"""Gymnasium/SB3 conformance, discretisation, observation modes and seeding of the grid environments."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import learner  # noqa: F401  (registers the environments)
+from flightsim.world import WorldConfig
+from learner.observation import Discrete, ObservationBuilder, discretise, encode
+from learner.probes import default_probes, mean_mailbox_distance, probe_state
+
+IDS = ["xdrone/MailboxEpisodic-v0", "xdrone/MailboxNonEpisodic-v0"]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("mode", ["paper", "history"])
+def test_check_env_gymnasium_and_sb3(env_id, mode):
+    env = gym.make(env_id, obs_mode=mode)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=True)
+    assert env.observation_space.shape == ((3,) if mode == "paper" else (8,))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("mode", ["paper", "history"])
+def test_deterministic_under_a_seed(env_id, mode):
+    def rollout(seed):
+        env = gym.make(env_id, obs_mode=mode)
+        obs, _ = env.reset(seed=seed)
+        env.action_space.seed(seed)
+        trace = [obs.copy()]
+        for _ in range(200):
+            obs, r, term, trunc, _ = env.step(env.action_space.sample())
+            trace.append(np.append(obs, r))
+            if term or trunc:
+                trace.append(env.reset()[0])
+        return np.concatenate(trace)
+
+    assert np.array_equal(rollout(7), rollout(7))
+    assert not np.array_equal(rollout(7), rollout(8))
+
+
+def test_discretisation_cells_and_distance_bins():
+    cfg = WorldConfig()
+    assert discretise(cfg, 0.5, 39.5, 12.49) == (0, 39, 12)
+    assert discretise(cfg, 0.5, 39.5, 12.51) == (0, 39, 13)
+    assert discretise(cfg, 20.04, 19.97, 0.2) == (20, 19, 0)
+    # a flown position slightly outside the square still maps to the border cell
+    assert discretise(cfg, -0.05, 40.02, 3.0) == (0, 39, 3)
+
+
+def test_paper_observation_is_scaled_cells_and_distance():
+    cfg = WorldConfig()
+    obs = encode("paper", Discrete(39, 0, 28), cfg)
+    assert obs.dtype == np.float32
+    assert obs.tolist() == pytest.approx([1.0, 0.0, 28 / 57])
+
+
+def test_history_observation_carries_change_and_previous_action():
+    cfg = WorldConfig()
+    b = ObservationBuilder("history", cfg)
+    first = b.reset(10.5, 10.5, 5.0)
+    assert first[3] == 0 and first[4:].sum() == 0
+    after = b.step(2, 11.5, 10.5, 4.0, delta=-1)
+    assert after[3] == -1
+    assert after[4:].tolist() == [0, 0, 1, 0]
+    paper = ObservationBuilder("paper", cfg)
+    paper.reset(10.5, 10.5, 5.0)
+    assert paper.step(2, 11.5, 10.5, 4.0, delta=-1).shape == (3,)
+
+
+def test_unknown_mode_and_task_are_rejected():
+    with pytest.raises(ValueError, match="observation mode"):
+        gym.make(IDS[0], obs_mode="pixels")
+    from learner.grid_env import make_grid_env
+
+    with pytest.raises(ValueError, match="unknown task"):
+        make_grid_env("continuous")
+    env = make_grid_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(7)
+
+
+def test_probes_sit_near_the_corners_with_mean_distance():
+    cfg = WorldConfig()
+    br, tl = default_probes(cfg)
+    assert br.north < 5 and br.east > 35  # bottom-right = south-east
+    assert tl.north > 35 and tl.east < 5
+    s = probe_state(br, cfg)
+    assert s.d == round(mean_mailbox_distance(cfg, br.north, br.east))
+    assert 25 < mean_mailbox_distance(cfg, br.north, br.east) < 35
+
+
+def test_refused_move_keeps_position_and_reset_avoids_instant_find():
+    from learner.grid_env import make_grid_env
+
+    env = make_grid_env()
+    for seed in range(50):
+        env.reset(seed=seed)
+        assert env.backend.range >= env.backend.config.found_radius

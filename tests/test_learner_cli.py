@@ -1,0 +1,89 @@
+"""The learner's commands: exit codes on bad input, and a small real training run end to end."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+XDRONE = [sys.executable, "-m", "xdrone.cli"]
+
+
+def run(*args, timeout=240):
+    return subprocess.run([*XDRONE, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["train", "--task", "continuous"], "unknown task"),
+    (["train", "--obs", "pixels"], "unknown observation mode"),
+    (["reproduce", "--obs", "paper,pixels"], "unknown observation mode"),
+    (["reproduce", "--jobs", "0"], "--jobs"),
+    (["explain", "--model", "/nonexistent/model.zip", "--x", "1", "--y", "1", "--distance", "3"], "does not exist"),
+])
+def test_bad_arguments_give_one_line_and_exit_2(args, message):
+    res = run(*args)
+    assert res.returncode == 2
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and message in lines[0]
+    assert "Traceback" not in res.stderr
+
+
+def test_corrupt_model_file(tmp_path):
+    bad = tmp_path / "model.zip"
+    bad.write_bytes(b"PK\x03\x04 this is not really a zip")
+    res = run("explain", "--model", str(bad), "--x", "1", "--y", "1", "--distance", "3")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert str(bad) in res.stderr
+    truncated = tmp_path / "trunc.zip"
+    import zipfile
+    with zipfile.ZipFile(truncated, "w") as z:
+        z.writestr("data", "{}")
+    res = run("explain", "--model", str(truncated), "--x", "1", "--y", "1", "--distance", "3")
+    assert res.returncode == 2 and "could not be loaded" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_explain_rejects_out_of_square_cell(tmp_path):
+    res = run("explain", "--model", str(tmp_path), "--x", "40", "--y", "1", "--distance", "3")
+    assert res.returncode == 2 and "cell indices" in res.stderr
+
+
+@pytest.mark.slow
+def test_small_reproduction_writes_logs_results_and_figures(tmp_path):
+    out = tmp_path / "rep"
+    res = run("reproduce", "--steps", "2000", "--seeds", "0,1", "--obs", "history", "--jobs", "2",
+              "--eval-episodes", "10", "--out", str(out), timeout=280)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "results.json").read_text())
+    ep = summary["modes"]["history"]["episodic"]
+    assert set(ep["probes"]) == {"bottom_right"}
+    assert set(summary["modes"]["history"]["non-episodic"]["probes"]) == {"top_left", "bottom_right"}
+    for acts in ep["probes"].values():
+        for stats in acts.values():
+            assert 0.0 <= stats["mean"] <= 1.0 and stats["std"] >= 0.0
+    assert [a["seed"] for a in ep["agents"]] == [0, 1]
+    assert all(0.0 <= a["success_rate"] <= 1.0 and a["episodes"] == 10 for a in ep["agents"])
+    for task in ("episodic", "non-episodic"):
+        log = out / "history" / task / "seed0" / "problog.csv"
+        rows = log.read_text().splitlines()
+        assert rows[0].startswith("step,episode,probe,q_left") and len(rows) > 2
+        assert (out / "history" / task / "seed1" / "model.zip").exists()
+    figs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert figs == ["history-episodic-bottom_right.png", "history-non-episodic-bottom_right.png",
+                    "history-non-episodic-top_left.png"]
+    assert all((out / "figures" / f).stat().st_size > 10_000 for f in figs)
+    assert "I moved" in res.stdout and "success probability" in res.stdout
+
+
+@pytest.mark.slow
+def test_train_then_explain(tmp_path):
+    out = tmp_path / "agent"
+    res = run("train", "--task", "non-episodic", "--obs", "paper", "--steps", "1500", "--seed", "3",
+              "--eval-episodes", "5", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    meta = json.loads((out / "train.json").read_text())
+    assert meta["task"] == "non-episodic" and meta["total_timesteps"] == 1500
+    res = run("explain", "--model", str(out / "model.zip"), "--x", "37", "--y", "2", "--distance", "28")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.count(" P = ") == 4 and "I moved" in res.stdout
+    assert "non-episodic" in res.stdout
