@@ -1,0 +1,61 @@
+"""The station's console view: what it shows from messages and explanations, and the mailbox estimate."""
+
+from __future__ import annotations
+
+import pytest
+from rich.console import Console
+
+from introspection.console import ConsoleView, bar, estimate_mailbox
+from introspection.explainer import Explainer
+from introspection.mavlink import mavlink
+from introspection.synthetic import decisions
+
+
+def _parsed(msg, sysid=1, compid=1):
+    mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+    return mavlink.MAVLink(None).parse_buffer(msg.pack(mav))[0]
+
+
+def _render(view) -> str:
+    console = Console(width=120, record=True, color_system=None)
+    console.print(view.render())
+    return console.export_text()
+
+
+def test_estimate_mailbox_from_ranges():
+    box = (12.0, 30.0)
+    readings = [(n, e, ((n - box[0]) ** 2 + (e - box[1]) ** 2) ** 0.5) for n, e in [(0, 0), (5, 1), (3, 9), (20, 4)]]
+    assert estimate_mailbox(readings) == pytest.approx(box, abs=1e-6)
+    assert estimate_mailbox(readings[:2]) is None
+    collinear = [(float(i), 0.0, 3.0) for i in range(5)]
+    assert estimate_mailbox(collinear) is None
+
+
+def test_view_shows_mode_bars_path_and_texts():
+    view = ConsoleView()
+    hb = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                           mavlink.MAV_MODE_FLAG_SAFETY_ARMED | mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                           4, mavlink.MAV_STATE_ACTIVE, 3)
+    view.observe(_parsed(hb))
+    assert view.mode == "GUIDED" and view.armed is True
+    explainer = Explainer()
+    for d in decisions(15, seed=3):
+        view.add_explanation(explainer.explain(d, (253, 191)))
+    out = _render(view)
+    assert "GUIDED" in out and "ARMED" in out
+    for name in ("left", "right", "forward", "backward"):
+        assert name in out
+    assert "@" in out and "·" in out
+    assert view.last.long in out.replace("\n", "") or view.last.long[:40] in out
+    assert len(view.path) == 15
+
+
+def test_view_before_any_decision_and_vehicle_statustext():
+    view = ConsoleView()
+    assert "waiting for decisions" in _render(view)
+    view.observe(_parsed(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_WARNING, b"Fence: target outside", 0, 0)))
+    assert "[1] Fence: target outside" in _render(view)
+
+
+def test_bar():
+    assert bar(0.5, 10) == "█████░░░░░" and bar(1.2, 4) == "████" and bar(-1, 4) == "░░░░"
