@@ -1,0 +1,146 @@
+"""Position/velocity estimation: a filterpy Kalman filter fusing the IMU (prediction) with GPS and barometer.
+
+State x = [north, east, down, v_north, v_east, v_down] in the local NED frame (metres, m/s).
+The IMU's specific force, rotated to NED by the AHRS attitude and with gravity added back, is
+the control input of the prediction; GPS position/velocity and the barometric altitude are
+the measurements. Attitude itself comes from the AHRS (the IMU's attitude solution), as it
+does in ArduPilot's EKF output to the controllers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+G = 9.80665
+
+
+@dataclass
+class EstimatorConfig:
+    """Noise assumptions of the filter and when it counts as settled."""
+
+    gps_pos_noise_m: float = 0.05
+    gps_vel_noise_mps: float = 0.1
+    baro_noise_m: float = 0.1
+    accel_noise_mps2: float = 0.5
+    settle_gps_updates: int = 10
+    """GPS updates after the first fix before the estimate is trusted (pre-arm 'EKF not settled')."""
+    settle_pos_sigma_m: float = 0.3
+
+
+class Estimator:
+    """The navigation filter; `predict` at the control rate, `update_gps`/`update_baro` when data arrive."""
+
+    def __init__(self, config: EstimatorConfig | None = None, dt: float = 1.0 / 60.0) -> None:
+        self.config = config or EstimatorConfig()
+        self.kf = KalmanFilter(dim_x=6, dim_z=5, dim_u=3)
+        self.dt = -1.0
+        self._set_dt(dt)
+        self._h_gps = np.zeros((5, 6))
+        self._h_gps[0, 0] = self._h_gps[1, 1] = self._h_gps[2, 3] = self._h_gps[3, 4] = self._h_gps[4, 5] = 1.0
+        self._h_baro = np.zeros((1, 6))
+        self._h_baro[0, 2] = 1.0
+        self._u = np.zeros(3)
+        self.reset()
+
+    def _set_dt(self, dt: float) -> None:
+        if dt == self.dt:
+            return
+        self.dt = dt
+        kf = self.kf
+        kf.F = np.eye(6)
+        kf.F[0, 3] = kf.F[1, 4] = kf.F[2, 5] = dt
+        kf.B = np.zeros((6, 3))
+        for i in range(3):
+            kf.B[i, i] = 0.5 * dt * dt
+            kf.B[3 + i, i] = dt
+        self._update_q()
+
+    def _update_q(self) -> None:
+        q = self.config.accel_noise_mps2 ** 2
+        self.kf.Q = self.kf.B @ self.kf.B.T * q / 1.0
+        # a little extra so the filter never becomes overconfident of its own integration
+        self.kf.Q += np.eye(6) * 1e-6
+
+    def reset(self) -> None:
+        """Forget everything: unknown position (large covariance), not settled."""
+        self.kf.x = np.zeros(6)
+        self.kf.P = np.eye(6) * 100.0
+        self.gps_updates = 0
+        self.has_position = False
+        self.pos = [0.0, 0.0, 0.0]
+        self.vel = [0.0, 0.0, 0.0]
+        self.accel_ned = (0.0, 0.0, 0.0)
+
+    def configure(self, config: EstimatorConfig) -> None:
+        """Apply new noise assumptions (parameters changed live)."""
+        self.config = config
+        self._update_q()
+
+    @staticmethod
+    def accel_ned_from_imu(f_body: tuple[float, float, float], roll: float, pitch: float,
+                           yaw: float) -> tuple[float, float, float]:
+        """Kinematic acceleration NED from the accelerometer's specific force and the attitude."""
+        cr, sr = math.cos(roll), math.sin(roll)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        fx, fy, fz = f_body
+        # body -> NED direction cosine matrix (3-2-1 Euler) applied to f
+        an = cp * cy * fx + (sr * sp * cy - cr * sy) * fy + (cr * sp * cy + sr * sy) * fz
+        ae = cp * sy * fx + (sr * sp * sy + cr * cy) * fy + (cr * sp * sy - sr * cy) * fz
+        ad = -sp * fx + sr * cp * fy + cr * cp * fz + G
+        return an, ae, ad
+
+    def predict(self, accel_ned: tuple[float, float, float], dt: float) -> None:
+        """Propagate the state by dt with the measured NED acceleration."""
+        self._set_dt(dt)
+        u = self._u
+        u[0], u[1], u[2] = accel_ned
+        self.accel_ned = accel_ned
+        self.kf.predict(u=u)
+        self._publish()
+
+    def update_gps(self, north: float, east: float, vn: float, ve: float, vd: float) -> None:
+        """Fuse one GPS solution (horizontal position and 3D velocity)."""
+        c = self.config
+        z = np.array([north, east, vn, ve, vd])
+        if not self.has_position:
+            # first fix: jump to it instead of dragging the estimate in from (0, 0)
+            self.kf.x[0], self.kf.x[1] = north, east
+            self.kf.x[3:6] = (vn, ve, vd)
+            self.kf.P[:2, :2] = np.eye(2) * c.gps_pos_noise_m ** 2
+            self.kf.P[3:, 3:] = np.eye(3) * c.gps_vel_noise_mps ** 2
+            self.has_position = True
+        p2, v2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2
+        r = np.diag([p2, p2, v2, v2, v2])
+        self.kf.update(z, R=r, H=self._h_gps)
+        self.gps_updates += 1
+        self._publish()
+
+    def update_baro(self, down: float) -> None:
+        """Fuse one barometric altitude, given as local down (metres)."""
+        self.kf.update(np.array([down]), R=np.array([[self.config.baro_noise_m ** 2]]), H=self._h_baro)
+        self._publish()
+
+    def _publish(self) -> None:
+        x = self.kf.x
+        self.pos = [float(x[0]), float(x[1]), float(x[2])]
+        self.vel = [float(x[3]), float(x[4]), float(x[5])]
+
+    @property
+    def settled(self) -> bool:
+        """True once the position is known and its uncertainty is small."""
+        c = self.config
+        if not self.has_position or self.gps_updates < c.settle_gps_updates:
+            return False
+        p = self.kf.P
+        return math.sqrt(max(p[0, 0], p[1, 1])) < c.settle_pos_sigma_m
+
+    @property
+    def pos_sigma(self) -> tuple[float, float]:
+        """1-sigma horizontal and vertical position uncertainty, m."""
+        p = self.kf.P
+        return math.sqrt(max(p[0, 0], p[1, 1])), math.sqrt(p[2, 2])

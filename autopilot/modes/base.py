@@ -1,0 +1,115 @@
+"""What every flight mode shares: the Mode interface and the small behaviours modes are built from."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    from autopilot.vehicle import Vehicle
+
+
+class Mode:
+    """A flight mode: entered (or refused), updated at the control rate, exited."""
+
+    number = -1
+    name = "UNKNOWN"
+    requires_position = True
+    """Refuse to enter without a settled position estimate."""
+    armable = False
+    """ArduCopter lets you arm in this mode."""
+
+    def __init__(self, vehicle: "Vehicle") -> None:
+        self.v = vehicle
+
+    def enter(self) -> str | None:
+        """Prepare to run; return a refusal reason to stay in the previous mode."""
+        return None
+
+    def exit(self) -> None:
+        """Leave the mode (nothing to undo by default)."""
+
+    def update(self, dt: float) -> None:
+        """One control step: write the vehicle's setpoint."""
+
+    @property
+    def landing(self) -> bool:
+        """True while the mode is descending to land (MAV_LANDED_STATE_LANDING)."""
+        return False
+
+    @property
+    def taking_off(self) -> bool:
+        """True while the mode is climbing after a takeoff (MAV_LANDED_STATE_TAKEOFF)."""
+        return False
+
+
+class Takeoff:
+    """Climb vertically from where the vehicle is to `alt` metres above home."""
+
+    def __init__(self, v: "Vehicle", alt: float) -> None:
+        self.v = v
+        n, e, _ = v.est_pos
+        self.target = (n, e, -alt)
+        self.done = False
+
+    def update(self) -> bool:
+        """Hold the climb target; True once within 10 cm of the altitude (or 95 % of a tall climb)."""
+        v = self.v
+        v.set_setpoint(*self.target)
+        if not self.done and -v.est_pos[2] >= -self.target[2] - max(0.1, 0.0):
+            self.done = True
+        return self.done
+
+
+class Goto:
+    """Fly to a local NED point and report arrival within a radius."""
+
+    def __init__(self, v: "Vehicle", target: tuple[float, float, float], radius: float,
+                 speed: float | None = None) -> None:
+        self.v = v
+        self.target = target
+        self.radius = radius
+        self.speed = speed
+
+    def update(self) -> bool:
+        """Hold the target; True when inside the radius horizontally and 0.3 m vertically."""
+        v = self.v
+        v.set_setpoint(*self.target, speed_xy=self.speed)
+        p = v.est_pos
+        return (math.hypot(self.target[0] - p[0], self.target[1] - p[1]) <= self.radius
+                and abs(self.target[2] - p[2]) <= 0.3)
+
+
+class Land:
+    """Descend at the current (or a given) horizontal position until touchdown, then disarm."""
+
+    def __init__(self, v: "Vehicle", north: float | None = None, east: float | None = None) -> None:
+        self.v = v
+        p = v.est_pos
+        self.north = p[0] if north is None else north
+        self.east = p[1] if east is None else east
+        self.still_s = 0.0
+        self.done = False
+
+    def update(self, dt: float) -> bool:
+        """Descend (fast high up, LAND_SPEED low down); True once touched down and disarmed."""
+        v = self.v
+        if self.done or not v.armed:
+            self.done = True
+            v.set_idle()
+            return True
+        prm = v.params
+        alt = -v.est_pos[2]
+        rate = prm["LAND_SPEED"] / 100.0
+        if alt > prm["LAND_ALT_LOW"] / 100.0:
+            rate = max(rate, prm["WPNAV_SPEED_DN"] / 100.0)
+        v.set_setpoint(self.north, self.east, v.est_pos[2], climb_rate=rate)
+        # land detector: commanding a descent but not descending, close to the ground
+        if alt < 0.5 and v.est_vel[2] < 0.1:
+            self.still_s += dt
+        else:
+            self.still_s = 0.0
+        if self.still_s >= 0.75:
+            self.done = True
+            v.touchdown()
+        return self.done

@@ -1,0 +1,29 @@
+"""LAND (9): descend where the vehicle is, detect touchdown, disarm."""
+
+from __future__ import annotations
+
+from autopilot.modes.base import Land as LandBehaviour
+from autopilot.modes.base import Mode
+
+
+class Land(Mode):
+    """Straight down at WPNAV_SPEED_DN, then LAND_SPEED below LAND_ALT_LOW, then disarm."""
+
+    number = 9
+    name = "LAND"
+
+    def enter(self) -> str | None:
+        """Start descending at the current horizontal position."""
+        self.behaviour = LandBehaviour(self.v)
+        return None
+
+    @property
+    def landing(self) -> bool:
+        return not self.behaviour.done
+
+    def update(self, dt: float) -> None:
+        """Descend; once landed, idle (the vehicle disarms itself)."""
+        if self.v.landed and not self.v.armed:
+            self.v.set_idle()
+            return
+        self.behaviour.update(dt)

@@ -1,0 +1,26 @@
+"""LOITER (5): hold the position where the mode was entered (no RC sticks to move it)."""
+
+from __future__ import annotations
+
+from autopilot.modes.base import Mode
+
+
+class Loiter(Mode):
+    """Brakes to a stop and holds that point and altitude."""
+
+    number = 5
+    name = "LOITER"
+    armable = True
+
+    def enter(self) -> str | None:
+        """Remember the stopping point."""
+        self.target = None if self.v.landed else self.v.stopping_point()
+        return None
+
+    def update(self, dt: float) -> None:
+        """Hold the point, or idle on the ground."""
+        v = self.v
+        if self.target is None or not v.armed:
+            v.set_idle()
+            return
+        v.set_setpoint(*self.target)
