@@ -113,6 +113,8 @@ class MissionStore(Protocol):
     def set_current(self, seq: int) -> str | None:
         """Make `seq` the current item; the reason when refused."""
 
+    # optional: guided(item) -> MAV_MISSION_RESULT for MISSION_ITEM with current=2
+
 
 @dataclass
 class _Upload:
@@ -176,6 +178,13 @@ class MissionProtocol:
         self.send(M.MAVLink_mission_request_int_message(up.sysid, up.compid, seq, M.MAV_MISSION_TYPE_MISSION), up.peer)
 
     def _item(self, peer, msg) -> None:
+        if msg.current == 2:  # not an upload: ArduPilot's "guided mode waypoint" (MAVProxy `guided`)
+            guided = getattr(self.store, "guided", None)
+            item = WireItem.from_msg(msg)
+            problem = item.problem()
+            result = M.MAV_MISSION_ERROR if guided is None or problem else guided(item)
+            self._ack(peer, msg, result)
+            return
         up = self.upload
         if up is None or peer is not up.peer or getattr(msg, "mission_type", 0) != M.MAV_MISSION_TYPE_MISSION:
             return  # not part of an upload from this peer: nothing was asked for

@@ -1,0 +1,196 @@
+"""The vehicle's MAVLink endpoint: reads every link, routes, dispatches, streams telemetry.
+
+``Endpoint.service()`` is called by the runner between physics steps. It
+
+1. reads what has arrived on every link (never blocking), parses it per peer, drops what
+   does not parse (garbage, bad CRC, unknown ids: counted in ``stats``), learns routes and
+   forwards what is not for the vehicle alone (see ``router``);
+2. dispatches what is for the vehicle to the command, position-target, mission, parameter,
+   stream-rate and FTP handlers. A handler that raises is caught here: bad input is refused
+   or ignored, never a crash of the vehicle;
+3. sends due telemetry: each message is built once per service and packed per link.
+
+Replies (COMMAND_ACK, mission and parameter answers, refusals) go to the peer that asked;
+telemetry, the vehicle's own STATUSTEXT and PARAM_VALUE echoes of a set go to every peer.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Callable
+
+from autopilot.mavlink import ftp
+from autopilot.mavlink.commands import CommandHandler
+from autopilot.mavlink.dialect import mavlink as M
+from autopilot.mavlink.links import Link, Peer, all_fds
+from autopilot.mavlink.mission_store import VehicleMissionStore
+from autopilot.mavlink.missions import MissionProtocol
+from autopilot.mavlink.param_protocol import ParamProtocol
+from autopilot.mavlink.router import Router
+from autopilot.mavlink.statustext import StatustextChunker
+from autopilot.mavlink.streams import WALL_CAP_HZ, StreamSchedule
+from autopilot.mavlink.targets import handle_position_target
+from autopilot.mavlink.telemetry import Telemetry
+
+IGNORED_TYPES = frozenset({"BAD_DATA", "UNKNOWN"})
+
+
+class Endpoint:
+    """Makes one Vehicle (autopilot/vehicle.py) available on a set of MAVLink links."""
+
+    def __init__(self, vehicle, links: list[Link], wall_cap_hz: float = WALL_CAP_HZ,
+                 system: int = 1, component: int = 1, clock: Callable[[], float] = time.monotonic) -> None:
+        self.vehicle = vehicle
+        self.links = links
+        self.system = system
+        self.component = component
+        self.clock = clock
+        self.router = Router(links, system)
+        self.schedules: dict[Link, StreamSchedule] = {link: StreamSchedule(wall_cap_hz=wall_cap_hz) for link in links}
+        self.chunker = StatustextChunker()
+        self.telemetry = Telemetry(vehicle)
+        self.params = ParamProtocol(vehicle.params, self.send, self.statustext)
+        self.missions = MissionProtocol(VehicleMissionStore(vehicle), self.send, self.statustext, clock=clock)
+        self.commands = CommandHandler(self)
+        self.stats = {"received": 0, "dropped": 0, "handler_errors": 0, "sent": 0}
+        self._reported_errors: set[str] = set()
+        vehicle.on_statustext.connect(self._vehicle_text)
+        vehicle.on_mission_item_reached.connect(self._item_reached)
+        vehicle.on_mission_current.connect(self._mission_current)
+        self._handlers: dict[str, Callable[[Peer, object], None]] = {
+            "HEARTBEAT": self._heartbeat,
+            "COMMAND_LONG": self.commands.handle_long,
+            "COMMAND_INT": self.commands.handle_int,
+            "SET_MODE": self.commands.handle_set_mode,
+            "SET_POSITION_TARGET_LOCAL_NED": self._target,
+            "SET_POSITION_TARGET_GLOBAL_INT": self._target,
+            "REQUEST_DATA_STREAM": self._request_data_stream,
+            "FILE_TRANSFER_PROTOCOL": self._ftp,
+            "TIMESYNC": self._timesync,
+        }
+        for name in MissionProtocol._handlers:
+            self._handlers[name] = self.missions.handle
+        for name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
+            self._handlers[name] = self.params.handle
+
+    # ------------------------------------------------------------ sending
+    def send(self, msg, peer: Peer | None = None) -> None:
+        """Send one of the vehicle's messages to `peer`, or to every peer of every link."""
+        if peer is not None:
+            if peer in peer.link.peers:
+                peer.send(peer.link.pack(msg))
+                self.stats["sent"] += 1
+            return
+        for link in self.links:
+            if link.peers:
+                link.send_all(link.pack(msg))
+                self.stats["sent"] += 1
+
+    def statustext(self, severity: int, text: str, peer: Peer | None = None) -> None:
+        """Send a STATUSTEXT (chunked when longer than 50 characters)."""
+        for msg in self.chunker.messages(severity, text):
+            self.send(msg, peer)
+
+    def _vehicle_text(self, severity: int, text: str) -> None:
+        self.statustext(severity, text)
+
+    def _item_reached(self, seq: int) -> None:
+        self.send(M.MAVLink_mission_item_reached_message(seq))
+
+    def _mission_current(self, seq: int) -> None:
+        self.send(self.telemetry.mission_current())
+
+    # ------------------------------------------------------------ the loop
+    def fds(self) -> list:
+        """Every socket to wait on while the runner is ahead of the wall clock."""
+        return all_fds(self.links)
+
+    def service(self) -> None:
+        """Read and handle what has arrived, run the protocols' timers, send due telemetry."""
+        for link in self.links:
+            for peer, data in link.poll():
+                for msg in peer.parse(data):
+                    self._receive(peer, msg)
+        self.params.service()
+        self.missions.service()
+        self._stream()
+
+    def _receive(self, peer: Peer, msg) -> None:
+        self.stats["received"] += 1
+        kind = msg.get_type()
+        if kind in IGNORED_TYPES:
+            self.stats["dropped"] += 1
+            return
+        router = self.router
+        router.learn(peer, msg)
+        router.forward(peer, msg)
+        if not router.for_us(msg):
+            return
+        target_comp = getattr(msg, "target_component", 0)
+        if target_comp not in (0, self.component) and kind != "HEARTBEAT":
+            return  # for another component of system 1 (a camera, a gimbal): we have none
+        handler = self._handlers.get(kind)
+        if handler is None:
+            return
+        try:
+            handler(peer, msg)
+        except Exception as exc:  # bad input must never stop the vehicle
+            self.stats["handler_errors"] += 1
+            key = f"{kind}:{type(exc).__name__}"
+            if key not in self._reported_errors:
+                self._reported_errors.add(key)
+                print(f"xdrone vehicle: ignored {kind} that could not be handled: {exc!r}", file=sys.stderr)
+
+    def _stream(self) -> None:
+        sim = self.vehicle.time_s
+        wall = self.clock()
+        built: dict[int, object] = {}
+        for link, schedule in self.schedules.items():
+            if not link.peers:
+                continue
+            for msg_id in schedule.due(sim, wall):
+                msg = built.get(msg_id, False)
+                if msg is False:
+                    msg = built[msg_id] = self.telemetry.build(msg_id)
+                if msg is not None:
+                    link.send_all(link.pack(msg))
+                    self.stats["sent"] += 1
+
+    # ------------------------------------------------------------ handlers
+    def _heartbeat(self, peer: Peer, msg) -> None:
+        if msg.type == M.MAV_TYPE_GCS:
+            self.vehicle.gcs_heartbeat(self.clock())
+
+    def _target(self, peer: Peer, msg) -> None:
+        handle_position_target(self, peer, msg)
+
+    def _request_data_stream(self, peer: Peer, msg) -> None:
+        self.schedules[peer.link].request_data_stream(msg.req_stream_id, float(msg.req_message_rate),
+                                                      msg.start_stop == 1)
+
+    def _ftp(self, peer: Peer, msg) -> None:
+        reply = ftp.reply(msg)
+        if reply is not None:
+            self.send(reply, peer)
+
+    def _timesync(self, peer: Peer, msg) -> None:
+        if msg.tc1 == 0:  # a request: answer with our (simulation) time, as ArduPilot does
+            self.send(M.MAVLink_timesync_message(int(self.vehicle.time_s * 1e9), msg.ts1), peer)
+
+    def request_message(self, peer: Peer, msg_id: int) -> bool:
+        """Send one message now (REQUEST_MESSAGE); False when the vehicle cannot produce it."""
+        msg = self.telemetry.build(msg_id)
+        if msg is None:
+            return False
+        self.send(msg, peer)
+        return True
+
+    def close(self) -> None:
+        """Close every link and stop listening to the vehicle."""
+        v = self.vehicle
+        v.on_statustext.disconnect(self._vehicle_text)
+        v.on_mission_item_reached.disconnect(self._item_reached)
+        v.on_mission_current.disconnect(self._mission_current)
+        for link in self.links:
+            link.close()

@@ -1,0 +1,141 @@
+"""The lockstep loop: physics steps, then the MAVLink endpoint, paced to a speedup.
+
+Simulation time only advances in the Vehicle's physics ticks; the endpoint is serviced
+between batches of ``service_every`` ticks (about 60 Hz of simulated time at 240 Hz physics,
+the vehicle's control rate), so a command is seen within one control period of simulated
+time whatever the speedup, and every message carries simulation time.
+
+``speedup``: 1 = real time, N = N times real time, ``None`` = as fast as the CPU allows
+(``--speedup max``). When ahead of the wall clock the loop waits in ``select()`` on the
+links' sockets, so it still answers at once while it waits. A slow step never makes the
+simulation jump: if the loop falls behind it simply runs late (no catching-up burst larger
+than ``MAX_LAG_S``).
+
+Stopping: ``request_stop()`` (called by the SIGINT/SIGTERM handlers that ``install_signal_handlers``
+sets up, or by another thread) ends ``run()`` after the current step; the caller closes the
+endpoint.
+"""
+
+from __future__ import annotations
+
+import select
+import signal
+import threading
+import time
+from typing import Callable
+
+SERVICE_HZ_SIM = 60.0
+"""How often (simulated) the endpoint is serviced."""
+MAX_LAG_S = 0.25
+"""The pacing target never lags the wall clock by more than this (no long catch-up bursts)."""
+
+
+class Runner:
+    """Steps a vehicle in lockstep with its endpoint at a given speedup."""
+
+    def __init__(self, vehicle, endpoint, speedup: float | None = 1.0, physics_dt: float | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if speedup is not None and not (speedup > 0):
+            raise ValueError(f"speedup must be positive or max, got {speedup!r}")
+        self.vehicle = vehicle
+        self.endpoint = endpoint
+        self.speedup = speedup
+        self.clock = clock
+        self.dt = dt = physics_dt or getattr(vehicle, "dt", None) or 1.0 / 240.0
+        self.service_every = max(1, int(round(1.0 / (SERVICE_HZ_SIM * dt))))
+        self._stop = threading.Event()
+        self.steps = 0
+        self.wall_elapsed = 0.0
+
+    def request_stop(self) -> None:
+        """Ask run() to return after the current step (thread- and signal-safe)."""
+        self._stop.set()
+
+    @property
+    def stopping(self) -> bool:
+        """True once a stop was requested."""
+        return self._stop.is_set()
+
+    def run(self, sim_seconds: float | None = None, until: Callable[[], bool] | None = None) -> None:
+        """Run until stopped, for `sim_seconds` of simulated time, or until `until()` is true."""
+        vehicle, endpoint, clock = self.vehicle, self.endpoint, self.clock
+        speedup = self.speedup
+        every = self.service_every
+        batch = getattr(vehicle, "run_for", None)
+        batch_s = every * self.dt
+        sim0 = vehicle.time_s
+        wall0 = clock()
+        start = wall0
+        end_sim = None if sim_seconds is None else sim0 + sim_seconds - 1e-9
+        endpoint.service()
+        n = 0
+        stop = self._stop
+        while not stop.is_set():
+            if batch is not None:
+                batch(batch_s)  # the Vehicle's fast path: `every` physics ticks
+            else:
+                for _ in range(every):
+                    vehicle.step()
+            n += every
+            endpoint.service()
+            if until is not None and until():
+                break
+            sim = vehicle.time_s
+            if end_sim is not None and sim >= end_sim:
+                break
+            if speedup is not None:
+                now = clock()
+                target = wall0 + (sim - sim0) / speedup
+                if target > now:
+                    self._wait(target)
+                elif now - target > MAX_LAG_S:
+                    # fell behind (slow machine): re-anchor rather than burst to catch up
+                    wall0 += now - target - MAX_LAG_S
+        endpoint.service()
+        self.steps += n
+        self.wall_elapsed += clock() - start
+
+    def _wait(self, target: float) -> None:
+        """Sleep until wall time `target`, servicing the endpoint whenever a packet arrives."""
+        endpoint, clock = self.endpoint, self.clock
+        while not self._stop.is_set():
+            remaining = target - clock()
+            if remaining <= 0:
+                return
+            fds = endpoint.fds()
+            if fds:
+                try:
+                    ready, _, _ = select.select(fds, [], [], min(remaining, 0.05))
+                except (OSError, ValueError):  # a socket closed under us
+                    ready = []
+                    time.sleep(min(remaining, 0.001))
+                if ready:
+                    endpoint.service()
+            else:
+                time.sleep(min(remaining, 0.05))
+
+
+def install_signal_handlers(runner: Runner) -> None:
+    """SIGINT (Ctrl-C) and SIGTERM stop the runner cleanly instead of raising mid-step."""
+    def _handler(signum, frame):  # noqa: ARG001 - signal handler signature
+        runner.request_stop()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(sig, _handler)
+        except ValueError:  # not the main thread: the caller stops us itself
+            pass
+
+
+def parse_speedup(text: str) -> float | None:
+    """'max' -> None, else a positive number; ValueError with one line when bad."""
+    t = str(text).strip().lower()
+    if t in ("max", "inf"):
+        return None
+    try:
+        v = float(t)
+    except ValueError:
+        raise ValueError(f"--speedup must be a positive number or 'max', got {text!r}") from None
+    if not (v > 0) or v != v or v == float("inf"):
+        raise ValueError(f"--speedup must be a positive number or 'max', got {text!r}")
+    return v

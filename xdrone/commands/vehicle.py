@@ -1,0 +1,171 @@
+"""`xdrone vehicle`: the simulated ArduCopter-compatible vehicle (JSBSim F450) on MAVLink links.
+
+Prints one line starting "xdrone vehicle: ready" with the links once it is listening (launchers
+wait for it), runs until Ctrl-C or SIGTERM (or --duration simulated seconds), then closes the
+links and prints one closing line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+from xdrone.errors import XdroneError
+
+DEFAULT_LINKS = ("udpin:0.0.0.0:14550", "udpin:0.0.0.0:14540")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of `xdrone vehicle`."""
+    parser.add_argument("--home", default=None, metavar="LAT,LON,ALT",
+                        help="home = the square's south-west corner: latitude, longitude (deg), ground altitude "
+                             "MSL (m); default 47.397742,8.545594,488")
+    parser.add_argument("--link", action="append", metavar="CONN",
+                        help="pymavlink connection string, repeatable (udpin:HOST:PORT serves any number of "
+                             "clients, udpout:HOST:PORT, tcpin:HOST:PORT, tcp:HOST:PORT, serial device); "
+                             f"default {' and '.join(DEFAULT_LINKS)}")
+    parser.add_argument("--speedup", default="1", metavar="N|max",
+                        help="simulation speed: 1 = real time, N times real time, or max (default 1)")
+    parser.add_argument("--params", metavar="FILE", help="parameter file (MAVProxy `param save` format)")
+    parser.add_argument("--mailbox-seed", type=int, default=0, metavar="N", help="seed of random mailbox positions")
+    parser.add_argument("--mailboxes", metavar="N,E;N,E", help="fixed mailbox positions in metres from home, in order")
+    parser.add_argument("--respawn", action="store_true",
+                        help="non-episodic task: a found mailbox is replaced by a new one")
+    parser.add_argument("--square", type=float, default=40.0, metavar="M", help="side of the search square (m)")
+    parser.add_argument("--gps-noise", type=float, metavar="M", help="GPS horizontal noise, 1 sigma (m)")
+    parser.add_argument("--baro-noise", type=float, metavar="M", help="barometer noise, 1 sigma (m)")
+    parser.add_argument("--range-noise", type=float, metavar="M", help="mailbox range sensor noise, 1 sigma (m)")
+    parser.add_argument("--sensor-seed", type=int, default=0, metavar="N", help="seed of the sensor noise")
+    parser.add_argument("--wind-speed", type=float, default=0.0, metavar="M/S", help="steady wind speed")
+    parser.add_argument("--wind-dir", type=float, default=0.0, metavar="DEG", help="direction the wind blows from")
+    parser.add_argument("--wind-gust", type=float, default=0.0, metavar="M/S", help="gust strength, 1 sigma")
+    parser.add_argument("--stream-cap", type=float, default=None, metavar="HZ",
+                        help="wall-clock ceiling of each telemetry stream per link (default 200; matters at "
+                             "high speedups, so slow clients are not flooded)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="stop after this many simulated seconds (default: run until stopped)")
+    parser.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages")
+
+
+def _float_list(text: str, n: int, what: str) -> list[float]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise XdroneError(f"{what} must be {n} comma-separated numbers, got {text!r}") from None
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise XdroneError(f"{what} must be {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _mailboxes(text: str | None) -> list[tuple[float, float]]:
+    if not text:
+        return []
+    out = []
+    for chunk in text.split(";"):
+        if chunk.strip():
+            n, e = _float_list(chunk, 2, "--mailboxes entries")
+            out.append((n, e))
+    return out
+
+
+def _nonneg(value: float | None, name: str) -> None:
+    if value is not None and not (math.isfinite(value) and value >= 0):
+        raise XdroneError(f"{name} must be a non-negative number, got {value!r}")
+
+
+def build_config(args: argparse.Namespace):
+    """VehicleConfig from the options; XdroneError (one line) when an option is invalid."""
+    from autopilot.vehicle import VehicleConfig
+    from flightsim.sensors import SensorConfig
+    from flightsim.wind import WindConfig
+    from flightsim.world import WorldConfig
+
+    for name in ("gps_noise", "baro_noise", "range_noise", "wind_speed", "wind_gust"):
+        _nonneg(getattr(args, name), "--" + name.replace("_", "-"))
+    if not (math.isfinite(args.wind_dir)):
+        raise XdroneError(f"--wind-dir must be a number of degrees, got {args.wind_dir!r}")
+    if not (math.isfinite(args.square) and args.square > 0):
+        raise XdroneError(f"--square must be a positive number of metres, got {args.square!r}")
+    try:
+        world = WorldConfig(size=args.square, mailboxes=_mailboxes(args.mailboxes), respawn=args.respawn)
+    except ValueError as exc:
+        raise XdroneError(f"--mailboxes: {exc}") from None
+    sensors = SensorConfig(seed=args.sensor_seed)
+    if args.gps_noise is not None:
+        sensors.gps_noise_m = args.gps_noise
+    if args.baro_noise is not None:
+        sensors.baro_noise_m = args.baro_noise
+    if args.range_noise is not None:
+        sensors.range_noise_m = args.range_noise
+    wind = WindConfig(speed_mps=args.wind_speed, from_deg=args.wind_dir % 360.0, gust_sigma_mps=args.wind_gust)
+    config = VehicleConfig(world=world, mailbox_seed=args.mailbox_seed, sensors=sensors, wind=wind)
+    if args.home:
+        lat, lon, alt = _float_list(args.home, 3, "--home")
+        if not (-90 < lat < 90 and -180 <= lon <= 180):
+            raise XdroneError(f"--home latitude/longitude out of range: {args.home!r}")
+        config.home_lat, config.home_lon, config.home_alt = lat, lon, alt
+    if args.params:
+        if not os.path.isfile(args.params):
+            raise XdroneError(f"--params: no such file {args.params!r}")
+        config.param_file = args.params
+    return config
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the vehicle until Ctrl-C, SIGTERM or --duration."""
+    from autopilot.mavlink.endpoint import Endpoint
+    from autopilot.mavlink.links import open_link
+    from autopilot.mavlink.streams import WALL_CAP_HZ
+    from autopilot.runner import Runner, install_signal_handlers, parse_speedup
+
+    try:
+        speedup = parse_speedup(args.speedup)
+    except ValueError as exc:
+        raise XdroneError(str(exc)) from None
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise XdroneError(f"--duration must be a positive number of seconds, got {args.duration!r}")
+    cap = WALL_CAP_HZ if args.stream_cap is None else args.stream_cap
+    if not (math.isfinite(cap) and cap > 0):
+        raise XdroneError(f"--stream-cap must be a positive number of Hz, got {args.stream_cap!r}")
+    config = build_config(args)
+
+    from autopilot.vehicle import Vehicle
+
+    try:
+        vehicle = Vehicle(config)
+    except ValueError as exc:  # e.g. a bad line in the parameter file
+        raise XdroneError(str(exc).splitlines()[0]) from None
+    links = []
+    try:
+        for name in args.link or DEFAULT_LINKS:
+            links.append(open_link(name))
+    except ValueError as exc:
+        for link in links:
+            link.close()
+        raise XdroneError(str(exc)) from None
+
+    endpoint = Endpoint(vehicle, links, wall_cap_hz=cap)
+    if args.verbose:
+        vehicle.on_statustext.connect(
+            lambda sev, text: print(f"[{vehicle.time_s:9.2f}] {text}", flush=True))
+    runner = Runner(vehicle, endpoint, speedup)
+    install_signal_handlers(runner)
+    speed = "max" if speedup is None else f"{speedup:g}x"
+    print(f"xdrone vehicle: ready on {' '.join(link.describe() for link in links)} (speedup {speed}, "
+          f"home {config.home_lat:.6f},{config.home_lon:.6f},{config.home_alt:g})", flush=True)
+    wall0 = time.monotonic()
+    try:
+        runner.run(args.duration)
+    except KeyboardInterrupt:  # a second Ctrl-C while stopping
+        pass
+    finally:
+        endpoint.close()
+    wall = time.monotonic() - wall0
+    print(f"xdrone vehicle: stopped after {vehicle.time_s:.1f} s simulated in {wall:.1f} s "
+          f"({vehicle.time_s / max(wall, 1e-9):.1f}x real time)", flush=True)
+    sys.stdout.flush()
+    return 0
