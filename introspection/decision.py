@@ -31,9 +31,9 @@ I_NORTH, I_EAST, I_RANGE, I_FOUND = 17, 18, 19, 20
 
 
 def _as_int(value: float, what: str) -> int:
-    if not math.isfinite(value) or value != round(value):
+    if not float(value).is_integer():  # False for NaN and inf too
         raise ValueError(f"decision field {what} must be a whole number, got {value!r}")
-    return int(round(value))
+    return int(value)
 
 
 @dataclass(frozen=True)

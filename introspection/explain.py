@@ -27,29 +27,34 @@ def percent(p: float) -> int:
     return int(math.floor(float(p) * 100.0 + 0.5))
 
 
-def _check_probs(probs: ArrayLike) -> np.ndarray:
-    arr = np.asarray(probs, dtype=float)
-    if arr.shape != (N_ACTIONS,):
-        raise ValueError(f"expected {N_ACTIONS} probabilities (one per action), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.any(arr > 1):
-        raise ValueError(f"probabilities must lie in [0, 1], got {arr.tolist()!r}")
-    return arr
+def _check_probs(probs: ArrayLike) -> tuple[float, ...]:
+    # Plain Python: four numbers per decision, and numpy's call overhead would dominate a replay.
+    try:
+        values = tuple(float(p) for p in probs)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        values = ()
+    if len(values) != N_ACTIONS or np.ndim(probs) != 1:
+        raise ValueError(f"expected {N_ACTIONS} probabilities (one per action), got shape {np.shape(probs)}")
+    if not all(0.0 <= p <= 1.0 for p in values):  # NaN fails the comparison too
+        raise ValueError(f"probabilities must lie in [0, 1], got {list(values)!r}")
+    return values
 
 
 def runner_up(probs: ArrayLike, chosen: int | str) -> int:
     """The best action other than the chosen one (lowest index on ties)."""
-    arr = _check_probs(probs)
-    c = action_index(chosen)
-    others = [i for i in range(N_ACTIONS) if i != c]
-    return max(others, key=lambda i: (arr[i], -i))
+    return _runner_up(_check_probs(probs), action_index(chosen))
 
 
-def _compare(probs: np.ndarray, chosen: int, other: int) -> tuple[int, int, str]:
+def _runner_up(values: tuple[float, ...], c: int) -> int:
+    return max((i for i in range(N_ACTIONS) if i != c), key=lambda i: (values[i], -i))
+
+
+def _compare(probs: tuple[float, ...], chosen: int, other: int) -> tuple[int, int, str]:
     pc, po = percent(probs[chosen]), percent(probs[other])
     return pc, po, ">" if pc > po else "=" if pc == po else "<"
 
 
-def _sentence(probs: np.ndarray, c: int, o: int) -> str:
+def _sentence(probs: tuple[float, ...], c: int, o: int) -> str:
     pc, po, rel = _compare(probs, c, o)
     chosen, other = ACTIONS[c], ACTIONS[o]
     if rel == ">":
@@ -66,7 +71,7 @@ def explain_choice(probs: ArrayLike, chosen: int | str) -> str:
     """Standalone explanation: the chosen move against the best alternative, in the paper's words."""
     arr = _check_probs(probs)
     c = action_index(chosen)
-    return _sentence(arr, c, runner_up(arr, c))
+    return _sentence(arr, c, _runner_up(arr, c))
 
 
 def explain_why_not(probs: ArrayLike, chosen: int | str, instead: int | str) -> str:
@@ -89,7 +94,7 @@ def explain_all(probs: ArrayLike, chosen: int | str, step: int | None = None) ->
     """The long text of the live station: step, the standalone sentence, and the other moves."""
     arr = _check_probs(probs)
     c = action_index(chosen)
-    o = runner_up(arr, c)
+    o = _runner_up(arr, c)
     rest = ", ".join(f"{ACTIONS[i]} {percent(arr[i])} %" for i in range(N_ACTIONS) if i not in (c, o))
     prefix = "" if step is None else f"Step {int(step)}: "
     return f"{prefix}{_sentence(arr, c, o)} ({rest})."
@@ -105,7 +110,7 @@ def short_choice(probs: ArrayLike, chosen: int | str, step: int | None = None) -
     """Short form within 50 characters: "#12 Left 97% > forward 90%" (the runner-up)."""
     arr = _check_probs(probs)
     c = action_index(chosen)
-    o = runner_up(arr, c)
+    o = _runner_up(arr, c)
     pc, po, rel = _compare(arr, c, o)
     prefix = "" if step is None else f"#{int(step)} "
     return _fit(f"{prefix}{ACTIONS[c].capitalize()} {pc}% {rel} {ACTIONS[o]} {po}%")

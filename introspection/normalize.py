@@ -25,13 +25,14 @@ presenting the 100 % as evidence.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Hashable, Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from introspection.actions import N_ACTIONS
-from introspection.transform import check_r_max, check_sigma, success_probability
+from introspection.transform import check_r_max, check_sigma
 
 
 def default_b(r_max: float) -> float:
@@ -109,7 +110,9 @@ class HistoryNormalizer:
     @staticmethod
     def key(state: Hashable | Iterable) -> Hashable:
         """Canonical dict key for a state: lists and arrays become tuples of Python numbers."""
-        if isinstance(state, np.ndarray) or isinstance(state, list):
+        if isinstance(state, tuple):
+            return state
+        if isinstance(state, (np.ndarray, list)):
             return tuple(np.asarray(state).tolist())
         try:
             hash(state)
@@ -117,37 +120,57 @@ class HistoryNormalizer:
             raise ValueError(f"state must be hashable (e.g. a tuple), got {type(state).__name__}") from None
         return state
 
-    def _check_q(self, q: ArrayLike) -> np.ndarray:
-        arr = np.asarray(q, dtype=float)
-        if arr.shape != (self.n_actions,):
-            raise ValueError(f"expected {self.n_actions} Q-values (one per action), got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"Q-values must be finite, got {arr.tolist()!r}")
-        return arr
+    def _check_q(self, q: ArrayLike) -> tuple[float, ...]:
+        # Plain Python for one 4-vector: numpy's per-call overhead would dominate a log replay.
+        try:
+            values = tuple(float(v) for v in q)  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            values = ()
+        if len(values) != self.n_actions or np.ndim(q) != 1:
+            raise ValueError(f"expected {self.n_actions} Q-values (one per action), got shape {np.shape(q)}")
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"Q-values must be finite, got {list(values)!r}")
+        return values
 
-    def _bounds_with(self, key: Hashable, q: np.ndarray) -> tuple[float, float]:
-        lo, hi = float(q.min()), float(q.max())
-        if key in self._bounds:
-            old_lo, old_hi = self._bounds[key]
-            lo, hi = min(lo, old_lo), max(hi, old_hi)
+    def _bounds_with(self, key: Hashable, q: tuple[float, ...]) -> tuple[float, float]:
+        lo, hi = min(q), max(q)
+        old = self._bounds.get(key)
+        if old is not None:
+            lo, hi = min(lo, old[0]), max(hi, old[1])
         return lo, hi
+
+    def _normalized(self, q: tuple[float, ...], lo: float, hi: float) -> list[float]:
+        # Same arithmetic, in the same order, as normalize_q (tests check they agree).
+        r_max, b = self.r_max, self.b
+        span = hi - lo
+        if span == 0:
+            return [r_max] * len(q)
+        k = r_max - b
+        return [min(max((v - lo) * k / span + b, b), r_max) for v in q]
+
+    def _probabilities(self, qn: list[float]) -> np.ndarray:
+        # Same formula as transform.success_probability, for a handful of values.
+        scale = 1.0 - self.sigma
+        return np.array([min(max(scale * (0.5 * math.log10(v / self.r_max) + 1.0), 0.0), 1.0) for v in qn])
 
     def normalize(self, state: Hashable, q: ArrayLike) -> np.ndarray:
         """Normalised Q-values of `q` at `state` against its history plus `q` itself; no update."""
-        arr = self._check_q(q)
-        lo, hi = self._bounds_with(self.key(state), arr)
-        return normalize_q(arr, lo, hi, self.r_max, self.b)
+        values = self._check_q(q)
+        lo, hi = self._bounds_with(self.key(state), values)
+        return np.array(self._normalized(values, lo, hi))
 
     def probabilities(self, state: Hashable, q: ArrayLike) -> np.ndarray:
         """Success probabilities of `q` at `state` (history plus `q`), without recording `q`."""
-        return success_probability(self.normalize(state, q), self.r_max, self.sigma)
+        values = self._check_q(q)
+        lo, hi = self._bounds_with(self.key(state), values)
+        return self._probabilities(self._normalized(values, lo, hi))
 
     def observe(self, state: Hashable, q: ArrayLike) -> np.ndarray:
         """Record `q` in the history of `state` and return its success probabilities."""
-        arr = self._check_q(q)
+        values = self._check_q(q)
         key = self.key(state)
-        self._bounds[key] = self._bounds_with(key, arr)
-        return self.probabilities(key, arr)
+        lo, hi = self._bounds[key] = self._bounds_with(key, values)
+        return self._probabilities(self._normalized(values, lo, hi))
 
     def bounds(self, state: Hashable) -> tuple[float, float] | None:
         """(Qmin, Qmax) seen at `state` so far, or None when it was never observed."""

@@ -26,6 +26,22 @@ HEARTBEAT_PERIOD = 1.0
 """Seconds between our heartbeats (wall clock: it tells other processes we are alive)."""
 
 
+def text_messages(text: str, text_ids: TextIds, severity: int = mavlink.MAV_SEVERITY_INFO) -> list[Any]:
+    """One text as STATUSTEXT: alone when it fits, else consecutive chunks sharing a fresh id."""
+    text_id = text_ids.next() if len(text.encode("ascii", "replace")) > CHUNK else 0
+    return [mavlink.MAVLink_statustext_message(severity, chunk, cid, seq) for chunk, cid, seq in split_text(text, text_id)]
+
+
+def explanation_messages(explanation: Explanation, text_ids: TextIds) -> list[Any]:
+    """What the station sends for one decision: the short text, a NAMED_VALUE_FLOAT per action, the long text."""
+    boot_ms = (explanation.decision.time_usec // 1000) % (1 << 32)
+    # The short form first: it is what the latency benchmark and most ground stations show.
+    msgs = text_messages(explanation.short, text_ids)
+    msgs += [mavlink.MAVLink_named_value_float_message(boot_ms, name.encode(), value)
+             for name, value in explanation.named_values()]
+    return msgs + text_messages(explanation.long, text_ids)
+
+
 class Station:
     """Explains decisions arriving on one or more pymavlink connections and answers on all of them."""
 
@@ -61,20 +77,10 @@ class Station:
                 msg.pack(self._packer)
             self.tlog.write(msg)
 
-    def send_text(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
-        """One text as STATUSTEXT: alone when it fits, else as consecutive chunks sharing a fresh id."""
-        text_id = self.text_ids.next() if len(text.encode("ascii", "replace")) > CHUNK else 0
-        for chunk, cid, seq in split_text(text, text_id):
-            self.send(mavlink.MAVLink_statustext_message(severity, chunk, cid, seq))
-
     def emit(self, explanation: Explanation) -> None:
-        """The messages of one explanation: a NAMED_VALUE_FLOAT per action, the short text, the long text."""
-        boot_ms = (explanation.decision.time_usec // 1000) % (1 << 32)
-        # The short form first: it is what the latency benchmark and most ground stations show.
-        self.send_text(explanation.short)
-        for name, value in explanation.named_values():
-            self.send(mavlink.MAVLink_named_value_float_message(boot_ms, name.encode(), value))
-        self.send_text(explanation.long)
+        """Send the messages of one explanation, back to back, and flush the log."""
+        for msg in explanation_messages(explanation, self.text_ids):
+            self.send(msg)
         if self.tlog is not None:
             self.tlog.flush()
 

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from introspection.decision import Decision
-from introspection.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink
+from introspection.mavlink import (PILOT_COMPID, PILOT_SYSID, STATION_COMPID, STATION_SYSID, VEHICLE_COMPID,
+                                   VEHICLE_SYSID, mavlink)
 
 MOVES = ((0, -1), (0, 1), (1, 0), (-1, 0))
 """(d north, d east) per action: left, right, forward, backward."""
@@ -74,10 +75,19 @@ def telemetry(mav: mavlink.MAVLink, d: Decision, k: int) -> list:
 
 
 def write_log(path: str | Path, n_decisions: int, telemetry_per_decision: int = 6, seed: int = 0,
-              start_usec: int = 1_700_000_000_000_000, **kwargs) -> Path:
-    """A .tlog of `n_decisions` decisions (from the pilot, 253/191) with vehicle telemetry (1/1) between them."""
+              start_usec: int = 1_700_000_000_000_000, with_station: bool = False, **kwargs) -> Path:
+    """A .tlog of `n_decisions` decisions (from the pilot, 253/191) with vehicle telemetry (1/1) between them.
+
+    with_station=True adds what a live station (252/190) sends after each decision, as its log holds.
+    """
+    from introspection.explainer import Explainer
+    from introspection.station import explanation_messages
+    from introspection.statustext import TextIds
+
     vehicle = mavlink.MAVLink(None, srcSystem=VEHICLE_SYSID, srcComponent=VEHICLE_COMPID)
     pilot = mavlink.MAVLink(None, srcSystem=PILOT_SYSID, srcComponent=PILOT_COMPID)
+    station = mavlink.MAVLink(None, srcSystem=STATION_SYSID, srcComponent=STATION_COMPID)
+    explainer, text_ids = Explainer(), TextIds()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     usec = start_usec
@@ -87,5 +97,11 @@ def write_log(path: str | Path, n_decisions: int, telemetry_per_decision: int = 
                 usec += 1000
                 f.write(struct.pack(">Q", usec) + msg.pack(vehicle))
             usec += 1000
-            f.write(struct.pack(">Q", usec) + d.encode(pilot).pack(pilot))
+            msg = d.encode(pilot)
+            f.write(struct.pack(">Q", usec) + msg.pack(pilot))
+            if with_station:
+                wire = Decision.from_message(mavlink.MAVLink(None).parse_buffer(msg.get_msgbuf())[0])
+                for out in explanation_messages(explainer.explain(wire, (PILOT_SYSID, PILOT_COMPID)), text_ids):
+                    usec += 4
+                    f.write(struct.pack(">Q", usec) + out.pack(station))
     return path

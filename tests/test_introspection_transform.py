@@ -80,16 +80,20 @@ def test_history_max_maps_to_one_minus_sigma_and_min_to_zero(hist, r, s):
     assert p[1] == pytest.approx(0.0, abs=1e-9)
 
 
+# Multiples of 1/16 add exactly in float64, so a shifted history is the same history shifted:
+# any difference in P is then the method's, not rounding's (a spread of 1e-120 vanishes at +1).
+exact = st.integers(min_value=-160_000, max_value=160_000).map(lambda i: i / 16)
+exact_history = st.lists(st.lists(exact, min_size=4, max_size=4), min_size=1, max_size=20)
+
+
 @settings(max_examples=200, deadline=None)
-@given(history, st.floats(min_value=-1e3, max_value=1e3, allow_nan=False), r_max, sigma)
+@given(exact_history, exact, r_max, sigma)
 def test_invariant_to_a_constant_added_to_the_history(hist, c, r, s):
     a, b = HistoryNormalizer(r, s), HistoryNormalizer(r, s)
-    spread = max(max(q) - min(q) for q in hist)
-    assume(spread > 1e-3 or spread == 0)
     for q in hist:
         pa = a.observe("s", q)
         pb = b.observe("s", [v + c for v in q])
-        np.testing.assert_allclose(pa, pb, atol=1e-6)
+        np.testing.assert_allclose(pa, pb, rtol=0, atol=1e-9)
 
 
 def test_small_b_maps_minimum_to_zero_and_larger_b_lifts_it():
@@ -135,3 +139,16 @@ def test_normalize_q_rejects_values_outside_bounds():
         normalize_q([1.0], 5.0, 0.0, 100.0)
     with pytest.raises(ValueError, match="b must"):
         normalize_q([1.0], 0.0, 10.0, 100.0, b=0.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(history, q_vector, r_max, sigma)
+def test_tracker_agrees_with_the_vectorised_functions(hist, q, r, s):
+    """The tracker's per-vector fast path computes what normalize_q + success_probability compute."""
+    tracker = HistoryNormalizer(r, s)
+    for h in hist:
+        tracker.observe("s", h)
+    lo, hi = min(tracker.bounds("s")[0], min(q)), max(tracker.bounds("s")[1], max(q))
+    expected = success_probability(normalize_q(q, lo, hi, r, tracker.b), r, s)
+    np.testing.assert_allclose(tracker.probabilities("s", q), expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tracker.normalize("s", q), normalize_q(q, lo, hi, r, tracker.b), rtol=1e-15)
