@@ -1,10 +1,15 @@
-"""Cascaded control: position -> velocity -> acceleration/attitude -> JSBSim's body-rate loop.
+"""Cascaded control: reference trajectory -> position -> velocity -> attitude -> JSBSim's rate loop.
 
-The outer loops run at the control rate (60 Hz by default) on the ESTIMATED state; their
-output is the F450's stick inputs, which its own rate PIDs (240 Hz, inside JSBSim) track.
-Horizontal position uses ArduPilot's square-root controller, so a long move cruises at the
-speed limit and brakes at the acceleration limit, while a short one (the agent's 1 m move)
-is a well-damped linear response.
+The outer loops run at the control rate (60 Hz by default) on the ESTIMATED state; their output
+is the F450's stick inputs, which its own rate PIDs (240 Hz, inside JSBSim) track.
+
+Why a reference trajectory: the F450's rate loop is limited to 0.75 rad/s per axis, so the lean
+angle (and with it the horizontal acceleration) can only change at about g x 0.75 = 7 m/s^3.
+A plain cascade that asks for a step in lean angle winds into that limit and oscillates. So a
+target is first turned into a jerk-limited path (an S-curve: the time-optimal rest-to-rest
+profile under jerk, acceleration and speed limits), and the cascade tracks it with the path's
+acceleration and jerk as feedforward. When a new target arrives while the path is still moving,
+an ArduPilot-style command model (square-root controller, jerk-limited) shapes the path instead.
 """
 
 from __future__ import annotations
@@ -15,26 +20,30 @@ from dataclasses import dataclass
 from flightsim.f450 import STICK_RATE_GAIN
 
 G = 9.80665
+IDLE_THROTTLE = 0.08  # spins the props well below the ~0.41 hover point
 
 
 @dataclass
 class Gains:
     """Controller gains and limits (the PSC_/ATC_/WPNAV_ parameters in SI units)."""
 
-    pos_xy_p: float = 2.0
+    pos_xy_p: float = 1.5
     vel_xy_p: float = 3.0
     vel_xy_i: float = 0.5
     pos_z_p: float = 1.5
-    vel_z_p: float = 3.0
-    vel_z_i: float = 1.0
+    vel_z_p: float = 4.0
+    vel_z_i: float = 1.5
     ang_rp_p: float = 6.0
     ang_yaw_p: float = 2.0
     hover_throttle: float = 0.412
     speed_xy: float = 5.0
     speed_up: float = 2.5
     speed_dn: float = 1.5
-    accel_xy: float = 5.0
+    accel_xy: float = 3.0
+    jerk_xy: float = 5.0
     angle_max: float = math.radians(30.0)
+    lead_s: float = 0.0
+    """Feed the attitude loop the path's acceleration this far ahead (tuning showed 0 is best with the jerk feedforward)."""
 
 
 @dataclass
@@ -57,9 +66,6 @@ class Setpoint:
     """Still on the gear (taking off): no lean commands, they could only wind up integrators."""
 
 
-IDLE_THROTTLE = 0.08  # spins the props well below the ~0.41 hover point
-
-
 def sqrt_controller(error: float, p: float, accel: float) -> float:
     """ArduPilot's square-root controller: linear near zero, constant-deceleration far away."""
     if p <= 0.0:
@@ -74,17 +80,179 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
 
+def scurve_segments(distance: float, vmax: float, amax: float, jmax: float) -> list[tuple[float, float]]:
+    """Time-optimal rest-to-rest profile as (duration, jerk) segments under speed/accel/jerk limits."""
+    d = abs(distance)
+    if d <= 0.0:
+        return []
+
+    def accel_time(v: float) -> tuple[float, float]:
+        # (jerk-phase time, constant-accel time) to reach speed v from rest
+        if v * jmax <= amax * amax:
+            return math.sqrt(v / jmax), 0.0
+        return amax / jmax, v / amax - amax / jmax
+
+    tj, ta = accel_time(vmax)
+    span = 2.0 * tj + ta  # time to reach vmax; the distance to get there and stop again is vmax * span
+    if vmax * span <= d:
+        v, tc = vmax, (d - vmax * span) / vmax
+    else:
+        # vmax not reached: solve for the peak speed, first without an accel plateau
+        v = (d * math.sqrt(jmax) / 2.0) ** (2.0 / 3.0)
+        if v * jmax > amax * amax:
+            r = amax / jmax
+            v = 0.5 * amax * (-r + math.sqrt(r * r + 4.0 * d / amax))
+        tj, ta = accel_time(v)
+        tc = 0.0
+    j = jmax
+    segs = [(tj, j), (ta, 0.0), (tj, -j), (tc, 0.0), (tj, -j), (ta, 0.0), (tj, j)]
+    return [(t, jj) for t, jj in segs if t > 1e-9]
+
+
+class Path:
+    """The reference the cascade tracks: position/velocity/acceleration/jerk along 3 axes."""
+
+    def __init__(self) -> None:
+        self.p = [0.0, 0.0, 0.0]
+        self.v = [0.0, 0.0, 0.0]
+        self.a = [0.0, 0.0, 0.0]
+        self.j = [0.0, 0.0, 0.0]
+        self.target: tuple[float, float, float] | None = None
+        self.reached = False
+        """True once the path has arrived at the target and stopped (nothing left to compute)."""
+        self._plan: list[tuple[float, float, float, float, float]] | None = None
+        self._t = 0.0
+        self._origin = (0.0, 0.0, 0.0)
+        self._dir = (0.0, 0.0, 0.0)
+        self._seg = 0
+
+    def reset(self, pos: list[float]) -> None:
+        """At rest at pos, no target."""
+        self.p = list(pos)
+        self.v = [0.0, 0.0, 0.0]
+        self.a = [0.0, 0.0, 0.0]
+        self.j = [0.0, 0.0, 0.0]
+        self.target = None
+        self.reached = False
+        self._plan = None
+
+    def at_rest(self) -> bool:
+        """True when the path is (almost) stationary."""
+        return (abs(self.v[0]) + abs(self.v[1]) + abs(self.v[2]) < 0.05
+                and abs(self.a[0]) + abs(self.a[1]) + abs(self.a[2]) < 0.2)
+
+    def set_target(self, target: tuple[float, float, float], g: Gains, speed_xy: float) -> None:
+        """New target: an S-curve along the straight line if at rest, else the command model."""
+        self.target = target
+        self.reached = False
+        self._plan = None
+        if not self.at_rest():
+            return
+        dn, de, dd = target[0] - self.p[0], target[1] - self.p[1], target[2] - self.p[2]
+        dist = math.sqrt(dn * dn + de * de + dd * dd)
+        if dist < 1e-4:
+            self.p = list(target)
+            self.reached = True
+            return
+        u = (dn / dist, de / dist, dd / dist)
+        uxy = math.hypot(u[0], u[1])
+        vmax = speed_xy / uxy if uxy > 1e-6 else 1e9
+        if abs(u[2]) > 1e-6:
+            vmax = min(vmax, (g.speed_up if u[2] < 0 else g.speed_dn) / abs(u[2]))
+        segs = scurve_segments(dist, vmax, g.accel_xy, g.jerk_xy)
+        # precompute the state at the start of each segment
+        plan = []
+        s = sv = sa = 0.0
+        t0 = 0.0
+        for dur, jerk in segs:
+            plan.append((t0, dur, jerk, s, sv, sa))
+            s += sv * dur + sa * dur * dur / 2.0 + jerk * dur ** 3 / 6.0
+            sv += sa * dur + jerk * dur * dur / 2.0
+            sa += jerk * dur
+            t0 += dur
+        self._plan = plan
+        self._total = t0
+        self._dist = dist
+        self._t = 0.0
+        self._seg = 0
+        self._origin = (self.p[0], self.p[1], self.p[2])
+        self._dir = u
+
+    def advance(self, dt: float, g: Gains, speed_xy: float) -> None:
+        """Move the reference on by dt."""
+        if self.target is None or self.reached:
+            return
+        if self._plan is not None:
+            self._advance_plan(dt)
+        else:
+            self._advance_shaped(dt, g, speed_xy)
+
+    def _advance_plan(self, dt: float) -> None:
+        self._t = t = self._t + dt
+        plan = self._plan
+        if t >= self._total:
+            self.p = list(self.target)
+            self.v = [0.0, 0.0, 0.0]
+            self.a = [0.0, 0.0, 0.0]
+            self.j = [0.0, 0.0, 0.0]
+            self._plan = None
+            self.reached = True
+            return
+        i = self._seg
+        while i + 1 < len(plan) and t >= plan[i + 1][0]:
+            i += 1
+        self._seg = i
+        t0, _, jerk, s, sv, sa = plan[i]
+        tau = t - t0
+        s += sv * tau + sa * tau * tau / 2.0 + jerk * tau ** 3 / 6.0
+        sv += sa * tau + jerk * tau * tau / 2.0
+        sa += jerk * tau
+        o, u = self._origin, self._dir
+        self.p = [o[0] + u[0] * s, o[1] + u[1] * s, o[2] + u[2] * s]
+        self.v = [u[0] * sv, u[1] * sv, u[2] * sv]
+        self.a = [u[0] * sa, u[1] * sa, u[2] * sa]
+        self.j = [u[0] * jerk, u[1] * jerk, u[2] * jerk]
+
+    def _advance_shaped(self, dt: float, g: Gains, speed_xy: float) -> None:
+        # per-axis jerk-limited command model (used only when retargeted in motion)
+        jmax, amax = g.jerk_xy, g.accel_xy
+        kv = jmax / amax
+        for k in range(3):
+            if k < 2:
+                vlo, vhi = -speed_xy, speed_xy
+            else:
+                vlo, vhi = -g.speed_up, g.speed_dn
+            e = self.target[k] - self.p[k]
+            vc = _clip(sqrt_controller(e, 0.35 * kv, amax), vlo, vhi)
+            ac = _clip(kv * (vc - self.v[k]), -amax, amax)
+            da = _clip(ac - self.a[k], -jmax * dt, jmax * dt)
+            self.j[k] = da / dt
+            self.a[k] += da
+            self.p[k] += self.v[k] * dt + 0.5 * self.a[k] * dt * dt
+            self.v[k] += self.a[k] * dt
+        if self.at_rest() and abs(self.target[0] - self.p[0]) + abs(self.target[1] - self.p[1]) \
+                + abs(self.target[2] - self.p[2]) < 0.01:
+            self.p = list(self.target)
+            self.v = [0.0, 0.0, 0.0]
+            self.a = [0.0, 0.0, 0.0]
+            self.j = [0.0, 0.0, 0.0]
+            self.reached = True
+
+
 class Controller:
     """Turns a Setpoint and the estimated state into F450 stick inputs."""
 
     def __init__(self, gains: Gains | None = None) -> None:
         self.gains = gains or Gains()
+        self.path = Path()
         self.reset()
 
     def reset(self) -> None:
-        """Clear integrators (on arming, on landing)."""
+        """Clear integrators and the path (on arming, landing, idling)."""
         self.i_n = self.i_e = 0.0
         self.i_z = 0.0
+        self.path.target = None
+        self._active = False
         self.vel_cmd = (0.0, 0.0, 0.0)
         self.accel_cmd = (0.0, 0.0, 0.0)
         self.att_cmd = (0.0, 0.0, 0.0)
@@ -94,32 +262,41 @@ class Controller:
                dt: float) -> tuple[float, float, float, float]:
         """One control step; returns (roll, pitch, yaw, throttle) stick inputs for the F450."""
         g = self.gains
-        if sp.motors_off:
+        if sp.motors_off or sp.idle:
             self.reset()
-            return 0.0, 0.0, 0.0, 0.0
-        if sp.idle:
-            self.reset()
-            self.throttle = IDLE_THROTTLE
-            return 0.0, 0.0, 0.0, IDLE_THROTTLE
-        roll, pitch, yaw = att
-        # --- horizontal: position -> velocity (sqrt controller on the error vector)
-        en = sp.north - pos[0]
-        ee = sp.east - pos[1]
-        dist = math.hypot(en, ee)
-        vmax = g.speed_xy if sp.speed_xy is None else min(sp.speed_xy, g.speed_xy)
-        if dist > 1e-6:
-            vs = min(sqrt_controller(dist, g.pos_xy_p, g.accel_xy), vmax)
-            vn_c, ve_c = vs * en / dist, vs * ee / dist
+            self.throttle = 0.0 if sp.motors_off else IDLE_THROTTLE
+            return 0.0, 0.0, 0.0, self.throttle
+        path = self.path
+        if not self._active:
+            path.reset(pos)
+            self._active = True
+        speed_xy = g.speed_xy if sp.speed_xy is None else min(sp.speed_xy, g.speed_xy)
+        climb = sp.climb_rate
+        if climb is not None:
+            # vertical velocity mode (landing): the path only runs horizontally
+            path.p[2], path.v[2], path.a[2], path.j[2] = pos[2], 0.0, 0.0, 0.0
+            tgt = (sp.north, sp.east, pos[2])
+            if path.target is None or abs(tgt[0] - path.target[0]) + abs(tgt[1] - path.target[1]) > 1e-6:
+                path.set_target(tgt, g, speed_xy)
+            else:
+                path.target = tgt
         else:
-            vn_c = ve_c = 0.0
-        # --- velocity -> acceleration (PI, integrator clamped so it cannot wind up in a long move)
+            tgt = (sp.north, sp.east, sp.down)
+            if path.target != tgt:
+                path.set_target(tgt, g, speed_xy)
+        path.advance(dt, g, speed_xy)
+        roll, pitch, yaw = att
+        # --- horizontal: path + position/velocity feedback -> acceleration
+        lead = g.lead_s
+        vn_c = path.v[0] + g.pos_xy_p * (path.p[0] - pos[0])
+        ve_c = path.v[1] + g.pos_xy_p * (path.p[1] - pos[1])
         evn, eve = vn_c - vel[0], ve_c - vel[1]
         ilim = 2.0
         self.i_n = _clip(self.i_n + g.vel_xy_i * evn * dt, -ilim, ilim)
         self.i_e = _clip(self.i_e + g.vel_xy_i * eve * dt, -ilim, ilim)
-        an = g.vel_xy_p * evn + self.i_n
-        ae = g.vel_xy_p * eve + self.i_e
-        amax = min(g.accel_xy * 2.0, G * math.tan(g.angle_max))
+        an = path.a[0] + path.j[0] * lead + g.vel_xy_p * evn + self.i_n
+        ae = path.a[1] + path.j[1] * lead + g.vel_xy_p * eve + self.i_e
+        amax = G * math.tan(g.angle_max)
         a = math.hypot(an, ae)
         if a > amax:
             an, ae = an * amax / a, ae * amax / a
@@ -129,22 +306,28 @@ class Controller:
         a_right = -an * sy + ae * cy
         pitch_c = -math.atan2(a_fwd, G)
         roll_c = math.atan2(a_right * math.cos(pitch_c), G)
-        # --- vertical: position -> climb rate -> acceleration -> throttle
-        if sp.climb_rate is None:
-            vd_c = sqrt_controller(sp.down - pos[2], g.pos_z_p, 3.0)
+        # lean-rate feedforward from the path's jerk (small-angle: d(lean)/dt = jerk / g)
+        jf = path.j[0] * cy + path.j[1] * sy
+        jr = -path.j[0] * sy + path.j[1] * cy
+        q_ff, p_ff = -jf / G, jr / G
+        # --- vertical: path + feedback -> acceleration -> throttle
+        if climb is None:
+            vd_c = path.v[2] + g.pos_z_p * (path.p[2] - pos[2])
+            ad_ff = path.a[2]
         else:
-            vd_c = sp.climb_rate
-        vd_c = _clip(vd_c, -g.speed_up, g.speed_dn)
+            vd_c = climb
+            ad_ff = 0.0
+        vd_c = _clip(vd_c, -g.speed_up - 0.5, g.speed_dn + 0.5)
         evd = vd_c - vel[2]
         self.i_z = _clip(self.i_z + g.vel_z_i * evd * dt, -3.0, 3.0)
-        ad = g.vel_z_p * evd + self.i_z  # desired downward acceleration
+        ad = ad_ff + g.vel_z_p * evd + self.i_z  # desired downward acceleration
         tilt = max(math.cos(roll) * math.cos(pitch), 0.5)
         thr = _clip(g.hover_throttle * (1.0 - ad / G) / tilt, 0.05, 0.95)
-        # --- attitude -> body-rate requests (the F450's sticks), with the rate limit of its loop
+        # --- attitude -> body-rate requests (the F450's sticks), within the rate limit of its loop
         k = 1.0 / STICK_RATE_GAIN
         yaw_err = (sp.yaw - yaw + math.pi) % (2.0 * math.pi) - math.pi
-        roll_s = _clip(g.ang_rp_p * (roll_c - roll) * k, -1.0, 1.0)
-        pitch_s = _clip(g.ang_rp_p * (pitch_c - pitch) * k, -1.0, 1.0)
+        roll_s = _clip((p_ff + g.ang_rp_p * (roll_c - roll)) * k, -1.0, 1.0)
+        pitch_s = _clip((q_ff + g.ang_rp_p * (pitch_c - pitch)) * k, -1.0, 1.0)
         yaw_s = _clip(g.ang_yaw_p * yaw_err * k, -1.0, 1.0)
         if sp.on_ground:
             self.i_n = self.i_e = 0.0

@@ -5,6 +5,13 @@ The IMU's specific force, rotated to NED by the AHRS attitude and with gravity a
 the control input of the prediction; GPS position/velocity and the barometric altitude are
 the measurements. Attitude itself comes from the AHRS (the IMU's attitude solution), as it
 does in ArduPilot's EKF output to the controllers.
+
+Two rates, like ArduPilot's EKF3 and its output predictor: the Kalman filter proper (predict
+with the IMU acceleration averaged over the interval, then update) runs when a GPS/baro
+sample arrives (10 Hz); between samples an output predictor integrates each IMU sample
+(60 Hz) from the filter's latest state, so the controllers always see a current estimate.
+This keeps the numpy work at 10 Hz, which is what lets the whole vehicle run far faster than
+real time (the filter at 60 Hz cost as much as the controller).
 """
 
 from __future__ import annotations
@@ -32,9 +39,9 @@ class EstimatorConfig:
 
 
 class Estimator:
-    """The navigation filter; `predict` at the control rate, `update_gps`/`update_baro` when data arrive."""
+    """The navigation filter; `predict` every IMU sample, `update_gps`/`update_baro` when data arrive."""
 
-    def __init__(self, config: EstimatorConfig | None = None, dt: float = 1.0 / 60.0) -> None:
+    def __init__(self, config: EstimatorConfig | None = None, dt: float = 0.1) -> None:
         self.config = config or EstimatorConfig()
         self.kf = KalmanFilter(dim_x=6, dim_z=5, dim_u=3)
         self.dt = -1.0
@@ -43,7 +50,13 @@ class Estimator:
         self._h_gps[0, 0] = self._h_gps[1, 1] = self._h_gps[2, 3] = self._h_gps[3, 4] = self._h_gps[4, 5] = 1.0
         self._h_baro = np.zeros((1, 6))
         self._h_baro[0, 2] = 1.0
+        # GPS and baro arrive together at the GPS rate: one 6-row update is half the cost of two
+        self._h_both = np.zeros((6, 6))
+        for row, col in enumerate((0, 1, 2, 3, 4, 5)):
+            self._h_both[row, col] = 1.0
+        self._z6 = np.zeros(6)
         self._u = np.zeros(3)
+        self.configure(self.config)
         self.reset()
 
     def _set_dt(self, dt: float) -> None:
@@ -74,11 +87,16 @@ class Estimator:
         self.pos = [0.0, 0.0, 0.0]
         self.vel = [0.0, 0.0, 0.0]
         self.accel_ned = (0.0, 0.0, 0.0)
+        self._acc_sum = [0.0, 0.0, 0.0]
+        self._acc_t = 0.0
 
     def configure(self, config: EstimatorConfig) -> None:
         """Apply new noise assumptions (parameters changed live)."""
         self.config = config
         self._update_q()
+        c = config
+        p2, v2, b2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2, c.baro_noise_m ** 2
+        self._r6 = np.diag([p2, p2, b2, v2, v2, v2])
 
     @staticmethod
     def accel_ned_from_imu(f_body: tuple[float, float, float], roll: float, pitch: float,
@@ -95,18 +113,40 @@ class Estimator:
         return an, ae, ad
 
     def predict(self, accel_ned: tuple[float, float, float], dt: float) -> None:
-        """Propagate the state by dt with the measured NED acceleration."""
-        self._set_dt(dt)
-        u = self._u
-        u[0], u[1], u[2] = accel_ned
+        """Output predictor: integrate one IMU sample (the filter itself predicts at the next update)."""
+        an, ae, ad = accel_ned
         self.accel_ned = accel_ned
-        self.kf.predict(u=u)
-        self._publish()
+        s = self._acc_sum
+        s[0] += an * dt
+        s[1] += ae * dt
+        s[2] += ad * dt
+        self._acc_t += dt
+        p, v = self.pos, self.vel
+        h = 0.5 * dt * dt
+        p[0] += v[0] * dt + an * h
+        p[1] += v[1] * dt + ae * h
+        p[2] += v[2] * dt + ad * h
+        v[0] += an * dt
+        v[1] += ae * dt
+        v[2] += ad * dt
 
-    def update_gps(self, north: float, east: float, vn: float, ve: float, vd: float) -> None:
-        """Fuse one GPS solution (horizontal position and 3D velocity)."""
+    def _filter_predict(self) -> None:
+        """Kalman predict over the time since the last update, with the mean IMU acceleration."""
+        t = self._acc_t
+        if t <= 0.0:
+            return
+        self._set_dt(round(t, 6))  # the interval repeats (6 control steps), so F/B/Q are cached
+        u, s = self._u, self._acc_sum
+        u[0], u[1], u[2] = s[0] / t, s[1] / t, s[2] / t
+        self.kf.predict(u=u)
+        s[0] = s[1] = s[2] = 0.0
+        self._acc_t = 0.0
+
+    def update_gps(self, north: float, east: float, vn: float, ve: float, vd: float,
+                   baro_down: float | None = None) -> None:
+        """Fuse one GPS solution (horizontal position and 3D velocity), with the baro altitude if given."""
         c = self.config
-        z = np.array([north, east, vn, ve, vd])
+        self._filter_predict()
         if not self.has_position:
             # first fix: jump to it instead of dragging the estimate in from (0, 0)
             self.kf.x[0], self.kf.x[1] = north, east
@@ -114,14 +154,20 @@ class Estimator:
             self.kf.P[:2, :2] = np.eye(2) * c.gps_pos_noise_m ** 2
             self.kf.P[3:, 3:] = np.eye(3) * c.gps_vel_noise_mps ** 2
             self.has_position = True
-        p2, v2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2
-        r = np.diag([p2, p2, v2, v2, v2])
-        self.kf.update(z, R=r, H=self._h_gps)
+        if baro_down is not None:
+            z = self._z6
+            z[0], z[1], z[2], z[3], z[4], z[5] = north, east, baro_down, vn, ve, vd
+            self.kf.update(z, R=self._r6, H=self._h_both)
+        else:
+            p2, v2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2
+            z = np.array([north, east, vn, ve, vd])
+            self.kf.update(z, R=np.diag([p2, p2, v2, v2, v2]), H=self._h_gps)
         self.gps_updates += 1
         self._publish()
 
     def update_baro(self, down: float) -> None:
         """Fuse one barometric altitude, given as local down (metres)."""
+        self._filter_predict()
         self.kf.update(np.array([down]), R=np.array([[self.config.baro_noise_m ** 2]]), H=self._h_baro)
         self._publish()
 

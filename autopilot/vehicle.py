@@ -283,6 +283,7 @@ class Vehicle:
         g.speed_up = p("WPNAV_SPEED_UP") / 100.0
         g.speed_dn = p("WPNAV_SPEED_DN") / 100.0
         g.accel_xy = p("WPNAV_ACCEL") / 100.0
+        g.jerk_xy = p("PSC_JERK_XY")
         g.angle_max = math.radians(p("ANGLE_MAX") / 100.0)
         self.fence.config = FenceConfig.from_params(self.params)
         self.failsafe.config = FailsafeConfig(int(p("FS_GCS_ENABLE")), p("FS_GCS_TIMEOUT"), p("FS_GCS_HOLD"))
@@ -324,12 +325,17 @@ class Vehicle:
         """Advance the simulation by `seconds` (rounded to whole ticks)."""
         run = self.model.run
         div = self._ctrl_div
-        ctrl = self._control_step
-        for _ in range(int(round(seconds / self.dt))):
-            run()
-            self._tick += 1
-            if self._tick % div == 0:
-                ctrl()
+        tick = self._tick
+        end = tick + int(round(seconds / self.dt))
+        # run whole control periods in a bare loop: the per-tick Python cost is just run()
+        while tick < end:
+            k = min(div - tick % div, end - tick)
+            for _ in range(k):
+                run()
+            tick += k
+            self._tick = tick
+            if tick % div == 0:
+                self._control_step()
 
     # ------------------------------------------------------------------ the control step
     def _control_step(self) -> None:
@@ -349,10 +355,11 @@ class Vehicle:
         if gps.due(t):
             n, e, d = self.true_position_ned()
             r = gps.sample(t, (n, e, d), m.velocity_ned(), self.geo.to_lla)
-            if r.fix_type >= 3:
-                est.update_gps(r.north, r.east, r.vn, r.ve, r.vd)
             self.baro_alt = sens.baro.altitude(m.alt_msl_m() - _REST)
-            est.update_baro(self.home_alt_msl - self.baro_alt)
+            if r.fix_type >= 3:
+                est.update_gps(r.north, r.east, r.vn, r.ve, r.vd, self.home_alt_msl - self.baro_alt)
+            else:
+                est.update_baro(self.home_alt_msl - self.baro_alt)
             self._slow_step(t, n, e)
         self.est_pos = est.pos
         self.est_vel = est.vel

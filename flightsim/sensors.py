@@ -59,6 +59,16 @@ class NormalStream:
         self._i += 1
         return v
 
+    def three(self) -> tuple[float, float, float]:
+        """Three N(0, 1) samples at once (one call per IMU vector)."""
+        i = self._i
+        if i + 3 > len(self._buf):
+            self._buf = self.rng.standard_normal(self.block).tolist()
+            i = 0
+        self._i = i + 3
+        b = self._buf
+        return b[i], b[i + 1], b[i + 2]
+
 
 @dataclass
 class GpsReading:
@@ -165,18 +175,21 @@ class Imu:
 
     def accel(self, f: tuple[float, float, float]) -> tuple[float, float, float]:
         """Measured specific force, m/s/s."""
-        s, g = self.config.accel_noise_mps2, self.noise
-        return f[0] + s * g(), f[1] + s * g(), f[2] + s * g()
+        s = self.config.accel_noise_mps2
+        a, b, c = self.noise.three()
+        return f[0] + s * a, f[1] + s * b, f[2] + s * c
 
     def gyro(self, w: tuple[float, float, float]) -> tuple[float, float, float]:
         """Measured body rates, rad/s."""
-        s, g = self.config.gyro_noise_rps, self.noise
-        return w[0] + s * g(), w[1] + s * g(), w[2] + s * g()
+        s = self.config.gyro_noise_rps
+        a, b, c = self.noise.three()
+        return w[0] + s * a, w[1] + s * b, w[2] + s * c
 
     def attitude(self, att: tuple[float, float, float]) -> tuple[float, float, float]:
         """AHRS roll, pitch, yaw, rad."""
-        s, g = self.config.attitude_noise_rad, self.noise
-        return att[0] + s * g(), att[1] + s * g(), att[2] + s * g()
+        s = self.config.attitude_noise_rad
+        a, b, c = self.noise.three()
+        return att[0] + s * a, att[1] + s * b, att[2] + s * c
 
 
 class RangeSensor:
