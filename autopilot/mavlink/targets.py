@@ -49,15 +49,15 @@ def _note(ep, peer, text: str) -> None:
 def handle_position_target(ep, peer, msg) -> None:
     """Turn a SET_POSITION_TARGET_* into a GUIDED target of the vehicle (or explain why not)."""
     v = ep.vehicle
-    kind = "local" if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" else "global"
     if v.mode != GUIDED:
-        _note(ep, peer, f"Guided: {kind} position target ignored, mode is not GUIDED")
+        _note(ep, peer, "Guided: target ignored, mode is not GUIDED")
         return
     if msg.type_mask & POS_IGNORE:
         _note(ep, peer, "Guided: only position targets are supported")
         return
     yaw = None if msg.type_mask & YAW_IGNORE or not math.isfinite(msg.yaw) else float(msg.yaw)
     frame = msg.coordinate_frame
+    kind = "local" if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" else "global"
     # the Vehicle checks finiteness and the fence, and reports its refusals itself ("Fence: ...")
     if kind == "local":
         if frame not in LOCAL_FRAMES:
