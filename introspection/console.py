@@ -18,12 +18,12 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
-from introspection.actions import ACTIONS
+from introspection.actions import ACTIONS, action_index
 from introspection.explainer import Explanation
 from introspection.mavlink import mavutil
 from introspection.statustext import Reassembler
 
-BAR_WIDTH = 24
+BAR_WIDTH = 16
 GRID_COLS = 40
 GRID_ROWS = 20
 
@@ -65,6 +65,7 @@ class ConsoleView:
         self.last: Explanation | None = None
         self.texts: deque[str] = deque(maxlen=max_texts)
         self._statustexts = Reassembler()
+        self._by_step: dict[int, Explanation] = {}  # newest decision per step number, for "why" questions
 
     # -- inputs ------------------------------------------------------------------------------
     def observe(self, msg: Any) -> None:
@@ -95,6 +96,32 @@ class ConsoleView:
         self.readings.append((d.north, d.east, d.range_m))
         del self.readings[:-40]
         self.texts.append(explanation.long)
+        self._by_step[d.step] = explanation
+        if len(self._by_step) > 100_000:
+            self._by_step.pop(next(iter(self._by_step)))
+
+    def answer(self, question: str) -> str:
+        """Answer a typed counterfactual question: "why [STEP] ACTION" (STEP defaults to the last decision)."""
+        words = question.strip().lower().replace("?", " ").split()
+        if words and words[0] == "why":
+            words = words[1:]
+        if words[:1] == ["not"]:
+            words = words[1:]
+        if not words or len(words) > 2:
+            return "ask: why [STEP] ACTION   e.g. why 12 right"
+        if self.last is None:
+            return "no decision yet"
+        try:
+            step = int(words[0]) if len(words) == 2 else self.last.decision.step
+            instead = action_index(words[-1])
+        except ValueError as exc:
+            return str(exc) if "action" in str(exc) else "ask: why [STEP] ACTION   e.g. why 12 right"
+        explanation = self._by_step.get(step)
+        if explanation is None:
+            return f"no decision at step {step} in this session"
+        if explanation.decision.action == instead:
+            return f"at step {step} I did move {ACTIONS[instead]}"
+        return f"Step {step}, why not {ACTIONS[instead]}? {explanation.why_not(instead)[1]}."
 
     # -- rendering ---------------------------------------------------------------------------
     def _cell(self, north: float, east: float) -> tuple[int, int] | None:
@@ -126,7 +153,7 @@ class ConsoleView:
                 text.append(char, style=style)
             if r < GRID_ROWS - 1:
                 text.append("\n")
-        return Panel(text, title=f"{self.size:g} m square (north up)", subtitle="@ drone  · path  M found  ? estimate",
+        return Panel(text, title=f"{self.size:g} m square (north up)", subtitle="@ drone ·path M found ?est.",
                      expand=False)
 
     def render_bars(self) -> Panel:
@@ -137,16 +164,29 @@ class ConsoleView:
             p = self.last.probabilities[i] if self.last else 0.0
             style = "bold green" if d is not None and d.action == i else ""
             table.add_row(Text(name, style=style), Text(bar(p), style=style or "dim"), Text(f"{p * 100:5.1f} %", style=style))
-        armed = "?" if self.armed is None else ("ARMED" if self.armed else "disarmed")
-        info = Text(f"mode {self.mode}  {armed}\n")
+        if self.armed is None:
+            info = Text("vehicle: no heartbeat yet\n")
+        else:
+            info = Text(f"mode {self.mode}  {'ARMED' if self.armed else 'disarmed'}\n")
         if d is not None:
             info.append(f"{d.task_name}  episode {d.episode}  step {d.step}\n")
             info.append(f"range {d.range_m:.1f} m  found {d.found}")
         return Panel(Group(table, info), title="success probabilities", expand=False)
 
-    def render(self) -> Group:
-        """The whole view."""
+    def render(self, width: int = 80, height: int | None = None) -> Group:
+        """The whole view; with a terminal height, only the newest explanations that fit are shown."""
         top = Table.grid(padding=(0, 1))
         top.add_row(self.render_square(), self.render_bars())
-        log = Text("\n".join(self.texts) if self.texts else "waiting for decisions ...")
-        return Group(top, Panel(log, title="explanations"))
+        texts = list(self.texts)
+        if height is not None:
+            room = max(1, height - (GRID_ROWS + 2) - 3)  # the square's panel, the log's borders, a spare line
+            shown: list[str] = []
+            for text in reversed(texts):
+                lines = len(text) // max(20, width - 4) + 1
+                if shown and lines > room:
+                    break
+                shown.insert(0, text)
+                room -= lines
+            texts = shown
+        log = Text("\n".join(texts) if texts else "waiting for decisions ...")
+        return Group(top, Panel(log, title="explanations", subtitle="ask: why [STEP] ACTION + Enter"))

@@ -59,3 +59,21 @@ def test_view_before_any_decision_and_vehicle_statustext():
 
 def test_bar():
     assert bar(0.5, 10) == "█████░░░░░" and bar(1.2, 4) == "████" and bar(-1, 4) == "░░░░"
+
+
+def test_counterfactual_questions_typed_in_the_console():
+    view = ConsoleView()
+    assert view.answer("why right") == "no decision yet"
+    explainer = Explainer()
+    ds = list(decisions(6, seed=3))
+    for d in ds:
+        view.add_explanation(explainer.explain(d, (253, 191)))
+    e = view.last
+    other = next(a for a in ("left", "right", "forward", "backward") if a != ("left", "right", "forward", "backward")[e.decision.action])
+    assert view.answer(f"why {other}") == f"Step {e.decision.step}, why not {other}? {e.why_not(other)[1]}."
+    assert view.answer(f"Why not {other}?") == view.answer(f"why {e.decision.step} {other}")
+    chosen = ("left", "right", "forward", "backward")[e.decision.action]
+    assert view.answer(f"why {chosen}") == f"at step {e.decision.step} I did move {chosen}"
+    assert "no decision at step 999" in view.answer("why 999 left")
+    assert "unknown action" in view.answer("why 2 up")
+    assert view.answer("hello there you").startswith("ask: why")

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pymavlink connection string (udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
                              "or a file); repeat to serve several links (default udpin:0.0.0.0:14550)")
     parser.add_argument("--tlog", type=Path, help="telemetry log to write (default runs/station-<time>/session.tlog)")
-    parser.add_argument("--no-console", action="store_true", help="no terminal view: print one line per explanation")
+    parser.add_argument("--no-console", action="store_true", help="no terminal view (which also takes typed questions: why 12 right); print one line per explanation")
     parser.add_argument("--size", type=float, default=40.0, help="side of the search square in metres, for the view")
     parser.add_argument("--duration", type=float, help="stop after this many seconds (wall clock)")
     parser.add_argument("--max-decisions", type=int, help="stop after explaining this many decisions")
@@ -97,18 +97,41 @@ def _serve(args, conns, tlog, should_stop):
         from rich.live import Live
 
         view = ConsoleView(size=args.size)
+        questions = _question_reader()
         station = Station(conns, tlog, on_message=view.observe, on_explanation=view.add_explanation,
                           on_warning=lambda text: view.texts.append(f"! {text}"))
         last = [0.0]
         with Live(view.render(), auto_refresh=False, transient=False) as live:
+            def frame():
+                size = live.console.size
+                return view.render(width=size.width, height=size.height)
+
             def tick() -> None:
+                while not questions.empty():
+                    view.texts.append("? " + view.answer(questions.get()))
                 now = time.monotonic()
                 if now - last[0] >= 0.1:  # 10 Hz is plenty for a human and keeps the loop responsive
                     last[0] = now
-                    live.update(view.render(), refresh=True)
+                    live.update(frame(), refresh=True)
             try:
                 reason = station.run(should_stop, on_tick=tick, **kwargs)
             except KeyboardInterrupt:
                 reason = "interrupted"
-            live.update(view.render(), refresh=True)
+            live.update(frame(), refresh=True)
     return reason, station
+
+
+def _question_reader():
+    """Lines typed in the terminal ("why 12 right"), read by a daemon thread into a queue."""
+    import queue
+    import threading
+
+    lines: queue.Queue[str] = queue.Queue()
+    if sys.stdin is not None and sys.stdin.isatty():
+        def read() -> None:
+            for line in sys.stdin:
+                if line.strip():
+                    lines.put(line)
+
+        threading.Thread(target=read, name="station-questions", daemon=True).start()
+    return lines
