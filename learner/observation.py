@@ -3,14 +3,16 @@
 Modes:
 - `paper`: (x, y, distance), discretised, as in the paper: the drone's cell indices north and
   east and the range to the mailbox rounded to `distance_bin` metres.
-- `history`: the paper's three plus the sign of the last distance change (-1, 0, +1) and the
-  previous action (one-hot, all zeros before the first move). The paper's observation does
+- `history`: the paper's three plus the last distance change (metres, rounded to 0.1 m, in
+  [-1, 1]: a 1 m move changes the range by at most 1 m) and the previous action (one-hot, all
+  zeros before the first move). The size of the change tells the angle between the move and
+  the direction to the mailbox, not only its sign. The paper's observation does
   not say in which direction the mailbox lies, so an agent on it cannot do much better than a
   random walk; one step of history lets it follow the range gradient.
 
 Each component is divided by its range so the network sees values in [0, 1] (the sign in
 [-1, 1]); the discrete values themselves are kept in `ObservationBuilder.discrete` for logs and
-the decision messages.
+the decision messages (the change there in decimetres, an integer).
 """
 
 from __future__ import annotations
@@ -24,6 +26,13 @@ from flightsim.world import WorldConfig
 
 OBS_MODES = ("paper", "history")
 N_ACTIONS = 4
+CHANGE_STEPS = 10
+"""Range changes are kept in 0.1 m steps: -10..10 for a 1 m move."""
+
+
+def change_steps(change_m: float) -> int:
+    """A range change in metres as whole 0.1 m steps, clipped to one move's worth."""
+    return int(max(-CHANGE_STEPS, min(CHANGE_STEPS, round(change_m * CHANGE_STEPS))))
 
 
 @dataclass(frozen=True)
@@ -34,6 +43,7 @@ class Discrete:
     y: int
     d: int
     delta: int = 0
+    """Last range change in decimetres (-10..10); 0 in paper mode."""
     prev_action: int = -1
 
     def key(self, mode: str) -> tuple[int, ...]:
@@ -79,7 +89,7 @@ def encode(mode: str, s: Discrete, config: WorldConfig, distance_bin: float = 1.
     onehot = [0.0] * N_ACTIONS
     if s.prev_action >= 0:
         onehot[s.prev_action] = 1.0
-    return np.array(base + [float(s.delta)] + onehot, dtype=np.float32)
+    return np.array(base + [s.delta / CHANGE_STEPS] + onehot, dtype=np.float32)
 
 
 class ObservationBuilder:
@@ -97,10 +107,10 @@ class ObservationBuilder:
         self.discrete = Discrete(*discretise(self.config, north, east, range_m, self.distance_bin))
         return self.observation()
 
-    def step(self, action: int, north: float, east: float, range_m: float, delta: int) -> np.ndarray:
-        """Observation after `action`; `delta` is the sign of the searched mailbox's range change."""
+    def step(self, action: int, north: float, east: float, range_m: float, change_m: float) -> np.ndarray:
+        """Observation after `action`; `change_m` is the change of the searched mailbox's range."""
         x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
-        delta = 0 if self.mode == "paper" else int(delta)
+        delta = 0 if self.mode == "paper" else change_steps(change_m)
         self.discrete = Discrete(x, y, d, delta, action if self.mode == "history" else -1)
         return self.observation()
 

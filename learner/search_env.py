@@ -95,8 +95,10 @@ class MailboxSearchEnv(gym.Env):
                     time_limit=at_limit and self.task == "episodic")
         reward = step_reward(self.rewards, o)
         self.finds += int(res.found)
-        delta = -1 if o.closer else (1 if o.farther else 0)
-        obs = self.builder.step(action, *self.backend.position, self.backend.range, delta)
+        # After a find the backend may already report the next mailbox's range: the change that
+        # matters is to the mailbox that was searched for, which the find brought (about) to zero.
+        change = -res.range_before if res.found else res.range_after - res.range_before
+        obs = self.builder.step(action, *self.backend.position, self.backend.range, change)
         terminated = self.task == "episodic" and res.found
         truncated = at_limit and not terminated
         info = self._info()

@@ -63,12 +63,27 @@ def test_history_observation_carries_change_and_previous_action():
     b = ObservationBuilder("history", cfg)
     first = b.reset(10.5, 10.5, 5.0)
     assert first[3] == 0 and first[4:].sum() == 0
-    after = b.step(2, 11.5, 10.5, 4.0, delta=-1)
-    assert after[3] == -1
+    after = b.step(2, 11.5, 10.5, 4.0, change_m=-0.72)
+    assert after[3] == pytest.approx(-0.7)  # the size of the change, in 0.1 m steps
+    assert b.discrete.delta == -7
     assert after[4:].tolist() == [0, 0, 1, 0]
+    assert b.step(1, 11.5, 11.5, 4.0, change_m=3.0)[3] == pytest.approx(1.0)  # clipped to one move
     paper = ObservationBuilder("paper", cfg)
     paper.reset(10.5, 10.5, 5.0)
-    assert paper.step(2, 11.5, 10.5, 4.0, delta=-1).shape == (3,)
+    assert paper.step(2, 11.5, 10.5, 4.0, change_m=-1).shape == (3,)
+    assert paper.discrete.delta == 0
+
+
+def test_history_change_after_a_find_is_to_the_found_mailbox():
+    from learner.grid_env import make_grid_env
+
+    cfg = WorldConfig(mailboxes=[(10.5, 11.5), (30.5, 30.5)], respawn=True)
+    env = make_grid_env("non-episodic", "history", world=cfg)
+    env.reset(seed=0)
+    env.backend.cell = (10, 10)
+    env.backend.world.reset()
+    obs, *_ , info = env.step(1)
+    assert info["found"] and obs[3] == pytest.approx(-1.0)
 
 
 def test_unknown_mode_and_task_are_rejected():

@@ -1,0 +1,268 @@
+"""The pilot's MAVLink client: talks to any ArduCopter-compatible vehicle through pymavlink.
+
+It does what a companion computer does: heartbeats as a GCS, GUIDED, arm, takeoff, 1 m
+position targets in LOCAL_NED, and waits for arrival on the vehicle's own (simulation) clock,
+read from the time_boot_ms of its telemetry. Waiting for a silent peer is bounded by
+wall-clock time instead (design.md: "Two clocks").
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from xdrone.errors import XdroneError  # noqa: E402
+
+PILOT_SYSID = 253
+PILOT_COMPID = mavutil.mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+COPTER_MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17}
+POSITION_ONLY = 0x0DF8
+
+
+class LinkError(XdroneError):
+    """The vehicle did not answer or refused something the pilot cannot do without."""
+
+
+@dataclass
+class ArrivalSettings:
+    """When a move counts as flown (simulation seconds and metres)."""
+
+    tolerance_m: float = 0.1
+    settle_s: float = 0.3
+    max_speed_ms: float = 0.2
+    timeout_s: float = 15.0
+    accept_timeout_s: float = 5.0
+    """Simulation seconds to wait for the vehicle to take or refuse a new target."""
+
+
+@dataclass
+class VehicleState:
+    """What the pilot knows about the vehicle, from its telemetry."""
+
+    time_s: float = 0.0
+    north: float = math.nan
+    east: float = math.nan
+    down: float = math.nan
+    vn: float = 0.0
+    ve: float = 0.0
+    range_m: float = math.nan
+    finds: int = 0
+    range_time_s: float = -1.0
+    mode: int = -1
+    armed: bool = False
+    target: tuple[float, float, float] | None = None
+    target_time_s: float = -1.0
+    texts: list[tuple[float, int, str]] = field(default_factory=list)
+
+
+class VehicleLink:
+    """A MAVLink connection to one vehicle, with the few high-level operations the pilot needs."""
+
+    def __init__(self, connect: str, wall_timeout_s: float = 30.0, sysid: int = PILOT_SYSID,
+                 compid: int = PILOT_COMPID) -> None:
+        try:
+            self.mav = mavutil.mavlink_connection(connect, source_system=sysid, source_component=compid,
+                                                  autoreconnect=False, dialect="ardupilotmega")
+        except Exception as exc:  # pymavlink raises socket errors, ValueError, ...
+            raise LinkError(f"cannot open MAVLink connection {connect!r}: {exc}") from None
+        self.connect = connect
+        self.wall_timeout_s = wall_timeout_s
+        self.state = VehicleState()
+        self.target_system = 1
+        self.target_component = 1
+        self._last_hb = 0.0
+        self._find_base = 0
+        self._find_raw = None
+        self.listeners: list = []
+
+    # -- receiving -----------------------------------------------------------------------------
+    def _heartbeat(self) -> None:
+        now = time.monotonic()
+        if now - self._last_hb >= 1.0:
+            self._last_hb = now
+            self.mav.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                        mavutil.mavlink.MAV_STATE_ACTIVE)
+
+    def pump(self, wall_timeout: float = 0.05):
+        """Receive one message (or time out), keep the state current, send our heartbeat."""
+        self._heartbeat()
+        msg = self.mav.recv_match(blocking=True, timeout=wall_timeout)
+        if msg is None:
+            return None
+        if msg.get_srcSystem() != self.target_system:
+            return msg
+        t = msg.get_type()
+        s = self.state
+        boot_ms = getattr(msg, "time_boot_ms", None)
+        if boot_ms is not None:
+            s.time_s = max(s.time_s, boot_ms / 1000.0)
+        if t == "LOCAL_POSITION_NED":
+            s.north, s.east, s.down, s.vn, s.ve = msg.x, msg.y, msg.z, msg.vx, msg.vy
+        elif t == "DISTANCE_SENSOR":
+            s.range_m = msg.current_distance / 100.0
+            raw = int(msg.id)
+            if self._find_raw is not None and raw < self._find_raw:
+                self._find_base += 256  # the id wraps modulo 256 (docs/interfaces.md)
+            self._find_raw = raw
+            s.finds = self._find_base + raw
+            s.range_time_s = s.time_s
+        elif t == "HEARTBEAT" and msg.type != mavutil.mavlink.MAV_TYPE_GCS:
+            s.mode = int(msg.custom_mode)
+            s.armed = bool(msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+        elif t == "POSITION_TARGET_LOCAL_NED":
+            s.target = (msg.x, msg.y, msg.z)
+            s.target_time_s = s.time_s
+        elif t == "STATUSTEXT":
+            s.texts.append((s.time_s, int(msg.severity), msg.text))
+            del s.texts[:-50]
+        for fn in self.listeners:
+            fn(msg)
+        return msg
+
+    def wait(self, predicate, sim_timeout: float | None = None, what: str = "the vehicle") -> None:
+        """Pump until `predicate()` is true; fail after `sim_timeout` simulated or the wall timeout."""
+        start_sim, start_wall = self.state.time_s, time.monotonic()
+        last_msg = time.monotonic()
+        while not predicate():
+            if self.pump() is not None:
+                last_msg = time.monotonic()
+            if sim_timeout is not None and self.state.time_s - start_sim > sim_timeout:
+                raise LinkError(f"timed out after {sim_timeout:g} s (simulated) waiting for {what}")
+            if time.monotonic() - last_msg > self.wall_timeout_s:
+                raise LinkError(f"no message from the vehicle at {self.connect} for {self.wall_timeout_s:g} s "
+                                f"while waiting for {what}")
+            if sim_timeout is None and time.monotonic() - start_wall > 10 * self.wall_timeout_s:
+                raise LinkError(f"gave up waiting for {what}")
+
+    def wait_heartbeat(self) -> None:
+        """Wait for the vehicle's heartbeat and take its system and component id."""
+        deadline = time.monotonic() + self.wall_timeout_s
+        while time.monotonic() < deadline:
+            self._heartbeat()
+            msg = self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
+            if msg is not None and msg.type != mavutil.mavlink.MAV_TYPE_GCS \
+                    and msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
+                self.target_system, self.target_component = msg.get_srcSystem(), msg.get_srcComponent()
+                self.state.mode = int(msg.custom_mode)
+                self.wait(lambda: not math.isnan(self.state.north) and self.state.range_time_s >= 0,
+                          what="position and mailbox range telemetry")
+                return
+        raise LinkError(f"no vehicle heartbeat on {self.connect} within {self.wall_timeout_s:g} s")
+
+    # -- commands ------------------------------------------------------------------------------
+    def command(self, cmd: int, *params: float, sim_timeout: float = 3.0) -> int:
+        """COMMAND_LONG and its COMMAND_ACK result (retried on silence, like a GCS)."""
+        p = list(params) + [0.0] * (7 - len(params))
+        result: list[int] = []
+
+        def on_ack(msg) -> None:
+            if msg.get_type() == "COMMAND_ACK" and msg.command == cmd:
+                result.append(int(msg.result))
+
+        self.listeners.append(on_ack)
+        try:
+            for attempt in range(3):
+                self.mav.mav.command_long_send(self.target_system, self.target_component, cmd, attempt, *p)
+                try:
+                    self.wait(lambda: bool(result), sim_timeout=sim_timeout, what=f"COMMAND_ACK of command {cmd}")
+                    return result[0]
+                except LinkError:
+                    if attempt == 2:
+                        raise
+        finally:
+            self.listeners.remove(on_ack)
+        return -1
+
+    def set_mode(self, name: str) -> None:
+        """Switch flight mode and wait until the heartbeat shows it."""
+        mode = COPTER_MODES[name]
+        res = self.command(mavutil.mavlink.MAV_CMD_DO_SET_MODE, mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
+        if res != mavutil.mavlink.MAV_RESULT_ACCEPTED:
+            raise LinkError(f"vehicle refused mode {name}: {self._last_text()}")
+        self.wait(lambda: self.state.mode == mode, sim_timeout=5.0, what=f"mode {name}")
+
+    def arm(self, sim_timeout: float = 30.0) -> None:
+        """Arm, retrying while pre-arm checks fail (GPS fix, estimator) until `sim_timeout`."""
+        start = self.state.time_s
+        while True:
+            res = self.command(mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            if res == mavutil.mavlink.MAV_RESULT_ACCEPTED:
+                self.wait(lambda: self.state.armed, sim_timeout=5.0, what="the armed flag")
+                return
+            if self.state.time_s - start > sim_timeout:
+                raise LinkError(f"vehicle would not arm: {self._last_text()}")
+            t0 = self.state.time_s
+            self.wait(lambda: self.state.time_s - t0 >= 0.5, what="time to pass before re-arming")
+
+    def takeoff(self, altitude_m: float) -> None:
+        """Take off in GUIDED and wait until the search height is reached."""
+        res = self.command(mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m)
+        if res != mavutil.mavlink.MAV_RESULT_ACCEPTED:
+            raise LinkError(f"vehicle refused takeoff: {self._last_text()}")
+        self.wait(lambda: -self.state.down >= 0.95 * altitude_m, sim_timeout=30.0, what=f"takeoff to {altitude_m:g} m")
+
+    def land(self) -> None:
+        """Switch to LAND and wait for the automatic disarm."""
+        self.set_mode("LAND")
+        self.wait(lambda: not self.state.armed, sim_timeout=60.0, what="landing and disarm")
+
+    def goto(self, north: float, east: float, down: float, arrival: ArrivalSettings) -> tuple[bool, str]:
+        """Fly to a LOCAL_NED point; returns (accepted, reason) once settled or refused.
+
+        The vehicle either echoes the new target in POSITION_TARGET_LOCAL_NED or refuses it with
+        a "Fence: ..." STATUSTEXT (docs/interfaces.md); only then is arrival awaited.
+        """
+        s = self.state
+        n_texts = len(s.texts)
+        sent_at = s.time_s
+        self.mav.mav.set_position_target_local_ned_send(
+            int(s.time_s * 1000) & 0xFFFFFFFF, self.target_system, self.target_component,
+            mavutil.mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
+        verdict: list[str] = []
+
+        def decided() -> bool:
+            for _, _, text in s.texts[n_texts:]:
+                if text.startswith("Fence"):
+                    verdict.append(text)
+                    return True
+            tgt = s.target
+            if tgt is not None and s.target_time_s > sent_at and math.hypot(tgt[0] - north, tgt[1] - east) < 1e-3:
+                verdict.append("")
+                return True
+            return False
+
+        self.wait(decided, sim_timeout=arrival.accept_timeout_s, what="the vehicle to take or refuse the target")
+        if verdict[0]:
+            return False, verdict[0]
+        settled_since: list[float] = []
+
+        def settled() -> bool:
+            close = math.hypot(s.north - north, s.east - east) <= arrival.tolerance_m \
+                and math.hypot(s.vn, s.ve) <= arrival.max_speed_ms
+            if not close:
+                settled_since.clear()
+                return False
+            if not settled_since:
+                settled_since.append(s.time_s)
+            return s.time_s - settled_since[0] >= arrival.settle_s
+
+        self.wait(settled, sim_timeout=arrival.timeout_s, what=f"arrival at ({north:.1f}, {east:.1f})")
+        # A range sample taken after arrival, so the observation sees the settled position.
+        t_arrived = s.time_s
+        self.wait(lambda: s.range_time_s > t_arrived, sim_timeout=2.0, what="a mailbox range reading")
+        return True, ""
+
+    def _last_text(self) -> str:
+        return self.state.texts[-1][2] if self.state.texts else "no reason given"
+
+    def close(self) -> None:
+        """Close the connection."""
+        try:
+            self.mav.close()
+        except Exception:
+            pass

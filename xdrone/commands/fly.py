@@ -1,0 +1,77 @@
+"""`xdrone fly`: a trained agent flies the mailbox search through any ArduCopter-compatible vehicle."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from xdrone.errors import XdroneError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of `xdrone fly`."""
+    p.add_argument("--model", required=True, help="trained model (model.zip or its folder)")
+    p.add_argument("--connect", default="udpout:127.0.0.1:14550",
+                   help="pymavlink connection string of the vehicle (default udpout:127.0.0.1:14550)")
+    p.add_argument("--task", default=None, help="episodic or non-episodic (default: the model's)")
+    p.add_argument("--episodes", type=int, default=1, help="episodic: episodes to fly (default 1)")
+    p.add_argument("--steps", type=int, default=None, help="stop after this many steps")
+    p.add_argument("--finds", type=int, default=None, help="non-episodic: stop after this many finds")
+    p.add_argument("--altitude", type=float, default=5.0, help="search height in metres (default 5)")
+    p.add_argument("--tolerance", type=float, default=0.1, help="arrival tolerance in metres (default 0.1)")
+    p.add_argument("--settle", type=float, default=0.3, help="seconds the drone must stay within tolerance")
+    p.add_argument("--move-timeout", type=float, default=15.0, help="simulated seconds allowed per move")
+    p.add_argument("--start", default=None, help="start cell 'x,y' (default: random from --seed)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-land", action="store_true", help="stay in the air at the end")
+    p.add_argument("--log", type=Path, default=None, help="write the flight log (JSON) here")
+    p.add_argument("--wall-timeout", type=float, default=30.0, help="give up on a silent vehicle after this many seconds")
+
+
+def parse_cell(text: str | None, cells: int = 40) -> tuple[int, int] | None:
+    """'x,y' -> (x, y) within the square, or None."""
+    if text is None:
+        return None
+    try:
+        x, y = (int(v) for v in text.split(","))
+    except ValueError:
+        raise XdroneError(f"--start must be 'x,y' cell indices, got {text!r}") from None
+    if not (0 <= x < cells and 0 <= y < cells):
+        raise XdroneError(f"--start cell ({x}, {y}) lies outside the square (0..{cells - 1})")
+    return x, y
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fly and print each step and the outcome."""
+    from introspection.actions import ACTIONS
+    from learner.flight_backend import FlightSettings
+    from learner.model_io import load_agent
+    from learner.pilot import FlightGoal, fly
+    from learner.vehicle_link import ArrivalSettings
+
+    for name in ("episodes", "steps", "finds"):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise XdroneError(f"--{name} must be at least 1, got {v}")
+    if not (0.5 <= args.altitude <= 100):
+        raise XdroneError(f"--altitude must be between 0.5 and 100 m, got {args.altitude}")
+    if not (0 < args.tolerance < 0.5):
+        raise XdroneError(f"--tolerance must be in (0, 0.5) m, got {args.tolerance}")
+    start = parse_cell(args.start)
+    agent = load_agent(args.model, args.task)
+    settings = FlightSettings(args.altitude, ArrivalSettings(args.tolerance, args.settle, timeout_s=args.move_timeout), start)
+    goal = FlightGoal(args.episodes, args.steps, args.finds, land=not args.no_land)
+
+    def show(rec) -> None:
+        tag = " REFUSED" if rec.refused else (" FOUND" if rec.found else "")
+        print(f"step {rec.step:3d}: {ACTIONS[rec.action]:<8} at ({rec.north:5.1f}, {rec.east:5.1f}) "
+              f"range {rec.range_m:5.1f} m reward {rec.reward:+7.1f}{tag}", flush=True)
+
+    print(f"flying {agent.path} ({agent.task}, {agent.obs_mode} observation) via {args.connect}")
+    log = fly(agent.model, args.connect, agent.task, agent.obs_mode, goal, settings, args.seed,
+              on_step=show, wall_timeout_s=args.wall_timeout)
+    print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves")
+    if args.log:
+        log.save(args.log)
+        print(f"log: {args.log}")
+    return 0
