@@ -291,7 +291,7 @@ class Controller:
         vn_c = path.v[0] + g.pos_xy_p * (path.p[0] - pos[0])
         ve_c = path.v[1] + g.pos_xy_p * (path.p[1] - pos[1])
         evn, eve = vn_c - vel[0], ve_c - vel[1]
-        ilim = 2.0
+        ilim = 4.0  # m/s/s: enough to hold against a 20 m/s wind
         self.i_n = _clip(self.i_n + g.vel_xy_i * evn * dt, -ilim, ilim)
         self.i_e = _clip(self.i_e + g.vel_xy_i * eve * dt, -ilim, ilim)
         an = path.a[0] + path.j[0] * lead + g.vel_xy_p * evn + self.i_n

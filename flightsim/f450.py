@@ -8,6 +8,9 @@ collective, added to every motor by the mixer; the model hovers at about 0.41-0.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import io
 import math
 import os
 from dataclasses import dataclass
@@ -38,23 +41,38 @@ def _load_quiet(root: str) -> "jsbsim.FGFDMExec":
     version 3.0, this JSBSim expects 2.0; the model still flies correctly) and a dozen
     "Failed to tie property fcs/accel*/..." lines from sensor components sharing names. None of
     it is actionable by a user, and the C++ code writes straight to fd 1/2 (below Python's
-    sys.stdout), so the file descriptors themselves are redirected during the load.
+    sys.stdout) or, depending on the build, through Python's sys.stdout/sys.stderr; so both
+    the file descriptors and the Python streams are redirected during the load. C stdio buffers
+    when stdout is not a terminal, so it is flushed into /dev/null before the descriptors are
+    put back (or it would surface later, at the next flush).
     """
     saved = os.dup(1), os.dup(2)
     null = os.open(os.devnull, os.O_WRONLY)
+    sink = io.StringIO()
     try:
         os.dup2(null, 1)
         os.dup2(null, 2)
-        fdm = jsbsim.FGFDMExec(root, None)
-        fdm.set_debug_level(0)
-        if not fdm.load_model("F450"):
-            raise RuntimeError("JSBSim could not load the F450 model")
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            fdm = jsbsim.FGFDMExec(root, None)
+            fdm.set_debug_level(0)
+            ok = fdm.load_model("F450")
+        if not ok:
+            raise RuntimeError("JSBSim could not load the F450 model:\n" + sink.getvalue()[-2000:])
     finally:
+        _flush_c_stdio()
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
         for fd in (*saved, null):
             os.close(fd)
     return fdm
+
+
+def _flush_c_stdio() -> None:
+    """fflush(NULL): push out whatever C/C++ code buffered on stdout/stderr."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no libc symbol table (unusual platforms): nothing to flush
+        pass
 
 
 class F450:

@@ -53,10 +53,10 @@ class Takeoff:
         self.done = False
 
     def update(self) -> bool:
-        """Hold the climb target; True once within 10 cm of the altitude (or 95 % of a tall climb)."""
+        """Hold the climb target; True once within 10 cm of the altitude."""
         v = self.v
         v.set_setpoint(*self.target)
-        if not self.done and -v.est_pos[2] >= -self.target[2] - max(0.1, 0.0):
+        if not self.done and -v.est_pos[2] >= -self.target[2] - 0.1:
             self.done = True
         return self.done
 
