@@ -83,9 +83,10 @@ def bench_latency(n: int, workdir: Path) -> dict[str, float]:
             proc.wait(timeout=10)
 
 
-def plain_parse(path: Path) -> int:
-    """pymavlink's plain read of a tlog: every message, nothing else."""
-    conn = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+def plain_parse(path: Path, direct: bool = True) -> int:
+    """pymavlink's plain read of a tlog, every message and nothing else: mavmmaplog (the reader the
+    replay uses) when direct, else through mavutil.mavlink_connection(path) (which picks mavmmaplog too)."""
+    conn = mavutil.mavmmaplog(str(path)) if direct else mavutil.mavlink_connection(str(path))
     n = 0
     while conn.recv_msg() is not None:
         n += 1
@@ -97,17 +98,21 @@ def bench_replay(n_decisions: int, workdir: Path, repeats: int = 3) -> dict[str,
     """Messages per second of `replay_log` and of pymavlink's plain parse, on the same large log."""
     # A station's log: vehicle telemetry, the pilot's decisions and the station's own texts and values.
     path = write_log(workdir / "large.tlog", n_decisions, telemetry_per_decision=6, seed=12, with_station=True)
-    best_plain = best_replay = float("inf")
+    best_plain = best_conn = best_replay = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
         n_plain = plain_parse(path)
         best_plain = min(best_plain, time.perf_counter() - t0)
         t0 = time.perf_counter()
+        plain_parse(path, direct=False)
+        best_conn = min(best_conn, time.perf_counter() - t0)
+        t0 = time.perf_counter()
         result = replay_log(path)
         best_replay = min(best_replay, time.perf_counter() - t0)
     assert result.messages == n_plain and len(result.explanations) == n_decisions and result.live_match()
     return {"messages": n_plain, "bytes": path.stat().st_size, "decisions": n_decisions,
-            "plain_msg_s": n_plain / best_plain, "replay_msg_s": result.messages / best_replay,
+            "plain_msg_s": n_plain / best_plain, "conn_msg_s": n_plain / best_conn,
+            "replay_msg_s": result.messages / best_replay,
             "ratio": best_plain / best_replay}
 
 
@@ -129,8 +134,9 @@ def main(argv: list[str] | None = None) -> int:
               f"median {lat['median_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms (target: median < 5 ms)")
         rep = bench_replay(args.log_decisions, work)
         print(f"(2) replay of a {rep['bytes'] / 1e6:.1f} MB log ({rep['messages']} messages, {rep['decisions']} decisions): "
-              f"replay {rep['replay_msg_s']:,.0f} msg/s, pymavlink plain parse {rep['plain_msg_s']:,.0f} msg/s, "
-              f"ratio {rep['ratio']:.2f} (target: >= 0.5)")
+              f"replay {rep['replay_msg_s']:,.0f} msg/s, pymavlink plain parse {rep['plain_msg_s']:,.0f} msg/s "
+              f"(mavmmaplog; through mavlink_connection: {rep['conn_msg_s']:,.0f} msg/s), "
+              f"ratio replay/plain {rep['ratio']:.2f} (target: >= 0.5)")
     mission = bench_mission()
     print("(3) episodic mission at --speedup max: " + ("not measured yet (hook bench_mission)" if mission is None
                                                       else f"{mission:.1f} s wall time"))

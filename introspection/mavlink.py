@@ -49,6 +49,8 @@ def connect(conn: str, source_system: int = STATION_SYSID, source_component: int
     conn = check_connection_string(conn)
     if conn.startswith("file:"):
         conn = conn[len("file:"):]
+    if os.path.isfile(conn):
+        return open_log(conn, source_system, source_component)
     return mavutil.mavlink_connection(conn, source_system=source_system, source_component=source_component,
                                       dialect="ardupilotmega", **kwargs)
 
@@ -57,3 +59,19 @@ def send_heartbeat(mav) -> None:
     """A ground-station heartbeat: MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, state active."""
     mav = getattr(mav, "mav", mav)
     mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+
+
+def open_log(path: str | os.PathLike, source_system: int = STATION_SYSID, source_component: int = STATION_COMPID):
+    """pymavlink's tlog reader on a file, read-only, with robust parsing (mavmmaplog, as
+    mavlink_connection() picks for a .tlog; plain mavlogfile for an empty file, which mmap refuses).
+
+    Opened directly rather than through mavlink_connection(), which guesses from the name: a
+    ".bin" would be read as a DataFlash log, and a path containing "/bin/" would be executed.
+    """
+    path = os.fspath(path)
+    if os.path.getsize(path) == 0:
+        return mavutil.mavlogfile(path, robust_parsing=True, source_system=source_system,
+                                  source_component=source_component)
+    conn = mavutil.mavmmaplog(path)
+    conn.mav.srcSystem, conn.mav.srcComponent = source_system, source_component
+    return conn

@@ -1,7 +1,7 @@
 """Offline replay of a .tlog: the same explanations as the live station, from the same core.
 
-The log is read with pymavlink's own tlog reader (robust parsing: corrupt bytes come back as
-BAD_DATA and the reader resynchronises on the next packet and timestamp). Bytes that belong to no
+The log is read with pymavlink's own tlog reader, mavutil.mavmmaplog (robust parsing: corrupt
+bytes come back as BAD_DATA and the reader resynchronises on the next packet and timestamp). Bytes that belong to no
 good, timestamped packet are counted: file size minus (8 + packet length) of every good message,
 so a truncated tail counts too.
 """
@@ -18,7 +18,7 @@ from typing import Any
 
 from introspection.decision import is_decision
 from introspection.explainer import Explainer, Explanation
-from introspection.mavlink import STATION_COMPID, STATION_SYSID, mavutil
+from introspection.mavlink import STATION_COMPID, STATION_SYSID, open_log
 from introspection.statustext import Reassembler, StatusText
 
 TIMESTAMP_BYTES = 8
@@ -58,7 +58,7 @@ class ReplayResult:
 
 def iter_log(path: str | Path) -> Iterator[Any]:
     """Every message of a tlog (BAD_DATA included), through pymavlink's reader."""
-    conn = mavutil.mavlink_connection(str(path), dialect="ardupilotmega", robust_parsing=True)
+    conn = open_log(path)
     try:
         while True:
             msg = conn.recv_msg()

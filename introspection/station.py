@@ -18,7 +18,7 @@ from typing import Any
 
 from introspection.decision import is_decision
 from introspection.explainer import Explainer, Explanation
-from introspection.mavlink import STATION_COMPID, STATION_SYSID, mavlink
+from introspection.mavlink import STATION_COMPID, STATION_SYSID, mavlink, mavutil
 from introspection.statustext import CHUNK, TextIds, split_text
 from introspection.tlog import TlogWriter
 
@@ -147,7 +147,7 @@ class Station:
 
     @staticmethod
     def _is_file(conn: Any) -> bool:
-        return conn.__class__.__name__ == "mavlogfile"
+        return isinstance(conn, mavutil.mavlogfile)  # mavmmaplog (.tlog) is one too
 
     @property
     def finished(self) -> bool:

@@ -252,3 +252,21 @@ def test_cli_station_stops_after_max_decisions(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.communicate(timeout=10)
+
+
+def test_station_reads_a_log_file_as_its_connection(tmp_path):
+    """`--connect FILE`: the station explains a recorded log and stops at its end, writing nothing into it."""
+    from introspection.synthetic import write_log
+
+    src = write_log(tmp_path / "in.tlog", 8, seed=2)
+    before = src.read_bytes()
+    conn = connect(str(src))
+    seen = []
+    with TlogWriter(tmp_path / "out.tlog") as tlog:
+        station = Station([conn], tlog, on_explanation=seen.append)
+        deadline = time.monotonic() + 30
+        assert station.run(lambda: time.monotonic() > deadline) == "eof"
+    conn.close()
+    assert len(seen) == 8 and src.read_bytes() == before
+    result = replay_log(tmp_path / "out.tlog")
+    assert result.live_match() is True and len(result.explanations) == 8

@@ -136,3 +136,12 @@ def test_why_uses_the_history_up_to_that_step(tmp_path, capsys):
                  "right" if first.decision.action != 1 else "left", "--short"]) == 0
     short = capsys.readouterr().out.strip()
     assert short == first.why_not("right" if first.decision.action != 1 else "left")[0]
+
+
+def test_log_names_do_not_change_how_it_is_read(tmp_path):
+    """A .bin name or a /bin/ folder must not make pymavlink read a DataFlash log or execute the file."""
+    (tmp_path / "bin").mkdir()
+    for name in ("bin/flight.tlog", "flight.bin", "flight.log"):
+        log = write_log(tmp_path / name, 5, seed=6)
+        log.chmod(0o755)
+        assert len(replay_log(log).explanations) == 5
