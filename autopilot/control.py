@@ -9,7 +9,8 @@ A plain cascade that asks for a step in lean angle winds into that limit and osc
 target is first turned into a jerk-limited path (an S-curve: the time-optimal rest-to-rest
 profile under jerk, acceleration and speed limits), and the cascade tracks it with the path's
 acceleration and jerk as feedforward. When a new target arrives while the path is still moving,
-an ArduPilot-style command model (square-root controller, jerk-limited) shapes the path instead.
+the path first brakes to a stop under the same limits (a square-root law on velocity, as in
+ArduPilot's shape_vel_accel) and then plans the S-curve from there: it never overshoots.
 """
 
 from __future__ import annotations
@@ -125,6 +126,8 @@ class Path:
         self._origin = (0.0, 0.0, 0.0)
         self._dir = (0.0, 0.0, 0.0)
         self._seg = 0
+        self._stopping = False
+        self._speed_xy = 5.0
 
     def reset(self, pos: list[float]) -> None:
         """At rest at pos, no target."""
@@ -146,8 +149,11 @@ class Path:
         self.target = target
         self.reached = False
         self._plan = None
+        self._speed_xy = speed_xy
         if not self.at_rest():
+            self._stopping = True
             return
+        self._stopping = False
         dn, de, dd = target[0] - self.p[0], target[1] - self.p[1], target[2] - self.p[2]
         dist = math.sqrt(dn * dn + de * de + dd * dd)
         if dist < 1e-4:
@@ -185,7 +191,7 @@ class Path:
         if self._plan is not None:
             self._advance_plan(dt)
         else:
-            self._advance_shaped(dt, g, speed_xy)
+            self._advance_stopping(dt, g)
 
     def _advance_plan(self, dt: float) -> None:
         self._t = t = self._t + dt
@@ -213,30 +219,39 @@ class Path:
         self.a = [u[0] * sa, u[1] * sa, u[2] * sa]
         self.j = [u[0] * jerk, u[1] * jerk, u[2] * jerk]
 
-    def _advance_shaped(self, dt: float, g: Gains, speed_xy: float) -> None:
-        # per-axis jerk-limited command model (used only when retargeted in motion)
-        jmax, amax = g.jerk_xy, g.accel_xy
-        kv = jmax / amax
-        for k in range(3):
-            if k < 2:
-                vlo, vhi = -speed_xy, speed_xy
-            else:
-                vlo, vhi = -g.speed_up, g.speed_dn
-            e = self.target[k] - self.p[k]
-            vc = _clip(sqrt_controller(e, 0.35 * kv, amax), vlo, vhi)
-            ac = _clip(kv * (vc - self.v[k]), -amax, amax)
-            da = _clip(ac - self.a[k], -jmax * dt, jmax * dt)
-            self.j[k] = da / dt
-            self.a[k] += da
-            self.p[k] += self.v[k] * dt + 0.5 * self.a[k] * dt * dt
-            self.v[k] += self.a[k] * dt
-        if self.at_rest() and abs(self.target[0] - self.p[0]) + abs(self.target[1] - self.p[1]) \
-                + abs(self.target[2] - self.p[2]) < 0.01:
-            self.p = list(self.target)
+    def _advance_stopping(self, dt: float, g: Gains) -> None:
+        # retargeted in motion: come to a jerk-limited stop first, then plan from rest
+        _stop_step(self.p, self.v, self.a, self.j, g.accel_xy, g.jerk_xy, dt)
+        if self.at_rest():
             self.v = [0.0, 0.0, 0.0]
             self.a = [0.0, 0.0, 0.0]
             self.j = [0.0, 0.0, 0.0]
-            self.reached = True
+            self.set_target(self.target, g, self._speed_xy)
+
+    def stopping_point(self, g: Gains, dt: float = 1.0 / 60.0) -> tuple[float, float, float]:
+        """Where the path comes to rest if asked to stop now (the same braking it would fly)."""
+        if self._plan is None and self.at_rest():
+            return self.p[0], self.p[1], self.p[2]
+        p, v, a, j = list(self.p), list(self.v), list(self.a), [0.0, 0.0, 0.0]
+        for _ in range(int(20.0 / dt)):
+            _stop_step(p, v, a, j, g.accel_xy, g.jerk_xy, dt)
+            if abs(v[0]) + abs(v[1]) + abs(v[2]) < 0.05 and abs(a[0]) + abs(a[1]) + abs(a[2]) < 0.2:
+                break
+        return p[0], p[1], p[2]
+
+
+def _stop_step(p: list[float], v: list[float], a: list[float], j: list[float],
+               amax: float, jmax: float, dt: float) -> None:
+    """One step of jerk-limited braking to zero velocity on each axis (ArduPilot's shape_vel_accel idea)."""
+    kpa = jmax / amax
+    for k in range(3):
+        # square-root law on the velocity error: the acceleration reaches 0 just as the velocity does
+        at = _clip(sqrt_controller(-v[k], kpa, jmax), -amax, amax)
+        da = _clip(at - a[k], -jmax * dt, jmax * dt)
+        j[k] = da / dt
+        a[k] += da
+        p[k] += v[k] * dt + 0.5 * a[k] * dt * dt
+        v[k] += a[k] * dt
 
 
 class Controller:
@@ -257,6 +272,11 @@ class Controller:
         self.accel_cmd = (0.0, 0.0, 0.0)
         self.att_cmd = (0.0, 0.0, 0.0)
         self.throttle = 0.0
+
+    @property
+    def active(self) -> bool:
+        """True while flying a path (not idle, not disarmed)."""
+        return self._active
 
     def update(self, sp: Setpoint, pos: list[float], vel: list[float], att: tuple[float, float, float],
                dt: float) -> tuple[float, float, float, float]:

@@ -423,11 +423,12 @@ class Vehicle:
         sp.north, sp.east, sp.down = p[0], p[1], p[2]
 
     def stopping_point(self) -> tuple[float, float, float]:
-        """Where the vehicle can stop from its current velocity at the acceleration limit."""
-        p, v = self.est_pos, self.est_vel
-        a = max(self.controller.gains.accel_xy, 0.5)
-        k = math.hypot(v[0], v[1]) / (2.0 * a)
-        return p[0] + v[0] * k, p[1] + v[1] * k, p[2]
+        """Where the vehicle comes to rest if it brakes now (along its reference path when flying)."""
+        c = self.controller
+        if c.active:
+            return c.path.stopping_point(c.gains)
+        p = self.est_pos
+        return p[0], p[1], p[2]
 
     def touchdown(self) -> None:
         """Called by the landing behaviour: landed, disarm."""

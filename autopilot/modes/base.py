@@ -85,7 +85,7 @@ class Land:
 
     def __init__(self, v: "Vehicle", north: float | None = None, east: float | None = None) -> None:
         self.v = v
-        p = v.est_pos
+        p = v.stopping_point()  # where it can stop: landing on the spot would mean braking hard
         self.north = p[0] if north is None else north
         self.east = p[1] if east is None else east
         self.still_s = 0.0
