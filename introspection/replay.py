@@ -1,9 +1,9 @@
 """Offline replay of a .tlog: the same explanations as the live station, from the same core.
 
 The log is read with pymavlink's own tlog reader, mavutil.mavmmaplog (robust parsing: corrupt
-bytes come back as BAD_DATA and the reader resynchronises on the next packet and timestamp). Bytes that belong to no
-good, timestamped packet are counted: file size minus (8 + packet length) of every good message,
-so a truncated tail counts too.
+bytes come back as BAD_DATA and the reader resynchronises on the next packet and timestamp).
+Bytes that belong to no good, timestamped packet are counted: file size minus (8 + packet
+length) of every good message, so a truncated tail counts too.
 """
 
 from __future__ import annotations
