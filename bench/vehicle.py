@@ -1,0 +1,175 @@
+"""Benchmark: real-time factor of the whole vehicle vs a bare JSBSim F450 loop, and the 1 m move.
+
+Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--no-mavlink]
+
+The whole vehicle is JSBSim at 240 Hz + sensors + estimator + controller + modes, flying 1 m
+GUIDED moves at the default (maximum) speed, at `--speedup max`; with the MAVLink endpoint
+(when autopilot/mavlink is importable) streaming its default telemetry to a UDP client. The
+bare loop is the same F450 model with only `run()` calls. The two are measured in alternating
+rounds of the same run, so a busy machine slows both alike. Prints figures; not a pass/fail
+test. Targets (issue 3): whole vehicle >= 100x real time and >= 0.4 of the bare loop; a 1 m
+move settles within 0.1 m in <= 1.5 s with <= 0.1 m overshoot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import socket
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from autopilot.modes import GUIDED  # noqa: E402
+from autopilot.vehicle import Vehicle  # noqa: E402
+from flightsim.f450 import F450  # noqa: E402
+
+MOVES = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)]
+
+
+def airborne(alt: float = 5.0) -> Vehicle:
+    """A vehicle hovering in GUIDED at (5.5, 5.5, -alt)."""
+    v = Vehicle()
+    v.run_for(2.5)
+    assert v.set_mode(GUIDED).ok and v.arm().ok and v.takeoff(alt).ok
+    v.run_for(6.0)
+    assert v.set_position_target_local(5.5, 5.5, -alt).ok
+    v.run_for(8.0)
+    return v
+
+
+class Telemetry:
+    """The MAVLink endpoint on a udpin link with one client that has said hello (so it gets streams)."""
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        from autopilot.mavlink.endpoint import Endpoint
+        from autopilot.mavlink.links import open_link
+        from pymavlink import mavutil
+
+        os.environ["MAVLINK20"] = "1"
+        self.link = open_link("udpin:127.0.0.1:0")
+        port = self.link.sock.getsockname()[1]
+        self.endpoint = Endpoint(vehicle, [self.link])
+        self.client = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255,
+                                                 source_component=190, dialect="ardupilotmega")
+        self.client.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        self.received = 0
+        self.endpoint.service()
+
+    def drain(self) -> None:
+        """Read what the client got (like a ground station would)."""
+        sock = self.client.port
+        sock.setblocking(False)
+        while True:
+            try:
+                data = sock.recv(65535)
+            except (BlockingIOError, socket.error):
+                return
+            self.received += 1 if data else 0
+
+    def close(self) -> None:
+        self.endpoint.close()
+        self.client.close()
+
+
+def run_vehicle(v: Vehicle, seconds: float, tel: Telemetry | None) -> None:
+    """Advance like the runner at --speedup max: physics in 1/60 s batches, endpoint serviced between."""
+    if tel is None:
+        v.run_for(seconds)
+        return
+    ep = tel.endpoint
+    n = int(round(seconds * 60.0))
+    for i in range(n):
+        v.run_for(1.0 / 60.0)
+        ep.service()
+        if i % 30 == 0:
+            tel.drain()
+            v.gcs_heartbeat()
+
+
+def timed_moves(v: Vehicle, moves: int, per_move: float, tel: Telemetry | None) -> tuple[float, float]:
+    """Fly `moves` 1 m moves; returns (simulated seconds, wall seconds)."""
+    sim0, t0 = v.time_s, time.perf_counter()
+    for i in range(moves):
+        dn, de = MOVES[i % 4]
+        sp = v.sp
+        v.set_position_target_local(sp.north + dn, sp.east + de, sp.down)
+        run_vehicle(v, per_move, tel)
+    return v.time_s - sim0, time.perf_counter() - t0
+
+
+def bare_loop(m: F450, seconds: float) -> tuple[float, float]:
+    """The reference: only run() calls; returns (simulated seconds, wall seconds)."""
+    run = m.run
+    n = int(round(seconds * m.config.rate_hz))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        run()
+    return n * m.dt, time.perf_counter() - t0
+
+
+def measure_move(v: Vehicle, dn: float, de: float, seconds: float = 3.0) -> tuple[float, float]:
+    """Settle time (to 0.1 m, true position) and overshoot of one move, sampled at the control rate."""
+    sp = v.sp
+    n0, e0 = sp.north, sp.east
+    tn, te = n0 + dn, e0 + de
+    v.set_position_target_local(tn, te, sp.down)
+    t0, settle, over = v.time_s, 0.0, 0.0
+    while v.time_s - t0 < seconds:
+        v.run_for(v.ctrl_dt)
+        n, e, _ = v.true_position_ned()
+        if math.hypot(tn - n, te - e) > 0.1:
+            settle = v.time_s - t0
+        over = max(over, (n - n0) * dn + (e - e0) * de - 1.0)
+    return settle, over
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=5, help="alternating bare/vehicle rounds")
+    ap.add_argument("--moves", type=int, default=8, help="1 m moves per vehicle round")
+    ap.add_argument("--per-move", type=float, default=2.0, help="simulated seconds per move")
+    ap.add_argument("--no-mavlink", action="store_true", help="leave the MAVLink endpoint out")
+    args = ap.parse_args(argv)
+
+    v = airborne()
+    tel = None
+    if not args.no_mavlink:
+        try:
+            tel = Telemetry(v)
+        except ImportError as exc:
+            print(f"(MAVLink endpoint not available: {exc}; measuring without telemetry)")
+    bare = F450()
+    bare.set_sticks(0.0, 0.0, 0.0, 0.415)
+    vs = vw = bs = bw = 0.0
+    for _ in range(args.rounds):
+        s, w = bare_loop(bare, args.moves * args.per_move)
+        bs, bw = bs + s, bw + w
+        s, w = timed_moves(v, args.moves, args.per_move, tel)
+        vs, vw = vs + s, vw + w
+    rtf_bare, rtf_vehicle = bs / bw, vs / vw
+    settles, overs = [], []
+    for dn, de in MOVES * 2:
+        s, o = measure_move(v, dn, de)
+        settles.append(s)
+        overs.append(o)
+    what = "whole vehicle + MAVLink telemetry" if tel else "whole vehicle (no MAVLink)"
+    print(f"bare JSBSim F450 loop (run() only) : {rtf_bare:7.0f} x real time")
+    print(f"{what:35s}: {rtf_vehicle:7.0f} x real time   (target >= 100)")
+    print(f"ratio vehicle / bare               : {rtf_vehicle / rtf_bare:7.2f}       (target >= 0.4)")
+    print(f"1 m move settle to 0.1 m           : mean {statistics.mean(settles):.2f} s, "
+          f"worst {max(settles):.2f} s   (target <= 1.5 s)")
+    print(f"1 m move overshoot                 : mean {statistics.mean(overs):.3f} m, "
+          f"worst {max(overs):.3f} m   (target <= 0.1 m)")
+    if tel:
+        print(f"telemetry datagrams received       : {tel.received}")
+        tel.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
