@@ -19,7 +19,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from introspection.decision import Decision  # noqa: E402
 from introspection.mavlink import connect, mavlink, mavutil  # noqa: E402
 from introspection.replay import replay_log  # noqa: E402
 from introspection.synthetic import decisions, write_log  # noqa: E402

@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
             stop["flag"] = True
 
         signal.signal(signal.SIGTERM, request_stop)
+        print(f"station: listening on {', '.join(conns_spec)}; recording {tlog_path}", file=sys.stderr, flush=True)
         with tlog:
             reason, station = _serve(args, conns, tlog, lambda: stop["flag"])
         print(f"station: {reason}; explained {station.decisions} decisions "
