@@ -1,0 +1,50 @@
+"""`xdrone mission FILE.toml`: run a scripted mission and check its expectations (exit 1 when one fails)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of `xdrone mission`."""
+    p.add_argument("file", type=Path, metavar="FILE.toml", help="scenario file")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/mission-<name>-<time>)")
+    p.add_argument("--console", action="store_true", help="show the ground station's console view live")
+    p.add_argument("--link", action="append", default=[], metavar="CONN",
+                   help="extra vehicle link for your own ground station, e.g. udpin:127.0.0.1:14550")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, fly, report."""
+    from xdrone.mission.scenario import load_scenario
+
+    scenario = load_scenario(args.file)
+    out = args.out or Path("runs") / f"mission-{scenario.mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    report = fly_scenario(scenario, out, console=args.console, extra_links=args.link)
+    return 0 if report["passed"] else 1
+
+
+def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[str] | None = None) -> dict:
+    """Run one scenario, write report.json and path.png, print the checks; return the report."""
+    from xdrone.mission.figure import mission_figure
+    from xdrone.mission.launcher import run_mission
+    from xdrone.mission.report import build_report, write_report
+
+    print(f"mission {scenario.mission.name}: {scenario.mission.task} search with {scenario.model_path}", flush=True)
+    run = run_mission(scenario, out, console=console, extra_links=extra_links)
+    report = build_report(scenario, run)
+    fig = mission_figure(run.tlog, scenario.world.size, out / "path.png",
+                         f"{scenario.mission.name}: {report['steps']} steps, {report['finds']} finds")
+    report["artefacts"]["figure"] = str(fig) if fig else None
+    path = write_report(report, out / "report.json")
+    print(f"{report['steps']} steps, {report['finds']} finds, {report['refused_moves']} refused moves, "
+          f"{report['explanations']} explanations, {report['wall_time_s']:.1f} s")
+    for c in report["checks"]:
+        print(f"  [{'PASS' if c['passed'] else 'FAIL'}] {c['name']}: expected {c['expected']}, got {c['actual']}")
+    if report["pilot_error"]:
+        print(f"  pilot: {report['pilot_error']}")
+    print(f"report: {path}")
+    print(f"output: {out}")
+    return report

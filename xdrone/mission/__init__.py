@@ -1,0 +1,1 @@
+"""Scripted missions: the TOML scenario format, the process launcher, the report and its checks."""

@@ -1,0 +1,83 @@
+"""The mission report: what was flown, what was explained, and the scenario's expectations checked."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from introspection.replay import iter_log, replay_log, summary
+from xdrone.mission.launcher import MissionRun
+from xdrone.mission.scenario import Scenario
+
+VEHICLE_SYSID = 1
+
+
+@dataclass
+class Check:
+    """One expectation of the scenario and whether the run met it."""
+
+    name: str
+    expected: object
+    actual: object
+    passed: bool
+
+
+def fence_excursion(tlog: Path, size: float) -> tuple[float, list[str]]:
+    """Largest distance (m) the vehicle's reported position went outside the square, and breach texts."""
+    worst, breaches = 0.0, []
+    for msg in iter_log(tlog):
+        if msg.get_srcSystem() != VEHICLE_SYSID:
+            continue
+        t = msg.get_type()
+        if t == "LOCAL_POSITION_NED":
+            out = max(-msg.x, msg.x - size, -msg.y, msg.y - size, 0.0)
+            worst = max(worst, out)
+        elif t == "STATUSTEXT" and "breach" in msg.text.lower():
+            breaches.append(msg.text)
+    return worst, breaches
+
+
+def build_report(s: Scenario, run: MissionRun) -> dict:
+    """Collect the flight log, the replay of the tlog and the checks into one JSON-able dict."""
+    flight = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {"steps": [], "finds": 0,
+                                                                                       "found_steps": [], "refusals": []}
+    replay = replay_log(run.tlog) if run.tlog.exists() else None
+    rep_summary = summary(replay) if replay else {}
+    explanations = len(replay.station_texts()) // 2 if replay else 0
+    excursion, breaches = fence_excursion(run.tlog, s.world.size) if run.tlog.exists() else (math.nan, [])
+    checks: list[Check] = [Check("pilot finished", 0, run.pilot_code, run.pilot_code == 0)]
+    e = s.expect
+    if e.found_within_steps is not None:
+        first = flight["found_steps"][0] if flight["found_steps"] else None
+        checks.append(Check("found within steps", e.found_within_steps, first,
+                            first is not None and first <= e.found_within_steps))
+    if e.min_finds is not None:
+        checks.append(Check("min finds", e.min_finds, flight["finds"], flight["finds"] >= e.min_finds))
+    if e.never_outside_fence:
+        # Reported positions may wander a few centimetres past the border cell's edge while
+        # settling; a real excursion is one beyond a quarter of a cell, or a breach message.
+        ok = excursion <= 0.25 and not breaches
+        checks.append(Check("never outside fence", "<= 0.25 m, no breach", {"excursion_m": round(excursion, 3),
+                                                                             "breaches": breaches}, ok))
+    if e.min_explanations is not None:
+        checks.append(Check("min explanations", e.min_explanations, explanations, explanations >= e.min_explanations))
+    if replay is not None and replay.station_texts():
+        checks.append(Check("replay identical to live", True, replay.live_match(), bool(replay.live_match())))
+    return {
+        "mission": s.mission.name, "file": str(s.path), "task": s.mission.task, "model": str(s.model_path),
+        "passed": all(c.passed for c in checks), "checks": [asdict(c) for c in checks],
+        "pilot_error": run.pilot_error, "wall_time_s": round(run.wall_time_s, 2),
+        "steps": len(flight["steps"]), "finds": flight["finds"], "found_steps": flight["found_steps"],
+        "refused_moves": len(flight["refusals"]), "explanations": explanations,
+        "monitor_texts_seen": len(run.monitor_texts), "fence_excursion_m": round(excursion, 3),
+        "replay": rep_summary,
+        "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out)},
+    }
+
+
+def write_report(report: dict, path: Path) -> Path:
+    """Write the report as JSON."""
+    path.write_text(json.dumps(report, indent=2, default=str))
+    return path

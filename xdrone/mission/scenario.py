@@ -1,0 +1,272 @@
+"""The TOML scenario format of `xdrone mission`, with validation that names the bad field.
+
+A scenario is a handful of tables; every key has a default except `mission.model`:
+
+    [mission]  name, task ("episodic" | "non-episodic"), seed, model (path, relative to the file),
+               speedup ("max" or a number), timeout_s (wall clock for the whole run)
+    [home]     lat, lon, alt (the square's south-west corner; alt = ground MSL)
+    [world]    size (m), mailboxes ("random" or a list of [north, east] in metres), mailbox_seed
+    [flight]   altitude, start ([x, y] cell or "random"), tolerance, settle, move_timeout
+    [wind]     speed, direction, gust
+    [sensors]  gps_noise, baro_noise, range_noise, seed
+    [run]      episodes, steps, finds
+    [expect]   found_within_steps, min_finds, never_outside_fence, min_explanations
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from xdrone.errors import XdroneError
+
+
+class ScenarioError(XdroneError):
+    """A mission file that cannot be run; the message names the file and the field."""
+
+
+@dataclass
+class MissionTable:
+    """[mission]"""
+
+    name: str = "mission"
+    task: str = "episodic"
+    seed: int = 0
+    model: str = ""
+    speedup: str | float = "max"
+    timeout_s: float = 300.0
+
+
+@dataclass
+class HomeTable:
+    """[home]"""
+
+    lat: float = 47.397742
+    lon: float = 8.545594
+    alt: float = 488.0
+
+
+@dataclass
+class WorldTable:
+    """[world]"""
+
+    size: float = 40.0
+    mailboxes: str | list = "random"
+    mailbox_seed: int = 0
+
+
+@dataclass
+class FlightTable:
+    """[flight]"""
+
+    altitude: float = 5.0
+    start: str | list = "random"
+    tolerance: float = 0.1
+    settle: float = 0.3
+    move_timeout: float = 15.0
+
+
+@dataclass
+class WindTable:
+    """[wind]"""
+
+    speed: float = 0.0
+    direction: float = 0.0
+    gust: float = 0.0
+
+
+@dataclass
+class SensorsTable:
+    """[sensors]; None keeps the vehicle's defaults."""
+
+    gps_noise: float | None = None
+    baro_noise: float | None = None
+    range_noise: float | None = None
+    seed: int | None = None
+
+
+@dataclass
+class RunTable:
+    """[run]: episodic episodes, or a step / find budget."""
+
+    episodes: int = 1
+    steps: int | None = None
+    finds: int | None = None
+
+
+@dataclass
+class ExpectTable:
+    """[expect]: checked after the run; a failed one makes the exit code 1."""
+
+    found_within_steps: int | None = None
+    min_finds: int | None = None
+    never_outside_fence: bool = False
+    min_explanations: int | None = None
+
+
+@dataclass
+class Scenario:
+    """A whole mission file."""
+
+    mission: MissionTable = field(default_factory=MissionTable)
+    home: HomeTable = field(default_factory=HomeTable)
+    world: WorldTable = field(default_factory=WorldTable)
+    flight: FlightTable = field(default_factory=FlightTable)
+    wind: WindTable = field(default_factory=WindTable)
+    sensors: SensorsTable = field(default_factory=SensorsTable)
+    run: RunTable = field(default_factory=RunTable)
+    expect: ExpectTable = field(default_factory=ExpectTable)
+    path: Path = Path("mission.toml")
+
+    @property
+    def model_path(self) -> Path:
+        """The model file, relative paths taken from the mission file's folder."""
+        p = Path(self.mission.model)
+        return p if p.is_absolute() else (self.path.parent / p)
+
+    @property
+    def speedup_arg(self) -> str:
+        """The vehicle's --speedup argument."""
+        return str(self.mission.speedup)
+
+    def mailbox_list(self) -> list[tuple[float, float]]:
+        """Fixed mailbox positions, or [] for random ones."""
+        return [] if self.world.mailboxes == "random" else [(float(n), float(e)) for n, e in self.world.mailboxes]
+
+    def start_cell(self) -> tuple[int, int] | None:
+        """The fixed start cell, or None for a random one."""
+        return None if self.flight.start == "random" else (int(self.flight.start[0]), int(self.flight.start[1]))
+
+
+def _type_ok(value: Any, annotation: Any) -> bool:
+    kinds = typing.get_args(annotation) or (annotation,)
+    for kind in kinds:
+        if kind is type(None) and value is None:
+            return True
+        if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+            return True
+        if kind is int and isinstance(value, int) and not isinstance(value, bool):
+            return True
+        if kind in (str, bool, list) and isinstance(value, kind):
+            return True
+    return False
+
+
+def _type_name(annotation: Any) -> str:
+    names = {int: "an integer", float: "a number", str: "a string", bool: "true or false", list: "a list"}
+    kinds = [k for k in (typing.get_args(annotation) or (annotation,)) if k is not type(None)]
+    return " or ".join(names.get(k, str(k)) for k in kinds)
+
+
+def _build(table_cls, data: Any, where: str, file: Path):
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{file}: [{where}] must be a table")
+    known = {f.name: f for f in fields(table_cls)}
+    hints = typing.get_type_hints(table_cls)
+    for key, value in data.items():
+        if key not in known:
+            raise ScenarioError(f"{file}: unknown key '{where}.{key}' (known: {', '.join(known)})")
+        if not _type_ok(value, hints[key]):
+            raise ScenarioError(f"{file}: {where}.{key} must be {_type_name(hints[key])}, got {value!r}")
+    return table_cls(**data)
+
+
+def _fail(file: Path, name: str, why: str) -> None:
+    raise ScenarioError(f"{file}: {name} {why}")
+
+
+def validate(s: Scenario) -> Scenario:
+    """Check values (not only types); the message names the field and the file."""
+    f = s.path
+    m = s.mission
+    if m.task not in ("episodic", "non-episodic"):
+        _fail(f, "mission.task", f"must be 'episodic' or 'non-episodic', got {m.task!r}")
+    if not m.model:
+        _fail(f, "mission.model", "is missing: name the trained model to fly")
+    if not s.model_path.exists():
+        _fail(f, "mission.model", f"file {s.model_path} does not exist")
+    if isinstance(m.speedup, str) and m.speedup != "max":
+        _fail(f, "mission.speedup", f"must be 'max' or a positive number, got {m.speedup!r}")
+    if not isinstance(m.speedup, str) and not (m.speedup > 0 and math.isfinite(m.speedup)):
+        _fail(f, "mission.speedup", f"must be 'max' or a positive number, got {m.speedup!r}")
+    if not 0 < m.timeout_s <= 86_400:
+        _fail(f, "mission.timeout_s", f"must be in (0, 86400] seconds, got {m.timeout_s}")
+    if not (-90 <= s.home.lat <= 90):
+        _fail(f, "home.lat", f"must be a latitude in [-90, 90], got {s.home.lat}")
+    if not (-180 <= s.home.lon <= 180):
+        _fail(f, "home.lon", f"must be a longitude in [-180, 180], got {s.home.lon}")
+    w = s.world
+    if not 4 <= w.size <= 1000:
+        _fail(f, "world.size", f"must be between 4 and 1000 m, got {w.size}")
+    if isinstance(w.mailboxes, str):
+        if w.mailboxes != "random":
+            _fail(f, "world.mailboxes", f"must be 'random' or a list of [north, east], got {w.mailboxes!r}")
+    else:
+        for i, mb in enumerate(w.mailboxes):
+            if not (isinstance(mb, list) and len(mb) == 2 and all(_type_ok(v, float) for v in mb)):
+                _fail(f, f"world.mailboxes[{i}]", f"must be [north, east] in metres, got {mb!r}")
+            if not (0 <= mb[0] <= w.size and 0 <= mb[1] <= w.size):
+                _fail(f, f"world.mailboxes[{i}]", f"= {mb} lies outside the {w.size:g} m square")
+        if not w.mailboxes:
+            _fail(f, "world.mailboxes", "is an empty list; use 'random' for random mailboxes")
+    fl = s.flight
+    if not 0.5 <= fl.altitude <= 100:
+        _fail(f, "flight.altitude", f"must be between 0.5 and 100 m, got {fl.altitude}")
+    if isinstance(fl.start, str):
+        if fl.start != "random":
+            _fail(f, "flight.start", f"must be 'random' or an [x, y] cell, got {fl.start!r}")
+    else:
+        cells = int(round(w.size))
+        if not (len(fl.start) == 2 and all(isinstance(v, int) and 0 <= v < cells for v in fl.start)):
+            _fail(f, "flight.start", f"must be an [x, y] cell with indices 0..{cells - 1}, got {fl.start!r}")
+    if not 0 < fl.tolerance < 0.5:
+        _fail(f, "flight.tolerance", f"must be in (0, 0.5) m, got {fl.tolerance}")
+    if not 0 <= fl.settle <= 10:
+        _fail(f, "flight.settle", f"must be in [0, 10] s, got {fl.settle}")
+    if not 1 <= fl.move_timeout <= 120:
+        _fail(f, "flight.move_timeout", f"must be in [1, 120] s, got {fl.move_timeout}")
+    for name in ("speed", "gust"):
+        if not 0 <= getattr(s.wind, name) <= 20:
+            _fail(f, f"wind.{name}", f"must be in [0, 20] m/s, got {getattr(s.wind, name)}")
+    for name in ("gps_noise", "baro_noise", "range_noise"):
+        v = getattr(s.sensors, name)
+        if v is not None and not 0 <= v <= 10:
+            _fail(f, f"sensors.{name}", f"must be in [0, 10] m, got {v}")
+    r = s.run
+    for name in ("episodes", "steps", "finds"):
+        v = getattr(r, name)
+        if v is not None and v < 1:
+            _fail(f, f"run.{name}", f"must be at least 1, got {v}")
+    if m.task == "non-episodic" and r.steps is None and r.finds is None:
+        _fail(f, "run.steps", "or run.finds is needed: a non-episodic search has no end of its own")
+    e = s.expect
+    for name in ("found_within_steps", "min_finds", "min_explanations"):
+        v = getattr(e, name)
+        if v is not None and v < 0:
+            _fail(f, f"expect.{name}", f"must not be negative, got {v}")
+    return s
+
+
+TABLES = {f.name: f.type for f in fields(Scenario) if f.name != "path"}
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a mission file; ScenarioError (exit code 2) names the file and the field."""
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"mission file {p} does not exist")
+    try:
+        data = tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
+    hints = typing.get_type_hints(Scenario)
+    tables = {}
+    for key, value in data.items():
+        if key not in TABLES:
+            raise ScenarioError(f"{p}: unknown table [{key}] (known: {', '.join(TABLES)})")
+        tables[key] = _build(hints[key], value, key, p)
+    return validate(Scenario(**tables, path=p))
