@@ -48,7 +48,8 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
     return [
         # --- arming
         _p("ARMING_CHECK", 1, 0, 1, "Pre-arm checks: 1 = all, 0 = none (arm is then always allowed)", is_int=True),
-        _p("DISARM_DELAY", 2, 0, 127, "Seconds on the ground after landing before auto-disarm", "s", is_int=True),
+        _p("DISARM_DELAY", 10, 0, 127, "Seconds armed and idle on the ground before auto-disarm (0 = never)", "s",
+           is_int=True),
         # --- geofence
         _p("FENCE_ENABLE", 1, 0, 1, "Geofence on (1) or off (0)", is_int=True),
         _p("FENCE_TYPE", 5, 0, 5, "Bitmask: 1 = max altitude, 4 = the box (stands in for ArduPilot's polygon)",

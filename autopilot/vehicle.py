@@ -655,7 +655,7 @@ class Vehicle:
             return self._refuse("Guided: target has NaN or infinite fields", Result.DENIED)
         if self._mode.number != GUIDED:
             return CommandResult(False, "Guided: not in GUIDED mode", Result.IGNORED)
-        if not self.armed or self.landed:
+        if not self.armed or (self.landed and not self._mode.taking_off):
             return self._refuse("Guided: take off first", Result.FAILED)
         why = self.fence.check_target(n, e, d)
         if why:
@@ -695,7 +695,7 @@ class Vehicle:
     def reposition(self, lat: float, lon: float, alt_rel: float, yaw: float | None = None,
                    change_mode: bool = True) -> CommandResult:
         """DO_REPOSITION: fly to a location in GUIDED (switching to GUIDED if allowed)."""
-        if not self.armed or self.landed:
+        if not self.armed or (self.landed and not self._mode.taking_off):
             return self._refuse("Reposition: take off first", Result.FAILED)
         if self._mode.number != GUIDED:
             if not change_mode:

@@ -186,3 +186,52 @@ def test_telemetry_shapes():
     assert 900 < hpa < 1013 and -10 < temp < 15
     assert v.gps.groundspeed < 0.3 and 0 <= v.gps.cog_deg < 360
     assert v.mission_count == 0 and v.mission_seq == 0
+
+
+def test_landed_state_through_a_flight():
+    from autopilot.vehicle import LANDED_LANDING, LANDED_TAKEOFF
+    v = ready()
+    assert v.arm().ok and v.landed_state == LANDED_ON_GROUND
+    assert v.takeoff(3.0).ok
+    seen = set()
+    for _ in range(60):
+        v.run_for(0.1)
+        seen.add(v.landed_state)
+    assert LANDED_TAKEOFF in seen and v.landed_state == LANDED_IN_AIR
+    assert v.land().ok
+    v.run_for(1.0)
+    assert v.landed_state == LANDED_LANDING
+    v.run_for(10.0)
+    assert v.landed_state == LANDED_ON_GROUND and not v.armed
+
+
+def test_target_right_after_takeoff_is_accepted():
+    v = ready()
+    assert v.arm().ok and v.takeoff(3.0).ok
+    v.run_for(0.1)
+    assert v.set_position_target_local(1.0, 1.0, -3.0).ok
+    v.run_for(6.0)
+    assert v.true_position_ned() == pytest.approx((1.0, 1.0, -3.0), abs=0.1)
+
+
+def test_yaw_target_and_body_frame():
+    v = airborne(3.0)
+    assert v.set_position_target_local(2.0, 2.0, -3.0, yaw=math.pi / 2).ok
+    v.run_for(6.0)
+    assert v.heading_deg == pytest.approx(90.0, abs=2.0)
+    assert v.position_target[3] == pytest.approx(math.pi / 2)
+    n, e, _, yaw = v.local_target_from_frame(8, 1.0, 0.0, 0.0, 0.0)  # BODY_NED: forward is east now
+    assert (n, e) == pytest.approx((v.position_ned[0], v.position_ned[1] + 1.0), abs=0.05)
+    assert yaw == pytest.approx(v.attitude[2])
+
+
+def test_events_reach_subscribers_and_can_be_disconnected():
+    v = Vehicle()
+    got = []
+    fn = v.on_statustext.connect(lambda sev, text: got.append((sev, text)))
+    v.arm()
+    assert got and all(isinstance(s, int) and isinstance(t, str) for s, t in got)
+    v.on_statustext.disconnect(fn)
+    n = len(got)
+    v.arm()
+    assert len(got) == n
