@@ -70,6 +70,8 @@ def normalize_q(q: ArrayLike, q_min: ArrayLike, q_max: ArrayLike, r_max: float, 
     if np.any(q < lo) or np.any(q > hi):
         raise ValueError("Q-values must lie within their state's history [Qmin, Qmax]")
     span = hi - lo
+    if not np.all(np.isfinite(span)):
+        raise ValueError("Q-value history is too wide to normalise (Qmax - Qmin overflows)")
     degenerate = span == 0
     with np.errstate(divide="ignore", invalid="ignore"):
         qn = (q - lo) * (r_max - b) / np.where(degenerate, 1.0, span) + b
@@ -143,6 +145,8 @@ class HistoryNormalizer:
         # Same arithmetic, in the same order, as normalize_q (tests check they agree).
         r_max, b = self.r_max, self.b
         span = hi - lo
+        if not math.isfinite(span):
+            raise ValueError(f"Q-value history [{lo:g}, {hi:g}] is too wide to normalise")
         if span == 0:
             return [r_max] * len(q)
         k = r_max - b
@@ -169,8 +173,10 @@ class HistoryNormalizer:
         """Record `q` in the history of `state` and return its success probabilities."""
         values = self._check_q(q)
         key = self.key(state)
-        lo, hi = self._bounds[key] = self._bounds_with(key, values)
-        return self._probabilities(self._normalized(values, lo, hi))
+        lo, hi = self._bounds_with(key, values)
+        probs = self._probabilities(self._normalized(values, lo, hi))
+        self._bounds[key] = (lo, hi)  # only once the vector was accepted
+        return probs
 
     def bounds(self, state: Hashable) -> tuple[float, float] | None:
         """(Qmin, Qmax) seen at `state` so far, or None when it was never observed."""

@@ -72,3 +72,10 @@ def test_equal_q_values_at_a_state_with_history_give_equal_probabilities():
     t.observe("s", [0.0, 10.0, 0.0, 0.0])
     p = t.observe("s", [5.0, 5.0, 5.0, 5.0])
     assert len(set(p.tolist())) == 1
+
+
+def test_overflowing_spread_is_rejected_not_turned_into_nan():
+    t = HistoryNormalizer(100.0)
+    with pytest.raises(ValueError, match="too wide"):
+        t.observe("s", [-1e308, 1e308, 0.0, 0.0])
+    assert "s" not in t
