@@ -36,7 +36,8 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
     run = run_mission(scenario, out, console=console, extra_links=extra_links)
     report = build_report(scenario, run)
     fig = mission_figure(run.tlog, scenario.world.size, out / "path.png",
-                         f"{scenario.mission.name}: {report['steps']} steps, {report['finds']} finds")
+                         f"{scenario.mission.name}: {report['steps']} steps, {report['finds']} finds",
+                         scenario.mailbox_list())
     report["artefacts"]["figure"] = str(fig) if fig else None
     path = write_report(report, out / "report.json")
     print(f"{report['steps']} steps, {report['finds']} finds, {report['refused_moves']} refused moves, "

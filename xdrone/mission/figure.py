@@ -17,7 +17,8 @@ from learner.figures import COLOURS  # noqa: E402
 ARROW = {0: (0, -1), 1: (0, 1), 2: (1, 0), 3: (-1, 0)}
 
 
-def mission_figure(tlog: Path, size: float, path: Path, title: str) -> Path | None:
+def mission_figure(tlog: Path, size: float, path: Path, title: str,
+                   mailboxes: list[tuple[float, float]] | None = None) -> Path | None:
     """Left: the path seen from above (north up), each move an arrow coloured by action, its
     opacity the chosen move's probability; finds starred. Right: P per action over the steps."""
     explanations = replay_log(tlog).explanations
@@ -39,6 +40,9 @@ def mission_figure(tlog: Path, size: float, path: Path, title: str) -> Path | No
     for k, i in enumerate(finds):
         ax.plot(east[i], north[i], "*", color="gold", mec="black", ms=16, zorder=4,
                 label="mailbox found" if k == 0 else None)
+    for k, (mn, me) in enumerate(mailboxes or []):
+        ax.plot(me, mn, "s", mfc="none", mec="saddlebrown", ms=10, mew=2, zorder=3,
+                label="mailbox (scenario)" if k == 0 else None)
     for a in ACTIONS:
         ax.plot([], [], color=COLOURS[a], lw=4, label=a)
     ax.set_xlim(-1, size + 1)

@@ -1,0 +1,75 @@
+"""Mission files: validation names the field and the file, and the CLI exits 2 without a traceback."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from xdrone.mission.scenario import ScenarioError, load_scenario
+
+GOOD = """
+[mission]
+name = "t"
+task = "episodic"
+model = "model.zip"
+[world]
+mailboxes = [[10.5, 12.5]]
+[flight]
+start = [3, 4]
+[expect]
+found_within_steps = 50
+"""
+
+
+@pytest.fixture
+def folder(tmp_path):
+    (tmp_path / "model.zip").write_bytes(b"placeholder: validation only checks that the file exists")
+    return tmp_path
+
+
+def write(folder: Path, text: str) -> Path:
+    p = folder / "m.toml"
+    p.write_text(text)
+    return p
+
+
+def test_good_file_loads_with_defaults(folder):
+    s = load_scenario(write(folder, GOOD))
+    assert s.mission.task == "episodic" and s.model_path == folder / "model.zip"
+    assert s.mailbox_list() == [(10.5, 12.5)] and s.start_cell() == (3, 4)
+    assert s.flight.altitude == 5.0 and s.mission.speedup == "max"
+    assert s.expect.found_within_steps == 50
+
+
+@pytest.mark.parametrize("edit, message", [
+    (GOOD.replace('name = "t"', 'name = "t"\ncolour = "red"'), "unknown key 'mission.colour'"),
+    (GOOD + "\n[weather]\nrain = 1\n", "unknown table [weather]"),
+    (GOOD.replace("start = [3, 4]", 'start = "middle"'), "flight.start"),
+    (GOOD.replace("[world]", "[world]\nsize = \"big\""), "world.size must be a number"),
+    (GOOD.replace('task = "episodic"', 'task = "continuous"'), "mission.task"),
+    (GOOD.replace('model = "model.zip"', 'model = "missing.zip"'), "mission.model file"),
+    (GOOD.replace('model = "model.zip"\n', ''), "mission.model is missing"),
+    (GOOD.replace("[[10.5, 12.5]]", "[[10.5, 52.5]]"), "world.mailboxes[0]"),
+    (GOOD.replace("found_within_steps = 50", "found_within_steps = 5.5"), "expect.found_within_steps must be an integer"),
+    (GOOD.replace('task = "episodic"', 'task = "non-episodic"'), "run.steps"),
+    (GOOD + "\n[wind]\nspeed = 50\n", "wind.speed"),
+    ("[mission\nname=", "not valid TOML"),
+])
+def test_bad_files_name_the_field_and_the_file(folder, edit, message):
+    path = write(folder, edit)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    assert message in str(err.value)
+    assert str(path) in str(err.value)
+
+
+def test_cli_exit_code_2_and_one_line(folder):
+    path = write(folder, GOOD.replace("[world]", "[world]\nsise = 40"))
+    res = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(path)], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.strip().count("\n") == 0 and "world.sise" in res.stderr and str(path) in res.stderr
+    res = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(folder / "nope.toml")],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "does not exist" in res.stderr and "Traceback" not in res.stderr
