@@ -70,6 +70,19 @@ Events (subscribe with .connect(fn); called synchronously inside step()/commands
 Parameters
     v.params: autopilot.params.ParamTable — names() in index order, index(name), name_at(i),
     get/set (ValueError with a reason), spec(name).mav_type, load_file(path). Changes apply live.
+
+Also useful: v.prearm_failures() (list of "PreArm: ..." strings), v.failsafe.active (GCS
+failsafe in force), v.statustext_log (recent (time_s, severity, text)), v.world (the
+MailboxWorld: mailbox, found_count), v.geo (GeoOrigin: to_ned/to_lla around home),
+modes.MODE_NAMES {custom_mode: name}.
+
+Behaviour notes (ArduCopter-like unless said)
+    - A fence breach (outside the box or above FENCE_ALT_MAX by more than FENCE_MARGIN) with
+      FENCE_ACTION 4 switches to BRAKE, flies back to the nearest point 0.5 m inside, then
+      resumes the previous mode (GUIDED holds that point). Ours: ArduCopter stays in BRAKE.
+    - The GCS failsafe (FS_GCS_ENABLE 7, default) brakes, holds FS_GCS_HOLD simulated seconds,
+      then lands; it watches only a GCS seen at least once, on the WALL clock.
+    - Mission item 0 is home and never flown; AUTO starts at 1; "Reached command #N" per item.
 """
 
 from __future__ import annotations
@@ -85,7 +98,7 @@ from autopilot.control import Controller, Gains, Setpoint
 from autopilot.estimator import Estimator, EstimatorConfig
 from autopilot.failsafe import ACTION_BRAKE_LAND, ACTION_LAND, ACTION_RTL, FailsafeConfig, GcsFailsafe
 from autopilot.fence import Fence, FenceConfig
-from autopilot.modes import AUTO, BRAKE, GUIDED, LAND, LOITER, MODE_CLASSES, MODE_NAMES, RTL, STABILIZE, Mode
+from autopilot.modes import AUTO, BRAKE, GUIDED, LAND, LOITER, MODE_CLASSES, RTL, STABILIZE, Mode
 from autopilot.params import ParamTable, default_specs
 from flightsim.f450 import REST_HEIGHT_M as _REST
 from flightsim.f450 import F450, F450Config
@@ -918,5 +931,3 @@ class Vehicle:
 def _rad(deg: float) -> float:
     return deg * (math.pi / 180.0)
 
-
-MODE_NAME_BY_NUMBER = MODE_NAMES

@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import io
-import math
 import os
 from dataclasses import dataclass
 
@@ -204,7 +203,3 @@ def bare_loop_rate(seconds: float = 10.0, throttle: float = 0.415) -> float:
         run()
     return seconds / (time.perf_counter() - t0)
 
-
-def wrap_pi(a: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi

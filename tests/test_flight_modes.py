@@ -8,7 +8,7 @@ import pytest
 
 from autopilot.mission import MissionItem
 from autopilot.modes import AUTO, BRAKE, GUIDED, LAND, LOITER, RTL
-from autopilot.vehicle import LANDED_LANDING, Result, VehicleConfig
+from autopilot.vehicle import LANDED_LANDING
 from test_flight_support import FakeClock, airborne, ready
 
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from autopilot.modes import GUIDED, LAND, LOITER, RTL, STABILIZE
+from autopilot.modes import GUIDED, LAND, LOITER, STABILIZE
 from autopilot.vehicle import (LANDED_IN_AIR, LANDED_ON_GROUND, SEV_WARNING, Result, Vehicle, VehicleConfig)
 from flightsim.sensors import SensorConfig
 from test_flight_support import airborne, fly_move, ready
