@@ -18,7 +18,7 @@ from typing import Any
 
 from introspection.decision import is_decision
 from introspection.explainer import Explainer, Explanation
-from introspection.mavlink import STATION_COMPID, STATION_SYSID, open_log
+from introspection.mavlink import STATION_COMPID, open_log
 from introspection.statustext import Reassembler, StatusText
 
 TIMESTAMP_BYTES = 8
@@ -46,9 +46,13 @@ class ReplayResult:
         """The station texts the replay regenerates, in the order the live station sends them."""
         return [text for e in self.explanations for text in e.texts]
 
-    def station_texts(self, sysid: int = STATION_SYSID, compid: int = STATION_COMPID) -> list[str]:
-        """The (reassembled) STATUSTEXTs a live station with these ids sent, as recorded in the log."""
-        return [t.text for t in self.texts if t.sysid == sysid and t.compid == compid]
+    def station_texts(self, sysid: int | None = None, compid: int = STATION_COMPID) -> list[str]:
+        """The (reassembled) STATUSTEXTs a live station sent, as recorded in the log.
+
+        A station is component 190 of system 252 by default, or of the vehicle's system when run
+        with --sysid for MAVSDK; sysid=None accepts any system.
+        """
+        return [t.text for t in self.texts if t.compid == compid and (sysid is None or t.sysid == sysid)]
 
     def live_match(self) -> bool | None:
         """True/False: the log's live station texts equal the regenerated ones; None: no live texts in the log."""

@@ -1,6 +1,8 @@
 """The live ground station: every decision on the network becomes STATUSTEXT and NAMED_VALUE_FLOAT.
 
-For each DEBUG_FLOAT_ARRAY "xrl" it sends, from its own system/component id (252/190):
+For each DEBUG_FLOAT_ARRAY "xrl" it sends, from its own system/component id (252/190 by default;
+MAVSDK's telemetry.status_text shows only texts from the vehicle's own system, so for MAVSDK
+clients run it as component 190 of the vehicle's system, e.g. `xdrone station --sysid 1`):
 one NAMED_VALUE_FLOAT per action ("P_left" ...), the short form (<= 50 characters, id 0), then
 the long text as MAVLink 2 chunks. Everything is sent from one thread and the chunks of one text
 go out back to back, so two chunked texts never interleave; every text starts with the step
@@ -48,8 +50,11 @@ class Station:
     def __init__(self, conns: Sequence[Any], tlog: TlogWriter | None = None, explainer: Explainer | None = None,
                  on_message: Callable[[Any], None] | None = None,
                  on_explanation: Callable[[Explanation], None] | None = None,
-                 on_warning: Callable[[str], None] | None = None) -> None:
+                 on_warning: Callable[[str], None] | None = None,
+                 sysid: int = STATION_SYSID, compid: int = STATION_COMPID) -> None:
+        # sysid/compid: who we are (the connections must have been opened with the same ids).
         self.conns = list(conns)
+        self.sysid, self.compid = sysid, compid
         self.tlog = tlog
         self.explainer = explainer or Explainer()
         self.on_message = on_message
@@ -65,7 +70,7 @@ class Station:
         self._eof = [False] * len(self.conns)
         # Log files are read, never written to; with only those, pack our messages ourselves for the tlog.
         self._outputs = [c for c in self.conns if not self._is_file(c)]
-        self._packer = mavlink.MAVLink(None, srcSystem=STATION_SYSID, srcComponent=STATION_COMPID)
+        self._packer = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
 
     # -- sending -----------------------------------------------------------------------------
     def send(self, msg: Any) -> None:
@@ -100,7 +105,7 @@ class Station:
         if mtype == "BAD_DATA":
             self.bad_bytes += len(getattr(msg, "data", b"") or b"")
             return
-        if msg.get_srcSystem() == STATION_SYSID and msg.get_srcComponent() == STATION_COMPID:
+        if msg.get_srcSystem() == self.sysid and msg.get_srcComponent() == self.compid:
             return  # our own messages echoed back (e.g. by a router): already recorded when sent
         self.messages += 1
         self.last_message_time = time.monotonic()

@@ -35,8 +35,9 @@ def free_udp_port() -> int:
 class Pilot:
     """The pilot's side of the link: sends decisions, collects what the station says."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, station: tuple[int, int] = (252, 190)) -> None:
         self.conn = connect(f"udpout:127.0.0.1:{port}", 253, 191)
+        self.station = station
         self.received: list = []
         self.texts = Reassembler()
         self.whole: list[str] = []
@@ -47,7 +48,7 @@ class Pilot:
     def pump(self, timeout: float) -> None:
         msg = self.conn.recv_match(blocking=True, timeout=timeout)
         while msg is not None:
-            if msg.get_srcSystem() == 252:
+            if (msg.get_srcSystem(), msg.get_srcComponent()) == self.station:
                 self.received.append(msg)
                 if msg.get_type() == "STATUSTEXT":
                     whole = self.texts.add(msg)

@@ -27,6 +27,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, help="stop after this many seconds (wall clock)")
     parser.add_argument("--max-decisions", type=int, help="stop after explaining this many decisions")
     parser.add_argument("--idle-timeout", type=float, help="stop when nothing was received for this many seconds")
+    parser.add_argument("--sysid", type=int, default=252,
+                        help="our MAVLink system id (default 252; use the vehicle's, e.g. 1, for MAVSDK clients, "
+                             "which show only texts from the vehicle's own system)")
+    parser.add_argument("--compid", type=int, default=190, help="our MAVLink component id (default 190)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,12 +52,14 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError("--max-decisions must be at least 1")
     if not args.size > 0:
         raise XdroneError("--size must be a positive number of metres")
+    if not (1 <= args.sysid <= 255 and 1 <= args.compid <= 255):
+        raise XdroneError("--sysid and --compid must lie in 1..255")
 
     conns = []
     try:
         for spec in conns_spec:
             try:
-                conns.append(connect(spec))
+                conns.append(connect(spec, args.sysid, args.compid))
             except Exception as exc:  # pymavlink raises OSError, ValueError, serial errors ...
                 raise XdroneError(f"cannot open {spec}: {exc}") from None
         tlog_path = args.tlog or default_tlog()
@@ -89,7 +95,8 @@ def _serve(args, conns, tlog, should_stop):
 
     kwargs = dict(duration=args.duration, max_decisions=args.max_decisions, idle_timeout=args.idle_timeout)
     if args.no_console:
-        station = Station(conns, tlog, on_explanation=lambda e: print(e.long, flush=True))
+        station = Station(conns, tlog, on_explanation=lambda e: print(e.long, flush=True),
+                          sysid=args.sysid, compid=args.compid)
         try:
             reason = station.run(should_stop, **kwargs)
         except KeyboardInterrupt:
@@ -100,7 +107,7 @@ def _serve(args, conns, tlog, should_stop):
         view = ConsoleView(size=args.size)
         questions = _question_reader()
         station = Station(conns, tlog, on_message=view.observe, on_explanation=view.add_explanation,
-                          on_warning=lambda text: view.texts.append(f"! {text}"))
+                          on_warning=lambda text: view.texts.append(f"! {text}"), sysid=args.sysid, compid=args.compid)
         last = [0.0]
         with Live(view.render(), auto_refresh=False, transient=False) as live:
             def frame():
