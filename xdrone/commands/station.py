@@ -22,7 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pymavlink connection string (udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
                              "or a file); repeat to serve several links (default udpin:0.0.0.0:14550)")
     parser.add_argument("--tlog", type=Path, help="telemetry log to write (default runs/station-<time>/session.tlog)")
-    parser.add_argument("--no-console", action="store_true", help="no terminal view (which also takes typed questions: why 12 right); print one line per explanation")
+    parser.add_argument("--no-console", action="store_true",
+                        help="headless: print one line per explanation instead of the terminal view "
+                             "(the view also answers typed questions such as 'why 12 right')")
     parser.add_argument("--size", type=float, default=40.0, help="side of the search square in metres, for the view")
     parser.add_argument("--duration", type=float, help="stop after this many seconds (wall clock)")
     parser.add_argument("--max-decisions", type=int, help="stop after explaining this many decisions")
