@@ -54,6 +54,14 @@ class ReplayResult:
         """
         return [t.text for t in self.texts if t.compid == compid and (sysid is None or t.sysid == sysid)]
 
+    def first_difference(self) -> int | None:
+        """Index of the first text where the log's live station texts and the regenerated ones differ."""
+        live, regenerated = self.station_texts(), self.regenerated_texts()
+        for i, (a, b) in enumerate(zip(live, regenerated)):
+            if a != b:
+                return i
+        return None if len(live) == len(regenerated) else min(len(live), len(regenerated))
+
     def live_match(self) -> bool | None:
         """True/False: the log's live station texts equal the regenerated ones; None: no live texts in the log."""
         live = self.station_texts()

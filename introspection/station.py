@@ -146,7 +146,10 @@ class Station:
                     if self._is_file(conn):
                         self._eof[self.conns.index(conn)] = True
                     break
-                self.handle(msg)
+                try:
+                    self.handle(msg)
+                except Exception as exc:  # one odd message must not take the ground station down
+                    self.on_warning(f"error handling {msg.get_type()} from {msg.get_srcSystem()}: {exc!r}")
                 handled += 1
         return handled
 

@@ -271,3 +271,28 @@ def test_station_reads_a_log_file_as_its_connection(tmp_path):
     assert len(seen) == 8 and src.read_bytes() == before
     result = replay_log(tmp_path / "out.tlog")
     assert result.live_match() is True and len(result.explanations) == 8
+
+
+def test_a_failing_handler_does_not_stop_the_station(tmp_path):
+    port = free_udp_port()
+    conn = connect(f"udpin:127.0.0.1:{port}")
+    warnings: list[str] = []
+
+    def broken_view(msg):
+        raise RuntimeError("view bug")
+
+    station = Station([conn], None, on_message=broken_view, on_warning=warnings.append)
+    stop = threading.Event()
+    thread = threading.Thread(target=station.run, args=(stop.is_set,), daemon=True)
+    thread.start()
+    pilot = Pilot(port)
+    try:
+        pilot.wait_for_station()
+        pilot.explain(list(decisions(3, seed=4)))
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        pilot.close()
+        conn.close()
+    assert station.decisions == 3 and len(pilot.whole) == 6
+    assert warnings and "view bug" in warnings[0]

@@ -145,3 +145,26 @@ def test_log_names_do_not_change_how_it_is_read(tmp_path):
         log = write_log(tmp_path / name, 5, seed=6)
         log.chmod(0o755)
         assert len(replay_log(log).explanations) == 5
+
+
+def test_replay_reports_where_live_texts_differ(tmp_path, capsys):
+    """A log holding a station's texts for decisions it does not hold: the difference is reported, exit 1."""
+    full = write_log(tmp_path / "full.tlog", 12, seed=9, with_station=True).read_bytes()
+    result = replay_log(tmp_path / "full.tlog")
+    assert result.live_match() is True and result.first_difference() is None
+    # Drop the first decision's packet: the replay's history and step sequence change.
+    data = bytearray(full)
+    from introspection.replay import iter_log
+    offset = 0
+    for msg in iter_log(tmp_path / "full.tlog"):
+        size = 8 + len(msg.get_msgbuf())
+        if msg.get_type() == "DEBUG_FLOAT_ARRAY":
+            del data[offset:offset + size]
+            break
+        offset += size
+    cut = tmp_path / "cut.tlog"
+    cut.write_bytes(bytes(data))
+    damaged = replay_log(cut)
+    assert damaged.live_match() is False and damaged.first_difference() == 0
+    assert main(["replay", str(cut)]) == 1
+    assert "DIFFERENT from the live station texts in the log from text 0 on" in capsys.readouterr().err

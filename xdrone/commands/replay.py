@@ -64,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
     live = result.live_match()
     verdict = {None: "no live station texts in the log",
                True: f"identical to the {len(result.station_texts())} live station texts in the log",
-               False: "DIFFERENT from the live station texts in the log"}[live]
+               False: f"DIFFERENT from the live station texts in the log from text {result.first_difference()} on "
+                      "(a log that starts after the station did, or lost packets, gives the replay another history)"}[live]
     print(f"replay: {len(result.explanations)} decisions from {result.messages} messages"
           f"{describe_damage(result)}; {verdict}", file=sys.stderr)
     for w in result.invalid_decisions:
