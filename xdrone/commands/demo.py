@@ -1,20 +1,33 @@
-"""`xdrone demo`: a short reproduction on built-in defaults (one agent per task), with explanations."""
+"""`xdrone demo`: the default scripted missions with the shipped models, the console view live."""
 
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
+
+MISSIONS = Path(__file__).resolve().parents[2] / "mission_files"
+DEFAULT = ("demo-episodic.toml", "demo-non-episodic.toml")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `xdrone demo`."""
-    p.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder (default runs/demo)")
-    p.add_argument("--steps", type=int, default=12_000, help="time steps per agent (default 12 000)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/demo-<time>)")
+    p.add_argument("--no-console", action="store_true", help="print the explanations as lines instead of the live view")
 
 
 def run(args: argparse.Namespace) -> int:
-    """One seed per task in the history observation, then the explanation sentences."""
-    from xdrone.commands.reproduce import reproduce
+    """Fly the episodic search, then the short non-episodic run; print where the outputs are."""
+    from xdrone.commands.mission import fly_scenario
+    from xdrone.mission.scenario import load_scenario
 
-    reproduce(args.out, [0], ["history"], args.steps, jobs=2, eval_episodes=100)
-    return 0
+    out = args.out or Path("runs") / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
+    t0 = time.monotonic()
+    passed = True
+    for name in DEFAULT:
+        scenario = load_scenario(MISSIONS / name)
+        report = fly_scenario(scenario, out / scenario.mission.name, console=not args.no_console)
+        passed &= report["passed"]
+    print(f"demo finished in {time.monotonic() - t0:.0f} s; outputs: {out}  "
+          f"(report.json, path.png and session.tlog per mission; `xdrone replay {out}/demo-episodic/session.tlog`)")
+    return 0 if passed else 1

@@ -35,9 +35,12 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
     print(f"mission {scenario.mission.name}: {scenario.mission.task} search with {scenario.model_path}", flush=True)
     run = run_mission(scenario, out, console=console, extra_links=extra_links)
     report = build_report(scenario, run)
+    import json
+
+    flown = json.loads(run.flight_log.read_text())["steps"] if run.flight_log.exists() else None
     fig = mission_figure(run.tlog, scenario.world.size, out / "path.png",
                          f"{scenario.mission.name}: {report['steps']} steps, {report['finds']} finds",
-                         scenario.mailbox_list())
+                         scenario.mailbox_list(), flown)
     report["artefacts"]["figure"] = str(fig) if fig else None
     path = write_report(report, out / "report.json")
     print(f"{report['steps']} steps, {report['finds']} finds, {report['refused_moves']} refused moves, "

@@ -18,7 +18,7 @@ ARROW = {0: (0, -1), 1: (0, 1), 2: (1, 0), 3: (-1, 0)}
 
 
 def mission_figure(tlog: Path, size: float, path: Path, title: str,
-                   mailboxes: list[tuple[float, float]] | None = None) -> Path | None:
+                   mailboxes: list[tuple[float, float]] | None = None, flown: list[dict] | None = None) -> Path | None:
     """Left: the path seen from above (north up), each move an arrow coloured by action, its
     opacity the chosen move's probability; finds starred. Right: P per action over the steps."""
     explanations = replay_log(tlog).explanations
@@ -36,10 +36,17 @@ def mission_figure(tlog: Path, size: float, path: Path, title: str,
         ax.arrow(d.east, d.north, 0.8 * de, 0.8 * dn, width=0.08, head_width=0.35, length_includes_head=True,
                  color=COLOURS[ACTIONS[d.action]], alpha=0.25 + 0.75 * p, zorder=2)
     ax.plot(east[0], north[0], "o", color="black", ms=7, label="start", zorder=3)
-    finds = [i for i in range(1, len(explanations)) if explanations[i].decision.found > explanations[i - 1].decision.found]
-    for k, i in enumerate(finds):
-        ax.plot(east[i], north[i], "*", color="gold", mec="black", ms=16, zorder=4,
-                label="mailbox found" if k == 0 else None)
+    # Where each move ended and which found a mailbox: from the pilot's flight log when given.
+    if flown:
+        ax.plot([east[0]] + [r["east"] for r in flown], [north[0]] + [r["north"] for r in flown], color="0.75", lw=1, zorder=1)
+        found_at = [(r["east"], r["north"]) for r in flown if r["found"]]
+        finds = [k for k, r in enumerate(flown) if r["found"]]
+    else:
+        finds = [i - 1 for i in range(1, len(explanations))
+                 if explanations[i].decision.found > explanations[i - 1].decision.found]
+        found_at = [(east[i + 1], north[i + 1]) for i in finds]
+    for k, (fe, fn) in enumerate(found_at):
+        ax.plot(fe, fn, "*", color="gold", mec="black", ms=16, zorder=4, label="mailbox found" if k == 0 else None)
     for k, (mn, me) in enumerate(mailboxes or []):
         ax.plot(me, mn, "s", mfc="none", mec="saddlebrown", ms=10, mew=2, zorder=3,
                 label="mailbox (scenario)" if k == 0 else None)
@@ -50,7 +57,7 @@ def mission_figure(tlog: Path, size: float, path: Path, title: str,
     ax.set_aspect("equal")
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=4, fontsize=8)
     ax.set_title("path (arrow opacity = success probability of the move)")
     steps = [e.decision.step for e in explanations]
     probs = np.array([e.probabilities for e in explanations])
@@ -60,7 +67,8 @@ def mission_figure(tlog: Path, size: float, path: Path, title: str,
     bx.scatter(steps, [probs[k, c] * 100 for k, c in enumerate(chosen)], s=10, c=[COLOURS[ACTIONS[c]] for c in chosen],
                zorder=3, label="chosen")
     for i in finds:
-        bx.axvline(steps[i], color="gold", lw=2, alpha=0.7)
+        if i < len(steps):
+            bx.axvline(steps[i], color="gold", lw=2, alpha=0.7, label="find" if i == finds[0] else None)
     bx.set_ylim(0, 103)
     bx.set_xlabel("step")
     bx.set_ylabel("success probability (%)")
@@ -70,6 +78,6 @@ def mission_figure(tlog: Path, size: float, path: Path, title: str,
     fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
     return path
