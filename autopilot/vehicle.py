@@ -546,9 +546,8 @@ class Vehicle:
 
     def set_mode(self, custom_mode: int) -> CommandResult:
         """Change flight mode (ArduCopter numbering)."""
-        try:
-            number = int(custom_mode)
-        except (TypeError, ValueError):
+        number = _as_int(custom_mode)
+        if number is None:
             return self._refuse(f"Mode change failed: {custom_mode!r} is not a mode number")
         if number not in MODE_CLASSES:
             return self._refuse(f"Mode change failed: mode {number} is not supported", Result.UNSUPPORTED)
@@ -628,11 +627,10 @@ class Vehicle:
     # ------------------------------------------------------------------ guided commands
     def takeoff(self, alt_m: float) -> CommandResult:
         """NAV_TAKEOFF in GUIDED: climb to alt_m above home."""
-        try:
-            alt = float(alt_m)
-        except (TypeError, ValueError):
-            return self._refuse("Takeoff: altitude is not a number", Result.DENIED)
-        if not math.isfinite(alt) or alt <= 0.0:
+        if not _finite(alt_m):
+            return self._refuse(f"Takeoff: altitude {alt_m!r} is not a number", Result.DENIED)
+        alt = float(alt_m)
+        if alt <= 0.0:
             return self._refuse(f"Takeoff: altitude {alt_m!r} must be a positive number of metres", Result.DENIED)
         if self._mode.number != GUIDED:
             return self._refuse("Takeoff: switch to GUIDED first", Result.FAILED)
@@ -660,12 +658,9 @@ class Vehicle:
     def set_position_target_local(self, north: float, east: float, down: float,
                                   yaw: float | None = None) -> CommandResult:
         """GUIDED position target in absolute LOCAL_NED (yaw in rad, None = keep heading)."""
-        try:
-            n, e, d = float(north), float(east), float(down)
-        except (TypeError, ValueError):
-            return self._refuse("Guided: target is not a number", Result.DENIED)
-        if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(d)):
-            return self._refuse("Guided: target has NaN or infinite fields", Result.DENIED)
+        if not (_finite(north) and _finite(east) and _finite(down)):
+            return self._refuse("Guided: target has NaN, infinite or non-numeric fields", Result.DENIED)
+        n, e, d = float(north), float(east), float(down)
         if self._mode.number != GUIDED:
             return CommandResult(False, "Guided: not in GUIDED mode", Result.IGNORED)
         if not self.armed or (self.landed and not self._mode.taking_off):
@@ -673,7 +668,7 @@ class Vehicle:
         why = self.fence.check_target(n, e, d)
         if why:
             return self._refuse(why, Result.DENIED)
-        if yaw is not None and math.isfinite(yaw):
+        if _finite(yaw):
             self._guided_yaw = float(yaw)
         self._mode.set_target(n, e, d)
         return CommandResult(True, "", Result.ACCEPTED)
@@ -697,7 +692,7 @@ class Vehicle:
     def set_position_target_global(self, lat: float, lon: float, alt: float, yaw: float | None = None,
                                    relative_alt: bool = True) -> CommandResult:
         """GUIDED target in lat/lon (deg) and altitude (relative to home, or MSL)."""
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (lat, lon, alt)):
+        if not all(_finite(v) for v in (lat, lon, alt)):
             return self._refuse("Guided: target has NaN or infinite fields", Result.DENIED)
         if not (-90 <= lat <= 90 and -180 <= lon <= 180):
             return self._refuse(f"Guided: lat/lon ({lat}, {lon}) out of range", Result.DENIED)
@@ -716,8 +711,8 @@ class Vehicle:
             res = self.set_mode(GUIDED)
             if not res.ok:
                 return res
-        if alt_rel is None or not math.isfinite(alt_rel):
-            alt_rel = -self.est_pos[2]
+        if not _finite(alt_rel):
+            alt_rel = -self.est_pos[2]  # DO_REPOSITION: NaN altitude means "keep the current one"
         return self.set_position_target_global(lat, lon, alt_rel, yaw, True)
 
     # ------------------------------------------------------------------ mission
@@ -763,9 +758,10 @@ class Vehicle:
 
     def set_mission_current(self, seq: int) -> CommandResult:
         """MISSION_SET_CURRENT: make `seq` the current item (jumps there in AUTO)."""
-        if not 0 <= int(seq) < max(self.mission.count, 1) or self.mission.count == 0:
+        n = _as_int(seq)
+        if n is None or not 0 <= n < self.mission.count:
             return self._refuse(f"Mission: no item {seq}", Result.DENIED)
-        seq = max(int(seq), 1) if self.mission.count > 1 else 0
+        seq = max(n, 1) if self.mission.count > 1 else 0
         self.mission.current = seq
         if self._mode.number == AUTO:
             self._mode.restart(seq)
@@ -777,8 +773,9 @@ class Vehicle:
         """MISSION_START: switch to AUTO and fly from `first` (default the current item)."""
         if not self.mission.has_nav_items():
             return self._refuse("Mission: no mission to start", Result.FAILED)
-        if first is not None and 1 <= int(first) < self.mission.count:
-            self.mission.current = int(first)
+        f = _as_int(first)
+        if f is not None and 1 <= f < self.mission.count:
+            self.mission.current = f
         if self._mode.number == AUTO:
             self._mode.restart(self.mission.current)
             return CommandResult(True, "", Result.ACCEPTED)
@@ -926,6 +923,22 @@ class Vehicle:
     def true_velocity_ned(self) -> tuple[float, float, float]:
         """True velocity NED, m/s."""
         return self.model.velocity_ned()
+
+
+def _as_int(x) -> int | None:
+    """x as an int if it is an integral finite number, else None."""
+    if isinstance(x, bool):
+        return None
+    if isinstance(x, int):
+        return x
+    if isinstance(x, float) and math.isfinite(x) and x == int(x):
+        return int(x)
+    return None
+
+
+def _finite(x) -> bool:
+    """True for a finite int/float (not bool, not None, not a string)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _rad(deg: float) -> float:
