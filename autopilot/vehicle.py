@@ -38,7 +38,7 @@ Telemetry (from the ESTIMATE, as ArduPilot reports its EKF, unless named true_*)
     v.true_position_ned(), v.true_velocity_ned()  (truth, for tests/bench only)
 
 Commands: each returns CommandResult(ok, reason, result) with result a Result (MAV_RESULT).
-A refusal's reason is ALREADY emitted through on_statustext (severity WARNING) by the vehicle:
+A refusal's reason is ALREADY emitted through on_statustext (WARNING; PreArm texts CRITICAL) by the vehicle:
 the endpoint only maps `result` into COMMAND_ACK and must not send the reason again.
     arm(force=False)            pre-arm checks: "PreArm: GPS 3D fix required", "PreArm: EKF not
                                 settled", "PreArm: Vehicle outside fence"; mode: "Arm: Mode not armable"
@@ -59,6 +59,7 @@ the endpoint only maps `result` into COMMAND_ACK and must not send the reason ag
                                 degrees for global frames), mission_items() (item 0 = current home),
     clear_mission(), set_mission_current(seq)
     gcs_heartbeat(wall_time_s=None)  record a GCS heartbeat (WALL clock; default wall_clock())
+    reset_world(seed=None)      new search episode: new mailbox away from the drone, finds = 0
 
 Events (subscribe with .connect(fn); called synchronously inside step()/commands)
     v.on_statustext(severity:int, text:str)  MAV_SEVERITY; mode changes, arming, "Reached command #3",
@@ -511,6 +512,14 @@ class Vehicle:
     def failsafe_hold_done(self) -> None:
         """Called by BRAKE when the failsafe's hold time is over."""
         self._switch_mode(LAND, "GCS failsafe")
+
+    def reset_world(self, seed: int | None = None) -> None:
+        """New episode of the search: fresh mailbox(es) away from the drone, find count back to 0."""
+        n, e, _ = self.true_position_ned()
+        self.world.reset(seed)
+        self.world.spawn_away_from(n, e)
+        self._found_inside = self.world.is_found(n, e)
+        self.range_m = self.sensors.range.measure(n, e)
 
     def gcs_heartbeat(self, wall_time_s: float | None = None) -> None:
         """Record a heartbeat from a ground station (wall-clock seconds; default now)."""

@@ -92,3 +92,14 @@ def test_episodic_find_counts_once_while_inside():
     assert v.set_position_target_local(1.5, 0.5, -3.0).ok
     v.run_for(8.0)
     assert v.finds == 1 and v.range_m < 0.5
+
+
+def test_reset_world_starts_a_new_episode():
+    v = airborne(3.0, VehicleConfig(world=WorldConfig(mailboxes=[(0.5, 0.5)])))
+    assert v.set_position_target_local(0.5, 0.5, -3.0).ok
+    v.run_for(5.0)
+    assert v.finds == 1
+    v.reset_world(seed=3)
+    assert v.finds == 0
+    v.run_for(1.0)
+    assert v.finds == 0  # still inside the radius of the same fixed mailbox: no new edge
