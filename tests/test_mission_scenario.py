@@ -73,3 +73,11 @@ def test_cli_exit_code_2_and_one_line(folder):
     res = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(folder / "nope.toml")],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and "does not exist" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_vehicle_params_file_is_resolved_and_checked(folder):
+    (folder / "fence.parm").write_text("FENCE_E_MAX 25\n")
+    s = load_scenario(write(folder, GOOD + '\n[vehicle]\nparams = "fence.parm"\n'))
+    assert s.params_path == folder / "fence.parm"
+    with pytest.raises(ScenarioError, match="vehicle.params file"):
+        load_scenario(write(folder, GOOD + '\n[vehicle]\nparams = "nope.parm"\n'))

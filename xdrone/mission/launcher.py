@@ -42,6 +42,8 @@ def vehicle_args(s: Scenario, links: list[str]) -> list[str]:
             "--mailbox-seed", str(s.world.mailbox_seed)]
     for link in links:
         args += ["--link", link]
+    if s.params_path is not None:
+        args += ["--params", str(s.params_path)]
     if s.mailbox_list():
         args += ["--mailboxes", ";".join(f"{n:g},{e:g}" for n, e in s.mailbox_list())]
     for name, flag in (("gps_noise", "--gps-noise"), ("baro_noise", "--baro-noise"), ("range_noise", "--range-noise"),

@@ -5,6 +5,7 @@ A scenario is a handful of tables; every key has a default except `mission.model
     [mission]  name, task ("episodic" | "non-episodic"), seed, model (path, relative to the file),
                speedup ("max" or a number), timeout_s (wall clock for the whole run)
     [home]     lat, lon, alt (the square's south-west corner; alt = ground MSL)
+    [vehicle]  params (a parameter file in MAVProxy's `param save` format, relative to the file)
     [world]    size (m), mailboxes ("random" or a list of [north, east] in metres), mailbox_seed
     [flight]   altitude, start ([x, y] cell or "random"), tolerance, settle, move_timeout
     [wind]     speed, direction, gust
@@ -48,6 +49,13 @@ class HomeTable:
     lat: float = 47.397742
     lon: float = 8.545594
     alt: float = 488.0
+
+
+@dataclass
+class VehicleTable:
+    """[vehicle]"""
+
+    params: str = ""
 
 
 @dataclass
@@ -114,6 +122,7 @@ class Scenario:
 
     mission: MissionTable = field(default_factory=MissionTable)
     home: HomeTable = field(default_factory=HomeTable)
+    vehicle: VehicleTable = field(default_factory=VehicleTable)
     world: WorldTable = field(default_factory=WorldTable)
     flight: FlightTable = field(default_factory=FlightTable)
     wind: WindTable = field(default_factory=WindTable)
@@ -126,6 +135,14 @@ class Scenario:
     def model_path(self) -> Path:
         """The model file, relative paths taken from the mission file's folder."""
         p = Path(self.mission.model)
+        return p if p.is_absolute() else (self.path.parent / p)
+
+    @property
+    def params_path(self) -> Path | None:
+        """The vehicle's parameter file, or None."""
+        if not self.vehicle.params:
+            return None
+        p = Path(self.vehicle.params)
         return p if p.is_absolute() else (self.path.parent / p)
 
     @property
@@ -193,6 +210,8 @@ def validate(s: Scenario) -> Scenario:
         _fail(f, "mission.speedup", f"must be 'max' or a positive number, got {m.speedup!r}")
     if not isinstance(m.speedup, str) and not (m.speedup > 0 and math.isfinite(m.speedup)):
         _fail(f, "mission.speedup", f"must be 'max' or a positive number, got {m.speedup!r}")
+    if s.params_path is not None and not s.params_path.is_file():
+        _fail(f, "vehicle.params", f"file {s.params_path} does not exist")
     if not 0 < m.timeout_s <= 86_400:
         _fail(f, "mission.timeout_s", f"must be in (0, 86400] seconds, got {m.timeout_s}")
     if not (-90 <= s.home.lat <= 90):

@@ -1,0 +1,111 @@
+"""End to end: vehicle, ground station and pilot as processes over UDP, as `xdrone mission` runs them."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "mission_files" / "models"
+XDRONE = [sys.executable, "-m", "xdrone.cli"]
+
+
+def mission(tmp_path: Path, text: str, *extra: str, timeout: float = 240) -> tuple[subprocess.CompletedProcess, dict, Path]:
+    path = tmp_path / "m.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    res = subprocess.run([*XDRONE, "mission", str(path), "--out", str(out), *extra], capture_output=True, text=True,
+                         timeout=timeout)
+    report = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else {}
+    return res, report, out
+
+
+def test_agent_finds_the_mailbox_through_the_full_stack(tmp_path):
+    res, report, out = mission(tmp_path, f"""
+[mission]
+name = "e2e"
+task = "episodic"
+seed = 5
+model = "{MODELS / 'episodic-history' / 'model.zip'}"
+[world]
+mailboxes = [[16.5, 14.5]]
+[flight]
+start = [10, 10]
+[expect]
+found_within_steps = 30
+never_outside_fence = true
+min_explanations = 5
+""")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert report["passed"] and report["finds"] == 1
+    assert report["found_steps"][0] <= 30
+    flight = json.loads((out / "flight.json").read_text())
+    last = flight["steps"][-1]
+    assert last["found"] and abs(last["north"] - 16.5) < 0.2 and abs(last["east"] - 14.5) < 0.2
+    assert last["reward"] == pytest.approx(100.9)
+    # every decision was explained live, and the replay regenerates exactly the live texts
+    assert report["explanations"] == report["steps"] == len(flight["steps"])
+    assert report["replay"]["live_match"] is True
+    assert report["monitor_texts_seen"] >= report["steps"]
+    assert (out / "path.png").stat().st_size > 20_000
+    rep = subprocess.run([*XDRONE, "replay", str(out / "session.tlog"), "--json", str(tmp_path / "r.json")],
+                         capture_output=True, text=True, timeout=60)
+    assert rep.returncode == 0, rep.stderr
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert doc["summary"]["decisions"] == report["steps"]
+    live = [t["text"] for t in doc["statustexts"] if t["sysid"] == 252]
+    regenerated = [text for d in doc["decisions"] for text in (d["short"], d["long"])]
+    assert len(live) == 2 * report["steps"] and live == regenerated
+    assert doc["summary"]["live_match"] is True
+
+
+def test_pilot_against_a_vehicle_that_refuses_a_move(tmp_path):
+    (tmp_path / "fence.parm").write_text("# a fence that ends at 25 m east, inside the task's square\nFENCE_E_MAX 25\n")
+    res, report, out = mission(tmp_path, f"""
+[mission]
+name = "refuse"
+task = "episodic"
+model = "{MODELS / 'episodic-history' / 'model.zip'}"
+[vehicle]
+params = "fence.parm"
+[world]
+mailboxes = [[20.5, 35.5]]
+[flight]
+start = [20, 22]
+[run]
+steps = 6
+[expect]
+never_outside_fence = true
+""")
+    assert res.returncode == 0, res.stdout + res.stderr
+    flight = json.loads((out / "flight.json").read_text())
+    refused = [s for s in flight["steps"] if s["refused"]]
+    assert refused, "the agent flew east into the 25 m fence and the vehicle should have refused"
+    assert all(s["reward"] == pytest.approx(-100.1) for s in refused)
+    assert all(s["east"] <= 25.2 for s in flight["steps"])
+    assert any(r.startswith("Fence") for r in flight["refusals"])
+    assert report["refused_moves"] == len(refused)
+
+
+def test_failed_expectation_exits_1(tmp_path):
+    res, report, _ = mission(tmp_path, f"""
+[mission]
+name = "fail"
+task = "episodic"
+model = "{MODELS / 'episodic-paper' / 'model.zip'}"
+[world]
+mailboxes = [[35.5, 35.5]]
+[flight]
+start = [2, 2]
+[run]
+steps = 3
+[expect]
+found_within_steps = 3
+""")
+    assert res.returncode == 1
+    assert not report["passed"]
+    assert [c["name"] for c in report["checks"] if not c["passed"]] == ["found within steps"]
+    assert "FAIL" in res.stdout
