@@ -28,6 +28,8 @@ def command(conn, cmd, *params, timeout=5.0):
 
 def fly_to(conn, n, e, d):
     """Send a LOCAL_NED position target; return (settle time, overshoot, final error) in simulated time."""
+    while conn.recv_match(blocking=False) is not None:
+        pass  # skip what queued up: the move starts from the current position and time
     start_pos = wait_msg(conn, "LOCAL_POSITION_NED", timeout=5)
     conn.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0x0DF8, n, e, d,
                                                 0, 0, 0, 0, 0, 0, 0, 0)
@@ -52,7 +54,8 @@ def fly_to(conn, n, e, d):
             inside_since = None
         if t - t0 > MOVE_TIMEOUT_S:
             break
-    raise AssertionError(f"move to ({n}, {e}) did not settle within {TOLERANCE_M} m (last error {err:.3f} m)")
+    raise AssertionError(f"move to ({n}, {e}) did not settle within {TOLERANCE_M} m in {t - t0:.1f} s "
+                         f"(last error {err:.3f} m)")
 
 
 def test_ten_guided_moves_within_tolerance():

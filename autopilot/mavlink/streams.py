@@ -8,8 +8,10 @@ Intervals are simulation time: at ``--speedup 10`` a 10 Hz stream arrives 100 ti
 wall-clock second, carrying 10 Hz of simulated flight. The wall-clock cap (default
 ``WALL_CAP_HZ`` per stream and link) keeps ``--speedup max`` from flooding slow Python
 clients: a stream is never sent more often than that in wall-clock time, whatever its
-simulated rate, so at very high speedups clients see fewer samples per simulated second, not
-a growing backlog. Events (STATUSTEXT, COMMAND_ACK, MISSION_ITEM_REACHED, parameter and
+simulated rate, so at very high speedups clients see fewer samples per simulated second (the
+samples in between are skipped, evenly), not a growing backlog. With the defaults a client
+gets every sample up to 20x real time for the 10 Hz streams and up to 200x for the 1 Hz ones;
+``--stream-cap`` changes the ceiling, and SET_MESSAGE_INTERVAL still sets the simulated rate. Events (STATUSTEXT, COMMAND_ACK, MISSION_ITEM_REACHED, parameter and
 mission replies) are never capped.
 """
 
@@ -66,6 +68,7 @@ class StreamSchedule:
         self.next_sim: dict[int, float] = {}
         self.last_wall: dict[int, float] = {}
         self.min_wall = 1.0 / wall_cap_hz if wall_cap_hz and wall_cap_hz > 0 else 0.0
+        self._earliest = 0.0
         for msg_id, hz in self.defaults.items():
             self.set_rate(msg_id, hz)
 
@@ -78,9 +81,11 @@ class StreamSchedule:
         if not math.isfinite(hz) or hz <= 0:
             self.period.pop(msg_id, None)
             self.next_sim.pop(msg_id, None)
+            self._earliest = 0.0
             return
         self.period[msg_id] = 1.0 / min(hz, MAX_RATE_HZ)
         self.next_sim.setdefault(msg_id, 0.0)
+        self._earliest = 0.0  # re-evaluate at the next due()
 
     def set_interval_us(self, msg_id: int, interval_us: float) -> bool:
         """SET_MESSAGE_INTERVAL semantics: -1 stops, 0 restores the default; False if unsupported."""
@@ -112,18 +117,31 @@ class StreamSchedule:
             for msg_id in group:
                 self.set_rate(msg_id, hz)
 
-    def due(self, sim_t: float, wall_t: float) -> list[int]:
-        """Messages to send now; advances their schedules."""
+    def due(self, sim_t: float, wall_t: float) -> list[int] | tuple:
+        """Messages to send now; advances their schedules.
+
+        A sample that is due in simulated time but too soon in wall-clock time is skipped (not
+        delayed), so under the cap a stream is decimated evenly instead of bunching up.
+        """
+        if sim_t < self._earliest:
+            return ()  # the common case at high speedups: nothing due, no loop
         out = []
         min_wall = self.min_wall
+        last_wall = self.last_wall
+        earliest = float("inf")
         for msg_id, period in self.period.items():
             nxt = self.next_sim[msg_id]
             if nxt - sim_t > period + 1.0:  # simulation time went backwards (vehicle reset)
                 nxt = sim_t
-            if sim_t < nxt or wall_t - self.last_wall.get(msg_id, -1e9) < min_wall:
-                continue
-            nxt += period
-            self.next_sim[msg_id] = nxt if nxt > sim_t else sim_t + period
-            self.last_wall[msg_id] = wall_t
-            out.append(msg_id)
+            if sim_t >= nxt:
+                nxt += period
+                if nxt <= sim_t:
+                    nxt = sim_t + period
+                if wall_t - last_wall.get(msg_id, -1e9) >= min_wall:
+                    last_wall[msg_id] = wall_t
+                    out.append(msg_id)
+            self.next_sim[msg_id] = nxt
+            if nxt < earliest:
+                earliest = nxt
+        self._earliest = earliest
         return out
