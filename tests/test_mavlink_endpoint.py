@@ -283,3 +283,17 @@ def test_gcs_heartbeat_feeds_the_failsafe(sim):
     sim.vehicle.run_for(0.02)
     sim.endpoint.service()
     assert sim.vehicle.failsafe.last_heartbeat is None
+
+
+def test_guided_mission_item_current_2(sim):
+    """ArduPilot's "guided mode waypoint": MISSION_ITEM(_INT) with current=2 sets the GUIDED target."""
+    sim.takeoff(4.0)
+    v = sim.vehicle
+    lat, lon, _ = v.geo.to_lla(4.0, 3.0, 0.0)
+    sim.gcs.mav.mission_item_int_send(1, 1, 0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 16, 2, 0, 0, 0, 0, 0,
+                                      int(lat * 1e7), int(lon * 1e7), 6.0, 0)
+    ack = sim.wait_for("MISSION_ACK", sim_timeout=1)
+    assert ack.type == M.MAV_MISSION_ACCEPTED
+    sim.advance(0.1)  # the mode writes the setpoint at its next control step
+    assert v.position_target[:3] == pytest.approx((4.0, 3.0, -6.0), abs=0.02)
+    assert v.mission_count == 0  # not an upload

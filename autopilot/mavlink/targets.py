@@ -35,14 +35,14 @@ GLOBAL_FRAMES = {
     M.MAV_FRAME_GLOBAL_TERRAIN_ALT: True, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: True,  # flat terrain
 }
 
-_last_note: dict = {}
-
-
 def _note(ep, peer, text: str) -> None:
-    """A rate-limited explanation of an ignored target."""
+    """A rate-limited explanation of an ignored target (wall clock, per peer and text)."""
+    notes = ep.__dict__.setdefault("_target_notes", {})
     now = time.monotonic()
-    if now - _last_note.get((id(peer), text[:20]), -1e9) >= NOTE_EVERY_S:
-        _last_note[(id(peer), text[:20])] = now
+    if now - notes.get((peer, text), -1e9) >= NOTE_EVERY_S:
+        if len(notes) > 256:
+            notes.clear()
+        notes[(peer, text)] = now
         ep.statustext(M.MAV_SEVERITY_WARNING, text, peer)
 
 
