@@ -198,3 +198,14 @@ def test_bad_link_strings_are_one_line_errors(bad):
     with pytest.raises(ValueError) as err:
         open_link(bad)
     assert "\n" not in str(err.value)
+
+
+def test_udp_port_in_use_is_an_error():
+    p = free_port()
+    a = open_link(f"udpin:127.0.0.1:{p}")
+    try:
+        with pytest.raises(ValueError) as err:
+            open_link(f"udpin:127.0.0.1:{p}")
+        assert "in use" in str(err.value)
+    finally:
+        a.close()

@@ -122,6 +122,9 @@ class Endpoint:
         if kind in IGNORED_TYPES:
             self.stats["dropped"] += 1
             return
+        if msg.get_srcSystem() == self.system and msg.get_srcComponent() == self.component:
+            self.stats["dropped"] += 1
+            return  # our own message come back (a loop in the network): never route it again
         router = self.router
         router.learn(peer, msg)
         router.forward(peer, msg)

@@ -107,7 +107,8 @@ class UdpInLink(Link):
     def __init__(self, name: str, host: str, port: int, **kw) -> None:
         super().__init__(name, **kw)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        # no SO_REUSEADDR (unlike mavutil): on Linux it lets two vehicles share a UDP port and
+        # split its traffic silently; a second vehicle on the port must fail with "in use"
         self.sock.bind((host, port))
         self.sock.setblocking(False)
         self._by_addr: dict = {}
