@@ -56,7 +56,7 @@ min_explanations = 5
     assert rep.returncode == 0, rep.stderr
     doc = json.loads((tmp_path / "r.json").read_text())
     assert doc["summary"]["decisions"] == report["steps"]
-    live = [t["text"] for t in doc["statustexts"] if t["sysid"] == 252]
+    live = [t["text"] for t in doc["statustexts"] if (t["sysid"], t["compid"]) == (1, 190)]
     regenerated = [text for d in doc["decisions"] for text in (d["short"], d["long"])]
     assert len(live) == 2 * report["steps"] and live == regenerated
     assert doc["summary"]["live_match"] is True

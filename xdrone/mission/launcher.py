@@ -85,11 +85,11 @@ def run_mission(s: Scenario, out: Path, console: bool = False, extra_links: list
         children.append(vehicle)
         vehicle.wait_ready(READY_TIMEOUT_S)
         station_cmd = ["station", "--connect", f"udpout:127.0.0.1:{station_port}", "--tlog", str(tlog),
-                       "--size", f"{s.world.size:g}"]
+                       "--size", f"{s.world.size:g}", "--sysid", str(s.station.sysid)]
         station = Child("station", station_cmd + ([] if console else ["--no-console"]), out / "station.log",
                         passthrough=console)
         children.append(station)
-        monitor = Monitor(f"udpout:127.0.0.1:{monitor_port}")
+        monitor = Monitor(f"udpout:127.0.0.1:{monitor_port}", s.station.sysid)
         pilot = Child("pilot", pilot_args(s, f"udpout:127.0.0.1:{pilot_port}", flight_log), out / "pilot.log")
         children.append(pilot)
         remaining = s.mission.timeout_s - (time.monotonic() - t0)

@@ -9,7 +9,7 @@ import time
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from introspection.mavlink import STATION_SYSID  # noqa: E402
+from introspection.mavlink import STATION_COMPID  # noqa: E402
 
 MONITOR_SYSID = 251
 
@@ -17,8 +17,9 @@ MONITOR_SYSID = 251
 class Monitor(threading.Thread):
     """Collects the STATUSTEXT the station sends (short forms start with '#<step> ')."""
 
-    def __init__(self, connect: str) -> None:
+    def __init__(self, connect: str, station_sysid: int) -> None:
         super().__init__(name="mission-monitor", daemon=True)
+        self.station = (station_sysid, STATION_COMPID)
         self.conn = mavutil.mavlink_connection(connect, source_system=MONITOR_SYSID, source_component=190)
         self.station_texts: list[str] = []
         self.steps_explained: set[int] = set()
@@ -33,7 +34,7 @@ class Monitor(threading.Thread):
                 last_hb = now
                 self.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
             msg = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.1)
-            if msg is None or msg.get_srcSystem() != STATION_SYSID:
+            if msg is None or (msg.get_srcSystem(), msg.get_srcComponent()) != self.station:
                 continue
             self.station_texts.append(msg.text)
             if msg.text.startswith("#"):

@@ -45,7 +45,7 @@ def build_report(s: Scenario, run: MissionRun) -> dict:
                                                                                        "found_steps": [], "refusals": []}
     replay = replay_log(run.tlog) if run.tlog.exists() else None
     rep_summary = summary(replay) if replay else {}
-    explanations = len(replay.station_texts()) // 2 if replay else 0
+    explanations = len(replay.station_texts(sysid=s.station.sysid)) // 2 if replay else 0
     excursion, breaches = fence_excursion(run.tlog, s.world.size) if run.tlog.exists() else (math.nan, [])
     checks: list[Check] = [Check("pilot finished", 0, run.pilot_code, run.pilot_code == 0)]
     e = s.expect

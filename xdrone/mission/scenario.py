@@ -6,6 +6,9 @@ A scenario is a handful of tables; every key has a default except `mission.model
                speedup ("max" or a number), timeout_s (wall clock for the whole run)
     [home]     lat, lon, alt (the square's south-west corner; alt = ground MSL)
     [vehicle]  params (a parameter file in MAVProxy's `param save` format, relative to the file)
+    [station]  sysid (default 1: the explanations come from a component of the vehicle's own
+               system, so MAVSDK and QGroundControl show them with the vehicle's messages; 252
+               makes the station a separate ground system)
     [world]    size (m), mailboxes ("random" or a list of [north, east] in metres), mailbox_seed
     [flight]   altitude, start ([x, y] cell or "random"), tolerance, settle, move_timeout
     [wind]     speed, direction, gust
@@ -56,6 +59,13 @@ class VehicleTable:
     """[vehicle]"""
 
     params: str = ""
+
+
+@dataclass
+class StationTable:
+    """[station]"""
+
+    sysid: int = 1
 
 
 @dataclass
@@ -123,6 +133,7 @@ class Scenario:
     mission: MissionTable = field(default_factory=MissionTable)
     home: HomeTable = field(default_factory=HomeTable)
     vehicle: VehicleTable = field(default_factory=VehicleTable)
+    station: StationTable = field(default_factory=StationTable)
     world: WorldTable = field(default_factory=WorldTable)
     flight: FlightTable = field(default_factory=FlightTable)
     wind: WindTable = field(default_factory=WindTable)
@@ -212,6 +223,8 @@ def validate(s: Scenario) -> Scenario:
         _fail(f, "mission.speedup", f"must be 'max' or a positive number, got {m.speedup!r}")
     if s.params_path is not None and not s.params_path.is_file():
         _fail(f, "vehicle.params", f"file {s.params_path} does not exist")
+    if not 1 <= s.station.sysid <= 255:
+        _fail(f, "station.sysid", f"must be in 1..255, got {s.station.sysid}")
     if not 0 < m.timeout_s <= 86_400:
         _fail(f, "mission.timeout_s", f"must be in (0, 86400] seconds, got {m.timeout_s}")
     if not (-90 <= s.home.lat <= 90):
