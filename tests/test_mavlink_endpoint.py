@@ -297,3 +297,50 @@ def test_guided_mission_item_current_2(sim):
     sim.advance(0.1)  # the mode writes the setpoint at its next control step
     assert v.position_target[:3] == pytest.approx((4.0, 3.0, -6.0), abs=0.02)
     assert v.mission_count == 0  # not an upload
+
+
+def test_body_frames_and_yaw(sim):
+    sim.takeoff(5.0)
+    v = sim.vehicle
+    sim.gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0x0DF8, 3, 3, -5, 0, 0, 0, 0, 0, 0,
+                                                   0, 0)
+    sim.advance(6.0)
+    yaw = v.attitude[2]
+    n0, e0, d0 = v.position_ned
+    # BODY_NED: 1 m forward along the heading (north at boot), 0.5 m right
+    sim.gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_BODY_NED, 0x0DF8, 1, 0.5, 0, 0, 0, 0, 0, 0,
+                                                   0, 0, 0)
+    sim.advance(0.2)
+    c, s = math.cos(yaw), math.sin(yaw)
+    expect = (n0 + c - 0.5 * s, e0 + s + 0.5 * c, d0)
+    assert v.position_target[:3] == pytest.approx(expect, abs=0.05)
+    # BODY_OFFSET_NED with yaw (mask 0x09F8: position and yaw)
+    sim.advance(4.0)
+    sim.gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_BODY_OFFSET_NED, 0x09F8, 0, 0, 0, 0, 0, 0, 0,
+                                                   0, 0, 0.5, 0)
+    sim.advance(3.0)
+    assert abs(v.attitude[2] - (yaw + 0.5)) < 0.1
+    # an unsupported frame and a velocity-only mask are ignored with a reason
+    sim.skip()
+    sim.gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_GLOBAL, 0x0DF8, 1, 1, 1, 0, 0, 0, 0, 0, 0,
+                                                   0, 0)
+    assert sim.wait_for("STATUSTEXT", lambda m: "frame" in m.text, 1)
+    sim.gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0x0DC7, 0, 0, 0, 1, 0, 0, 0, 0, 0,
+                                                   0, 0)
+    assert sim.wait_for("STATUSTEXT", lambda m: "only position" in m.text, 1)
+
+
+def test_stream_rates_are_per_link():
+    sim = InProcess(links=2)
+    try:
+        other = client(sim.ports[1], 254, 190)
+        sim.clients.append(other)
+        sim.advance(0.5)
+        sim.gcs.mav.request_data_stream_send(1, 1, M.MAV_DATA_STREAM_ALL, 1, 1)  # MAVProxy-like, on link 0
+        sim.advance(0.5)
+        sim.drain(other)
+        got0 = types(sim.advance(4.0))
+        got1 = types(sim.drain(other))
+        assert got0["LOCAL_POSITION_NED"] <= 5 and got1["LOCAL_POSITION_NED"] >= 35
+    finally:
+        sim.close()

@@ -140,10 +140,14 @@ class Endpoint:
             handler(peer, msg)
         except Exception as exc:  # bad input must never stop the vehicle
             self.stats["handler_errors"] += 1
-            key = f"{kind}:{type(exc).__name__}"
-            if key not in self._reported_errors:
-                self._reported_errors.add(key)
-                print(f"xdrone vehicle: ignored {kind} that could not be handled: {exc!r}", file=sys.stderr)
+            self._report(f"ignored {kind} that could not be handled", exc)
+
+    def _report(self, what: str, exc: Exception) -> None:
+        """One stderr line per kind of failure (not one per packet)."""
+        key = f"{what}:{type(exc).__name__}"
+        if key not in self._reported_errors:
+            self._reported_errors.add(key)
+            print(f"xdrone vehicle: {what}: {exc!r}", file=sys.stderr)
 
     def _stream(self) -> None:
         sim = self.vehicle.time_s
@@ -155,7 +159,12 @@ class Endpoint:
             for msg_id in schedule.due(sim, wall):
                 msg = built.get(msg_id, False)
                 if msg is False:
-                    msg = built[msg_id] = self.telemetry.build(msg_id)
+                    try:
+                        msg = self.telemetry.build(msg_id)
+                    except (ValueError, OverflowError, TypeError) as exc:  # e.g. a NaN where an int goes
+                        msg = None
+                        self._report(f"telemetry {msg_id}", exc)
+                    built[msg_id] = msg
                 if msg is not None:
                     link.send_all(link.pack(msg))
                     self.stats["sent"] += 1
