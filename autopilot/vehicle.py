@@ -563,7 +563,8 @@ class Vehicle:
         if number == self._mode.number:
             return CommandResult(True, "", Result.ACCEPTED)
         cls = MODE_CLASSES[number]
-        if cls.requires_position and not self.estimator.has_position:
+        # like ArduCopter, any mode may be chosen while disarmed: arming runs the position checks
+        if cls.requires_position and self.armed and not self.estimator.has_position:
             return self._refuse(f"Mode change failed: {cls.name} requires position", Result.FAILED)
         self.pending_origin = self.pending_resume = None
         new = cls(self)

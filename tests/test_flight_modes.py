@@ -101,7 +101,11 @@ def test_auto_land_item_and_mission_items_download():
 
 def test_mission_refusals():
     v = ready()
+    assert v.set_mode(AUTO).ok  # disarmed: any mode (ArduCopter); arming checks the mission
+    assert v.arm().reason == "Arm: AUTO mission must start with a takeoff"
+    assert v.set_mode(GUIDED).ok and v.arm().ok
     assert v.set_mode(AUTO).reason == "Mode change failed: AUTO needs a mission"
+    assert v.disarm().ok
     lat, lon, _ = v.geo.to_lla(60.0, 5.0, 0)
     bad = [MissionItem(0, 16), MissionItem(1, 22, z=3), MissionItem(2, 16, 3, x=lat, y=lon, z=3)]
     res = v.set_mission(bad)

@@ -225,6 +225,13 @@ def test_yaw_target_and_body_frame():
     assert yaw == pytest.approx(v.attitude[2])
 
 
+def test_any_mode_while_disarmed_even_before_a_fix():
+    v = Vehicle()
+    assert v.set_mode(GUIDED).ok  # ArduCopter: mode changes are free while disarmed
+    assert v.arm().reason == "PreArm: GPS 3D fix required"
+    assert v.set_mode(LOITER).ok and v.set_mode(GUIDED).ok
+
+
 def test_events_reach_subscribers_and_can_be_disconnected():
     v = Vehicle()
     got = []

@@ -15,16 +15,20 @@ class Auto(Mode):
     armable = True
 
     def enter(self) -> str | None:
-        """Refuse without a mission, or on the ground unless the next nav item is a takeoff."""
+        """Armed: refuse without a mission, or on the ground unless the next nav item is a takeoff."""
         v = self.v
         mis = v.mission
+        self.speed: float | None = None
         if not mis.has_nav_items():
-            return "Mode change failed: AUTO needs a mission"
+            if v.armed:
+                return "Mode change failed: AUTO needs a mission"
+            # disarmed: allowed (ArduCopter), the mission can be uploaded before arming
+            self.item, self.behaviour, self.complete, self.hold = None, None, True, None
+            return None
         if v.landed and v.armed:
             first = mis.first_nav(max(mis.current, 1))
             if first is None or first.command != m.NAV_TAKEOFF:
                 return "Mode change failed: mission must start with a takeoff"
-        self.speed: float | None = None
         self.complete = False
         self._start_item(max(mis.current, 1))
         return None
