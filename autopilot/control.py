@@ -121,7 +121,8 @@ class Path:
         self.target: tuple[float, float, float] | None = None
         self.reached = False
         """True once the path has arrived at the target and stopped (nothing left to compute)."""
-        self._plan: list[tuple[float, float, float, float, float]] | None = None
+        self._plan: list[tuple[float, float, float, float, float, float]] | None = None
+        """Per segment: (start time, duration, jerk, distance, speed, accel at its start)."""
         self._t = 0.0
         self._origin = (0.0, 0.0, 0.0)
         self._dir = (0.0, 0.0, 0.0)
@@ -145,7 +146,7 @@ class Path:
                 and abs(self.a[0]) + abs(self.a[1]) + abs(self.a[2]) < 0.2)
 
     def set_target(self, target: tuple[float, float, float], g: Gains, speed_xy: float) -> None:
-        """New target: an S-curve along the straight line if at rest, else the command model."""
+        """New target: an S-curve along the straight line if at rest, else brake to a stop first."""
         self.target = target
         self.reached = False
         self._plan = None
@@ -154,6 +155,8 @@ class Path:
             self._stopping = True
             return
         self._stopping = False
+        self.v = [0.0, 0.0, 0.0]  # "at rest" allows a few cm/s: the plan starts from exactly zero
+        self.a = [0.0, 0.0, 0.0]
         dn, de, dd = target[0] - self.p[0], target[1] - self.p[1], target[2] - self.p[2]
         dist = math.sqrt(dn * dn + de * de + dd * dd)
         if dist < 1e-4:
@@ -178,7 +181,6 @@ class Path:
             t0 += dur
         self._plan = plan
         self._total = t0
-        self._dist = dist
         self._t = 0.0
         self._seg = 0
         self._origin = (self.p[0], self.p[1], self.p[2])
