@@ -266,6 +266,7 @@ class Vehicle:
         self._prearm_reported: str | None = None
         self.pending_origin: str | None = None
         self.pending_resume: int | None = None
+        self._breached = False
         self._mode: Mode = MODE_CLASSES[STABILIZE](self)
         self._mode.enter()
         self._guided_yaw = 0.0
@@ -468,24 +469,24 @@ class Vehicle:
 
     # ------------------------------------------------------------------ fence and failsafe
     def _check_fence(self) -> None:
-        if self._mode.number == BRAKE and getattr(self._mode, "origin", None) == "fence":
-            return
-        if self._mode.number in (LAND, RTL) and self._mode.landing:
-            return
+        mode = self._mode
+        if mode.number == BRAKE and getattr(mode, "origin", None) == "fence":
+            return  # already recovering
         why = self.fence.breach(*self.est_pos)
         if why is None:
+            self._breached = False
             return
         action = self.fence.config.action
+        target = {4: BRAKE, 1: RTL, 2: LAND}.get(action)
+        if self._breached and (target is None or mode.number == target):
+            return  # announced once per breach; RTL/LAND already on their way
+        self._breached = True
         self.statustext(SEV_CRITICAL, f"Fence breached: {why}")
-        if action == 0:
+        if target is None or mode.number == target or (mode.number in (LAND, RTL) and mode.landing):
             return
-        if action == 4:
-            self.pending_origin, self.pending_resume = "fence", self._mode.number
-            self._switch_mode(BRAKE, "fence breach")
-        elif action == 1:
-            self._switch_mode(RTL, "fence breach")
-        elif action == 2:
-            self._switch_mode(LAND, "fence breach")
+        if target == BRAKE:
+            self.pending_origin, self.pending_resume = "fence", mode.number
+        self._switch_mode(target, "fence breach")
 
     def fence_returned(self, resume_mode: int | None, where: tuple[float, float, float]) -> None:
         """Called by BRAKE after a fence breach once back inside: resume the previous mode."""
@@ -498,6 +499,9 @@ class Vehicle:
 
     def _gcs_failsafe(self) -> None:
         action = self.failsafe.config.action
+        if self._mode.number == LAND or (self._mode.number == RTL and action != ACTION_LAND):
+            self.statustext(SEV_CRITICAL, f"GCS Failsafe: heartbeat lost, continuing {self._mode.name}")
+            return
         if action == ACTION_RTL:
             self.statustext(SEV_CRITICAL, "GCS Failsafe: heartbeat lost, RTL")
             self._switch_mode(RTL, "GCS failsafe")

@@ -153,6 +153,21 @@ def test_fence_action_rtl():
     v.params.set("SIM_WIND_DIR", 270)
     v.params.set("SIM_WIND_SPD", 20)
     assert run_until(v, lambda: v.mode == RTL, 20.0)
+    v.run_for(3.0)  # still outside while it climbs: announced once, RTL not restarted
+    log = [t for _, _, t in v.statustext_log]
+    assert sum(t.startswith("Fence breached") for t in log) == 1
+    assert sum(t.startswith("Mode RTL") for t in log) == 1
+
+
+def test_failsafe_while_landing_keeps_landing():
+    clock = FakeClock()
+    v = airborne(3.0, wall_clock=clock)
+    v.gcs_heartbeat()
+    assert v.land().ok
+    clock.t += 10.0
+    v.run_for(0.3)
+    assert v.mode == LAND
+    assert any("continuing LAND" in t for _, _, t in v.statustext_log)
 
 
 def test_gcs_failsafe_on_wall_clock_brakes_then_lands():
