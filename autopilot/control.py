@@ -314,10 +314,13 @@ class Controller:
         ve_c = path.v[1] + g.pos_xy_p * (path.p[1] - pos[1])
         evn, eve = vn_c - vel[0], ve_c - vel[1]
         ilim = 4.0  # m/s/s: enough to hold against a 20 m/s wind
-        self.i_n = _clip(self.i_n + g.vel_xy_i * evn * dt, -ilim, ilim)
-        self.i_e = _clip(self.i_e + g.vel_xy_i * eve * dt, -ilim, ilim)
-        an = path.a[0] + path.j[0] * lead + g.vel_xy_p * evn + self.i_n
-        ae = path.a[1] + path.j[1] * lead + g.vel_xy_p * eve + self.i_e
+        i_n = self.i_n + g.vel_xy_i * evn * dt
+        i_e = self.i_e + g.vel_xy_i * eve * dt
+        # inline clamps: this runs at 60 Hz and a function call per clamp is measurable
+        self.i_n = i_n = -ilim if i_n < -ilim else ilim if i_n > ilim else i_n
+        self.i_e = i_e = -ilim if i_e < -ilim else ilim if i_e > ilim else i_e
+        an = path.a[0] + path.j[0] * lead + g.vel_xy_p * evn + i_n
+        ae = path.a[1] + path.j[1] * lead + g.vel_xy_p * eve + i_e
         amax = G * math.tan(g.angle_max)
         a = math.hypot(an, ae)
         if a > amax:
@@ -339,18 +342,24 @@ class Controller:
         else:
             vd_c = climb
             ad_ff = 0.0
-        vd_c = _clip(vd_c, -g.speed_up - 0.5, g.speed_dn + 0.5)
+        lo, hi = -g.speed_up - 0.5, g.speed_dn + 0.5
+        vd_c = lo if vd_c < lo else hi if vd_c > hi else vd_c
         evd = vd_c - vel[2]
-        self.i_z = _clip(self.i_z + g.vel_z_i * evd * dt, -3.0, 3.0)
-        ad = ad_ff + g.vel_z_p * evd + self.i_z  # desired downward acceleration
-        tilt = max(math.cos(roll) * math.cos(pitch), 0.5)
-        thr = _clip(g.hover_throttle * (1.0 - ad / G) / tilt, 0.05, 0.95)
+        i_z = self.i_z + g.vel_z_i * evd * dt
+        self.i_z = i_z = -3.0 if i_z < -3.0 else 3.0 if i_z > 3.0 else i_z
+        ad = ad_ff + g.vel_z_p * evd + i_z  # desired downward acceleration
+        tilt = math.cos(roll) * math.cos(pitch)
+        thr = g.hover_throttle * (1.0 - ad / G) / (tilt if tilt > 0.5 else 0.5)
+        thr = 0.05 if thr < 0.05 else 0.95 if thr > 0.95 else thr
         # --- attitude -> body-rate requests (the F450's sticks), within the rate limit of its loop
         k = 1.0 / STICK_RATE_GAIN
         yaw_err = (sp.yaw - yaw + math.pi) % (2.0 * math.pi) - math.pi
-        roll_s = _clip((p_ff + g.ang_rp_p * (roll_c - roll)) * k, -1.0, 1.0)
-        pitch_s = _clip((q_ff + g.ang_rp_p * (pitch_c - pitch)) * k, -1.0, 1.0)
-        yaw_s = _clip(g.ang_yaw_p * yaw_err * k, -1.0, 1.0)
+        roll_s = (p_ff + g.ang_rp_p * (roll_c - roll)) * k
+        pitch_s = (q_ff + g.ang_rp_p * (pitch_c - pitch)) * k
+        yaw_s = g.ang_yaw_p * yaw_err * k
+        roll_s = -1.0 if roll_s < -1.0 else 1.0 if roll_s > 1.0 else roll_s
+        pitch_s = -1.0 if pitch_s < -1.0 else 1.0 if pitch_s > 1.0 else pitch_s
+        yaw_s = -1.0 if yaw_s < -1.0 else 1.0 if yaw_s > 1.0 else yaw_s
         if sp.on_ground:
             self.i_n = self.i_e = 0.0
             roll_s = pitch_s = yaw_s = 0.0

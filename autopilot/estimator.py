@@ -8,9 +8,9 @@ does in ArduPilot's EKF output to the controllers.
 
 Two rates, like ArduPilot's EKF3 and its output predictor: the Kalman filter proper (predict
 with the IMU acceleration averaged over the interval, then update) runs when a GPS/baro
-sample arrives (10 Hz); between samples an output predictor integrates each IMU sample
+sample arrives (5 Hz by default); between samples an output predictor integrates each IMU sample
 (60 Hz) from the filter's latest state, so the controllers always see a current estimate.
-This keeps the numpy work at 10 Hz, which is what lets the whole vehicle run far faster than
+This keeps the numpy work at the GPS rate, which is what lets the whole vehicle run far faster than
 real time (the filter at 60 Hz cost as much as the controller).
 """
 
@@ -33,7 +33,7 @@ class EstimatorConfig:
     gps_vel_noise_mps: float = 0.1
     baro_noise_m: float = 0.1
     accel_noise_mps2: float = 0.5
-    settle_gps_updates: int = 10
+    settle_gps_updates: int = 5
     """GPS updates after the first fix before the estimate is trusted (pre-arm 'EKF not settled')."""
     settle_pos_sigma_m: float = 0.3
 

@@ -101,7 +101,7 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
         # --- simulation (ArduPilot SITL names)
         _p("SIM_GPS_NOISE", 0.02, 0, 10, "GPS position noise (1 sigma)", "m"),
         _p("SIM_GPS_VNOISE", 0.02, 0, 5, "GPS velocity noise (1 sigma)", "m/s"),
-        _p("SIM_GPS_HZ", 10, 1, 50, "GPS update rate", "Hz", is_int=True),
+        _p("SIM_GPS_HZ", 5, 1, 50, "GPS update rate", "Hz", is_int=True),
         _p("SIM_GPS_NUMSATS", 12, 0, 30, "GPS satellites in view (fewer than 6 gives no 3D fix)", is_int=True),
         _p("SIM_BARO_RND", 0.05, 0, 5, "Barometer altitude noise (1 sigma)", "m"),
         _p("SIM_ACC_RND", 0.05, 0, 5, "Accelerometer noise (1 sigma)", "m/s/s"),

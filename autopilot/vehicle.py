@@ -108,6 +108,8 @@ from flightsim.sensors import Barometer, GpsReading, SensorConfig, SensorSuite
 from flightsim.wind import Wind, WindConfig
 from flightsim.world import MailboxWorld, WorldConfig
 
+SLOW_RATE_HZ = 10.0
+"""Rate of the range sensor, find detection, fence-breach and failsafe checks (simulated)."""
 # MAV_SEVERITY
 SEV_CRITICAL, SEV_ERROR, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 3, 4, 5, 6
 # MAV_LANDED_STATE
@@ -261,7 +263,8 @@ class Vehicle:
         self.range_m = self.world.range_to(0.0, 0.0)
         self._found_inside = self.world.is_found(0.0, 0.0)
         self._idle_s = 0.0
-        self._slow_div = 0
+        self._slow_div = max(1, int(round(c.control_rate_hz / SLOW_RATE_HZ)))
+        self._slow_count = 0
         self._sticks = (0.0, 0.0, 0.0, 0.0)
         self._prearm_reported: str | None = None
         self.pending_origin: str | None = None
@@ -368,13 +371,16 @@ class Vehicle:
         est.predict(est.accel_ned_from_imu(f, att[0], att[1], att[2]), dt)
         gps = sens.gps
         if gps.due(t):
-            n, e, d = self.true_position_ned()
-            r = gps.sample(t, (n, e, d), m.velocity_ned(), self.geo.to_lla)
+            r = gps.sample(t, self.true_position_ned(), m.velocity_ned(), self.geo.to_lla)
             self.baro_alt = sens.baro.altitude(m.alt_msl_m() - _REST)
             if r.fix_type >= 3:
                 est.update_gps(r.north, r.east, r.vn, r.ve, r.vd, self.home_alt_msl - self.baro_alt)
             else:
                 est.update_baro(self.home_alt_msl - self.baro_alt)
+        self._slow_count += 1
+        if self._slow_count >= self._slow_div:
+            self._slow_count = 0
+            n, e, _ = self.true_position_ned()
             self._slow_step(t, n, e)
         self.est_pos = est.pos
         self.est_vel = est.vel
@@ -400,7 +406,7 @@ class Vehicle:
             self._idle_s = 0.0
 
     def _slow_step(self, t: float, n: float, e: float) -> None:
-        """Work at the GPS rate (10 Hz): range/find, fence breach, GCS failsafe."""
+        """Work at SLOW_RATE_HZ (10 Hz): range/find, fence breach, GCS failsafe."""
         self.range_m = self.sensors.range.measure(n, e)
         inside = self.world.is_found(n, e)
         if inside and not self._found_inside:

@@ -24,7 +24,8 @@ class SensorConfig:
     """Noise (1 sigma) and rates of the simulated sensors."""
 
     seed: int = 0
-    gps_rate_hz: float = 10.0
+    gps_rate_hz: float = 5.0
+    """ArduPilot SITL's default (SIM_GPS_HZ); the barometer is sampled with it."""
     gps_noise_m: float = 0.02
     """Horizontal position noise (an RTK-grade receiver; the task's moves are 1 m)."""
     gps_alt_noise_m: float = 0.05
@@ -47,27 +48,24 @@ class NormalStream:
     def __init__(self, rng: np.random.Generator, block: int = 4096) -> None:
         self.rng = rng
         self.block = block
-        self._buf: list[float] = []
-        self._i = 0
+        self._ones = iter(())
+        self._threes = iter(())
 
     def __call__(self) -> float:
         """The next N(0, 1) sample."""
-        if self._i >= len(self._buf):
-            self._buf = self.rng.standard_normal(self.block).tolist()
-            self._i = 0
-        v = self._buf[self._i]
-        self._i += 1
-        return v
+        try:
+            return next(self._ones)
+        except StopIteration:
+            self._ones = iter(self.rng.standard_normal(self.block).tolist())
+            return next(self._ones)
 
-    def three(self) -> tuple[float, float, float]:
+    def three(self) -> list[float]:
         """Three N(0, 1) samples at once (one call per IMU vector)."""
-        i = self._i
-        if i + 3 > len(self._buf):
-            self._buf = self.rng.standard_normal(self.block).tolist()
-            i = 0
-        self._i = i + 3
-        b = self._buf
-        return b[i], b[i + 1], b[i + 2]
+        try:
+            return next(self._threes)
+        except StopIteration:
+            self._threes = iter(self.rng.standard_normal((self.block // 3, 3)).tolist())
+            return next(self._threes)
 
 
 @dataclass
