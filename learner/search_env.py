@@ -106,8 +106,10 @@ class MailboxSearchEnv(gym.Env):
         return obs, float(reward), terminated, truncated, info
 
     def _info(self) -> dict:
-        # Kept to plain numbers: SB3's DummyVecEnv deep-copies the info of every step.
-        return {"range": self.backend.range, "steps": self.steps, "finds": self.finds}
+        # Kept to plain numbers (SB3's DummyVecEnv deep-copies the info of every step) and to
+        # discrete ones: a flown step reads the range with noise, and Gymnasium's checker asks
+        # that equal seeds and actions give equal infos.
+        return {"distance_bin": self.builder.discrete.d, "steps": self.steps, "finds": self.finds}
 
     def render(self) -> str | None:
         """ANSI: one line with the cell, the range and the finds."""
