@@ -152,7 +152,7 @@ def test_mavproxy_guided_mission_rtl_and_landing(tmp_path):
                 break
             time.sleep(0.5)
         assert m.group(1) == "ACCEPTED"
-        mp.expect(r"ARMED")
+        mp.expect(r"\bARMED")
         mp.send("takeoff 5")
         mp.expect(r"NAV_TAKEOFF: ACCEPTED")
         obs.wait(lambda t: t["LOCAL_POSITION_NED"].z < -4.8, 30, "the takeoff to 5 m")
@@ -173,18 +173,19 @@ def test_mavproxy_guided_mission_rtl_and_landing(tmp_path):
         mp.send("mode AUTO")
         mp.expect(r"AUTO>")
         mp.expect(r"AP: Reached command #6", timeout=60)
-        assert obs.reached[-5:] == [2, 3, 4, 5, 6], obs.reached
-        p = obs.latest["LOCAL_POSITION_NED"]
-        assert math.hypot(p.x - 10, p.y - 10) < 1.0
+        # the observer reads in its own thread: give it a moment to catch up with MAVProxy
+        obs.wait(lambda t: obs.reached[-5:] == [2, 3, 4, 5, 6], 10, f"items 2..6 reached ({obs.reached})")
+        obs.wait(lambda t: math.hypot(t["LOCAL_POSITION_NED"].x - 10, t["LOCAL_POSITION_NED"].y - 10) < 1.0, 10,
+                 "the vehicle at the last waypoint")
 
         # RTL: back to home and land
         mp.send("mode RTL")
         mp.expect(r"RTL>")
         mp.expect(r"DISARMED", timeout=90)
         obs.wait(lambda t: not t["HEARTBEAT"].base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED, 10, "disarmed")
-        p = obs.latest["LOCAL_POSITION_NED"]
-        assert math.hypot(p.x, p.y) < 1.0 and abs(p.z) < 0.3
-        assert obs.latest["EXTENDED_SYS_STATE"].landed_state == M.MAV_LANDED_STATE_ON_GROUND
+        obs.wait(lambda t: math.hypot(t["LOCAL_POSITION_NED"].x, t["LOCAL_POSITION_NED"].y) < 1.0
+                 and abs(t["LOCAL_POSITION_NED"].z) < 0.3, 10, "the vehicle on the ground at home")
+        obs.wait(lambda t: t["EXTENDED_SYS_STATE"].landed_state == M.MAV_LANDED_STATE_ON_GROUND, 10, "landed state")
         assert any("Land complete" in t for t in obs.texts)
     finally:
         if obs is not None:
