@@ -415,6 +415,8 @@ class Vehicle:
             inside = self.world.is_found(n, e)
             self.on_find(self.world.found_count)
         self._found_inside = inside
+        if not self.armed and not self.landed and self.model.on_ground():
+            self.landed = True  # disarmed in the air (forced): down once the gear carries it
         if self.armed and not self.landed:
             self._check_fence()
         ev = self.failsafe.check()

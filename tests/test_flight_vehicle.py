@@ -242,3 +242,14 @@ def test_events_reach_subscribers_and_can_be_disconnected():
     n = len(got)
     v.arm()
     assert len(got) == n
+
+
+def test_forced_disarm_in_flight_falls_and_can_fly_again():
+    v = airborne(6.0)
+    assert v.disarm(force=True).ok and not v.armed
+    v.run_for(4.0)
+    assert v.landed and abs(v.true_position_ned()[2]) < 0.05
+    assert all(math.isfinite(x) for x in v.true_position_ned())
+    assert v.arm().ok and v.takeoff(3.0).ok
+    v.run_for(6.0)
+    assert v.true_position_ned()[2] == pytest.approx(-3.0, abs=0.1)
