@@ -7,6 +7,7 @@ Prints figures only (no pass/fail). Targets: latency median < 5 ms; replay >= 0.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import socket
 import statistics
@@ -115,9 +116,16 @@ def bench_replay(n_decisions: int, workdir: Path, repeats: int = 3) -> dict[str,
             "ratio": best_plain / best_replay}
 
 
-def bench_mission() -> float | None:
-    """Wall time (s) of one episodic mission at --speedup max. Hook: the lead fills this in with the mission runner."""
-    return None
+def bench_mission() -> dict:
+    """Wall time of the demo's episodic mission at --speedup max (vehicle, station, pilot as processes)."""
+    from xdrone.mission.launcher import run_mission
+    from xdrone.mission.scenario import load_scenario
+
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "mission_files" / "demo-episodic.toml")
+    with tempfile.TemporaryDirectory() as tmp:
+        run = run_mission(scenario, Path(tmp))
+        steps = len(json.loads(run.flight_log.read_text())["steps"])
+    return {"wall_s": run.wall_time_s, "steps": steps, "code": run.pilot_code}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,9 +144,10 @@ def main(argv: list[str] | None = None) -> int:
               f"replay {rep['replay_msg_s']:,.0f} msg/s, pymavlink plain parse {rep['plain_msg_s']:,.0f} msg/s "
               f"(mavmmaplog; through mavlink_connection: {rep['conn_msg_s']:,.0f} msg/s), "
               f"ratio replay/plain {rep['ratio']:.2f} (target: >= 0.5)")
-    mission = bench_mission()
-    print("(3) episodic mission at --speedup max: " + ("not measured yet (hook bench_mission)" if mission is None
-                                                      else f"{mission:.1f} s wall time"))
+    m = bench_mission()
+    print(f"(3) episodic mission at --speedup max (mission_files/demo-episodic.toml): {m['wall_s']:.1f} s wall time "
+          f"for {m['steps']} steps, {m['wall_s'] / max(m['steps'], 1) * 1000:.0f} ms per step incl. start-up "
+          f"(pilot exit code {m['code']})")
     return 0
 
 

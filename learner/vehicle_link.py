@@ -37,7 +37,8 @@ class ArrivalSettings:
     max_speed_ms: float = 0.2
     timeout_s: float = 15.0
     accept_timeout_s: float = 5.0
-    """Simulation seconds to wait for the vehicle to take or refuse a new target."""
+    """Wall-clock seconds to wait for the vehicle to take or refuse a new target (a protocol
+    answer, not flight: at high speedups telemetry is capped in wall-clock time)."""
 
 
 @dataclass
@@ -124,19 +125,28 @@ class VehicleLink:
             fn(msg)
         return msg
 
-    def wait(self, predicate, sim_timeout: float | None = None, what: str = "the vehicle") -> None:
-        """Pump until `predicate()` is true; fail after `sim_timeout` simulated or the wall timeout."""
+    def wait(self, predicate, sim_timeout: float | None = None, what: str = "the vehicle",
+             wall_timeout: float | None = None) -> None:
+        """Pump until `predicate()` is true.
+
+        `sim_timeout` bounds what measures flight (simulated seconds); `wall_timeout` bounds a wait
+        for the other process to answer (wall-clock seconds). A vehicle silent for the link's
+        wall timeout is given up on in any case.
+        """
         start_sim, start_wall = self.state.time_s, time.monotonic()
         last_msg = time.monotonic()
         while not predicate():
             if self.pump() is not None:
                 last_msg = time.monotonic()
+            now = time.monotonic()
             if sim_timeout is not None and self.state.time_s - start_sim > sim_timeout:
                 raise LinkError(f"timed out after {sim_timeout:g} s (simulated) waiting for {what}")
-            if time.monotonic() - last_msg > self.wall_timeout_s:
+            if wall_timeout is not None and now - start_wall > wall_timeout:
+                raise LinkError(f"the vehicle did not answer within {wall_timeout:g} s waiting for {what}")
+            if now - last_msg > self.wall_timeout_s:
                 raise LinkError(f"no message from the vehicle at {self.connect} for {self.wall_timeout_s:g} s "
                                 f"while waiting for {what}")
-            if sim_timeout is None and time.monotonic() - start_wall > 10 * self.wall_timeout_s:
+            if sim_timeout is None and wall_timeout is None and now - start_wall > 10 * self.wall_timeout_s:
                 raise LinkError(f"gave up waiting for {what}")
 
     def wait_heartbeat(self) -> None:
@@ -149,10 +159,25 @@ class VehicleLink:
                     and msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
                 self.target_system, self.target_component = msg.get_srcSystem(), msg.get_srcComponent()
                 self.state.mode = int(msg.custom_mode)
+                self.request_rates()
                 self.wait(lambda: not math.isnan(self.state.north) and self.state.range_time_s >= 0,
                           what="position and mailbox range telemetry")
                 return
         raise LinkError(f"no vehicle heartbeat on {self.connect} within {self.wall_timeout_s:g} s")
+
+    PILOT_RATES_HZ = {"LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0, "POSITION_TARGET_LOCAL_NED": 10.0}
+
+    def request_rates(self) -> None:
+        """Ask for the telemetry the pilot flies by at useful simulated rates (SET_MESSAGE_INTERVAL).
+
+        Sent without waiting for the acknowledgements: a vehicle that ignores them still streams
+        its defaults, which are enough.
+        """
+        for name, hz in self.PILOT_RATES_HZ.items():
+            msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}")
+            self.mav.mav.command_long_send(self.target_system, self.target_component,
+                                           mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, 1e6 / hz,
+                                           0, 0, 0, 0, 0)
 
     # -- commands ------------------------------------------------------------------------------
     def command(self, cmd: int, *params: float, sim_timeout: float = 3.0) -> int:
@@ -236,7 +261,7 @@ class VehicleLink:
                 return True
             return False
 
-        self.wait(decided, sim_timeout=arrival.accept_timeout_s, what="the vehicle to take or refuse the target")
+        self.wait(decided, wall_timeout=arrival.accept_timeout_s, what="the vehicle to take or refuse the target")
         if verdict[0]:
             return False, verdict[0]
         settled_since: list[float] = []
@@ -254,7 +279,7 @@ class VehicleLink:
         self.wait(settled, sim_timeout=arrival.timeout_s, what=f"arrival at ({north:.1f}, {east:.1f})")
         # A range sample taken after arrival, so the observation sees the settled position.
         t_arrived = s.time_s
-        self.wait(lambda: s.range_time_s > t_arrived, sim_timeout=2.0, what="a mailbox range reading")
+        self.wait(lambda: s.range_time_s > t_arrived, wall_timeout=5.0, what="a mailbox range reading")
         return True, ""
 
     def _last_text(self) -> str:

@@ -33,6 +33,8 @@ class Monitor(threading.Thread):
             if now - last_hb > 1.0:  # the vehicle's udpin link learns our address from it
                 last_hb = now
                 self.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+                # The monitor needs texts only: spare the vehicle the telemetry on this link.
+                self.conn.mav.request_data_stream_send(1, 1, mavutil.mavlink.MAV_DATA_STREAM_ALL, 0, 0)
             msg = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.1)
             if msg is None or (msg.get_srcSystem(), msg.get_srcComponent()) != self.station:
                 continue
