@@ -16,6 +16,7 @@ telemetry, the vehicle's own STATUSTEXT and PARAM_VALUE echoes of a set go to ev
 
 from __future__ import annotations
 
+import select
 import sys
 import time
 from typing import Callable
@@ -23,7 +24,7 @@ from typing import Callable
 from autopilot.mavlink import ftp
 from autopilot.mavlink.commands import CommandHandler
 from autopilot.mavlink.dialect import mavlink as M
-from autopilot.mavlink.links import Link, Peer, all_fds
+from autopilot.mavlink.links import Link, Peer, UdpInLink, UdpOutLink, all_fds
 from autopilot.mavlink.mission_store import VehicleMissionStore
 from autopilot.mavlink.missions import MissionProtocol
 from autopilot.mavlink.param_protocol import ParamProtocol
@@ -73,6 +74,7 @@ class Endpoint:
             self._handlers[name] = self.missions.handle
         for name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._handlers[name] = self.params.handle
+        self._setup_poller()
 
     # ------------------------------------------------------------ sending
     def send(self, msg, peer: Peer | None = None) -> None:
@@ -106,15 +108,35 @@ class Endpoint:
         """Every socket to wait on while the runner is ahead of the wall clock."""
         return all_fds(self.links)
 
+    def _setup_poller(self) -> None:
+        """One poll() over the UDP sockets instead of a failing recvfrom per link per service:
+        the receive check is most of what a service costs at --speedup max when nothing arrives."""
+        self._poller = select.poll()
+        self._fd_link: dict[int, Link] = {}
+        self._always: list[Link] = []
+        for link in self.links:
+            if isinstance(link, (UdpInLink, UdpOutLink)):
+                for sock in link.fds():
+                    self._poller.register(sock, select.POLLIN | select.POLLERR)
+                    self._fd_link[sock.fileno()] = link
+            else:  # TCP and mavutil links change their sockets: ask them every time
+                self._always.append(link)
+
     def service(self) -> None:
         """Read and handle what has arrived, run the protocols' timers, send due telemetry."""
-        for link in self.links:
-            for peer, data in link.poll():
-                for msg in peer.parse(data):
-                    self._receive(peer, msg)
+        ready = self._poller.poll(0) if self._fd_link else ()
+        for fd, _event in ready:
+            self._read(self._fd_link[fd])
+        for link in self._always:
+            self._read(link)
         self.params.service()
         self.missions.service()
         self._stream()
+
+    def _read(self, link: Link) -> None:
+        for peer, data in link.poll():
+            for msg in peer.parse(data):
+                self._receive(peer, msg)
 
     def _receive(self, peer: Peer, msg) -> None:
         self.stats["received"] += 1

@@ -22,7 +22,8 @@ import math
 from autopilot.mavlink.dialect import mavlink
 
 WALL_CAP_HZ = 200.0
-"""Default wall-clock ceiling of any one stream on one link."""
+"""Default wall-clock ceiling of any one stream on one link (the link's streams are looked at no
+more often than this)."""
 
 M = mavlink
 DEFAULT_RATES_HZ: dict[int, float] = {
@@ -66,7 +67,7 @@ class StreamSchedule:
         self.defaults = dict(DEFAULT_RATES_HZ if rates_hz is None else rates_hz)
         self.period: dict[int, float] = {}
         self.next_sim: dict[int, float] = {}
-        self.last_wall: dict[int, float] = {}
+        self._last_eval = -1e9
         self.min_wall = 1.0 / wall_cap_hz if wall_cap_hz and wall_cap_hz > 0 else 0.0
         self._earliest = 0.0
         for msg_id, hz in self.defaults.items():
@@ -120,27 +121,26 @@ class StreamSchedule:
     def due(self, sim_t: float, wall_t: float) -> list[int] | tuple:
         """Messages to send now; advances their schedules.
 
-        A sample that is due in simulated time but too soon in wall-clock time is skipped (not
-        delayed), so under the cap a stream is decimated evenly instead of bunching up.
+        The link's streams are looked at no more than ``wall_cap_hz`` times per wall-clock second,
+        which caps every stream at that rate; a sample that fell due in simulated time since the
+        last look is sent once (the ones in between are skipped, evenly), never in a burst.
         """
-        if sim_t < self._earliest:
-            return ()  # the common case at high speedups: nothing due, no loop
+        if sim_t < self._earliest or wall_t - self._last_eval < self.min_wall:
+            return ()  # the common case at high speedups: one comparison, no loop
+        self._last_eval = wall_t
         out = []
-        min_wall = self.min_wall
-        last_wall = self.last_wall
+        next_sim = self.next_sim
         earliest = float("inf")
         for msg_id, period in self.period.items():
-            nxt = self.next_sim[msg_id]
+            nxt = next_sim[msg_id]
             if nxt - sim_t > period + 1.0:  # simulation time went backwards (vehicle reset)
                 nxt = sim_t
             if sim_t >= nxt:
                 nxt += period
                 if nxt <= sim_t:
                     nxt = sim_t + period
-                if wall_t - last_wall.get(msg_id, -1e9) >= min_wall:
-                    last_wall[msg_id] = wall_t
-                    out.append(msg_id)
-            self.next_sim[msg_id] = nxt
+                next_sim[msg_id] = nxt
+                out.append(msg_id)
             if nxt < earliest:
                 earliest = nxt
         self._earliest = earliest

@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speedup", default="1", metavar="N|max",
                         help="simulation speed: 1 = real time, N times real time, or max (default 1)")
     parser.add_argument("--params", metavar="FILE", help="parameter file (MAVProxy `param save` format)")
-    parser.add_argument("--mailbox-seed", type=int, default=0, metavar="N", help="seed of random mailbox positions")
+    parser.add_argument("--mailbox-seed", type=_int, default=0, metavar="N", help="seed of random mailbox positions")
     parser.add_argument("--mailboxes", metavar="N,E;N,E", help="fixed mailbox positions in metres from home, in order")
     parser.add_argument("--respawn", action="store_true",
                         help="non-episodic task: a found mailbox is replaced by a new one")
@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gps-noise", type=float, metavar="M", help="GPS horizontal noise, 1 sigma (m)")
     parser.add_argument("--baro-noise", type=float, metavar="M", help="barometer noise, 1 sigma (m)")
     parser.add_argument("--range-noise", type=float, metavar="M", help="mailbox range sensor noise, 1 sigma (m)")
-    parser.add_argument("--sensor-seed", type=int, default=0, metavar="N", help="seed of the sensor noise")
+    parser.add_argument("--sensor-seed", type=_int, default=0, metavar="N", help="seed of the sensor noise")
     parser.add_argument("--wind-speed", type=float, default=0.0, metavar="M/S", help="steady wind speed")
     parser.add_argument("--wind-dir", type=float, default=0.0, metavar="DEG", help="direction the wind blows from")
     parser.add_argument("--wind-gust", type=float, default=0.0, metavar="M/S", help="gust strength, 1 sigma")
@@ -48,6 +48,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after this many simulated seconds (default: run until stopped)")
     parser.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages")
+
+
+def _int(text: str) -> int:
+    """An integer option that also takes integral floats ("3", "3.0", "1e+06")."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not v.is_integer():
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer")
+    return int(v)
 
 
 def _float_list(text: str, n: int, what: str) -> list[float]:
