@@ -59,6 +59,8 @@ class ConsoleView:
         self.found_at: list[tuple[float, float]] = []
         self.readings: list[tuple[float, float, float]] = []
         self.found = 0
+        self.range_m: float | None = None
+        self._finds_id: int | None = None
         self.mode = "?"
         self.armed: bool | None = None
         self.vehicle_seen = 0.0
@@ -78,10 +80,22 @@ class ConsoleView:
                 self.vehicle_seen = time.monotonic()
         elif mtype == "LOCAL_POSITION_NED":
             self.position = (float(msg.x), float(msg.y))
+        elif mtype == "DISTANCE_SENSOR" and msg.get_srcComponent() == 1:
+            # The vehicle counts finds in the id (docs/interfaces.md): the last find of an episode
+            # comes after the last decision, so only the vehicle can tell it.
+            self.range_m = msg.current_distance / 100.0
+            self._vehicle_finds(int(msg.id))
         elif mtype == "STATUSTEXT":
             whole = self._statustexts.add(msg)
             if whole is not None:
                 self.texts.append(f"[{whole.sysid}] {whole.text}")
+
+    def _vehicle_finds(self, finds_id: int) -> None:
+        if self._finds_id is not None and finds_id != self._finds_id and self.position is not None:
+            self.found += (finds_id - self._finds_id) % 256
+            self.found_at.append(self.position)
+            self.readings.clear()
+        self._finds_id = finds_id
 
     def add_explanation(self, explanation: Explanation) -> None:
         """Show a new decision: bars, path, mailbox, text."""
@@ -92,7 +106,7 @@ class ConsoleView:
         if d.found > self.found:
             self.found_at.append(self.position)
             self.readings.clear()  # a new mailbox: earlier ranges were to the old one
-        self.found = d.found
+        self.found = max(self.found, d.found)
         self.readings.append((d.north, d.east, d.range_m))
         del self.readings[:-40]
         self.texts.append(explanation.long)
@@ -170,7 +184,8 @@ class ConsoleView:
             info = Text(f"mode {self.mode}  {'ARMED' if self.armed else 'disarmed'}\n")
         if d is not None:
             info.append(f"{d.task_name}  episode {d.episode}  step {d.step}\n")
-            info.append(f"range {d.range_m:.1f} m  found {d.found}")
+            rng = self.range_m if self.range_m is not None else d.range_m
+            info.append(f"range {rng:.1f} m  found {self.found}")
         return Panel(Group(table, info), title="success probabilities", expand=False)
 
     def render(self, width: int = 80, height: int | None = None) -> Group:

@@ -77,3 +77,17 @@ def test_counterfactual_questions_typed_in_the_console():
     assert "no decision at step 999" in view.answer("why 999 left")
     assert "unknown action" in view.answer("why 2 up")
     assert view.answer("hello there you").startswith("ask: why")
+
+
+def test_find_after_the_last_decision_is_learnt_from_the_vehicle_range_sensor():
+    view = ConsoleView()
+    view.observe(_parsed(mavlink.MAVLink_local_position_ned_message(0, 12.5, 20.5, -5, 0, 0, 0)))
+    view.observe(_parsed(mavlink.MAVLink_distance_sensor_message(0, 0, 5657, 230, 4, 0, 0, 255)))
+    assert view.found == 0 and not view.found_at
+    view.observe(_parsed(mavlink.MAVLink_local_position_ned_message(0, 13.5, 20.5, -5, 0, 0, 0)))
+    view.observe(_parsed(mavlink.MAVLink_distance_sensor_message(0, 0, 5657, 10, 4, 1, 0, 255)))
+    assert view.found == 1 and view.found_at == [(13.5, 20.5)]
+    assert view.range_m == pytest.approx(0.1)
+    # a sensor of another component is not the mailbox range
+    view.observe(_parsed(mavlink.MAVLink_distance_sensor_message(0, 0, 5657, 10, 4, 7, 0, 255), compid=158))
+    assert view.found == 1
