@@ -4,7 +4,6 @@ MAVSDK-Python 4.x's telemetry status_text receives them (full stack: vehicle, st
 import json
 import subprocess
 import sys
-import textwrap
 import threading
 import time
 from pathlib import Path
@@ -12,37 +11,13 @@ from pathlib import Path
 import pytest
 
 from introspection.replay import replay_log
+from test_station_clients import MAVSDK_CLIENT  # one MAVSDK client script for both client tests
 from xdrone.mission.processes import free_udp_ports
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "mission_files" / "models" / "episodic-history" / "model.zip"
 MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
-
-MAVSDK_CLIENT = textwrap.dedent('''
-    import asyncio, sys
-    from mavsdk import ComponentType
-    from mavsdk.asyncio import Mavsdk
-    from mavsdk.mavsdk import Configuration
-    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-
-    async def main(port, seconds):
-        cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-        async with Mavsdk(cfg) as m:
-            await m.add_any_connection(f"udpin://127.0.0.1:{port}")
-            system = await m.first_autopilot(timeout_s=60.0)
-            print("READY", flush=True)
-            async def collect():
-                async for s in TelemetryAsync(system).subscribe_status_text():
-                    print("TEXT " + s.text, flush=True)
-            try:
-                await asyncio.wait_for(collect(), seconds)
-            except asyncio.TimeoutError:
-                pass
-
-    asyncio.run(main(int(sys.argv[1]), float(sys.argv[2])))
-''')
-
 
 def reader(proc, sink: list[str]) -> threading.Thread:
     t = threading.Thread(target=lambda: sink.extend(proc.stdout), daemon=True)
