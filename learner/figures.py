@@ -40,7 +40,7 @@ def probability_figure(problogs: list[Path], probe: str, title: str, path: Path,
             ys = np.stack([np.interp(grid, s, p[:, i]) for s, p in curves])
             m, sd = ys.mean(axis=0), ys.std(axis=0)
             ax.plot(grid, m * 100, color=COLOURS[a], label=f"{a} (final {m[-1] * 100:.0f} %)")
-            ax.fill_between(grid, (m - sd) * 100, (m + sd) * 100, color=COLOURS[a], alpha=0.18, linewidth=0)
+            ax.fill_between(grid, np.clip(m - sd, 0, 1) * 100, np.clip(m + sd, 0, 1) * 100, color=COLOURS[a], alpha=0.18, linewidth=0)
     ax.set_xlabel("time step")
     ax.set_ylabel("success probability (%)")
     ax.set_ylim(0, 102)
