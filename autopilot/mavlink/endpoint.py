@@ -74,6 +74,7 @@ class Endpoint:
             self._handlers[name] = self.missions.handle
         for name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._handlers[name] = self.params.handle
+        self._echo_pending = False
         self._setup_poller()
 
     # ------------------------------------------------------------ sending
@@ -122,8 +123,17 @@ class Endpoint:
             else:  # TCP and mavutil links change their sockets: ask them every time
                 self._always.append(link)
 
+    def echo_target(self) -> None:
+        """Send POSITION_TARGET_LOCAL_NED at the next service, once the mode has taken the new target."""
+        self._echo_pending = True
+
     def service(self) -> None:
         """Read and handle what has arrived, run the protocols' timers, send due telemetry."""
+        if self._echo_pending:
+            self._echo_pending = False
+            msg = self.telemetry.position_target_local_ned()
+            if msg is not None:
+                self.send(msg)
         ready = self._poller.poll(0) if self._fd_link else ()
         for fd, _event in ready:
             self._read(self._fd_link[fd])

@@ -10,6 +10,10 @@ Local frames (ArduCopter's ``handle_message_set_position_target_local_ned``):
 - BODY_NED and BODY_OFFSET_NED: an offset from the current position, x forward and y right
   of the current heading; BODY_OFFSET_NED also makes a given yaw relative to the heading.
 
+An accepted target is echoed at once (after the next control step) in POSITION_TARGET_LOCAL_NED,
+besides the regular stream, so a pilot learns "taken" as fast as it learns "refused" even
+when the stream is thinned out at high speedups.
+
 Only position targets are supported (the position bits of ``type_mask`` clear: 0x0DF8 and
 the same with yaw, 0x09F8); velocity and acceleration fields are ignored. The Vehicle checks
 every target against the fence; a refusal keeps the previous target and the Vehicle reports
@@ -68,10 +72,12 @@ def handle_position_target(ep, peer, msg) -> None:
             _note(ep, peer, "Guided: target position is not a finite number")
             return
         n, e, d, yaw = v.local_target_from_frame(frame, x, y, z, yaw)
-        v.set_position_target_local(n, e, d, yaw)
+        if v.set_position_target_local(n, e, d, yaw).ok:
+            ep.echo_target()
         return
     if frame not in GLOBAL_FRAMES:
         _note(ep, peer, f"Guided: frame {frame} is not supported for global targets")
         return
     lat, lon, alt = msg.lat_int * 1e-7, msg.lon_int * 1e-7, float(msg.alt)
-    v.set_position_target_global(lat, lon, alt, yaw, relative_alt=GLOBAL_FRAMES[frame])
+    if v.set_position_target_global(lat, lon, alt, yaw, relative_alt=GLOBAL_FRAMES[frame]).ok:
+        ep.echo_target()
