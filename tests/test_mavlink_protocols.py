@@ -278,3 +278,9 @@ def test_wire_item_problem():
     assert WireItem(1, 3, 16, x=91.0, y=0.0).problem()
     assert WireItem(1, 3, 16, x=0.0, y=0.0, z=math.inf).problem()
     assert WireItem(1, 3, 16, param1=float("nan"), x=1.0, y=2.0).problem() is None
+
+
+def test_partial_lists_are_refused():
+    h = Harness()
+    h.feed(M.MAVLink_mission_write_partial_list_message(1, 1, 1, 2))
+    assert h.pop()[0].type == M.MAV_MISSION_UNSUPPORTED and "partial" in h.texts[-1]

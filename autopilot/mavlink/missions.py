@@ -243,6 +243,11 @@ class MissionProtocol:
         if reason:
             self.statustext(M.MAV_SEVERITY_WARNING, f"Mission: {reason}", peer)
 
+    def _partial(self, peer, msg) -> None:
+        self.statustext(M.MAV_SEVERITY_WARNING, "Mission: partial lists are not supported, send the whole mission",
+                        peer)
+        self._ack(peer, msg, M.MAV_MISSION_UNSUPPORTED, getattr(msg, "mission_type", 0))
+
     def _peer_ack(self, peer, msg) -> None:
         if self.upload is not None and self.upload.peer is peer:
             # the GCS gave up (or answered with an error) during its own upload
@@ -258,6 +263,8 @@ class MissionProtocol:
         "MISSION_CLEAR_ALL": _clear,
         "MISSION_SET_CURRENT": _set_current,
         "MISSION_ACK": _peer_ack,
+        "MISSION_WRITE_PARTIAL_LIST": _partial,
+        "MISSION_REQUEST_PARTIAL_LIST": _partial,
     }
 
     def service(self) -> None:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 import time
 
 from xdrone.errors import XdroneError
@@ -176,7 +175,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         endpoint.close()
     wall = time.monotonic() - wall0
-    print(f"xdrone vehicle: stopped after {vehicle.time_s:.1f} s simulated in {wall:.1f} s "
-          f"({vehicle.time_s / max(wall, 1e-9):.1f}x real time)", flush=True)
-    sys.stdout.flush()
+    try:
+        print(f"xdrone vehicle: stopped after {vehicle.time_s:.1f} s simulated in {wall:.1f} s "
+              f"({vehicle.time_s / max(wall, 1e-9):.1f}x real time)", flush=True)
+    except (BrokenPipeError, OSError):  # whoever read our output has gone: nothing to tell
+        pass
     return 0
