@@ -13,7 +13,7 @@ import numpy as np
 from flightsim.grid import MOVES, MoveResult
 from flightsim.world import WorldConfig
 from learner.observation import discretise
-from learner.vehicle_link import ArrivalSettings, VehicleLink
+from learner.vehicle_link import ArrivalSettings, LinkError, VehicleLink
 
 
 @dataclass
@@ -58,8 +58,6 @@ class FlightBackend:
             cell = (int(rng.integers(0, self.config.cells)), int(rng.integers(0, self.config.cells)))
         ok, reason = self._fly_to_cell(cell)
         if not ok:
-            from learner.vehicle_link import LinkError
-
             raise LinkError(f"the vehicle refused the start cell {cell}: {reason}")
 
     def _fly_to_cell(self, cell: tuple[int, int]) -> tuple[bool, str]:

@@ -14,9 +14,9 @@ from typing import Callable
 
 from introspection.decision import Decision
 from learner.flight_backend import FlightBackend, FlightSettings
-from learner.observation import OBS_MODES
+from learner.observation import OBS_MODES, check_mode
 from learner.probes import q_values
-from learner.search_env import TASKS, MailboxSearchEnv
+from learner.search_env import TASKS, MailboxSearchEnv, check_task
 from learner.vehicle_link import VehicleLink
 from flightsim.world import WorldConfig
 
@@ -75,7 +75,8 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         seed: int = 0, world: WorldConfig | None = None, on_step: Callable[[StepRecord], None] | None = None,
         wall_timeout_s: float = 30.0) -> FlightLog:
     """Connect, take off, and search until the goal is met; then land."""
-    assert task in TASKS and obs_mode in OBS_MODES
+    check_task(task)
+    check_mode(obs_mode)
     link = VehicleLink(connect, wall_timeout_s=wall_timeout_s)
     try:
         backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)

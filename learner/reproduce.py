@@ -58,15 +58,14 @@ def _report(n: int) -> None:
 
 def run_job(job: Job, eval_episodes: int = 200) -> dict:
     """Train, log, evaluate one agent (runs in a worker process)."""
-    from stable_baselines3 import DQN  # noqa: F401  (imported in the worker, not the parent)
+    # Imported here: the parent process only schedules and never needs torch.
+    from stable_baselines3 import DQN
 
     from learner.evaluate import evaluate
     from learner.train import train_agent
 
     res = train_agent(job.task, job.obs_mode, job.seed, job.out, job.settings, job.steps, progress=_report)
-    from stable_baselines3 import DQN as _DQN
-
-    model = _DQN.load(res.model_path, device="cpu")
+    model = DQN.load(res.model_path, device="cpu")
     ev = evaluate(model, job.task, job.obs_mode, episodes=eval_episodes)
     probs = probe_probabilities(res.rows, job.task)
     write_problog(job.out / "problog.csv", res.rows, probs)

@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     if args.eval_episodes < 1:
         raise XdroneError("--eval-episodes must be at least 1")
     out = args.out or Path("runs/train") / f"{args.task}-{args.obs}-seed{args.seed}"
-    from learner.reproduce import Job, run_all, write_problog, probe_probabilities  # noqa: F401
+    from learner.reproduce import Job, run_all
 
     results = run_all([Job(args.task, args.obs, args.seed, out, args.steps)], n_jobs=1,
                       eval_episodes=args.eval_episodes)
