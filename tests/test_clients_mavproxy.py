@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from test_mavlink_support import MISSIONS, VehicleProcess, client, wait_msg
+from test_mavlink_support import MISSIONS, VehicleProcess, client
 
 pytestmark = pytest.mark.slow
 M = mavutil.mavlink

@@ -23,7 +23,7 @@ import socket
 import time
 from typing import Iterable
 
-from autopilot.mavlink.dialect import mavlink, new_codec
+from autopilot.mavlink.dialect import new_codec
 
 MAX_UDP_PEERS = 16
 """A ``udpin`` link remembers this many senders; the one heard from longest ago is dropped."""
