@@ -43,6 +43,10 @@ name = "clients"
 task = "episodic"
 seed = 2
 model = "{MODEL}"
+# MAVProxy is a Python program reading every telemetry message: at --speedup max its UDP socket
+# overflows and texts are lost, as they would be on a saturated radio link. 10x is what a user
+# watching along would run.
+speedup = 10
 [world]
 mailboxes = [[14.5, 16.5]]
 [flight]
