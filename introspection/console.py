@@ -21,7 +21,7 @@ from rich.text import Text
 from introspection.actions import ACTIONS, action_index
 from introspection.explainer import Explanation
 from introspection.mavlink import mavutil
-from introspection.statustext import Reassembler
+from xdrone.statustext import Reassembler
 
 BAR_WIDTH = 16
 GRID_COLS = 40

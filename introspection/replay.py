@@ -19,7 +19,7 @@ from typing import Any
 from introspection.decision import is_decision
 from introspection.explainer import Explainer, Explanation
 from introspection.mavlink import STATION_COMPID, open_log
-from introspection.statustext import Reassembler, StatusText
+from xdrone.statustext import Reassembler, StatusText
 
 TIMESTAMP_BYTES = 8
 

@@ -21,7 +21,7 @@ from typing import Any
 from introspection.decision import is_decision
 from introspection.explainer import Explainer, Explanation
 from introspection.mavlink import STATION_COMPID, STATION_SYSID, mavlink, mavutil
-from introspection.statustext import CHUNK, TextIds, split_text
+from xdrone.statustext import CHUNK, TextIds, split_text
 from introspection.tlog import TlogWriter
 
 HEARTBEAT_PERIOD = 1.0

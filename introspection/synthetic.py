@@ -82,7 +82,7 @@ def write_log(path: str | Path, n_decisions: int, telemetry_per_decision: int = 
     """
     from introspection.explainer import Explainer
     from introspection.station import explanation_messages
-    from introspection.statustext import TextIds
+    from xdrone.statustext import TextIds
 
     vehicle = mavlink.MAVLink(None, srcSystem=VEHICLE_SYSID, srcComponent=VEHICLE_COMPID)
     pilot = mavlink.MAVLink(None, srcSystem=PILOT_SYSID, srcComponent=PILOT_COMPID)

@@ -10,7 +10,7 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.mavlink import ftp
-from autopilot.mavlink.statustext import StatustextAssembler
+from xdrone.statustext import Reassembler
 from test_mavlink_support import InProcess, client
 
 M = mavutil.mavlink
@@ -134,9 +134,9 @@ def test_guided_targets_frames_fence_and_outside_guided(sim):
     target = v.position_target
     sim.gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, mask, -3, 1, -5, 0, 0, 0, 0, 0, 0,
                                                    0, 0)
-    asm = StatustextAssembler()
+    asm = Reassembler()
     got = sim.advance(0.5)
-    texts = [t for t in (asm.add(m) for m in got if m.get_type() == "STATUSTEXT") if t]
+    texts = [t.text for t in (asm.add(m) for m in got if m.get_type() == "STATUSTEXT") if t]
     fence = [t for t in texts if t.startswith("Fence: ")]
     assert fence and len(fence[0]) > 50
     chunks = [m for m in got if m.get_type() == "STATUSTEXT" and m.id != 0]

@@ -11,7 +11,8 @@ from autopilot.mavlink import ftp
 from autopilot.mavlink.dialect import mavlink as M, new_codec
 from autopilot.mavlink.missions import MAX_RESENDS, MissionProtocol, WireItem
 from autopilot.mavlink.param_protocol import ParamProtocol
-from autopilot.mavlink.statustext import StatustextAssembler, StatustextChunker
+from autopilot.mavlink.statustext import StatustextChunker
+from xdrone.statustext import Reassembler
 from autopilot.mavlink.streams import StreamSchedule
 from autopilot.params import ParamTable
 
@@ -35,15 +36,15 @@ def test_statustext_chunk_counts(length, chunks):
     else:
         assert len({m.id for m in msgs}) == 1 and msgs[0].id != 0
         assert [m.chunk_seq for m in msgs] == list(range(chunks))
-    asm = StatustextAssembler()
+    asm = Reassembler()
     results = [asm.add(roundtrip(m, 1, 1)) for m in msgs]
     assert results[:-1] == [None] * (chunks - 1)
-    assert results[-1] == text
+    assert results[-1].text == text and results[-1].complete
 
 
 def test_statustext_ids_increase_and_skip_zero():
     ch = StatustextChunker()
-    ch._next_id = 0xFFFE
+    ch._ids._last = 0xFFFE
     ids = [ch.messages(6, "x" * 60)[0].id for _ in range(3)]
     assert ids == [0xFFFF, 1, 2]
 

@@ -19,7 +19,7 @@ from introspection.mavlink import connect, mavlink
 from introspection.normalize import HistoryNormalizer
 from introspection.replay import replay_log
 from introspection.station import Station
-from introspection.statustext import Reassembler
+from xdrone.statustext import Reassembler
 from introspection.synthetic import decisions
 from introspection.tlog import TlogWriter
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from introspection.mavlink import mavlink
-from introspection.statustext import Reassembler, TextIds, split_text
+from xdrone.statustext import Reassembler, TextIds, split_text
 
 
 def _parse(msgs, sysid=252, compid=190):

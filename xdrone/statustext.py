@@ -5,6 +5,9 @@ characters goes out alone with id = 0. A longer one gets a non-zero id shared by
 chunk_seq = 0, 1, ...; the last chunk is shorter than 50 characters (so null-terminated on the
 wire), and a text whose length is a multiple of 50 gets an empty final chunk — the way
 ArduPilot's GCS_MAVLINK sends them, so that a receiver knows the text is complete.
+
+The one implementation for every sender and listener of the project: the vehicle's endpoint,
+the ground station, its console and the log replay.
 """
 
 from __future__ import annotations
@@ -15,9 +18,15 @@ from typing import Any
 CHUNK = 50
 
 
+def ascii_text(text: str) -> bytes:
+    """Printable ASCII bytes of `text` (others become '?'): STATUSTEXT is a C char array, and
+    control or non-ASCII characters break some ground stations."""
+    return "".join(ch if 32 <= ord(ch) < 127 else "?" for ch in str(text)).encode("ascii")
+
+
 def split_text(text: str, text_id: int) -> list[tuple[bytes, int, int]]:
     """(text bytes, id, chunk_seq) for each STATUSTEXT needed to carry `text`."""
-    data = text.encode("ascii", "replace")  # STATUSTEXT is a C char array; our templates are ASCII
+    data = ascii_text(text)
     if len(data) <= CHUNK:
         return [(data, 0, 0)]
     if not 1 <= text_id <= 0xFFFF:
