@@ -9,7 +9,8 @@ import pytest
 
 from autopilot.mavlink import ftp
 from autopilot.mavlink.dialect import mavlink as M, new_codec
-from autopilot.mavlink.missions import MAX_RESENDS, MissionProtocol, WireItem
+from autopilot.mavlink.missions import MAX_RESENDS, MissionProtocol, item_problem
+from autopilot.mission import MissionItem
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.statustext import StatustextChunker
 from xdrone.statustext import Reassembler
@@ -86,7 +87,7 @@ def test_streams_set_interval_and_data_stream():
 # ---------------------------------------------------------------- missions
 class Store:
     def __init__(self):
-        self.stored: list[WireItem] = [WireItem(0, 0, 16, x=-35.0, y=149.0, z=500.0)]
+        self.stored: list[MissionItem] = [MissionItem(seq=0, frame=0, command=16, x=-35.0, y=149.0, z=500.0)]
         self.current = 0
 
     def items(self):
@@ -276,9 +277,9 @@ def test_ftp_open_gets_nak():
 
 
 def test_wire_item_problem():
-    assert WireItem(1, 3, 16, x=91.0, y=0.0).problem()
-    assert WireItem(1, 3, 16, x=0.0, y=0.0, z=math.inf).problem()
-    assert WireItem(1, 3, 16, param1=float("nan"), x=1.0, y=2.0).problem() is None
+    assert item_problem(MissionItem(seq=1, frame=3, command=16, x=91.0, y=0.0))
+    assert item_problem(MissionItem(seq=1, frame=3, command=16, x=0.0, y=0.0, z=math.inf))
+    assert item_problem(MissionItem(seq=1, frame=3, command=16, param1=float("nan"), x=1.0, y=2.0)) is None
 
 
 def test_partial_lists_are_refused():

@@ -1,25 +1,13 @@
-"""The Vehicle's mission as the mission protocol's MissionStore (WireItem <-> MissionItem)."""
+"""The Vehicle's mission as the mission protocol's MissionStore."""
 
 from __future__ import annotations
 
 from autopilot.mavlink.dialect import mavlink as M
-from autopilot.mavlink.missions import GLOBAL_FRAMES, WireItem
+from autopilot.mavlink.missions import GLOBAL_FRAMES
 from autopilot.mission import MissionItem
 
 GUIDED = 4
 RELATIVE_ALT_FRAMES = frozenset(GLOBAL_FRAMES - {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT})
-
-
-def to_vehicle(item: WireItem) -> MissionItem:
-    """A received item as the Vehicle stores it."""
-    return MissionItem(item.seq, item.command, item.frame, item.param1, item.param2, item.param3, item.param4,
-                       item.x, item.y, item.z, item.current, item.autocontinue)
-
-
-def to_wire(item: MissionItem) -> WireItem:
-    """A stored item as it is sent on download."""
-    return WireItem(item.seq, item.frame, item.command, item.current, item.autocontinue, item.param1, item.param2,
-                    item.param3, item.param4, item.x, item.y, item.z)
 
 
 class VehicleMissionStore:
@@ -28,13 +16,13 @@ class VehicleMissionStore:
     def __init__(self, vehicle) -> None:
         self.v = vehicle
 
-    def items(self) -> list[WireItem]:
+    def items(self) -> list[MissionItem]:
         """The mission for download, item 0 = the current home."""
-        return [to_wire(it) for it in self.v.mission_items()]
+        return list(self.v.mission_items())
 
-    def replace(self, items: list[WireItem]) -> tuple[int, str | None]:
+    def replace(self, items: list[MissionItem]) -> tuple[int, str | None]:
         """Store an uploaded mission; MAV_MISSION_RESULT and no text (the Vehicle said why)."""
-        res = self.v.set_mission([to_vehicle(it) for it in items])
+        res = self.v.set_mission(list(items))
         return (M.MAV_MISSION_ACCEPTED if res.ok else M.MAV_MISSION_INVALID), None
 
     def clear(self) -> None:
@@ -46,7 +34,7 @@ class VehicleMissionStore:
         self.v.set_mission_current(seq)
         return None
 
-    def guided(self, item: WireItem) -> int:
+    def guided(self, item: MissionItem) -> int:
         """MISSION_ITEM with current=2 (MAVProxy's `guided` command): fly there in GUIDED."""
         if self.v.mode != GUIDED or item.frame not in GLOBAL_FRAMES:
             return M.MAV_MISSION_ERROR

@@ -9,7 +9,7 @@ A request that gets no item is sent again after ``RESEND_S`` of WALL-CLOCK time 
 is alive answers in milliseconds whatever the simulation speed; see design.md "Two clocks");
 after ``MAX_RESENDS`` the upload is cancelled with a MISSION_ACK and a STATUSTEXT.
 
-The protocol works on ``WireItem`` lists; a ``MissionStore`` (the endpoint's adapter to the
+The protocol works on ``autopilot.mission.MissionItem`` lists; a ``MissionStore`` (the endpoint's adapter to the
 Vehicle) keeps and executes them. Only the MISSION type is stored: FENCE and RALLY lists are
 reported empty and uploads of them refused as unsupported.
 """
@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Callable, Protocol
 
 from autopilot.mavlink.dialect import mavlink
+from autopilot.mission import MissionItem
 
 M = mavlink
 RESEND_S = 1.0
@@ -36,62 +37,48 @@ GLOBAL_FRAMES = frozenset({
     M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT})
 
 
-@dataclass
-class WireItem:
-    """One mission item as it travels: x/y are degrees in global frames, metres otherwise."""
+def item_from_msg(msg) -> MissionItem:
+    """A MissionItem from MISSION_ITEM_INT (scaled ints) or MISSION_ITEM (floats)."""
+    x, y = float(msg.x), float(msg.y)
+    if msg.get_type() == "MISSION_ITEM_INT":
+        scale = 1e7 if msg.frame in GLOBAL_FRAMES else 1e4
+        if msg.frame != M.MAV_FRAME_MISSION:
+            x, y = x / scale, y / scale
+    return MissionItem(seq=msg.seq, command=msg.command, frame=msg.frame, param1=float(msg.param1),
+                       param2=float(msg.param2), param3=float(msg.param3), param4=float(msg.param4),
+                       x=x, y=y, z=float(msg.z), current=msg.current, autocontinue=msg.autocontinue)
 
-    seq: int
-    frame: int
-    command: int
-    current: int = 0
-    autocontinue: int = 1
-    param1: float = 0.0
-    param2: float = 0.0
-    param3: float = 0.0
-    param4: float = 0.0
-    x: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
 
-    @classmethod
-    def from_msg(cls, msg) -> "WireItem":
-        """From MISSION_ITEM_INT (scaled ints) or MISSION_ITEM (floats)."""
-        x, y = float(msg.x), float(msg.y)
-        if msg.get_type() == "MISSION_ITEM_INT":
-            scale = 1e7 if msg.frame in GLOBAL_FRAMES else 1e4
-            if msg.frame != M.MAV_FRAME_MISSION:
-                x, y = x / scale, y / scale
-        return cls(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue, float(msg.param1),
-                   float(msg.param2), float(msg.param3), float(msg.param4), x, y, float(msg.z))
+def item_problem(item: MissionItem) -> str | None:
+    """Why the item cannot be flown, judged on its encoding alone (None when fine)."""
+    values = (item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z)
+    # NaN is legal in params 1-4 (MAVLink: "use current"), never in the position
+    if not all(math.isfinite(v) for v in (item.x, item.y, item.z)):
+        return "position is not a finite number"
+    if any(math.isinf(v) for v in values):
+        return "a parameter is infinite"
+    if item.frame in GLOBAL_FRAMES and item.command != M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+        if not (-90.0 <= item.x <= 90.0 and -180.0 <= item.y <= 180.0):
+            return f"latitude/longitude {item.x:g}, {item.y:g} out of range"
+    return None
 
-    def problem(self) -> str | None:
-        """Why the item cannot be flown, judged on its encoding alone (None when fine)."""
-        values = (self.param1, self.param2, self.param3, self.param4, self.x, self.y, self.z)
-        # NaN is legal in params 1-4 (MAVLink: "use current"), never in the position
-        if not all(math.isfinite(v) for v in (self.x, self.y, self.z)):
-            return "position is not a finite number"
-        if any(math.isinf(v) for v in values):
-            return "a parameter is infinite"
-        if self.frame in GLOBAL_FRAMES and self.command != M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            if not (-90.0 <= self.x <= 90.0 and -180.0 <= self.y <= 180.0):
-                return f"latitude/longitude {self.x:g}, {self.y:g} out of range"
-        return None
 
-    def to_int_msg(self, target_system: int, target_component: int) -> "mavlink.MAVLink_mission_item_int_message":
-        """As MISSION_ITEM_INT for a download."""
-        x, y = self.x, self.y
-        if self.frame != M.MAV_FRAME_MISSION:
-            scale = 1e7 if self.frame in GLOBAL_FRAMES else 1e4
-            x, y = x * scale, y * scale
-        return M.MAVLink_mission_item_int_message(
-            target_system, target_component, self.seq, self.frame, self.command, self.current, self.autocontinue,
-            self.param1, self.param2, self.param3, self.param4, _i32(x), _i32(y), self.z, M.MAV_MISSION_TYPE_MISSION)
+def item_to_int_msg(item: MissionItem, target_system: int, target_component: int) -> "mavlink.MAVLink_mission_item_int_message":
+    """As MISSION_ITEM_INT for a download."""
+    x, y = item.x, item.y
+    if item.frame != M.MAV_FRAME_MISSION:
+        scale = 1e7 if item.frame in GLOBAL_FRAMES else 1e4
+        x, y = x * scale, y * scale
+    return M.MAVLink_mission_item_int_message(
+        target_system, target_component, item.seq, item.frame, item.command, item.current, item.autocontinue,
+        item.param1, item.param2, item.param3, item.param4, _i32(x), _i32(y), item.z, M.MAV_MISSION_TYPE_MISSION)
 
-    def to_float_msg(self, target_system: int, target_component: int) -> "mavlink.MAVLink_mission_item_message":
-        """As the deprecated MISSION_ITEM for a download."""
-        return M.MAVLink_mission_item_message(
-            target_system, target_component, self.seq, self.frame, self.command, self.current, self.autocontinue,
-            self.param1, self.param2, self.param3, self.param4, self.x, self.y, self.z, M.MAV_MISSION_TYPE_MISSION)
+
+def item_to_float_msg(item: MissionItem, target_system: int, target_component: int) -> "mavlink.MAVLink_mission_item_message":
+    """As the deprecated MISSION_ITEM for a download."""
+    return M.MAVLink_mission_item_message(
+        target_system, target_component, item.seq, item.frame, item.command, item.current, item.autocontinue,
+        item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z, M.MAV_MISSION_TYPE_MISSION)
 
 
 def _i32(v: float) -> int:
@@ -101,10 +88,10 @@ def _i32(v: float) -> int:
 class MissionStore(Protocol):
     """Where the mission lives (the endpoint adapts the Vehicle to this)."""
 
-    def items(self) -> list[WireItem]:
+    def items(self) -> list[MissionItem]:
         """The stored mission, item 0 = home."""
 
-    def replace(self, items: list[WireItem]) -> tuple[int, str | None]:
+    def replace(self, items: list[MissionItem]) -> tuple[int, str | None]:
         """Store a new mission; (MAV_MISSION_RESULT, reason when refused)."""
 
     def clear(self) -> None:
@@ -180,8 +167,8 @@ class MissionProtocol:
     def _item(self, peer, msg) -> None:
         if msg.current == 2:  # not an upload: ArduPilot's "guided mode waypoint" (MAVProxy `guided`)
             guided = getattr(self.store, "guided", None)
-            item = WireItem.from_msg(msg)
-            problem = item.problem()
+            item = item_from_msg(msg)
+            problem = item_problem(item)
             result = M.MAV_MISSION_ERROR if guided is None or problem else guided(item)
             self._ack(peer, msg, result)
             return
@@ -194,8 +181,8 @@ class MissionProtocol:
         if msg.seq > expected:
             self._request(up)  # one got lost: ask again for the one we need
             return
-        item = WireItem.from_msg(msg)
-        problem = item.problem() if item.seq > 0 else None  # item 0 is home and is not used
+        item = item_from_msg(msg)
+        problem = item_problem(item) if item.seq > 0 else None  # item 0 is home and is not used
         if problem:
             self.upload = None
             self.statustext(M.MAV_SEVERITY_WARNING, f"Mission: item {item.seq} refused: {problem}", peer)
@@ -226,9 +213,9 @@ class MissionProtocol:
             return
         item = items[msg.seq]
         if msg.get_type() == "MISSION_REQUEST_INT":
-            self.send(item.to_int_msg(msg.get_srcSystem(), msg.get_srcComponent()), peer)
+            self.send(item_to_int_msg(item, msg.get_srcSystem(), msg.get_srcComponent()), peer)
         else:
-            self.send(item.to_float_msg(msg.get_srcSystem(), msg.get_srcComponent()), peer)
+            self.send(item_to_float_msg(item, msg.get_srcSystem(), msg.get_srcComponent()), peer)
 
     # ---- the rest
     def _clear(self, peer, msg) -> None:
