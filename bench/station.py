@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
+import signal
 import statistics
 import subprocess
 import sys
@@ -23,13 +23,7 @@ sys.path.insert(0, str(ROOT))
 from introspection.mavlink import connect, mavlink, mavutil  # noqa: E402
 from introspection.replay import replay_log  # noqa: E402
 from introspection.synthetic import decisions, write_log  # noqa: E402
-
-
-def free_udp_port() -> int:
-    """A UDP port free on 127.0.0.1 right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from xdrone.mission.processes import end_process, free_udp_port  # noqa: E402
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -75,12 +69,7 @@ def bench_latency(n: int, workdir: Path) -> dict[str, float]:
         return {"n": len(samples), "median_ms": statistics.median(samples), "p99_ms": percentile(samples, 99)}
     finally:
         pilot.close()
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+        end_process(proc, 10, (signal.SIGTERM, signal.SIGKILL))
 
 
 def plain_parse(path: Path, direct: bool = True) -> int:

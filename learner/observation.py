@@ -17,6 +17,8 @@ the decision messages (the change there in decimetres, an integer).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,8 +68,8 @@ def distance_bins(config: WorldConfig, distance_bin: float = 1.0) -> int:
 def discretise(config: WorldConfig, north: float, east: float, range_m: float, distance_bin: float = 1.0) -> tuple[int, int, int]:
     """Cell indices of a position and the range rounded to the distance bin, clipped to the square."""
     last = config.cells - 1
-    x = min(max(int(np.floor(north / config.cell)), 0), last)
-    y = min(max(int(np.floor(east / config.cell)), 0), last)
+    x = min(max(math.floor(north / config.cell), 0), last)
+    y = min(max(math.floor(east / config.cell), 0), last)
     d = min(max(int(round(range_m / distance_bin)), 0), distance_bins(config, distance_bin))
     return x, y, d
 

@@ -1,22 +1,87 @@
-"""SB3's DQN MlpPolicy, unchanged in what it computes, minus one per-step overhead."""
+"""SB3's DQN MlpPolicy, unchanged in what it computes, minus two per-step overheads."""
 
 from __future__ import annotations
 
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.dqn.policies import DQNPolicy
 
 
 class DQNMlpPolicy(DQNPolicy):
-    """`MlpPolicy` that skips re-walking the module tree when the train/eval mode is unchanged.
+    """`MlpPolicy` with a lean path for the one-observation greedy action SB3 asks for every step.
 
-    SB3 calls `set_training_mode(False)` before every single action and `(True)` before every
-    gradient step; torch's `Module.train` visits every submodule each time, which costs about a
-    quarter of a 35 000-step run on this tiny network. The network, the optimiser and the
-    learning rule are SB3's own.
+    1. SB3 calls `set_training_mode(False)` before every single action and `(True)` before every
+       gradient step; torch's `Module.train` walks the module tree each time. The mode is now
+       switched only when it changes, by setting the flags of the Q-network's modules directly.
+    2. Choosing the greedy action for one observation through torch (tensor conversion, checks,
+       a dozen tiny ops, each with torch's dispatch cost) takes about 0.3 ms here, longer than the
+       environment step. For a plain float Box observation and the Linear/ReLU Q-network, the same
+       forward pass is done in numpy on views of the very same parameter tensors (the optimiser
+       updates them in place, so the views always hold the current weights); anything else goes
+       through SB3's own `predict`. The network, the optimiser and the learning rule are SB3's.
     """
 
     def set_training_mode(self, mode: bool) -> None:
-        """Switch train/eval mode only when it changes."""
+        """Switch train/eval mode only when it changes, flag by flag as `Module.train` would."""
         if getattr(self, "_mode_cache", None) is mode:
             return
-        super().set_training_mode(mode)
+        modules = getattr(self, "_mode_modules", None)
+        if modules is None or any(type(m).train is not torch.nn.Module.train for m in modules):
+            super().set_training_mode(mode)  # a module with its own train(): let torch walk the tree
+            self._mode_modules = tuple(self.q_net.modules())
+        else:
+            for m in modules:
+                m.training = mode
+        self.training = mode
         self._mode_cache = mode
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
+        """The greedy action(s), as SB3's `predict` returns them (DQN's policy is always greedy)."""
+        layers = self._numpy_layers()
+        if layers is None or not isinstance(observation, np.ndarray) or observation.dtype.kind != "f":
+            return super().predict(observation, state, episode_start, deterministic)
+        shape = self.observation_space.shape
+        if observation.shape == shape:
+            return np.asarray(_forward(layers, observation.reshape(1, -1)).argmax(axis=1)[0]), state
+        if observation.ndim == len(shape) + 1 and observation.shape[1:] == shape:
+            return _forward(layers, observation.reshape(len(observation), -1)).argmax(axis=1), state
+        return super().predict(observation, state, episode_start, deterministic)
+
+    def _numpy_layers(self) -> list[tuple[np.ndarray, np.ndarray] | None] | None:
+        """(weight, bias) views per Linear, None per ReLU; None when the fast path does not apply."""
+        cached = getattr(self, "_layers_cache", None)
+        # Walking the module tree costs more than the forward pass: check the remembered tensors'
+        # storage instead (a device or dtype move gives them new storage, load_state_dict does not).
+        if cached is not None and cached[0] == tuple(p.data_ptr() for p in cached[2]):
+            return cached[1]
+        params = tuple(self.q_net.q_net.parameters())
+        key = tuple(p.data_ptr() for p in params)
+        layers: list[tuple[np.ndarray, np.ndarray] | None] | None = []
+        if not (isinstance(self.observation_space, spaces.Box)
+                and isinstance(self.q_net.features_extractor, FlattenExtractor)
+                and all(p.device.type == "cpu" and p.dtype == torch.float32 for p in params)):
+            layers = None
+        else:
+            for m in self.q_net.q_net:
+                if isinstance(m, torch.nn.Linear) and m.bias is not None:
+                    layers.append((m.weight.detach().numpy().T, m.bias.detach().numpy()))
+                elif isinstance(m, torch.nn.ReLU):
+                    layers.append(None)
+                else:
+                    layers = None
+                    break
+        self._layers_cache = (key, layers, params)
+        return layers
+
+
+def _forward(layers: list[tuple[np.ndarray, np.ndarray] | None], x: np.ndarray) -> np.ndarray:
+    """The Q-network's forward pass in float32 numpy."""
+    x = x.astype(np.float32, copy=False)
+    for layer in layers:
+        if layer is None:
+            x = np.maximum(x, 0.0)
+        else:
+            x = x @ layer[0] + layer[1]
+    return x

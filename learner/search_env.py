@@ -15,7 +15,6 @@ from gymnasium import spaces
 
 from flightsim.grid import MoveResult
 from flightsim.world import WorldConfig
-from introspection.actions import ACTIONS as ACTION_NAMES
 from learner.observation import N_ACTIONS, ObservationBuilder, check_mode
 from learner.rewards import REWARDS, max_reward, outcome, step_reward
 
@@ -86,7 +85,7 @@ class MailboxSearchEnv(gym.Env):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
         """One move: reward and observation from the shared task code."""
         action = int(action)
-        if not self.action_space.contains(action):
+        if not 0 <= action < N_ACTIONS:  # Discrete.contains, without its numpy conversions
             raise ValueError(f"action must be 0..{N_ACTIONS - 1}, got {action!r}")
         self.steps += 1
         res = self.backend.move(action)

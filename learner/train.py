@@ -42,6 +42,9 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     env = make_grid_env(task, obs_mode)
     env.reset(seed=seed)
     kwargs = settings.dqn_kwargs() | {"learning_starts": learning_starts}
+    # Adam's fused CPU kernel: the same update rule in one call instead of a dozen tiny ops per
+    # tensor (about a tenth of the gradient step on this network).
+    kwargs.setdefault("policy_kwargs", {"optimizer_kwargs": {"fused": True}})
     model = DQN(DQNMlpPolicy, env, seed=seed, verbose=0, device="cpu", **kwargs)
     probes = default_probes(env.backend.config)
     out.mkdir(parents=True, exist_ok=True)

@@ -2,6 +2,7 @@
 MAVSDK-Python 4.x's telemetry status_text receives them (full stack: vehicle, station, pilot)."""
 
 import json
+import signal
 import subprocess
 import sys
 import threading
@@ -12,7 +13,7 @@ import pytest
 
 from introspection.replay import replay_log
 from test_station_clients import MAVSDK_CLIENT  # one MAVSDK client script for both client tests
-from xdrone.mission.processes import free_udp_ports
+from xdrone.mission.processes import end_process, free_udp_ports
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,13 +27,7 @@ def reader(proc, sink: list[str]) -> threading.Thread:
 
 
 def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+    end_process(proc, 15, (signal.SIGTERM, signal.SIGKILL))
 
 
 def test_mavproxy_and_mavsdk_show_the_explanations_while_the_agent_flies(tmp_path):

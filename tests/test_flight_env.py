@@ -1,7 +1,6 @@
 """The flight-backend environment: the grid task flown by the JSBSim vehicle over MAVLink."""
 
 import gymnasium as gym
-import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 

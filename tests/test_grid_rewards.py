@@ -1,6 +1,5 @@
 """Every reward case of both tasks, the time limit, the refused move, the respawn."""
 
-import numpy as np
 import pytest
 
 from flightsim.world import WorldConfig

@@ -19,17 +19,11 @@ import time
 from pathlib import Path
 
 from pymavlink import mavutil
+from xdrone.mission.processes import free_udp_port  # noqa: F401  (re-exported to the vehicle tests)
 
 REPO = Path(__file__).resolve().parents[1]
 MISSIONS = REPO / "mission_files"
 GCS_SYS, GCS_COMP = 255, 190
-
-
-def free_udp_port() -> int:
-    """A UDP port nobody is bound to right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def free_tcp_port() -> int:

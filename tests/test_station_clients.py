@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import textwrap
@@ -20,6 +21,7 @@ import pytest
 from introspection.mavlink import connect, mavlink
 from introspection.replay import replay_log
 from introspection.synthetic import decisions
+from xdrone.mission.processes import end_process
 from test_station_live import Pilot, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,13 +30,7 @@ ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+    end_process(proc, 10, (signal.SIGTERM, signal.SIGKILL))
 
 
 def _station(pilot_port: int, client_port: int, tmp_path: Path, *extra: str) -> subprocess.Popen:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import os
-import socket
+import signal
 import subprocess
 import sys
 import threading
@@ -22,14 +22,9 @@ from introspection.station import Station
 from xdrone.statustext import Reassembler
 from introspection.synthetic import decisions
 from introspection.tlog import TlogWriter
+from xdrone.mission.processes import end_process, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Pilot:
@@ -192,13 +187,7 @@ def station_process(tmp_path):
         yield proc, pilot, tlog
     finally:
         pilot.close()
-        if proc.poll() is None:
-            proc.terminate()
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        end_process(proc, 10, (signal.SIGTERM, signal.SIGKILL))
         proc.stdout.close()
         proc.stderr.close()
 

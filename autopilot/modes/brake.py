@@ -4,21 +4,22 @@ from __future__ import annotations
 
 import math
 
-from autopilot.modes.base import Mode
+from autopilot.modes.loiter import Loiter
 
 
-class Brake(Mode):
+class Brake(Loiter):
     """Holds the stopping point; `origin` says who switched here ('fence', 'failsafe' or None)."""
 
     number = 17
     name = "BRAKE"
+    armable = False
 
     def enter(self) -> str | None:
         """Hold the point where the vehicle can stop."""
+        super().enter()
         v = self.v
         self.origin: str | None = v.pending_origin
         self.resume_mode: int | None = v.pending_resume
-        self.target = None if v.landed else v.stopping_point()
         self.stopped_s = 0.0
         self.held_s = 0.0
         self.returning = False
@@ -26,11 +27,9 @@ class Brake(Mode):
 
     def update(self, dt: float) -> None:
         """Hold; for a fence breach, once stopped fly to the nearest point inside, then resume."""
-        v = self.v
-        if self.target is None or not v.armed:
-            v.set_idle()
+        if not self.hold():
             return
-        v.set_setpoint(*self.target)
+        v = self.v
         self.held_s += dt
         speed = math.hypot(*v.est_vel[:2])
         self.stopped_s = self.stopped_s + dt if speed < 0.3 else 0.0

@@ -17,10 +17,15 @@ class Loiter(Mode):
         self.target = None if self.v.landed else self.v.stopping_point()
         return None
 
-    def update(self, dt: float) -> None:
-        """Hold the point, or idle on the ground."""
+    def hold(self) -> bool:
+        """Fly to the held point; idle on the ground or disarmed (False then)."""
         v = self.v
         if self.target is None or not v.armed:
             v.set_idle()
-            return
+            return False
         v.set_setpoint(*self.target)
+        return True
+
+    def update(self, dt: float) -> None:
+        """Hold the point, or idle on the ground."""
+        self.hold()

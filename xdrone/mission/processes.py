@@ -32,6 +32,28 @@ def free_udp_ports(n: int, host: str = "127.0.0.1") -> list[int]:
     return ports
 
 
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """One UDP port that is free on `host` right now."""
+    return free_udp_ports(1, host)[0]
+
+
+def end_process(proc: subprocess.Popen, timeout: float = 10.0,
+                signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)) -> int:
+    """End `proc` by its own handle: each signal in turn, waiting `timeout` s after each."""
+    for sig in signals:
+        if proc.poll() is not None:
+            break
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            continue
+    if proc.poll() is None:  # every signal ignored: SIGKILL cannot be, so this is the last word
+        proc.kill()
+        proc.wait(timeout)
+    return proc.returncode
+
+
 class Child:
     """One `xdrone` subcommand running as a child process, its output copied to a log file."""
 
@@ -86,14 +108,7 @@ class Child:
 
     def stop(self, timeout: float = 10.0) -> int:
         """End the process: SIGINT, then SIGTERM, then SIGKILL, each with a timeout."""
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if self.proc.poll() is not None:
-                break
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                continue
+        end_process(self.proc, timeout)
         for t in self._threads:
             t.join(timeout=2.0)
         self._log.close()
