@@ -109,3 +109,20 @@ found_within_steps = 3
     assert not report["passed"]
     assert [c["name"] for c in report["checks"] if not c["passed"]] == ["found within steps"]
     assert "FAIL" in res.stdout
+
+
+def test_the_demo_flies_both_missions_and_the_non_episodic_run_respawns(tmp_path):
+    """`xdrone demo` as `make demo` runs it (line output instead of the live view)."""
+    out = tmp_path / "demo"
+    res = subprocess.run([*XDRONE, "demo", "--out", str(out), "--no-console"], capture_output=True, text=True,
+                         timeout=400)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    episodic = json.loads((out / "demo-episodic" / "report.json").read_text())
+    non_episodic = json.loads((out / "demo-non-episodic" / "report.json").read_text())
+    assert episodic["passed"] and non_episodic["passed"]
+    assert episodic["finds"] == 1
+    assert non_episodic["finds"] >= 2  # a find, a respawn, and another find
+    for name in ("demo-episodic", "demo-non-episodic"):
+        assert (out / name / "session.tlog").stat().st_size > 0
+        assert (out / name / "path.png").exists()
+    assert "demo finished" in res.stdout
