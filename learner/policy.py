@@ -28,9 +28,12 @@ class DQNMlpPolicy(DQNPolicy):
         if getattr(self, "_mode_cache", None) is mode:
             return
         modules = getattr(self, "_mode_modules", None)
-        if modules is None or any(type(m).train is not torch.nn.Module.train for m in modules):
-            super().set_training_mode(mode)  # a module with its own train(): let torch walk the tree
-            self._mode_modules = tuple(self.q_net.modules())
+        if modules is None:
+            super().set_training_mode(mode)
+            mods = tuple(self.q_net.modules())
+            # A module with a train() of its own must keep being called: then torch walks the tree.
+            if all(type(m).train is torch.nn.Module.train for m in mods):
+                self._mode_modules = mods
         else:
             for m in modules:
                 m.training = mode
