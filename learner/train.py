@@ -42,9 +42,8 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     env = make_grid_env(task, obs_mode)
     env.reset(seed=seed)
     kwargs = settings.dqn_kwargs() | {"learning_starts": learning_starts}
-    # Adam's fused CPU kernel: the same update rule in one call instead of a dozen tiny ops per
-    # tensor (about a tenth of the gradient step on this network).
-    kwargs.setdefault("policy_kwargs", {"optimizer_kwargs": {"fused": True}})
+    # Not Adam's fused kernel: it would be about a tenth faster per gradient step, but its floating
+    # point differs in the last bits, and then a seed no longer remakes the shipped models exactly.
     model = DQN(DQNMlpPolicy, env, seed=seed, verbose=0, device="cpu", **kwargs)
     probes = default_probes(env.backend.config)
     out.mkdir(parents=True, exist_ok=True)
