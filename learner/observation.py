@@ -18,7 +18,6 @@ the decision messages (the change there in decimetres, an integer).
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np

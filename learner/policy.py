@@ -57,10 +57,9 @@ class DQNMlpPolicy(DQNPolicy):
         cached = getattr(self, "_layers_cache", None)
         # Walking the module tree costs more than the forward pass: check the remembered tensors'
         # storage instead (a device or dtype move gives them new storage, load_state_dict does not).
-        if cached is not None and cached[0] == tuple(p.data_ptr() for p in cached[2]):
-            return cached[1]
+        if cached is not None and cached[0] == tuple(p.data_ptr() for p in cached[1]):
+            return cached[2]
         params = tuple(self.q_net.q_net.parameters())
-        key = tuple(p.data_ptr() for p in params)
         layers: list[tuple[np.ndarray, np.ndarray] | None] | None = []
         if not (isinstance(self.observation_space, spaces.Box)
                 and isinstance(self.q_net.features_extractor, FlattenExtractor)
@@ -75,7 +74,7 @@ class DQNMlpPolicy(DQNPolicy):
                 else:
                     layers = None
                     break
-        self._layers_cache = (key, layers, params)
+        self._layers_cache = (tuple(p.data_ptr() for p in params), params, layers)
         return layers
 
 
