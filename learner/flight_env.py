@@ -1,4 +1,11 @@
-"""The flight-backend environment: the grid task, flown through a MAVLink vehicle."""
+"""The flight-backend environment: the grid task, flown through a MAVLink vehicle.
+
+Determinism: a seed fixes the start cell and the moves, but every move is flown, so the drone
+settles within the arrival tolerance of a cell centre, not on it, and where it settles depends on
+the pilot's timing. Observations match those of the same seed again except where a range change
+lies within a few centimetres of a 0.1 m rounding edge of the `history` observation; settling
+finer (`ArrivalSettings.tolerance_m`) makes that rarer, it cannot rule it out.
+"""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.slow
 def vehicle(tmp_path):
     (port,) = free_udp_ports(1)
     child = Child("vehicle", ["vehicle", "--link", f"udpin:127.0.0.1:{port}", "--speedup", "max", "--respawn",
-                              "--mailboxes", "20.5,23.5;5.5,5.5", "--range-noise", "0"], tmp_path / "vehicle.log",
+                              "--mailboxes", "20.5,23.5;5.5,5.5", "--range-noise", "0", "--gps-noise", "0"], tmp_path / "vehicle.log",
                   ready_marker="ready")
     try:
         child.wait_ready(60)
@@ -42,7 +42,13 @@ def test_flight_env_passes_check_env_and_matches_the_grid_rewards(vehicle):
     assert abs(env.backend.position[1] - 23.5) < 0.15
     # the observation after a move carries the size of the range change, as in the grid world
     assert env.builder.discrete.delta == -10
-    # Gymnasium's own checker, with every step it takes flown by the vehicle
-    env.backend.settings = FlightSettings()
+    # Gymnasium's own checker, with every step it takes flown by the vehicle. Its determinism check
+    # compares observations whose range change has 0.1 m steps, while the pilot's timing (wall
+    # clock at --speedup max) moves the point where a move counts as settled: with the default
+    # 0.1 m tolerance a change near a rounding edge can round either way. Settling to 2 cm keeps
+    # the flown positions well inside one step of the observation.
+    from learner.vehicle_link import ArrivalSettings
+
+    env.backend.settings = FlightSettings(arrival=ArrivalSettings(tolerance_m=0.02, max_speed_ms=0.05, settle_s=0.5))
     check_env(env, skip_render_check=True)
     env.backend.link.close()
