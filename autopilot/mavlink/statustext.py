@@ -1,16 +1,16 @@
-"""The vehicle's STATUSTEXT sender: ArduPilot's chunking (xdrone.statustext), its length cap.
+"""The vehicle's STATUSTEXT sender: ArduPilot's chunking (protocol.statustext), its length cap.
 
 A text that fits in one message goes out with ``id = 0``; a longer one is cut into
 50-character chunks sharing one non-zero 16-bit ``id``, ending with a chunk shorter than 50
 characters (an empty one when the length is a multiple of 50), as ArduPilot's
-``GCS::send_textv`` does. The splitting and reassembly live in `xdrone.statustext`, shared with
-the ground station; what is the vehicle's own is the 250-character cap.
+``GCS::send_textv`` does. The splitting and the messages come from `protocol.statustext`,
+shared with the ground station; what is the vehicle's own is the 250-character cap.
 """
 
 from __future__ import annotations
 
 from autopilot.mavlink.dialect import mavlink
-from xdrone.statustext import CHUNK, TextIds, split_text
+from protocol.statustext import CHUNK, TextIds, statustext_messages
 
 MAX_TEXT = 250
 """Longest text sent; longer ones are cut (ArduPilot's print buffer holds a few chunks too)."""
@@ -25,7 +25,4 @@ class StatustextChunker:
 
     def messages(self, severity: int, text: str) -> list[mavlink.MAVLink_statustext_message]:
         """The STATUSTEXT messages for `text` (one when it fits, chunks when longer)."""
-        text = str(text)[:MAX_TEXT]
-        text_id = self._ids.next() if len(text) > CHUNK else 0
-        return [mavlink.MAVLink_statustext_message(severity, piece, cid, seq)
-                for piece, cid, seq in split_text(text, text_id)]
+        return statustext_messages(str(text)[:MAX_TEXT], self._ids, severity)

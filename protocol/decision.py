@@ -1,0 +1,171 @@
+"""The one encoder/decoder of the agent's decision message (DEBUG_FLOAT_ARRAY "xrl", docs/interfaces.md).
+
+The pilot builds a `Decision` and sends `decision.encode(mav)`; the ground station and the
+replay turn received messages back with `Decision.from_message(msg)`. Floats travel as float32,
+so a decoded decision holds the float32 values; the station and the replay both decode from
+the wire, which is why their explanations are identical.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from introspection.actions import N_ACTIONS, action_index
+
+DECISION_NAME = "xrl"
+"""DEBUG_FLOAT_ARRAY.name of a decision."""
+LAYOUT_VERSION = 1
+N_FLOATS = 58
+TASKS = ("episodic", "non-episodic")
+OBS_MODES = ("paper", "history")
+
+# Indices into DEBUG_FLOAT_ARRAY.data, as in docs/interfaces.md.
+I_VERSION, I_TASK, I_R_MAX, I_SIGMA, I_STEP, I_EPISODE, I_ACTION = 0, 1, 2, 3, 4, 5, 6
+I_Q = slice(7, 11)
+I_OBS_MODE, I_X, I_Y, I_DIST, I_CHANGE, I_PREV = 11, 12, 13, 14, 15, 16
+I_NORTH, I_EAST, I_RANGE, I_FOUND = 17, 18, 19, 20
+
+
+def _as_int(value: float, what: str) -> int:
+    if not float(value).is_integer():  # False for NaN and inf too
+        raise ValueError(f"decision field {what} must be a whole number, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision of the agent: its state, the four Q-values and the chosen action."""
+
+    step: int
+    action: int
+    q: tuple[float, ...]
+    r_max: float
+    task: int = 0
+    sigma: float = 0.0
+    episode: int = 0
+    obs_mode: int = 0
+    x_cell: int = 0
+    y_cell: int = 0
+    distance_bin: int = 0
+    last_change: int = 0
+    prev_action: int = -1
+    north: float = 0.0
+    east: float = 0.0
+    range_m: float = 0.0
+    found: int = 0
+    time_usec: int = 0
+    version: int = field(default=LAYOUT_VERSION)
+
+    def __post_init__(self) -> None:
+        action_index(self.action)  # raises ValueError for an unknown action
+        if len(self.q) != N_ACTIONS:
+            raise ValueError(f"a decision carries {N_ACTIONS} Q-values, got {len(self.q)}")
+        if not all(math.isfinite(v) for v in self.q):
+            raise ValueError(f"decision Q-values must be finite, got {list(self.q)!r}")
+        if not (math.isfinite(self.r_max) and self.r_max > 0):
+            raise ValueError(f"decision R_M must be a positive number, got {self.r_max!r}")
+        if not (math.isfinite(self.sigma) and 0 <= self.sigma <= 1):
+            raise ValueError(f"decision sigma must lie in [0, 1], got {self.sigma!r}")
+        if self.task not in (0, 1):
+            raise ValueError(f"decision task must be 0 (episodic) or 1 (non-episodic), got {self.task!r}")
+        if self.obs_mode not in (0, 1):
+            raise ValueError(f"decision observation mode must be 0 (paper) or 1 (history), got {self.obs_mode!r}")
+        if self.version != LAYOUT_VERSION:
+            raise ValueError(f"unsupported decision layout version {self.version} (this build reads {LAYOUT_VERSION})")
+        if self.step < 0:
+            raise ValueError(f"decision step must be >= 0, got {self.step}")
+
+    @property
+    def state_key(self) -> tuple[int, ...]:
+        """Key of the per-state normalisation: (x, y, distance) in paper mode, plus (change, prev) in history mode."""
+        base = (self.x_cell, self.y_cell, self.distance_bin)
+        return base if self.obs_mode == 0 else base + (self.last_change, self.prev_action)
+
+    @property
+    def task_name(self) -> str:
+        """'episodic' or 'non-episodic'."""
+        return TASKS[self.task]
+
+    def to_floats(self) -> list[float]:
+        """The 58 floats of DEBUG_FLOAT_ARRAY.data."""
+        data = [0.0] * N_FLOATS
+        data[I_VERSION] = float(self.version)
+        data[I_TASK] = float(self.task)
+        data[I_R_MAX] = float(self.r_max)
+        data[I_SIGMA] = float(self.sigma)
+        data[I_STEP] = float(self.step)
+        data[I_EPISODE] = float(self.episode)
+        data[I_ACTION] = float(self.action)
+        data[I_Q] = [float(v) for v in self.q]
+        data[I_OBS_MODE] = float(self.obs_mode)
+        data[I_X], data[I_Y], data[I_DIST] = float(self.x_cell), float(self.y_cell), float(self.distance_bin)
+        data[I_CHANGE], data[I_PREV] = float(self.last_change), float(self.prev_action)
+        data[I_NORTH], data[I_EAST], data[I_RANGE] = float(self.north), float(self.east), float(self.range_m)
+        data[I_FOUND] = float(self.found)
+        return data
+
+    def encode(self, mav: Any = None) -> Any:
+        """The DEBUG_FLOAT_ARRAY message (a pymavlink message object); `mav` is a MAVLink or mavfile, optional."""
+        args = (int(self.time_usec), DECISION_NAME.encode(), int(self.step) % 65536, self.to_floats())
+        mav = getattr(mav, "mav", mav)
+        if mav is not None:
+            return mav.debug_float_array_encode(*args)
+        return mavlink2.MAVLink_debug_float_array_message(*args)
+
+    to_mavlink = encode
+
+    def send(self, mav: Any) -> None:
+        """Send the decision on a pymavlink connection (mavfile) or MAVLink object."""
+        mav = getattr(mav, "mav", mav)
+        mav.send(self.encode(mav))
+
+    @classmethod
+    def from_floats(cls, data: list[float], time_usec: int = 0) -> Decision:
+        """Decode the 58 floats of DEBUG_FLOAT_ARRAY.data; ValueError when they are not a decision."""
+        if len(data) != N_FLOATS:
+            raise ValueError(f"a decision has {N_FLOATS} floats, got {len(data)}")
+        version = _as_int(data[I_VERSION], "version")
+        if version != LAYOUT_VERSION:
+            raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {LAYOUT_VERSION})")
+        return cls(
+            step=_as_int(data[I_STEP], "step"),
+            action=_as_int(data[I_ACTION], "action"),
+            q=tuple(float(v) for v in data[I_Q]),
+            r_max=float(data[I_R_MAX]),
+            task=_as_int(data[I_TASK], "task"),
+            sigma=float(data[I_SIGMA]),
+            episode=_as_int(data[I_EPISODE], "episode"),
+            obs_mode=_as_int(data[I_OBS_MODE], "observation mode"),
+            x_cell=_as_int(data[I_X], "x cell"),
+            y_cell=_as_int(data[I_Y], "y cell"),
+            distance_bin=_as_int(data[I_DIST], "distance bin"),
+            last_change=_as_int(data[I_CHANGE], "last distance change"),
+            prev_action=_as_int(data[I_PREV], "previous action"),
+            north=float(data[I_NORTH]),
+            east=float(data[I_EAST]),
+            range_m=float(data[I_RANGE]),
+            found=_as_int(data[I_FOUND], "mailboxes found"),
+            time_usec=int(time_usec),
+            version=version,
+        )
+
+    @classmethod
+    def from_message(cls, msg: Any) -> Decision:
+        """Decode a received DEBUG_FLOAT_ARRAY "xrl"; ValueError for any other message or a bad payload."""
+        if not is_decision(msg):
+            raise ValueError(f"not a decision message: {msg.get_type()} {getattr(msg, 'name', '')!r}")
+        return cls.from_floats(list(msg.data), int(msg.time_usec))
+
+
+def is_decision(msg: Any) -> bool:
+    """True for a DEBUG_FLOAT_ARRAY named "xrl" (whatever its payload)."""
+    if msg is None or msg.get_type() != "DEBUG_FLOAT_ARRAY":
+        return False
+    name = msg.name
+    if isinstance(name, bytes):
+        name = name.split(b"\0", 1)[0].decode("ascii", "replace")
+    return name == DECISION_NAME

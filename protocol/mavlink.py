@@ -1,0 +1,96 @@
+"""MAVLink 2 with ArduPilot's dialect, the system/component ids, connections and logs: set up once.
+
+pymavlink picks its wire protocol when `mavutil` is first imported (the MAVLINK20 environment
+variable); STATUSTEXT chunks (id, chunk_seq) and DEBUG_FLOAT_ARRAY exist only in MAVLink 2,
+so this module sets it before the import. It then selects the ardupilotmega dialect (which
+`mavlink_connection(dialect=...)` would select anyway, for the whole process), also when
+someone imported mavutil for MAVLink 1 earlier, so `mavlink` below is the one dialect module of
+every process: the vehicle's codec, the pilot's and the station's connections, the log reader.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink import mavutil  # noqa: E402  (must follow the environment set-up above)
+
+if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0" or mavutil.current_dialect != "ardupilotmega":
+    os.environ["MAVLINK20"] = "1"
+    mavutil.set_dialect("ardupilotmega")
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402  (the module set_dialect selected)
+
+__all__ = ["mavlink", "mavutil", "new_codec", "connect", "check_connection_string", "open_log",
+           "gcs_heartbeat", "send_heartbeat"]
+
+# Who is who on the network (docs/interfaces.md).
+VEHICLE_SYSID = 1
+VEHICLE_COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1  # 1
+PILOT_SYSID = 253
+PILOT_COMPID = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
+STATION_SYSID = 252
+STATION_COMPID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190
+MONITOR_SYSID = 251
+"""The scenario launcher's listener, which checks what the station said (component STATION_COMPID)."""
+
+CONNECTION_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:", "file:")
+
+
+def new_codec(system: int = VEHICLE_SYSID, component: int = VEHICLE_COMPID) -> mavlink.MAVLink:
+    """A MAVLink 2 encoder/parser that never raises on bad bytes (robust parsing)."""
+    codec = mavlink.MAVLink(None, srcSystem=system, srcComponent=component)
+    codec.robust_parsing = True
+    return codec
+
+
+def check_connection_string(conn: str) -> str:
+    """Accept pymavlink connection strings (udpin:/udpout:/tcp:/... or a file/device path); ValueError otherwise."""
+    conn = conn.strip()
+    if not conn:
+        raise ValueError("empty connection string")
+    if ":" in conn and not conn.startswith(CONNECTION_PREFIXES) and not os.path.exists(conn):
+        head = conn.split(":", 1)[0]
+        if not head.startswith(("/", ".")) and len(head) > 1:  # "C:" style or odd paths fall through
+            raise ValueError(f"unknown connection string {conn!r}; use udpin:HOST:PORT, udpout:HOST:PORT, "
+                             "tcp:HOST:PORT or a file path")
+    return conn
+
+
+def connect(conn: str, source_system: int = STATION_SYSID, source_component: int = STATION_COMPID, **kwargs):
+    """Open a pymavlink connection speaking MAVLink 2 as the given system/component (a log file: read-only)."""
+    conn = check_connection_string(conn)
+    if conn.startswith("file:"):
+        conn = conn[len("file:"):]
+    if os.path.isfile(conn):
+        return open_log(conn, source_system, source_component)
+    return mavutil.mavlink_connection(conn, source_system=source_system, source_component=source_component,
+                                      dialect="ardupilotmega", **kwargs)
+
+
+def gcs_heartbeat() -> mavlink.MAVLink_heartbeat_message:
+    """The heartbeat of a ground-station-like component: MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, state active."""
+    return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                             mavlink.MAV_STATE_ACTIVE, 3)
+
+
+def send_heartbeat(mav) -> None:
+    """Send `gcs_heartbeat()` on a pymavlink connection (mavfile) or MAVLink object."""
+    getattr(mav, "mav", mav).send(gcs_heartbeat())
+
+
+def open_log(path: str | os.PathLike, source_system: int = STATION_SYSID, source_component: int = STATION_COMPID):
+    """pymavlink's tlog reader on a file, read-only, with robust parsing (mavmmaplog, as
+    mavlink_connection() picks for a .tlog; plain mavlogfile for an empty file, which mmap refuses).
+
+    Opened directly rather than through mavlink_connection(), which guesses from the name: a
+    ".bin" would be read as a DataFlash log, and a path containing "/bin/" would be executed.
+    """
+    path = os.fspath(path)
+    if os.path.getsize(path) == 0:
+        return mavutil.mavlogfile(path, robust_parsing=True, source_system=source_system,
+                                  source_component=source_component)
+    conn = mavutil.mavmmaplog(path)
+    conn.mav.srcSystem, conn.mav.srcComponent = source_system, source_component
+    return conn
