@@ -1,0 +1,100 @@
+"""The batched grid rollouts are the Gymnasium task, step for step, and the posterior is right."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from stable_baselines3 import DQN
+
+from flightsim.world import WorldConfig
+from learner.evaluate import evaluate
+from learner.grid_env import make_grid_env
+from learner.rollouts import (Drones, action_outcomes, greedy_layers, mailbox_posterior, move, observe,
+                              posterior_sample, rollout)
+
+MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
+
+
+def _drones_of(envs) -> Drones:
+    cells = np.array([e.backend.cell for e in envs])
+    boxes = np.array([e.backend.world.mailbox for e in envs])
+    return Drones.start(cells, boxes, envs[0].backend.config)
+
+
+@pytest.mark.parametrize("mode", ["paper", "history"])
+@pytest.mark.parametrize("task", ["episodic", "non-episodic"])
+def test_batched_moves_equal_the_environment(task: str, mode: str) -> None:
+    """Random moves (border refusals included) give exactly the env's observations and finds."""
+    rng = np.random.default_rng(5)
+    envs = [make_grid_env(task, mode) for _ in range(40)]
+    obs = np.stack([e.reset(seed=100 + i)[0] for i, e in enumerate(envs)])
+    d = _drones_of(envs)
+    cfg = envs[0].backend.config
+    assert np.array_equal(observe(d, mode, cfg), obs)
+    alive = np.ones(len(envs), dtype=bool)
+    finds = 0
+    for _ in range(300):
+        acts = rng.integers(0, 4, size=len(envs))
+        found = move(d, acts, cfg, mode)
+        for i, e in enumerate(envs):
+            if not alive[i]:
+                continue
+            o, _, term, trunc, info = e.step(int(acts[i]))
+            assert bool(info["found"]) == bool(found[i])
+            if info["found"]:
+                finds += 1
+                alive[i] = False  # after a find the env respawns / ends; rollouts stop there
+                continue
+            assert np.array_equal(o, observe(d.take(np.array([i])), mode, cfg)[0]), f"row {i} differs"
+            if trunc:
+                alive[i] = False
+    assert finds > 0 or mode == "paper"
+
+
+def test_greedy_rollouts_equal_the_evaluation() -> None:
+    """From the evaluation's starts, greedy rollouts succeed exactly where `evaluate` says."""
+    model = DQN.load(MODELS / "episodic-history" / "model.zip", device="cpu")
+    envs = [make_grid_env("episodic", "history") for _ in range(100)]
+    for i, e in enumerate(envs):
+        e.reset(seed=7_000 + i)
+    d = _drones_of(envs)
+    out = rollout(greedy_layers(model), "history", envs[0].backend.config, d, None, 150)
+    ev = evaluate(model, "episodic", "history", episodes=100, seed=7_000)
+    assert out.success.mean() == pytest.approx(ev.success_rate)
+    assert out.steps[out.success].mean() == pytest.approx(ev.mean_steps)
+
+
+def test_action_outcomes_follow_the_first_action() -> None:
+    """Next to the mailbox, the move onto it succeeds in one step; with no steps left nothing does."""
+    model = DQN.load(MODELS / "episodic-history" / "model.zip", device="cpu")
+    cfg = WorldConfig()
+    d = Drones.start(np.array([[10, 10]]), np.array([[10.5, 11.5]]), cfg)  # mailbox one cell east
+    p, steps = action_outcomes(greedy_layers(model), "history", cfg, d, 150)
+    assert p[0, 1] == 1.0 and steps[0, 1] == 1.0
+    d = Drones.start(np.array([[10, 10]]), np.array([[10.5, 11.5]]), cfg)
+    p0, _ = action_outcomes(greedy_layers(model), "history", cfg, d, 0)
+    assert p0.sum() == 0.0
+    d = Drones.start(np.array([[10, 10]]), np.array([[10.5, 11.5]]), cfg)
+    p1, _ = action_outcomes(greedy_layers(model), "history", cfg, d, 1)
+    assert p1[0].tolist() == [0.0, 1.0, 0.0, 0.0]
+
+
+def test_posterior_keeps_the_true_cell_and_only_consistent_ones() -> None:
+    """Exact readings from three places leave the true cell (and nothing inconsistent with them)."""
+    cfg = WorldConfig()
+    box = np.array([23.5, 7.5])
+    spots = np.array([[2.5, 2.5], [2.5, 3.5], [3.5, 3.5]])
+    hist = np.column_stack([spots, np.hypot(*(spots - box).T)])
+    w = mailbox_posterior(hist, cfg, 1e-3)
+    cells = (np.arange(cfg.cells) + 0.5)
+    true_idx = int(np.floor(box[0]) * cfg.cells + np.floor(box[1]))
+    assert w[true_idx] == pytest.approx(1.0)
+    one = mailbox_posterior(hist[:1], cfg, 1e-3)
+    # one reading: every cell at the same distance is equally likely, the rest are not
+    ring = np.isclose(np.hypot(*(np.stack(np.meshgrid(cells, cells, indexing="ij")).reshape(2, -1).T - spots[0]).T),
+                      hist[0, 2])
+    assert one[ring].sum() == pytest.approx(1.0) and np.allclose(one[ring], one[ring][0])
+    idx, wts = posterior_sample(one, 64, np.random.default_rng(0))
+    assert set(idx) == set(np.flatnonzero(ring)) and wts.sum() == pytest.approx(1.0)
