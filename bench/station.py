@@ -19,11 +19,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(1, str(ROOT / "tests"))  # the synthetic decisions are a test helper, not product code
 
-from introspection.mavlink import connect, mavlink, mavutil  # noqa: E402
 from introspection.replay import replay_log  # noqa: E402
-from introspection.synthetic import decisions, write_log  # noqa: E402
-from xdrone.mission.processes import end_process, free_udp_port  # noqa: E402
+from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, connect, mavutil, send_heartbeat  # noqa: E402
+from synthetic import decisions, write_log  # noqa: E402
+from xdrone.scenario.processes import end_process, free_udp_port  # noqa: E402
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -39,11 +40,11 @@ def bench_latency(n: int, workdir: Path) -> dict[str, float]:
     proc = subprocess.Popen([sys.executable, "-m", "xdrone.cli", "station", "--connect", f"udpin:127.0.0.1:{port}",
                              "--no-console", "--tlog", str(workdir / "latency.tlog")], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    pilot = connect(f"udpout:127.0.0.1:{port}", 253, 191)
+    pilot = connect(f"udpout:127.0.0.1:{port}", PILOT_SYSID, PILOT_COMPID)
     try:
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:  # the station answers once it has heard us
-            pilot.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4)
+            send_heartbeat(pilot)
             if pilot.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2) is not None:
                 break
         else:
@@ -107,12 +108,12 @@ def bench_replay(n_decisions: int, workdir: Path, repeats: int = 3) -> dict[str,
 
 def bench_mission() -> dict:
     """Wall time of the demo's episodic mission at --speedup max (vehicle, station, pilot as processes)."""
-    from xdrone.mission.launcher import run_mission
-    from xdrone.mission.scenario import load_scenario
+    from xdrone.scenario.file import load_scenario
+    from xdrone.scenario.launcher import run_scenario
 
     scenario = load_scenario(Path(__file__).resolve().parents[1] / "mission_files" / "demo-episodic.toml")
     with tempfile.TemporaryDirectory() as tmp:
-        run = run_mission(scenario, Path(tmp))
+        run = run_scenario(scenario, Path(tmp))
         steps = len(json.loads(run.flight_log.read_text())["steps"])
     return {"wall_s": run.wall_time_s, "steps": steps, "code": run.pilot_code}
 

@@ -7,9 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from flightsim.world import MailboxWorld, WorldConfig
+from protocol.actions import MOVES
 
-# (d_north, d_east) in cells for each action index: left (west), right (east), forward (north), backward (south).
-MOVES: tuple[tuple[int, int], ...] = ((0, -1), (0, 1), (1, 0), (-1, 0))
+__all__ = ["MOVES", "MoveResult", "GridWorld", "random_cell"]
+
+
+def random_cell(rng: np.random.Generator, cells: int) -> tuple[int, int]:
+    """A cell drawn uniformly from the square, north index first (the start-cell draw of both backends)."""
+    return int(rng.integers(0, cells)), int(rng.integers(0, cells))
 
 
 @dataclass(frozen=True)
@@ -39,8 +44,7 @@ class GridWorld:
             self.world.reset(seed + 1_000_003)
         else:
             self.world.reset()
-        n = self.config.cells
-        self.cell = start if start is not None else (int(self.rng.integers(0, n)), int(self.rng.integers(0, n)))
+        self.cell = start if start is not None else random_cell(self.rng, self.config.cells)
         self.world.spawn_away_from(*self.position)
 
     @property

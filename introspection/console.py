@@ -18,10 +18,10 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
-from introspection.actions import ACTIONS, action_index
 from introspection.explainer import Explanation
-from introspection.mavlink import mavutil
-from xdrone.statustext import Reassembler
+from protocol.actions import ACTIONS, action_index
+from protocol.mavlink import VEHICLE_COMPID, mavutil
+from protocol.statustext import Reassembler
 
 BAR_WIDTH = 16
 GRID_COLS = 40
@@ -80,7 +80,7 @@ class ConsoleView:
                 self.vehicle_seen = time.monotonic()
         elif mtype == "LOCAL_POSITION_NED":
             self.position = (float(msg.x), float(msg.y))
-        elif mtype == "DISTANCE_SENSOR" and msg.get_srcComponent() == 1:
+        elif mtype == "DISTANCE_SENSOR" and msg.get_srcComponent() == VEHICLE_COMPID:
             # The vehicle counts finds in the id (docs/interfaces.md): the last find of an episode
             # comes after the last decision, so only the vehicle can tell it.
             self.range_m = msg.current_distance / 100.0

@@ -10,12 +10,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from introspection.actions import ACTIONS
-from introspection.decision import Decision
-from introspection.explain import explain_all, explain_why_not, short_choice, short_why_not
 from introspection.normalize import HistoryNormalizer
+from introspection.sentences import explain_all, explain_why_not, short_choice, short_why_not
+from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS, action_columns
+from protocol.decision import Decision
 
 NO_SPREAD_NOTE = " All Q-values seen at this state so far are equal, so no move is preferred yet."
+
+VALUE_NAMES = action_columns("P")
+"""NAMED_VALUE_FLOAT names of the probabilities, in action order."""
 
 Source = tuple[int, int]
 """(sysid, compid) of the pilot that sent a decision."""
@@ -23,7 +26,7 @@ Source = tuple[int, int]
 
 def value_name(action: int) -> str:
     """NAMED_VALUE_FLOAT name of an action's probability: "P_left" ... "P_backward" (<= 10 chars)."""
-    return f"P_{ACTIONS[action]}"
+    return VALUE_NAMES[action]
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,7 @@ class Explanation:
 
     def named_values(self) -> list[tuple[str, float]]:
         """(name, value) of the NAMED_VALUE_FLOAT per action."""
-        return [(value_name(i), p) for i, p in enumerate(self.probabilities)]
+        return list(zip(VALUE_NAMES, self.probabilities))
 
     def why_not(self, instead: int | str) -> tuple[str, str]:
         """(short, long) counterfactual answers to "why not <instead>?" for this decision."""
@@ -60,8 +63,8 @@ class Explanation:
             "task": d.task_name, "episode": d.episode, "step": d.step, "action": ACTIONS[d.action],
             "state": list(d.state_key), "north": d.north, "east": d.east, "range_m": d.range_m, "found": d.found,
         }
-        row.update({f"q_{name}": q for name, q in zip(ACTIONS, d.q)})
-        row.update({f"p_{name}": p for name, p in zip(ACTIONS, self.probabilities)})
+        row.update(zip(Q_COLUMNS, d.q))
+        row.update(zip(P_COLUMNS, self.probabilities))
         row.update({"degenerate": self.degenerate, "short": self.short, "long": self.long})
         return row
 

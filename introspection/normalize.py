@@ -31,8 +31,8 @@ from collections.abc import Hashable, Iterable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from introspection.actions import N_ACTIONS
 from introspection.transform import check_r_max, check_sigma
+from protocol.actions import N_ACTIONS
 
 
 def default_b(r_max: float) -> float:

@@ -16,10 +16,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from introspection.decision import is_decision
 from introspection.explainer import Explainer, Explanation
-from introspection.mavlink import STATION_COMPID, open_log
-from xdrone.statustext import Reassembler, StatusText
+from protocol.actions import P_COLUMNS, Q_COLUMNS
+from protocol.decision import is_decision
+from protocol.mavlink import STATION_COMPID, open_log
+from protocol.statustext import Reassembler, StatusText
 
 TIMESTAMP_BYTES = 8
 
@@ -108,8 +109,7 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
 
 
 CSV_FIELDS = ["sysid", "compid", "time_usec", "task", "episode", "step", "action", "state", "north", "east",
-              "range_m", "found", "q_left", "q_right", "q_forward", "q_backward",
-              "p_left", "p_right", "p_forward", "p_backward", "degenerate", "short", "long"]
+              "range_m", "found", *Q_COLUMNS, *P_COLUMNS, "degenerate", "short", "long"]
 
 
 def write_csv(result: ReplayResult, path: str | Path) -> Path:

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from introspection.actions import ACTIONS, N_ACTIONS, action_index
+from protocol.actions import ACTIONS, N_ACTIONS, action_index
 
 STATUSTEXT_LEN = 50
 """Characters in one MAVLink STATUSTEXT."""

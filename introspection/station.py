@@ -18,30 +18,24 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from introspection.decision import is_decision
 from introspection.explainer import Explainer, Explanation
-from introspection.mavlink import STATION_COMPID, STATION_SYSID, mavlink, mavutil
-from xdrone.statustext import CHUNK, TextIds, split_text
 from introspection.tlog import TlogWriter
+from protocol.decision import is_decision
+from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil
+from protocol.statustext import TextIds, statustext_messages
 
 HEARTBEAT_PERIOD = 1.0
 """Seconds between our heartbeats (wall clock: it tells other processes we are alive)."""
-
-
-def text_messages(text: str, text_ids: TextIds, severity: int = mavlink.MAV_SEVERITY_INFO) -> list[Any]:
-    """One text as STATUSTEXT: alone when it fits, else consecutive chunks sharing a fresh id."""
-    text_id = text_ids.next() if len(text.encode("ascii", "replace")) > CHUNK else 0
-    return [mavlink.MAVLink_statustext_message(severity, chunk, cid, seq) for chunk, cid, seq in split_text(text, text_id)]
 
 
 def explanation_messages(explanation: Explanation, text_ids: TextIds) -> list[Any]:
     """What the station sends for one decision: the short text, a NAMED_VALUE_FLOAT per action, the long text."""
     boot_ms = (explanation.decision.time_usec // 1000) % (1 << 32)
     # The short form first: it is what the latency benchmark and most ground stations show.
-    msgs = text_messages(explanation.short, text_ids)
+    msgs = statustext_messages(explanation.short, text_ids)
     msgs += [mavlink.MAVLink_named_value_float_message(boot_ms, name.encode(), value)
              for name, value in explanation.named_values()]
-    return msgs + text_messages(explanation.long, text_ids)
+    return msgs + statustext_messages(explanation.long, text_ids)
 
 
 class Station:
@@ -95,8 +89,7 @@ class Station:
         if now >= self._next_heartbeat:
             self._next_heartbeat = now + HEARTBEAT_PERIOD
             # Recorded too, so the log shows the station was there (MAVProxy logs its own heartbeats).
-            self.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
-                                                        0, 0, mavlink.MAV_STATE_ACTIVE, 3))
+            self.send(gcs_heartbeat())
 
     # -- receiving ---------------------------------------------------------------------------
     def handle(self, msg: Any) -> None:

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from learner.grid_env import make_grid_env
-from learner.probes import q_values
+from learner.policy import q_values
 from learner.search_env import EPISODE_LIMIT
 
 EVAL_SEED = 1_000_000

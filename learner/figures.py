@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from introspection.actions import ACTIONS  # noqa: E402
+from protocol.actions import ACTIONS, P_COLUMNS  # noqa: E402
 
 COLOURS = {"left": "tab:blue", "right": "tab:orange", "forward": "tab:green", "backward": "tab:red"}
 
@@ -23,7 +23,7 @@ def read_problog(path: Path, probe: str) -> tuple[np.ndarray, np.ndarray]:
         for row in csv.DictReader(f):
             if row["probe"] == probe:
                 steps.append(int(row["step"]))
-                probs.append([float(row[f"p_{a}"]) for a in ACTIONS])
+                probs.append([float(row[c]) for c in P_COLUMNS])
     return np.array(steps), np.array(probs).reshape(-1, len(ACTIONS))
 
 

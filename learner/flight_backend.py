@@ -10,10 +10,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flightsim.grid import MOVES, MoveResult
+from flightsim.grid import MoveResult, random_cell
 from flightsim.world import WorldConfig
 from learner.observation import discretise
 from learner.vehicle_link import ArrivalSettings, LinkError, VehicleLink
+from protocol.actions import MOVES
 
 
 @dataclass
@@ -54,8 +55,7 @@ class FlightBackend:
         if self.settings.start_cell is not None:
             cell = self.settings.start_cell
         else:
-            rng = np.random.default_rng(seed)
-            cell = (int(rng.integers(0, self.config.cells)), int(rng.integers(0, self.config.cells)))
+            cell = random_cell(np.random.default_rng(seed), self.config.cells)
         ok, reason = self._fly_to_cell(cell)
         if not ok:
             raise LinkError(f"the vehicle refused the start cell {cell}: {reason}")

@@ -7,7 +7,12 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from xdrone.errors import XdroneError
+from flightsim.world import WorldConfig
+from learner.observation import observation_space
+from protocol.actions import N_ACTIONS
+from protocol.errors import XdroneError
+from protocol.state import OBS_MODES
+from protocol.tasks import check_task
 
 
 @dataclass
@@ -38,8 +43,8 @@ def load_agent(path: str | Path, task: str | None = None) -> LoadedAgent:
     except Exception as exc:  # SB3 raises many kinds for a damaged archive
         raise XdroneError(f"model file {p} could not be loaded: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
     shape = getattr(model.observation_space, "shape", None)
-    modes = {(3,): "paper", (8,): "history"}
-    if shape not in modes or getattr(model.action_space, "n", None) != 4:
+    modes = {observation_space(mode, WorldConfig()).shape: mode for mode in OBS_MODES}
+    if shape not in modes or getattr(model.action_space, "n", None) != N_ACTIONS:
         raise XdroneError(f"model {p} was not trained on a mailbox task (observation shape {shape})")
     meta_path = p.with_name("train.json")
     meta_task = None
@@ -49,6 +54,8 @@ def load_agent(path: str | Path, task: str | None = None) -> LoadedAgent:
         except (json.JSONDecodeError, OSError):
             meta_task = None
     chosen = task or meta_task or "episodic"
-    if chosen not in ("episodic", "non-episodic"):
-        raise XdroneError(f"unknown task {chosen!r}; choose episodic or non-episodic")
+    try:
+        check_task(chosen)
+    except ValueError as exc:
+        raise XdroneError(str(exc)) from None
     return LoadedAgent(model, chosen, modes[shape], p)

@@ -18,45 +18,21 @@ the decision messages (the change there in decimetres, an integer).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
 
 from flightsim.world import WorldConfig
+from protocol.actions import N_ACTIONS
+from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode
 
-OBS_MODES = ("paper", "history")
-N_ACTIONS = 4
-CHANGE_STEPS = 10
-"""Range changes are kept in 0.1 m steps: -10..10 for a 1 m move."""
+__all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "change_steps", "distance_bins", "discretise",
+           "observation_space", "encode", "ObservationBuilder"]
 
 
 def change_steps(change_m: float) -> int:
     """A range change in metres as whole 0.1 m steps, clipped to one move's worth."""
     return int(max(-CHANGE_STEPS, min(CHANGE_STEPS, round(change_m * CHANGE_STEPS))))
-
-
-@dataclass(frozen=True)
-class Discrete:
-    """The discrete state of one step (what the tracker keys on)."""
-
-    x: int
-    y: int
-    d: int
-    delta: int = 0
-    """Last range change in decimetres (-10..10); 0 in paper mode."""
-    prev_action: int = -1
-
-    def key(self, mode: str) -> tuple[int, ...]:
-        """The hashable state used for the per-state normalisation."""
-        return (self.x, self.y, self.d) if mode == "paper" else (self.x, self.y, self.d, self.delta, self.prev_action)
-
-
-def check_mode(mode: str) -> str:
-    """Return `mode` if it is a known observation mode, else raise ValueError naming the choices."""
-    if mode not in OBS_MODES:
-        raise ValueError(f"unknown observation mode {mode!r}; choose one of {', '.join(OBS_MODES)}")
-    return mode
 
 
 def distance_bins(config: WorldConfig, distance_bin: float = 1.0) -> int:

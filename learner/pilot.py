@@ -1,24 +1,28 @@
 """The pilot: a trained DQN flying the mailbox search through a MAVLink vehicle.
 
 Each decision is published as a DEBUG_FLOAT_ARRAY (layout in docs/interfaces.md, codec in
-`introspection.decision`) before the move is flown, so every listener and the telemetry log has
-what it needs to explain it.
+`protocol.decision`) before the move is flown, so every listener and the telemetry log has
+what it needs to explain it. The pilot's own record of a step is that same decision plus what
+the move did.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from introspection.decision import Decision
-from learner.flight_backend import FlightBackend, FlightSettings
-from learner.observation import OBS_MODES, check_mode
-from learner.probes import q_values
-from learner.search_env import TASKS, MailboxSearchEnv, check_task
-from learner.vehicle_link import VehicleLink
+import numpy as np
+
 from flightsim.world import WorldConfig
+from learner.flight_backend import FlightBackend, FlightSettings
+from learner.policy import q_values
+from learner.search_env import MailboxSearchEnv
+from learner.vehicle_link import VehicleLink, VehicleState
+from protocol.decision import Decision
+from protocol.state import OBS_MODES, check_mode
+from protocol.tasks import TASKS, check_task
 
 
 @dataclass
@@ -31,21 +35,51 @@ class FlightGoal:
     land: bool = True
 
 
+def make_decision(env: MailboxSearchEnv, q: np.ndarray, vehicle: VehicleState, step: int, episode: int,
+                  found: int) -> Decision:
+    """The greedy decision at the environment's current observation, with the vehicle's position and time."""
+    d = env.builder.discrete
+    return Decision(step=step, action=int(q.argmax()), q=tuple(float(v) for v in q), r_max=env.r_max,
+                    task=TASKS.index(env.task), episode=episode, obs_mode=OBS_MODES.index(env.obs_mode),
+                    x_cell=d.x, y_cell=d.y, distance_bin=d.d, last_change=d.delta, prev_action=d.prev_action,
+                    north=vehicle.north, east=vehicle.east, range_m=vehicle.range_m, found=found,
+                    time_usec=int(vehicle.time_s * 1e6))
+
+
 @dataclass
 class StepRecord:
-    """One flown step."""
+    """One flown step: the decision as sent, and what its move did (position, range and time after it)."""
 
-    step: int
-    episode: int
-    action: int
-    q: list[float]
-    north: float
-    east: float
-    range_m: float
+    decision: Decision
     reward: float
     refused: bool
     found: bool
+    north: float
+    east: float
+    range_m: float
     time_s: float
+
+    @property
+    def step(self) -> int:
+        """Steps flown so far, this one included (the decision's step number + 1)."""
+        return self.decision.step + 1
+
+    @property
+    def episode(self) -> int:
+        """Episode of the decision."""
+        return self.decision.episode
+
+    @property
+    def action(self) -> int:
+        """The action flown."""
+        return self.decision.action
+
+    def as_dict(self) -> dict:
+        """Plain dict for the flight log's JSON."""
+        d = self.decision
+        return {"step": self.step, "episode": d.episode, "action": d.action, "q": list(d.q), "north": self.north,
+                "east": self.east, "range_m": self.range_m, "reward": self.reward, "refused": self.refused,
+                "found": self.found, "time_s": self.time_s}
 
 
 @dataclass
@@ -63,7 +97,9 @@ class FlightLog:
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
-        return asdict(self)
+        return {"task": self.task, "obs_mode": self.obs_mode, "steps": [rec.as_dict() for rec in self.steps],
+                "episodes": self.episodes, "finds": self.finds, "refusals": list(self.refusals),
+                "found_steps": list(self.found_steps)}
 
     def save(self, path: Path) -> None:
         """Write the log as JSON."""
@@ -85,20 +121,13 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         obs, _ = env.reset(seed=seed)
         step = episode_step = 0
         while True:
-            q = q_values(model, obs[None])[0]
-            action = int(q.argmax())
-            d = env.builder.discrete
-            s = link.state
-            Decision(step=step, action=action, q=tuple(float(v) for v in q), r_max=env.r_max,
-                     task=TASKS.index(task), episode=log.episodes, obs_mode=OBS_MODES.index(obs_mode),
-                     x_cell=d.x, y_cell=d.y, distance_bin=d.d, last_change=d.delta, prev_action=d.prev_action,
-                     north=s.north, east=s.east, range_m=s.range_m, found=log.finds,
-                     time_usec=int(s.time_s * 1e6)).send(link.mav)
-            obs, reward, terminated, truncated, info = env.step(action)
+            decision = make_decision(env, q_values(model, obs[None])[0], link.state, step, log.episodes, log.finds)
+            decision.send(link.mav)
+            obs, reward, terminated, truncated, info = env.step(decision.action)
             step += 1
             episode_step += 1
-            rec = StepRecord(step, log.episodes, action, [float(v) for v in q], s.north, s.east, s.range_m,
-                             reward, info["refused"], info["found"], s.time_s)
+            s = link.state
+            rec = StepRecord(decision, reward, info["refused"], info["found"], s.north, s.east, s.range_m, s.time_s)
             log.steps.append(rec)
             if info["found"]:
                 log.finds += 1

@@ -1,4 +1,4 @@
-"""SB3's DQN MlpPolicy, unchanged in what it computes, minus two per-step overheads."""
+"""The agent's policy: SB3's DQN MlpPolicy minus two per-step overheads, and reading its Q-values."""
 
 from __future__ import annotations
 
@@ -7,6 +7,12 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.dqn.policies import DQNPolicy
+
+
+def q_values(model, observations: np.ndarray) -> np.ndarray:
+    """Q-values of a SB3 DQN at a batch of observations, read through `model.q_net`."""
+    with torch.no_grad():
+        return model.q_net(torch.as_tensor(observations, device=model.device)).cpu().numpy()
 
 
 class DQNMlpPolicy(DQNPolicy):

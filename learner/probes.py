@@ -16,11 +16,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from flightsim.world import WorldConfig
 from learner.observation import Discrete, discretise, encode
+from learner.policy import q_values
+from protocol.actions import Q_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -53,12 +54,6 @@ def probe_state(probe: Probe, config: WorldConfig) -> Discrete:
 def probe_observations(probes: tuple[Probe, ...], mode: str, config: WorldConfig) -> np.ndarray:
     """One observation row per probe."""
     return np.stack([encode(mode, probe_state(p, config), config) for p in probes])
-
-
-def q_values(model, observations: np.ndarray) -> np.ndarray:
-    """Q-values of a SB3 DQN at a batch of observations, read through `model.q_net`."""
-    with torch.no_grad():
-        return model.q_net(torch.as_tensor(observations, device=model.device)).cpu().numpy()
 
 
 class QProbeCallback(BaseCallback):
@@ -95,7 +90,7 @@ class QProbeCallback(BaseCallback):
             write_qlog(self.csv_path, self.rows)
 
 
-QLOG_HEADER = ("step", "episode", "probe", "q_left", "q_right", "q_forward", "q_backward")
+QLOG_HEADER = ("step", "episode", "probe", *Q_COLUMNS)
 
 
 def write_qlog(path: Path, rows) -> None:

@@ -11,13 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from introspection.actions import ACTIONS
-from introspection.explain import explain_choice, explain_why_not
 from introspection.normalize import normalize_history
+from introspection.sentences import explain_choice, explain_why_not
 from introspection.transform import success_probability
 from learner.dqn_config import PAPER, DQNSettings
+from learner.probes import QLOG_HEADER
 from learner.rewards import max_reward
-from learner.search_env import TASKS
+from protocol.actions import ACTIONS, P_COLUMNS
+from protocol.tasks import TASKS
 
 # Probes shown per task, as in the paper's three figures.
 FIGURES = (("episodic", "bottom_right"), ("non-episodic", "top_left"), ("non-episodic", "bottom_right"))
@@ -89,7 +90,7 @@ def write_problog(path: Path, rows: list, probs: dict) -> None:
     """The probe log with the success probabilities beside the Q-values."""
     with path.open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["step", "episode", "probe", *(f"q_{a}" for a in ACTIONS), *(f"p_{a}" for a in ACTIONS)])
+        w.writerow([*QLOG_HEADER, *P_COLUMNS])
         idx = {p: 0 for p in probs}
         for r in rows:
             p = probs[r[2]][idx[r[2]]][1]

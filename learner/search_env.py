@@ -15,10 +15,13 @@ from gymnasium import spaces
 
 from flightsim.grid import MoveResult
 from flightsim.world import WorldConfig
-from learner.observation import N_ACTIONS, ObservationBuilder, check_mode
+from learner.observation import ObservationBuilder, check_mode
 from learner.rewards import REWARDS, max_reward, outcome, step_reward
+from protocol.actions import N_ACTIONS
+from protocol.tasks import TASKS, check_task
 
-TASKS = ("episodic", "non-episodic")
+__all__ = ["TASKS", "EPISODE_LIMIT", "Backend", "check_task", "MailboxSearchEnv"]
+
 EPISODE_LIMIT = 150
 
 
@@ -40,13 +43,6 @@ class Backend(Protocol):
 
     def move(self, action: int) -> MoveResult:
         """Execute one move."""
-
-
-def check_task(task: str) -> str:
-    """Return `task` if known, else raise ValueError naming the choices."""
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
-    return task
 
 
 class MailboxSearchEnv(gym.Env):

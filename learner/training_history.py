@@ -9,8 +9,9 @@ import numpy as np
 
 from flightsim.world import WorldConfig
 from introspection.normalize import HistoryNormalizer
-from learner.observation import Discrete
 from learner.probes import Probe, probe_state
+from protocol.actions import Q_COLUMNS
+from protocol.state import Discrete
 
 
 def probabilities_for(agent, state: Discrete, q: np.ndarray, r_max: float) -> tuple[np.ndarray, str]:
@@ -37,7 +38,7 @@ def probabilities_for(agent, state: Discrete, q: np.ndarray, r_max: float) -> tu
                 with log.open() as f:
                     for row in csv.DictReader(f):
                         if row["probe"] == probe.name:
-                            tracker.observe(key, [float(row[c]) for c in ("q_left", "q_right", "q_forward", "q_backward")])
+                            tracker.observe(key, [float(row[c]) for c in Q_COLUMNS])
                             n += 1
                 used = f"the {n} Q-vectors logged at probe '{probe.name}' during training"
                 break

@@ -9,17 +9,13 @@ wall-clock time instead (design.md: "Two clocks").
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from protocol.errors import XdroneError
+from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink, send_heartbeat
+from protocol.mavlink import connect as open_connection
 
-from xdrone.errors import XdroneError  # noqa: E402
-
-PILOT_SYSID = 253
-PILOT_COMPID = mavutil.mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
 COPTER_MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17}
 POSITION_ONLY = 0x0DF8
 
@@ -67,15 +63,14 @@ class VehicleLink:
     def __init__(self, connect: str, wall_timeout_s: float = 30.0, sysid: int = PILOT_SYSID,
                  compid: int = PILOT_COMPID) -> None:
         try:
-            self.mav = mavutil.mavlink_connection(connect, source_system=sysid, source_component=compid,
-                                                  autoreconnect=False, dialect="ardupilotmega")
+            self.mav = open_connection(connect, sysid, compid, autoreconnect=False)
         except Exception as exc:  # pymavlink raises socket errors, ValueError, ...
             raise LinkError(f"cannot open MAVLink connection {connect!r}: {exc}") from None
         self.connect = connect
         self.wall_timeout_s = wall_timeout_s
         self.state = VehicleState()
-        self.target_system = 1
-        self.target_component = 1
+        self.target_system = VEHICLE_SYSID
+        self.target_component = VEHICLE_COMPID
         self._last_hb = 0.0
         self._find_base = 0
         self._find_raw = None
@@ -86,8 +81,7 @@ class VehicleLink:
         now = time.monotonic()
         if now - self._last_hb >= 1.0:
             self._last_hb = now
-            self.mav.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
-                                        mavutil.mavlink.MAV_STATE_ACTIVE)
+            send_heartbeat(self.mav)
 
     def pump(self, wall_timeout: float = 0.05):
         """Receive one message (or time out), keep the state current, send our heartbeat."""
@@ -112,9 +106,9 @@ class VehicleLink:
             self._find_raw = raw
             s.finds = self._find_base + raw
             s.range_time_s = s.time_s
-        elif t == "HEARTBEAT" and msg.type != mavutil.mavlink.MAV_TYPE_GCS:
+        elif t == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
             s.mode = int(msg.custom_mode)
-            s.armed = bool(msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            s.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
         elif t == "POSITION_TARGET_LOCAL_NED":
             s.target = (msg.x, msg.y, msg.z)
             s.target_time_s = s.time_s
@@ -155,8 +149,8 @@ class VehicleLink:
         while time.monotonic() < deadline:
             self._heartbeat()
             msg = self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
-            if msg is not None and msg.type != mavutil.mavlink.MAV_TYPE_GCS \
-                    and msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
+            if msg is not None and msg.type != mavlink.MAV_TYPE_GCS \
+                    and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
                 self.target_system, self.target_component = msg.get_srcSystem(), msg.get_srcComponent()
                 self.state.mode = int(msg.custom_mode)
                 self.request_rates()
@@ -174,9 +168,9 @@ class VehicleLink:
         its defaults, which are enough.
         """
         for name, hz in self.PILOT_RATES_HZ.items():
-            msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}")
+            msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
             self.mav.mav.command_long_send(self.target_system, self.target_component,
-                                           mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, 1e6 / hz,
+                                           mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, 1e6 / hz,
                                            0, 0, 0, 0, 0)
 
     # -- commands ------------------------------------------------------------------------------
@@ -206,8 +200,8 @@ class VehicleLink:
     def set_mode(self, name: str) -> None:
         """Switch flight mode and wait until the heartbeat shows it."""
         mode = COPTER_MODES[name]
-        res = self.command(mavutil.mavlink.MAV_CMD_DO_SET_MODE, mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
-        if res != mavutil.mavlink.MAV_RESULT_ACCEPTED:
+        res = self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
+        if res != mavlink.MAV_RESULT_ACCEPTED:
             raise LinkError(f"vehicle refused mode {name}: {self._last_text()}")
         self.wait(lambda: self.state.mode == mode, sim_timeout=5.0, what=f"mode {name}")
 
@@ -215,8 +209,8 @@ class VehicleLink:
         """Arm, retrying while pre-arm checks fail (GPS fix, estimator) until `sim_timeout`."""
         start = self.state.time_s
         while True:
-            res = self.command(mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
-            if res == mavutil.mavlink.MAV_RESULT_ACCEPTED:
+            res = self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            if res == mavlink.MAV_RESULT_ACCEPTED:
                 self.wait(lambda: self.state.armed, sim_timeout=5.0, what="the armed flag")
                 return
             if self.state.time_s - start > sim_timeout:
@@ -226,8 +220,8 @@ class VehicleLink:
 
     def takeoff(self, altitude_m: float) -> None:
         """Take off in GUIDED and wait until the search height is reached."""
-        res = self.command(mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m)
-        if res != mavutil.mavlink.MAV_RESULT_ACCEPTED:
+        res = self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m)
+        if res != mavlink.MAV_RESULT_ACCEPTED:
             raise LinkError(f"vehicle refused takeoff: {self._last_text()}")
         self.wait(lambda: -self.state.down >= 0.95 * altitude_m, sim_timeout=30.0, what=f"takeoff to {altitude_m:g} m")
 
@@ -247,7 +241,7 @@ class VehicleLink:
         sent_at = s.time_s
         self.mav.mav.set_position_target_local_ned_send(
             int(s.time_s * 1000) & 0xFFFFFFFF, self.target_system, self.target_component,
-            mavutil.mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
+            mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
         verdict: list[str] = []
 
         def decided() -> bool:

@@ -12,22 +12,25 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
-
-from introspection.actions import N_ACTIONS, action_index
+from protocol.actions import N_ACTIONS, action_index
+from protocol.mavlink import mavlink
+from protocol.state import OBS_MODES, Discrete
+from protocol.tasks import TASKS
 
 DECISION_NAME = "xrl"
 """DEBUG_FLOAT_ARRAY.name of a decision."""
 LAYOUT_VERSION = 1
 N_FLOATS = 58
-TASKS = ("episodic", "non-episodic")
-OBS_MODES = ("paper", "history")
 
 # Indices into DEBUG_FLOAT_ARRAY.data, as in docs/interfaces.md.
 I_VERSION, I_TASK, I_R_MAX, I_SIGMA, I_STEP, I_EPISODE, I_ACTION = 0, 1, 2, 3, 4, 5, 6
 I_Q = slice(7, 11)
 I_OBS_MODE, I_X, I_Y, I_DIST, I_CHANGE, I_PREV = 11, 12, 13, 14, 15, 16
 I_NORTH, I_EAST, I_RANGE, I_FOUND = 17, 18, 19, 20
+
+
+def _choices(names: tuple[str, ...]) -> str:
+    return " or ".join(f"{i} ({name})" for i, name in enumerate(names))
 
 
 def _as_int(value: float, what: str) -> int:
@@ -70,20 +73,24 @@ class Decision:
             raise ValueError(f"decision R_M must be a positive number, got {self.r_max!r}")
         if not (math.isfinite(self.sigma) and 0 <= self.sigma <= 1):
             raise ValueError(f"decision sigma must lie in [0, 1], got {self.sigma!r}")
-        if self.task not in (0, 1):
-            raise ValueError(f"decision task must be 0 (episodic) or 1 (non-episodic), got {self.task!r}")
-        if self.obs_mode not in (0, 1):
-            raise ValueError(f"decision observation mode must be 0 (paper) or 1 (history), got {self.obs_mode!r}")
+        if self.task not in range(len(TASKS)):
+            raise ValueError(f"decision task must be {_choices(TASKS)}, got {self.task!r}")
+        if self.obs_mode not in range(len(OBS_MODES)):
+            raise ValueError(f"decision observation mode must be {_choices(OBS_MODES)}, got {self.obs_mode!r}")
         if self.version != LAYOUT_VERSION:
             raise ValueError(f"unsupported decision layout version {self.version} (this build reads {LAYOUT_VERSION})")
         if self.step < 0:
             raise ValueError(f"decision step must be >= 0, got {self.step}")
 
     @property
+    def state(self) -> Discrete:
+        """The discrete state the agent decided in."""
+        return Discrete(self.x_cell, self.y_cell, self.distance_bin, self.last_change, self.prev_action)
+
+    @property
     def state_key(self) -> tuple[int, ...]:
         """Key of the per-state normalisation: (x, y, distance) in paper mode, plus (change, prev) in history mode."""
-        base = (self.x_cell, self.y_cell, self.distance_bin)
-        return base if self.obs_mode == 0 else base + (self.last_change, self.prev_action)
+        return self.state.key(OBS_MODES[self.obs_mode])
 
     @property
     def task_name(self) -> str:
@@ -114,7 +121,7 @@ class Decision:
         mav = getattr(mav, "mav", mav)
         if mav is not None:
             return mav.debug_float_array_encode(*args)
-        return mavlink2.MAVLink_debug_float_array_message(*args)
+        return mavlink.MAVLink_debug_float_array_message(*args)
 
     to_mavlink = encode
 

@@ -1,4 +1,4 @@
-"""Synthetic decisions and telemetry logs, for tests and benchmarks of the station and the replay.
+"""Synthetic decisions and telemetry logs, for tests and benchmarks of the station and the replay (not product code).
 
 A greedy agent walks the grid towards a random mailbox with Q-values shaped like a trained
 DQN's (the discounted terminal reward, plus noise); a vehicle (sysid 1) adds telemetry around
@@ -14,12 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from introspection.decision import Decision
-from introspection.mavlink import (PILOT_COMPID, PILOT_SYSID, STATION_COMPID, STATION_SYSID, VEHICLE_COMPID,
-                                   VEHICLE_SYSID, mavlink)
-
-MOVES = ((0, -1), (0, 1), (1, 0), (-1, 0))
-"""(d north, d east) per action: left, right, forward, backward."""
+from introspection.explainer import Explainer
+from introspection.station import explanation_messages
+from protocol.actions import MOVES
+from protocol.decision import Decision
+from protocol.mavlink import (PILOT_COMPID, PILOT_SYSID, STATION_COMPID, STATION_SYSID, VEHICLE_COMPID,
+                              VEHICLE_SYSID, mavlink)
+from protocol.statustext import TextIds
 
 
 def decisions(n: int, seed: int = 0, size: int = 40, r_max: float = 100.0, task: int = 0,
@@ -80,10 +81,6 @@ def write_log(path: str | Path, n_decisions: int, telemetry_per_decision: int = 
 
     with_station=True adds what a live station (252/190) sends after each decision, as its log holds.
     """
-    from introspection.explainer import Explainer
-    from introspection.station import explanation_messages
-    from xdrone.statustext import TextIds
-
     vehicle = mavlink.MAVLink(None, srcSystem=VEHICLE_SYSID, srcComponent=VEHICLE_COMPID)
     pilot = mavlink.MAVLink(None, srcSystem=PILOT_SYSID, srcComponent=PILOT_COMPID)
     station = mavlink.MAVLink(None, srcSystem=STATION_SYSID, srcComponent=STATION_COMPID)

@@ -13,7 +13,7 @@ import pytest
 
 from introspection.replay import replay_log
 from test_station_clients import MAVSDK_CLIENT  # one MAVSDK client script for both client tests
-from xdrone.mission.processes import end_process, free_udp_ports
+from xdrone.scenario.processes import end_process, free_udp_ports
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]

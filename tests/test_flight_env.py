@@ -5,7 +5,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import learner  # noqa: F401  (registers xdrone/MailboxFlight-v0)
-from xdrone.mission.processes import Child, free_udp_ports
+from xdrone.scenario.processes import Child, free_udp_ports
 
 pytestmark = pytest.mark.slow
 

@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from introspection.decision import N_FLOATS, Decision, is_decision
+from protocol.decision import N_FLOATS, Decision, is_decision
 
 DECISION = Decision(step=70_001, action=2, q=(1.5, -2.25, 3.125, 0.5), r_max=100.0, task=1, sigma=0.25,
                     episode=3, obs_mode=1, x_cell=38, y_cell=2, distance_bin=17, last_change=-1, prev_action=1,

@@ -6,7 +6,7 @@ import itertools
 
 import pytest
 
-from introspection.explain import (
+from introspection.sentences import (
     explain_all,
     explain_choice,
     explain_why_not,

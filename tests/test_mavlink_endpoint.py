@@ -10,7 +10,7 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.mavlink import ftp
-from xdrone.statustext import Reassembler
+from protocol.statustext import Reassembler
 from test_mavlink_support import InProcess, client
 
 M = mavutil.mavlink

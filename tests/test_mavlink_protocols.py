@@ -13,7 +13,7 @@ from autopilot.mavlink.missions import MAX_RESENDS, MissionProtocol, item_proble
 from autopilot.mission import MissionItem
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.statustext import StatustextChunker
-from xdrone.statustext import Reassembler
+from protocol.statustext import Reassembler
 from autopilot.mavlink.streams import StreamSchedule
 from autopilot.params import ParamTable
 

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from pymavlink import mavutil
-from xdrone.mission.processes import free_udp_port  # noqa: F401  (re-exported to the vehicle tests)
+from xdrone.scenario.processes import free_udp_port  # noqa: F401  (re-exported to the vehicle tests)
 
 REPO = Path(__file__).resolve().parents[1]
 MISSIONS = REPO / "mission_files"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from xdrone.mission.scenario import ScenarioError, load_scenario
+from xdrone.scenario.file import ScenarioError, load_scenario
 
 GOOD = """
 [mission]

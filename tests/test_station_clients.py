@@ -18,10 +18,10 @@ from pathlib import Path
 
 import pytest
 
-from introspection.mavlink import connect, mavlink
+from protocol.mavlink import connect, mavlink
 from introspection.replay import replay_log
-from introspection.synthetic import decisions
-from xdrone.mission.processes import end_process
+from synthetic import decisions
+from xdrone.scenario.processes import end_process
 from test_station_live import Pilot, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -7,8 +7,8 @@ from rich.console import Console
 
 from introspection.console import ConsoleView, bar, estimate_mailbox
 from introspection.explainer import Explainer
-from introspection.mavlink import mavlink
-from introspection.synthetic import decisions
+from protocol.mavlink import mavlink
+from synthetic import decisions
 
 
 def _parsed(msg, sysid=1, compid=1):

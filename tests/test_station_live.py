@@ -13,16 +13,16 @@ from pathlib import Path
 
 import pytest
 
-from introspection.decision import Decision
+from protocol.decision import Decision
 from introspection.explainer import value_name
-from introspection.mavlink import connect, mavlink
+from protocol.mavlink import connect, mavlink
 from introspection.normalize import HistoryNormalizer
 from introspection.replay import replay_log
 from introspection.station import Station
-from xdrone.statustext import Reassembler
-from introspection.synthetic import decisions
+from protocol.statustext import Reassembler
+from synthetic import decisions
 from introspection.tlog import TlogWriter
-from xdrone.mission.processes import end_process, free_udp_port
+from xdrone.scenario.processes import end_process, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -246,7 +246,7 @@ def test_cli_station_stops_after_max_decisions(tmp_path):
 
 def test_station_reads_a_log_file_as_its_connection(tmp_path):
     """`--connect FILE`: the station explains a recorded log and stops at its end, writing nothing into it."""
-    from introspection.synthetic import write_log
+    from synthetic import write_log
 
     src = write_log(tmp_path / "in.tlog", 8, seed=2)
     before = src.read_bytes()

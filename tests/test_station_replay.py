@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from introspection.explainer import Explainer
-from introspection.mavlink import mavlink
+from protocol.mavlink import mavlink
 from introspection.replay import replay_log
-from introspection.synthetic import decisions, write_log
+from synthetic import decisions, write_log
 from xdrone.cli import main
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from introspection.mavlink import mavlink
-from xdrone.statustext import Reassembler, TextIds, split_text
+from protocol.mavlink import mavlink
+from protocol.statustext import Reassembler, TextIds, split_text
 
 
 def _parse(msgs, sysid=252, compid=190):

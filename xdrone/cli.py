@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 # name -> (module, one-line help). Each module defines `add_arguments(parser)` and `run(args) -> int`.
 COMMANDS: dict[str, tuple[str, str]] = {

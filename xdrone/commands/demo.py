@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Fly the episodic search, then the short non-episodic run; print where the outputs are."""
     from xdrone.commands.mission import fly_scenario
-    from xdrone.mission.scenario import load_scenario
+    from xdrone.scenario.file import load_scenario
 
     out = args.out or Path("runs") / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
     t0 = time.monotonic()

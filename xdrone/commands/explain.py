@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
+from protocol.state import CHANGE_STEPS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -14,8 +15,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--y", type=int, required=True, help="east cell index (0..39)")
     p.add_argument("--distance", type=float, required=True, help="range to the mailbox in metres")
     p.add_argument("--task", default=None, help="episodic or non-episodic (default: from the model's train.json)")
-    p.add_argument("--delta", type=int, default=0, choices=(-1, 0, 1), help="history mode: last distance change")
+    p.add_argument("--delta", default="0", metavar="DM",
+                   help=f"history mode: last range change in decimetres, a whole number in "
+                        f"-{CHANGE_STEPS}..{CHANGE_STEPS} (default 0)")
     p.add_argument("--prev", default=None, help="history mode: previous action name")
+
+
+def parse_delta(text: str) -> int:
+    """The --delta value: a whole number of decimetres in -CHANGE_STEPS..CHANGE_STEPS; XdroneError otherwise."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        value = None
+    if value is None or not -CHANGE_STEPS <= value <= CHANGE_STEPS:
+        raise XdroneError(f"--delta is the last range change in decimetres, a whole number in "
+                          f"-{CHANGE_STEPS}..{CHANGE_STEPS} (a 1 m move changes the range by at most 1 m); "
+                          f"got {text!r}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -23,26 +39,28 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from flightsim.world import WorldConfig
-    from introspection.actions import ACTIONS, action_index
-    from introspection.explain import explain_choice, explain_why_not
+    from introspection.sentences import explain_choice, explain_why_not
     from learner.model_io import load_agent
-    from learner.observation import Discrete, discretise, encode
-    from learner.probes import q_values
+    from learner.observation import discretise, encode
+    from learner.policy import q_values
     from learner.rewards import max_reward
     from learner.training_history import probabilities_for
+    from protocol.actions import ACTIONS, action_index
+    from protocol.state import Discrete
 
     cfg = WorldConfig()
     if not (0 <= args.x < cfg.cells and 0 <= args.y < cfg.cells):
         raise XdroneError(f"--x and --y must be cell indices 0..{cfg.cells - 1}, got ({args.x}, {args.y})")
     if not (np.isfinite(args.distance) and 0 <= args.distance <= cfg.max_range):
         raise XdroneError(f"--distance must be in [0, {cfg.max_range:.1f}] m, got {args.distance}")
+    delta = parse_delta(args.delta)
     try:
         prev = -1 if args.prev is None else action_index(args.prev)
     except ValueError as exc:
         raise XdroneError(str(exc)) from None
     agent = load_agent(args.model, args.task)
     x, y, d = discretise(cfg, cfg.cell_centre(args.x), cfg.cell_centre(args.y), args.distance)
-    state = Discrete(x, y, d, args.delta, prev)
+    state = Discrete(x, y, d, delta, prev)
     obs = encode(agent.obs_mode, state, cfg)
     q = q_values(agent.model, obs[None])[0]
     p, source = probabilities_for(agent, state, q, max_reward(agent.task))

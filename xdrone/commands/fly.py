@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -43,7 +43,7 @@ def parse_cell(text: str | None, cells: int = 40) -> tuple[int, int] | None:
 
 def run(args: argparse.Namespace) -> int:
     """Fly and print each step and the outcome."""
-    from introspection.actions import ACTIONS
+    from protocol.actions import ACTIONS
     from learner.flight_backend import FlightSettings
     from learner.model_io import load_agent
     from learner.pilot import FlightGoal, fly

@@ -18,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, fly, report."""
-    from xdrone.mission.scenario import load_scenario
+    from xdrone.scenario.file import load_scenario
 
     scenario = load_scenario(args.file)
     out = args.out or Path("runs") / f"mission-{scenario.mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -28,12 +28,12 @@ def run(args: argparse.Namespace) -> int:
 
 def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[str] | None = None) -> dict:
     """Run one scenario, write report.json and path.png, print the checks; return the report."""
-    from xdrone.mission.figure import mission_figure
-    from xdrone.mission.launcher import run_mission
-    from xdrone.mission.report import build_report, write_report
+    from xdrone.scenario.figure import mission_figure
+    from xdrone.scenario.launcher import run_scenario
+    from xdrone.scenario.report import build_report, write_report
 
     print(f"mission {scenario.mission.name}: {scenario.mission.task} search with {scenario.model_path}", flush=True)
-    run = run_mission(scenario, out, console=console, extra_links=extra_links)
+    run = run_scenario(scenario, out, console=console, extra_links=extra_links)
     report = build_report(scenario, run)
     import json
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 
 def _int_list(text: str) -> list[int]:
@@ -32,17 +32,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Train all agents, write logs, results.json and figures, print the explanations."""
-    from learner.observation import OBS_MODES
-    from learner.search_env import TASKS
+    from protocol.state import check_mode
+    from protocol.tasks import check_task
 
     modes = [m.strip() for m in args.obs.split(",") if m.strip()]
-    for m in modes or [""]:
-        if m not in OBS_MODES:
-            raise XdroneError(f"unknown observation mode {m!r}; choose from {', '.join(OBS_MODES)}")
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
-    for t in tasks:
-        if t not in TASKS:
-            raise XdroneError(f"unknown task {t!r}; choose from {', '.join(TASKS)}")
+    try:
+        for m in modes or [""]:
+            check_mode(m)
+        for t in tasks:
+            check_task(t)
+    except ValueError as exc:
+        raise XdroneError(str(exc)) from None
     if args.steps is not None and args.steps < 100:
         raise XdroneError(f"--steps must be at least 100, got {args.steps}")
     if args.jobs < 1:
@@ -56,7 +57,7 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
     """Run the whole protocol and write its artefacts under `out`; return the summary."""
     from learner.figures import probability_figure
     from learner.reproduce import FIGURES, explanation_lines, plan, run_all, summarise, write_results
-    from learner.search_env import TASKS
+    from protocol.tasks import TASKS
 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 
 def default_tlog() -> Path:
@@ -18,6 +18,8 @@ def default_tlog() -> Path:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of `xdrone station`."""
+    from protocol.mavlink import STATION_COMPID, STATION_SYSID
+
     parser.add_argument("--connect", action="append", metavar="CONN",
                         help="pymavlink connection string (udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
                              "or a file); repeat to serve several links (default udpin:0.0.0.0:14550)")
@@ -29,16 +31,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, help="stop after this many seconds (wall clock)")
     parser.add_argument("--max-decisions", type=int, help="stop after explaining this many decisions")
     parser.add_argument("--idle-timeout", type=float, help="stop when nothing was received for this many seconds")
-    parser.add_argument("--sysid", type=int, default=252,
-                        help="our MAVLink system id (default 252; use the vehicle's, e.g. 1, for MAVSDK clients, "
+    parser.add_argument("--sysid", type=int, default=STATION_SYSID,
+                        help=f"our MAVLink system id (default {STATION_SYSID}; use the vehicle's, e.g. 1, for MAVSDK clients, "
                              "which show only texts from the vehicle's own system)")
-    parser.add_argument("--compid", type=int, default=190, help="our MAVLink component id (default 190)")
+    parser.add_argument("--compid", type=int, default=STATION_COMPID,
+                        help=f"our MAVLink component id (default {STATION_COMPID})")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ground station until stopped (Ctrl-C, SIGTERM, --duration, --max-decisions, --idle-timeout)."""
-    from introspection.mavlink import check_connection_string, connect
     from introspection.tlog import TlogWriter
+    from protocol.mavlink import check_connection_string, connect
 
     conns_spec = args.connect or ["udpin:0.0.0.0:14550"]
     for spec in conns_spec:

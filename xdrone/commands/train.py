@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -20,13 +20,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Train, save, evaluate and print where everything is."""
-    from learner.observation import OBS_MODES
-    from learner.search_env import TASKS
+    from protocol.state import check_mode
+    from protocol.tasks import check_task
 
-    if args.task not in TASKS:
-        raise XdroneError(f"unknown task {args.task!r}; choose one of {', '.join(TASKS)}")
-    if args.obs not in OBS_MODES:
-        raise XdroneError(f"unknown observation mode {args.obs!r}; choose one of {', '.join(OBS_MODES)}")
+    try:
+        check_task(args.task)
+        check_mode(args.obs)
+    except ValueError as exc:
+        raise XdroneError(str(exc)) from None
     if args.steps is not None and args.steps < 100:
         raise XdroneError(f"--steps must be at least 100, got {args.steps}")
     if args.eval_episodes < 1:

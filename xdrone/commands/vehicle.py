@@ -12,7 +12,7 @@ import math
 import os
 import time
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 DEFAULT_LINKS = ("udpin:0.0.0.0:14550", "udpin:0.0.0.0:14540")
 

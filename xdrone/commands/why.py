@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,8 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Answer with the probabilities as the station computed them at that step (history up to then)."""
-    from introspection.actions import ACTIONS, action_index
-    from introspection.explain import percent
+    from protocol.actions import ACTIONS, action_index
+    from introspection.sentences import percent
     from xdrone.commands.replay import load, require_decisions
 
     try:

@@ -1,1 +1,4 @@
-"""Scripted missions: the TOML scenario format, the process launcher, the report and its checks."""
+"""Scenarios (`xdrone mission FILE.toml`): the TOML file format, the process launcher, the report and its checks.
+
+Called scenarios here so that "mission" keeps its MAVLink meaning: the autopilot's waypoint missions.
+"""

@@ -10,11 +10,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from introspection.actions import ACTIONS  # noqa: E402
 from introspection.replay import replay_log  # noqa: E402
 from learner.figures import COLOURS  # noqa: E402
-
-ARROW = {0: (0, -1), 1: (0, 1), 2: (1, 0), 3: (-1, 0)}
+from protocol.actions import ACTIONS, MOVES  # noqa: E402
 
 
 def mission_figure(tlog: Path, size: float, path: Path, title: str,
@@ -31,7 +29,7 @@ def mission_figure(tlog: Path, size: float, path: Path, title: str,
     ax.plot(east, north, color="0.75", lw=1, zorder=1)
     for e in explanations:
         d = e.decision
-        dn, de = ARROW[d.action]
+        dn, de = MOVES[d.action]
         p = e.probabilities[d.action]
         ax.arrow(d.east, d.north, 0.8 * de, 0.8 * dn, width=0.08, head_width=0.35, length_includes_head=True,
                  color=COLOURS[ACTIONS[d.action]], alpha=0.25 + 0.75 * p, zorder=2)

@@ -26,7 +26,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
+from protocol.tasks import TASKS
 
 
 class ScenarioError(XdroneError):
@@ -211,8 +212,8 @@ def validate(s: Scenario) -> Scenario:
     """Check values (not only types); the message names the field and the file."""
     f = s.path
     m = s.mission
-    if m.task not in ("episodic", "non-episodic"):
-        _fail(f, "mission.task", f"must be 'episodic' or 'non-episodic', got {m.task!r}")
+    if m.task not in TASKS:
+        _fail(f, "mission.task", f"must be {' or '.join(map(repr, TASKS))}, got {m.task!r}")
     if not m.model:
         _fail(f, "mission.model", "is missing: name the trained model to fly")
     if not s.model_path.exists():

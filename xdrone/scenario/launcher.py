@@ -1,4 +1,4 @@
-"""`xdrone mission`: vehicle, ground station and pilot as separate processes over UDP on 127.0.0.1.
+"""Running a scenario (`xdrone mission`): vehicle, ground station and pilot as separate processes over UDP on 127.0.0.1.
 
 This is the hardware-in-the-loop arrangement: each piece talks MAVLink on its own vehicle link,
 so any of them can be replaced by real equipment (a real autopilot on the pilot's and station's
@@ -12,17 +12,17 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from xdrone.errors import XdroneError
-from xdrone.mission.monitor import Monitor
-from xdrone.mission.processes import Child, free_udp_ports
-from xdrone.mission.scenario import Scenario
+from protocol.errors import XdroneError
+from xdrone.scenario.file import Scenario
+from xdrone.scenario.monitor import Monitor
+from xdrone.scenario.processes import Child, free_udp_ports
 
 READY_TIMEOUT_S = 60.0
 """Wall-clock seconds for the vehicle to load JSBSim and open its links."""
 
 
 @dataclass
-class MissionRun:
+class ScenarioRun:
     """Where a run's artefacts are and how its processes ended."""
 
     out: Path
@@ -71,7 +71,7 @@ def pilot_args(s: Scenario, connect: str, flight_log: Path) -> list[str]:
     return args
 
 
-def run_mission(s: Scenario, out: Path, console: bool = False, extra_links: list[str] | None = None) -> MissionRun:
+def run_scenario(s: Scenario, out: Path, console: bool = False, extra_links: list[str] | None = None) -> ScenarioRun:
     """Start the three processes, fly the scenario, stop everything; return where the artefacts are."""
     out.mkdir(parents=True, exist_ok=True)
     pilot_port, station_port, monitor_port = free_udp_ports(3)
@@ -102,7 +102,7 @@ def run_mission(s: Scenario, out: Path, console: bool = False, extra_links: list
             if steps:
                 # The station explains each decision as it arrives; wait for the last one before stopping it.
                 monitor.wait_for_step(steps - 1, timeout=10.0)
-        return MissionRun(out, tlog, flight_log, code, error, time.monotonic() - t0, list(monitor.station_texts),
+        return ScenarioRun(out, tlog, flight_log, code, error, time.monotonic() - t0, list(monitor.station_texts),
                           {"pilot": pilot_port, "station": station_port, "monitor": monitor_port})
     except XdroneError:
         raise

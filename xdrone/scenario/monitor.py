@@ -2,25 +2,19 @@
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
-
-from introspection.mavlink import STATION_COMPID  # noqa: E402
-
-MONITOR_SYSID = 251
+from protocol.mavlink import MONITOR_SYSID, STATION_COMPID, VEHICLE_COMPID, VEHICLE_SYSID, connect, mavlink, send_heartbeat
 
 
 class Monitor(threading.Thread):
     """Collects the STATUSTEXT the station sends (short forms start with '#<step> ')."""
 
-    def __init__(self, connect: str, station_sysid: int) -> None:
-        super().__init__(name="mission-monitor", daemon=True)
+    def __init__(self, link: str, station_sysid: int) -> None:
+        super().__init__(name="scenario-monitor", daemon=True)
         self.station = (station_sysid, STATION_COMPID)
-        self.conn = mavutil.mavlink_connection(connect, source_system=MONITOR_SYSID, source_component=190)
+        self.conn = connect(link, MONITOR_SYSID, STATION_COMPID)
         self.station_texts: list[str] = []
         self.steps_explained: set[int] = set()
         self._halt = threading.Event()
@@ -32,9 +26,9 @@ class Monitor(threading.Thread):
             now = time.monotonic()
             if now - last_hb > 1.0:  # the vehicle's udpin link learns our address from it
                 last_hb = now
-                self.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+                send_heartbeat(self.conn)
                 # The monitor needs texts only: spare the vehicle the telemetry on this link.
-                self.conn.mav.request_data_stream_send(1, 1, mavutil.mavlink.MAV_DATA_STREAM_ALL, 0, 0)
+                self.conn.mav.request_data_stream_send(VEHICLE_SYSID, VEHICLE_COMPID, mavlink.MAV_DATA_STREAM_ALL, 0, 0)
             msg = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.1)
             if msg is None or (msg.get_srcSystem(), msg.get_srcComponent()) != self.station:
                 continue

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import IO
 
-from xdrone.errors import XdroneError
+from protocol.errors import XdroneError
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]
 

@@ -8,10 +8,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from introspection.replay import iter_log, replay_log, summary
-from xdrone.mission.launcher import MissionRun
-from xdrone.mission.scenario import Scenario
-
-VEHICLE_SYSID = 1
+from protocol.mavlink import VEHICLE_SYSID
+from xdrone.scenario.file import Scenario
+from xdrone.scenario.launcher import ScenarioRun
 
 
 @dataclass
@@ -39,7 +38,7 @@ def fence_excursion(tlog: Path, size: float) -> tuple[float, list[str]]:
     return worst, breaches
 
 
-def build_report(s: Scenario, run: MissionRun) -> dict:
+def build_report(s: Scenario, run: ScenarioRun) -> dict:
     """Collect the flight log, the replay of the tlog and the checks into one JSON-able dict."""
     flight = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {"steps": [], "finds": 0,
                                                                                        "found_steps": [], "refusals": []}
