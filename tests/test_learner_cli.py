@@ -3,10 +3,12 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]
+MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 
 def run(*args, timeout=240):
@@ -45,6 +47,28 @@ def test_corrupt_model_file(tmp_path):
 def test_explain_rejects_out_of_square_cell(tmp_path):
     res = run("explain", "--model", str(tmp_path), "--x", "40", "--y", "1", "--distance", "3")
     assert res.returncode == 2 and "cell indices" in res.stderr
+
+
+@pytest.mark.parametrize("delta", ["11", "-11", "0.5", "1e0", "left"])
+def test_explain_delta_is_whole_decimetres_within_one_move(delta):
+    res = run("explain", "--model", "/nonexistent/model.zip", "--x", "1", "--y", "1", "--distance", "3",
+              f"--delta={delta}")
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr
+    assert "--delta" in lines[0] and "decimetres" in lines[0] and "-10..10" in lines[0] and repr(delta) in lines[0]
+
+
+def test_explain_delta_counts_decimetres_like_the_observation():
+    model = MODELS / "episodic-history"
+    outputs = {}
+    for delta in ("-10", "3", "10"):
+        res = run("explain", "--model", str(model), "--x", "20", "--y", "20", "--distance", "10",
+                  "--delta", delta, "--prev", "forward")
+        assert res.returncode == 0, res.stderr
+        assert f"last range change {int(delta):+d} dm, previous action forward" in res.stdout
+        outputs[delta] = [line for line in res.stdout.splitlines() if " Q = " in line]
+    # 1 m closer (-10 dm) and 1 m further (+10 dm) are different states with different Q-values.
+    assert outputs["-10"] != outputs["10"] and outputs["3"] not in (outputs["-10"], outputs["10"])
 
 
 @pytest.mark.slow

@@ -66,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     p, source = probabilities_for(agent, state, q, max_reward(agent.task))
     chosen = int(q.argmax())
     print(f"state: x={x} y={y} distance={d} m ({agent.obs_mode} observation, {agent.task} task)")
+    if agent.obs_mode == "history":
+        print(f"       last range change {delta:+d} dm, previous action {ACTIONS[prev] if prev >= 0 else 'none'}")
     for i, a in enumerate(ACTIONS):
         mark = "  <- chosen" if i == chosen else ""
         print(f"  {a:<9} Q = {q[i]:9.3f}   P = {p[i] * 100:5.1f} %{mark}")
