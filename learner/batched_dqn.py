@@ -1,0 +1,476 @@
+"""Several DQN agents trained at once: SB3's DQN, step for step, with the agents' networks stacked.
+
+The paper's protocol trains 2 tasks x 5 agents. One SB3 agent spends most of its time in
+per-call overheads: ~6 300 gradient steps of a 64x64 MLP on 32 samples, each a few dozen tiny
+torch dispatches plus the optimiser walk. Here the agents of a batch run in lockstep and every
+gradient step is one stacked computation over a leading agent axis (numpy `matmul` over
+`(agents, rows, cols)` stacks; Adam and clipping are elementwise or per agent, so each agent's
+update stays its own).
+
+What is kept from `stable_baselines3.DQN` (read from a real `DQN` object built per agent
+exactly as `learner.train.train_agent` builds it, so defaults cannot drift):
+- the initial weights (the DQN's own seeded construction), the environment
+  (`learner.grid_env.make_grid_env`, stepped as SB3's `DummyVecEnv` steps it, auto-reset included),
+- the random streams: SB3 draws epsilon and the replay indices from numpy's global generator
+  seeded with the seed, and random actions from the seeded action space; here each agent has a
+  `RandomState(seed)` (the same Mersenne Twister stream) and its own seeded action space, so agent
+  k's run depends on its seed only, never on which agents share the batch,
+- the schedule: random actions before `learning_starts`, then epsilon-greedy with SB3's
+  `LinearSchedule`; a gradient step after every `train_freq` steps once past `learning_starts`;
+  the target network copied every `target_update_interval` steps (polyak with `tau`),
+- the update: one replay buffer per agent (timeouts are not terminal, as SB3 handles them), the
+  TD target from the target network's max, the Huber loss (smooth L1, mean over the batch), the
+  gradient norm clipped per agent to `max_grad_norm`, torch's single-tensor Adam arithmetic,
+- the probe log of `learner.probes.QProbeCallback` (same rows, same `qlog.csv`).
+
+The results are saved per agent as `train_agent` saves them: `model.zip` (a normal SB3 DQN with
+`learner.policy.DQNMlpPolicy`, its Adam state included, so `DQN.load` and the rest of the
+project read it unchanged), `qlog.csv` and `train.json`.
+
+Not bit-identical to SB3: stacked BLAS calls round differently from torch's per-layer kernels in
+the last bits, and those differences grow over a run like any chaotic system's. Equivalence is
+therefore shown statistically (`docs/batched-trainer.md`), plus exactly where it can be: the
+trajectory before learning starts, and a gradient step from the same replay data.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Protocol, Sequence
+
+import numpy as np
+import torch
+
+from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
+from learner.grid_env import make_grid_env
+from learner.observation import check_mode
+from learner.policy import DQNMlpPolicy
+from learner.probes import default_probes, probe_observations, write_qlog
+from learner.search_env import check_task
+from learner.train import TrainResult
+
+TRAINER_NAME = "batched"
+"""Written to train.json as `trainer`, beside the fields `train_agent` writes."""
+
+
+class JobLike(Protocol):
+    """What a job needs (`learner.reproduce.Job` and `AgentJob` both have it)."""
+
+    task: str
+    obs_mode: str
+    seed: int
+    out: Path
+    steps: int | None
+    settings: DQNSettings
+
+
+@dataclass
+class AgentJob:
+    """One agent to train (the fields of `learner.reproduce.Job`)."""
+
+    task: str
+    obs_mode: str
+    seed: int
+    out: Path
+    steps: int | None = None
+    settings: DQNSettings = field(default_factory=lambda: PAPER)
+
+
+def learning_starts_for(settings: DQNSettings, steps: int | None) -> int:
+    """Learning start of a run, by `train_agent`'s rule: the paper's proportion when shortened."""
+    if steps is None:
+        return settings.learning_starts
+    return int(round(steps * settings.learning_starts / settings.total_timesteps))
+
+
+def _group_key(job: JobLike) -> tuple:
+    # Agents step in lockstep, so a batch shares the observation size, the run length and every
+    # DQN setting; seeds and tasks may differ.
+    total = job.steps if job.steps is not None else job.settings.total_timesteps
+    return (job.obs_mode, total, learning_starts_for(job.settings, job.steps),
+            json.dumps(job.settings.as_dict(), sort_keys=True, default=repr))
+
+
+def group_jobs(jobs: Sequence[JobLike]) -> list[list[int]]:
+    """Indices of the jobs that can share one batch, in first-seen order."""
+    groups: dict[tuple, list[int]] = {}
+    for i, job in enumerate(jobs):
+        groups.setdefault(_group_key(job), []).append(i)
+    return list(groups.values())
+
+
+def train_agents_batched(jobs: Sequence[JobLike], progress: Callable[[int], None] | None = None,
+                         threads: int = 1, max_batch: int | None = None) -> list[TrainResult]:
+    """Train every job (batched where compatible); save model.zip, qlog.csv, train.json per agent.
+
+    Returns one `learner.train.TrainResult` per job, in the jobs' order. `progress(n)` is called
+    with the number of agent steps done, every 500 steps as `train_agent` does. Each agent's
+    result depends only on its own job, not on the batch it trained in (`max_batch` splits
+    large groups, e.g. to bound memory).
+    """
+    torch.set_num_threads(threads)
+    results: list[TrainResult | None] = [None] * len(jobs)
+    for idx in group_jobs(jobs):
+        size = max_batch or len(idx)
+        for start in range(0, len(idx), size):
+            part = idx[start:start + size]
+            for i, res in zip(part, BatchedDQN([jobs[i] for i in part]).learn(progress)):
+                results[i] = res
+    return results  # type: ignore[return-value]
+
+
+@dataclass
+class _Agent:
+    """Per-agent state that is not stacked: its env, its SB3 model, its generators, its log."""
+
+    job: JobLike
+    env: object
+    model: object
+    rng: np.random.RandomState
+    probes: tuple
+    probe_obs: np.ndarray
+    rows: list = field(default_factory=list)
+    episodes: int = 0
+
+
+class _Stack:
+    """The parameters of A MLPs as one (A, N) float32 array, with per-layer (A, in, out) views."""
+
+    def __init__(self, n_agents: int, shapes: list[tuple[int, int]]) -> None:
+        self.shapes = shapes
+        sizes = [i * o + o for i, o in shapes]
+        self.flat = np.zeros((n_agents, sum(sizes)), dtype=np.float32)
+        self.layers: list[tuple[np.ndarray, np.ndarray]] = []
+        off = 0
+        for i, o in shapes:
+            w = self.flat[:, off:off + i * o].reshape(n_agents, i, o)
+            off += i * o
+            b = self.flat[:, off:off + o].reshape(n_agents, 1, o)
+            off += o
+            # Views, not copies: an in-place update of `flat` is an update of every layer.
+            assert np.shares_memory(w, self.flat) and np.shares_memory(b, self.flat)
+            self.layers.append((w, b))
+
+    def forward(self, x: np.ndarray, keep: list | None = None) -> np.ndarray:
+        """Q-values of (A, rows, in) inputs; `keep` collects each layer's input for the backward pass."""
+        last = len(self.layers) - 1
+        for i, (w, b) in enumerate(self.layers):
+            if keep is not None:
+                keep.append(x)
+            x = np.matmul(x, w)
+            x += b
+            if i < last:
+                np.maximum(x, 0.0, out=x)
+        return x
+
+
+def _mlp_shapes(model) -> list[tuple[int, int]]:
+    """(in, out) of each Linear of a DQN's Q-network; ValueError unless it is Linear/ReLU alternating."""
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    if not isinstance(model.q_net.features_extractor, FlattenExtractor):
+        raise ValueError("the batched trainer needs a flat observation (FlattenExtractor)")
+    mods = list(model.q_net.q_net)
+    shapes = []
+    for i, m in enumerate(mods):
+        want_linear = i % 2 == 0
+        if want_linear and isinstance(m, torch.nn.Linear) and m.bias is not None:
+            shapes.append((m.in_features, m.out_features))
+        elif not want_linear and isinstance(m, torch.nn.ReLU):
+            continue
+        else:
+            raise ValueError(f"the batched trainer needs a Linear/ReLU MLP Q-network, found {m!r}")
+    if not mods or not isinstance(mods[-1], torch.nn.Linear):
+        raise ValueError("the Q-network must end with a Linear layer")
+    return shapes
+
+
+def _check_supported(model) -> None:
+    """Refuse the DQN options this trainer does not implement, rather than silently differ."""
+    from stable_baselines3.common.buffers import ReplayBuffer
+    from stable_baselines3.common.type_aliases import TrainFrequencyUnit
+
+    problems = []
+    if model.train_freq.unit != TrainFrequencyUnit.STEP:
+        problems.append("train_freq in episodes")
+    if getattr(model, "n_steps", 1) != 1:
+        problems.append("n-step returns")
+    if model.optimize_memory_usage:
+        problems.append("optimize_memory_usage")
+    if model.replay_buffer_class is not ReplayBuffer or not model.replay_buffer.handle_timeout_termination:
+        problems.append("a replay buffer other than SB3's default")
+    opt = model.policy.optimizer
+    group = opt.param_groups[0]
+    if type(opt) is not torch.optim.Adam or group.get("weight_decay", 0) != 0 or group.get("amsgrad") \
+            or group.get("maximize") or len(opt.param_groups) != 1:
+        problems.append("an optimiser other than plain Adam")
+    if problems:
+        raise ValueError("the batched trainer does not implement " + ", ".join(problems))
+
+
+class BatchedDQN:
+    """A batch of agents sharing settings and run length, trained in lockstep (see module docstring)."""
+
+    def __init__(self, jobs: Sequence[JobLike]) -> None:
+        if not jobs:
+            raise ValueError("no jobs")
+        keys = {_group_key(j) for j in jobs}
+        if len(keys) != 1:
+            raise ValueError("a batch needs one observation mode, run length and settings; use train_agents_batched")
+        from stable_baselines3 import DQN
+
+        first = jobs[0]
+        self.total = first.steps if first.steps is not None else first.settings.total_timesteps
+        self.learning_starts = learning_starts_for(first.settings, first.steps)
+        self.agents: list[_Agent] = []
+        for job in jobs:
+            check_task(job.task)
+            check_mode(job.obs_mode)
+            # Built exactly as train_agent builds it: the same seeded initial weights, action space
+            # and environment state, and every DQN default read from the object itself.
+            env = make_grid_env(job.task, job.obs_mode)
+            env.reset(seed=job.seed)
+            kwargs = job.settings.dqn_kwargs() | {"learning_starts": self.learning_starts}
+            model = DQN(DQNMlpPolicy, env, seed=job.seed, verbose=0, device="cpu", **kwargs)
+            _check_supported(model)
+            probes = default_probes(env.backend.config)
+            self.agents.append(_Agent(job, env, model, np.random.RandomState(job.seed), probes,
+                                      probe_observations(probes, job.obs_mode, env.backend.config)))
+        m0 = self.agents[0].model
+        self.batch_size = int(m0.batch_size)
+        self.gamma = float(m0.gamma)
+        self.tau = float(m0.tau)
+        self.train_freq = int(m0.train_freq.frequency)
+        self.gradient_steps = int(m0.gradient_steps)
+        self.target_update = max(int(m0.target_update_interval), 1)  # one env: // n_envs is a no-op
+        self.max_grad_norm = float(m0.max_grad_norm)
+        self.exploration_schedule = m0.exploration_schedule
+        self.lr_schedule = m0.lr_schedule
+        group = m0.policy.optimizer.param_groups[0]
+        self.beta1, self.beta2 = (float(b) for b in group["betas"])
+        self.eps = float(group["eps"])
+        self.buffer_size = int(m0.buffer_size)
+
+        shapes = _mlp_shapes(m0)
+        n = len(self.agents)
+        self.params = _Stack(n, shapes)
+        self.target = _Stack(n, shapes)
+        self.grads = _Stack(n, shapes)
+        for k, a in enumerate(self.agents):
+            linears = [m for m in a.model.q_net.q_net if isinstance(m, torch.nn.Linear)]
+            for (w, b), lin in zip(self.params.layers, linears):
+                w[k] = lin.weight.detach().numpy().T
+                b[k, 0] = lin.bias.detach().numpy()
+            # SB3's replay buffer is not used (ours is stacked); it is excluded from the zip anyway.
+            a.model.replay_buffer = None
+        self.target.flat[:] = self.params.flat
+        self.exp_avg = np.zeros_like(self.params.flat)
+        self.exp_avg_sq = np.zeros_like(self.params.flat)
+        self.adam_steps = 0
+        self.n_updates = 0
+        self._ar = np.arange(n)[:, None]
+        self._rows = np.arange(self.batch_size)[None, :]
+
+    # -- the update --------------------------------------------------------------------------
+
+    def _sample(self, upper: int) -> np.ndarray:
+        """(A, batch) replay indices, drawn per agent as SB3's ReplayBuffer.sample draws them."""
+        inds = np.empty((len(self.agents), self.batch_size), dtype=np.int64)
+        for k, a in enumerate(self.agents):
+            inds[k] = a.rng.randint(0, upper, size=self.batch_size)
+            # SB3 then draws the env index (one env: always 0); drawn too so the streams stay SB3's.
+            a.rng.randint(0, high=1, size=self.batch_size)
+        return inds
+
+    def gradient_step(self, inds: np.ndarray, lr: float) -> None:
+        """One DQN update of every agent on its own replay rows `inds` (A, batch)."""
+        ar, rows = self._ar, self._rows
+        obs, nxt = self.buf_obs[ar, inds], self.buf_next[ar, inds]
+        act, rew, done = self.buf_act[ar, inds], self.buf_rew[ar, inds], self.buf_done[ar, inds]
+        # TD target, as SB3: r + (1 - done) * gamma * max_a Q_target(s', a).
+        next_q = self.target.forward(nxt).max(axis=2)
+        target = rew + (1 - done) * np.float32(self.gamma) * next_q
+        inputs: list[np.ndarray] = []
+        q = self.params.forward(obs, inputs)
+        diff = q[ar, rows, act] - target
+        # d/dq of smooth_l1_loss (beta 1, mean over the batch): the clipped difference / batch.
+        g = np.zeros_like(q)
+        g[ar, rows, act] = np.clip(diff, -1.0, 1.0) * np.float32(1.0 / self.batch_size)
+        last = len(self.params.layers) - 1
+        for i in range(last, -1, -1):
+            w = self.params.layers[i][0]
+            gw, gb = self.grads.layers[i]
+            gw[...] = np.matmul(inputs[i].transpose(0, 2, 1), g)
+            np.sum(g, axis=1, keepdims=True, out=gb)
+            if i > 0:
+                g = np.matmul(g, w.transpose(0, 2, 1))
+                g *= inputs[i] > 0  # ReLU: the layer's input is the previous ReLU's output
+        grad = self.grads.flat
+        # clip_grad_norm_ per agent: the norm over all of that agent's parameters.
+        norm = np.sqrt((grad * grad).sum(axis=1))
+        coef = np.minimum(np.float32(self.max_grad_norm) / (norm + np.float32(1e-6)), np.float32(1.0))
+        grad *= coef[:, None]
+        self._adam(grad, lr)
+        self.n_updates += 1
+
+    def _adam(self, grad: np.ndarray, lr: float) -> None:
+        """torch.optim.Adam's single-tensor step, on all agents' parameters at once (elementwise)."""
+        self.adam_steps += 1
+        t = self.adam_steps
+        b1, b2 = self.beta1, self.beta2
+        m, v = self.exp_avg, self.exp_avg_sq
+        m += (grad - m) * np.float32(1 - b1)           # exp_avg.lerp_(grad, 1 - beta1)
+        v *= np.float32(b2)                             # exp_avg_sq.mul_(beta2).addcmul_(g, g, 1 - beta2)
+        v += np.float32(1 - b2) * grad * grad
+        step_size = lr / (1 - b1 ** t)
+        denom = np.sqrt(v)
+        denom /= np.float32(math.sqrt(1 - b2 ** t))
+        denom += np.float32(self.eps)
+        self.params.flat -= np.float32(step_size) * (m / denom)  # param.addcdiv_(m, denom, -step_size)
+
+    def _update_target(self) -> None:
+        if self.tau == 1.0:
+            self.target.flat[:] = self.params.flat
+        else:  # polyak_update: target * (1 - tau) + tau * param
+            self.target.flat *= np.float32(1 - self.tau)
+            self.target.flat += np.float32(self.tau) * self.params.flat
+
+    # -- the run -----------------------------------------------------------------------------
+
+    def learn(self, progress: Callable[[int], None] | None = None) -> list[TrainResult]:
+        """Run every agent's whole training in lockstep, then save them; one TrainResult per agent."""
+        agents, n = self.agents, len(self.agents)
+        d = agents[0].model.observation_space.shape[0]
+        # SB3's learn loop collects whole rollouts of train_freq steps until it has `total`.
+        run = -(-self.total // self.train_freq) * self.train_freq
+        cap = min(self.buffer_size, run)
+        self.buf_obs = np.zeros((n, cap, d), dtype=np.float32)
+        self.buf_next = np.zeros((n, cap, d), dtype=np.float32)
+        self.buf_act = np.zeros((n, cap), dtype=np.int64)
+        self.buf_rew = np.zeros((n, cap), dtype=np.float32)
+        self.buf_done = np.zeros((n, cap), dtype=np.float32)
+        pos, full = 0, False
+        probe_obs = np.stack([a.probe_obs for a in agents])
+        episodic = np.array([a.job.task == "episodic" for a in agents])
+        start = self.learning_starts
+        # SB3's _setup_learn resets the VecEnv with the seed (train_agent had reset it already).
+        obs = np.stack([a.env.reset(seed=a.job.seed)[0] for a in agents])
+        actions = np.zeros(n, dtype=np.int64)
+        rewards = np.zeros(n, dtype=np.float32)
+        dones = np.zeros(n, dtype=np.float32)
+        nxt = np.empty_like(obs)
+        exploration = 0.0  # DQN.__init__'s value, used if learning starts at step 0
+        progress_remaining = 1.0
+        t = 0
+        while t < self.total:
+            for _ in range(self.train_freq):
+                if t < start:
+                    for k, a in enumerate(agents):
+                        actions[k] = a.model.action_space.sample()
+                else:
+                    greedy = self.params.forward(obs[:, None, :])[:, 0, :].argmax(axis=1)
+                    for k, a in enumerate(agents):
+                        # DQN.predict: one uniform draw from the (per-agent) global stream per step.
+                        actions[k] = a.model.action_space.sample() if a.rng.rand() < exploration else greedy[k]
+                new_obs = np.empty_like(obs)
+                ended = []
+                for k, a in enumerate(agents):
+                    o, r, terminated, truncated, _ = a.env.step(actions[k])
+                    rewards[k] = r
+                    # Only a true termination is terminal in the TD target (SB3's timeout handling).
+                    dones[k] = terminated
+                    nxt[k] = o
+                    if terminated or truncated:
+                        ended.append(k)
+                        a.episodes += 1
+                        o, _ = a.env.reset()  # DummyVecEnv's auto-reset: no seed, the env's own stream
+                    new_obs[k] = o
+                t += 1
+                # QProbeCallback: episodic agents after each episode, the others every PROBE_INTERVAL
+                # steps, both from the start of learning, with the network as it is at this step.
+                if t >= start:
+                    due = [k for k in ended if episodic[k]]
+                    if t % PROBE_INTERVAL == 0:
+                        due += [k for k in range(n) if not episodic[k]]
+                    if due:
+                        q = self.params.forward(probe_obs)
+                        for k in sorted(due):
+                            self._log(agents[k], t, q[k])
+                if progress is not None and t % 500 == 0:
+                    progress(500 * n)
+                self.buf_obs[:, pos] = obs
+                self.buf_next[:, pos] = nxt
+                self.buf_act[:, pos] = actions
+                self.buf_rew[:, pos] = rewards
+                self.buf_done[:, pos] = dones
+                pos += 1
+                if pos == cap:
+                    full, pos = True, 0
+                obs = new_obs
+                progress_remaining = 1.0 - float(t) / float(self.total)
+                if t % self.target_update == 0:
+                    self._update_target()
+                exploration = self.exploration_schedule(progress_remaining)
+            if t > start:
+                lr = self.lr_schedule(progress_remaining)
+                steps = self.gradient_steps if self.gradient_steps >= 0 else self.train_freq
+                for _ in range(steps):
+                    self.gradient_step(self._sample(cap if full else pos), lr)
+        return [self._save(a, k, obs[k], t, exploration, progress_remaining) for k, a in enumerate(agents)]
+
+    def _log(self, agent: _Agent, t: int, q: np.ndarray) -> None:
+        for probe, row in zip(agent.probes, q):
+            agent.rows.append((t, agent.episodes, probe.name, *map(float, row)))
+
+    def _save(self, a: _Agent, k: int, last_obs: np.ndarray, t: int, exploration: float,
+              progress_remaining: float) -> TrainResult:
+        """Write agent k's weights and Adam state into its SB3 model; save model.zip, qlog.csv, train.json."""
+        model, job = a.model, a.job
+        linears = [m for m in model.q_net.q_net if isinstance(m, torch.nn.Linear)]
+        target_linears = [m for m in model.q_net_target.q_net if isinstance(m, torch.nn.Linear)]
+        with torch.no_grad():
+            for stack, mods in ((self.params, linears), (self.target, target_linears)):
+                for (w, b), lin in zip(stack.layers, mods):
+                    lin.weight.copy_(torch.from_numpy(np.ascontiguousarray(w[k].T)))
+                    lin.bias.copy_(torch.from_numpy(b[k, 0].copy()))
+        opt = model.policy.optimizer
+        if self.adam_steps:
+            m_stack, v_stack = _Stack(1, self.params.shapes), _Stack(1, self.params.shapes)
+            m_stack.flat[0], v_stack.flat[0] = self.exp_avg[k], self.exp_avg_sq[k]
+            state = {}
+            for i, ((mw, mb), (vw, vb)) in enumerate(zip(m_stack.layers, v_stack.layers)):
+                for j, (m_, v_) in enumerate(((mw[0].T, vw[0].T), (mb[0, 0], vb[0, 0]))):
+                    state[2 * i + j] = {"step": torch.tensor(float(self.adam_steps), dtype=torch.float32),
+                                        "exp_avg": torch.from_numpy(np.ascontiguousarray(m_)),
+                                        "exp_avg_sq": torch.from_numpy(np.ascontiguousarray(v_))}
+            sd = opt.state_dict()
+            sd["state"] = state
+            opt.load_state_dict(sd)
+        for g in opt.param_groups:
+            g["lr"] = self.lr_schedule(progress_remaining)
+        # What SB3's learn() leaves on the model, so the saved zip reads like one of its own.
+        model.num_timesteps = t
+        model._total_timesteps = self.total
+        model._episode_num = a.episodes
+        model._n_calls = t
+        model._n_updates = self.n_updates
+        model.exploration_rate = exploration
+        model._current_progress_remaining = progress_remaining
+        model._last_obs = last_obs[None].copy()
+        model._last_episode_starts = np.zeros(1, dtype=bool)
+        model.ep_info_buffer = deque(maxlen=model._stats_window_size)
+        model.ep_success_buffer = deque(maxlen=model._stats_window_size)
+        out = Path(job.out)
+        out.mkdir(parents=True, exist_ok=True)
+        model_path = out / "model.zip"
+        model.save(model_path)
+        write_qlog(out / "qlog.csv", a.rows)
+        meta = {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "total_timesteps": self.total,
+                "learning_starts": self.learning_starts, "settings": job.settings.as_dict(),
+                "probes": [p.__dict__ for p in a.probes], "trainer": TRAINER_NAME}
+        (out / "train.json").write_text(json.dumps(meta, indent=2))
+        return TrainResult(model_path, out / "qlog.csv", a.rows)
