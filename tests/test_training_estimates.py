@@ -1,0 +1,66 @@
+"""The training-time estimates: recorded without changing the agent, and right on what they count."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import DQN
+
+from learner.grid_env import make_grid_env
+from learner.observation import distance_bins, encode
+from learner.policy import DQNMlpPolicy
+from learner.training_estimates import TrainingEstimates, TrainingEstimatesRecorder, state_keys
+from protocol.state import Discrete
+
+STEPS, STARTS = 1_200, 300
+
+
+def _train(task: str, mode: str, recorder: bool, seed: int = 4):
+    torch.set_num_threads(1)
+    env = make_grid_env(task, mode)
+    env.reset(seed=seed)
+    model = DQN(DQNMlpPolicy, env, seed=seed, learning_starts=STARTS, device="cpu", verbose=0)
+    cfg = env.backend.config
+    rec = TrainingEstimatesRecorder(task, mode, cfg.cells, distance_bins(cfg), STARTS, seed) if recorder else None
+    model.learn(STEPS, callback=rec)
+    return model, rec
+
+
+@pytest.mark.parametrize("task", ["episodic", "non-episodic"])
+def test_recording_does_not_change_the_agent(task: str) -> None:
+    """Same seed with and without the recorder: identical network parameters."""
+    plain, _ = _train(task, "history", False)
+    recorded, rec = _train(task, "history", True)
+    for a, b in zip(plain.policy.state_dict().values(), recorded.policy.state_dict().values()):
+        assert torch.equal(a, b)
+    assert rec.updates > 0
+
+
+def test_state_keys_invert_the_encoding() -> None:
+    """Every component of the discrete state comes back from the network input."""
+    cfg = make_grid_env("episodic", "history").backend.config
+    states = [Discrete(0, 39, 12, -10, -1), Discrete(17, 3, 56, 7, 2), Discrete(39, 0, 0, 0, 3)]
+    obs = np.stack([encode("history", s, cfg) for s in states])
+    keys = state_keys(obs, "history", cfg.cells, distance_bins(cfg))
+    assert [tuple(k) for k in keys] == [s.key("history") for s in states]
+    pobs = np.stack([encode("paper", s, cfg) for s in states])
+    assert [tuple(k) for k in state_keys(pobs, "paper", cfg.cells, distance_bins(cfg))] == [s.key("paper") for s in states]
+
+
+def test_saved_estimates_load_and_answer(tmp_path) -> None:
+    """Visits and successes add up, Q bounds bracket the values seen, the network gives probabilities."""
+    model, rec = _train("episodic", "history", True)
+    rec.save(tmp_path)
+    est = TrainingEstimates.load(tmp_path)
+    assert est is not None and est.mode == "history"
+    assert est.visits.sum() > 0 and np.all(est.successes <= est.visits)
+    key = next(iter(est.keys))
+    lo, hi, seen = est.q_bounds(key)
+    assert lo <= hi
+    assert est.q_bounds((99, 99, 99, 99, 99))[2] == 0  # unseen: global extremes, flagged
+    assert np.all((est.memory((99, 99, 99, 99, 99)) == est.base_rate))
+    obs = make_grid_env("episodic", "history").reset(seed=1)[0]
+    p = est.learned_success(obs[None])
+    assert p.shape == (1, 4) and np.all((p > 0) & (p < 1))
+    assert TrainingEstimates.load(tmp_path / "nothing") is None
