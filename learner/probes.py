@@ -19,9 +19,10 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from flightsim.world import WorldConfig
-from learner.observation import Discrete, discretise, encode
+from learner.observation import discretise, encode
 from learner.policy import q_values
 from protocol.actions import Q_COLUMNS
+from protocol.state import Discrete
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from protocol.mavlink import connect, mavlink
 from introspection.replay import replay_log
+from protocol.mavlink import connect, mavlink
 from synthetic import decisions
 from xdrone.scenario.processes import end_process
 from test_station_live import Pilot, free_udp_port

@@ -13,15 +13,15 @@ from pathlib import Path
 
 import pytest
 
-from protocol.decision import Decision
 from introspection.explainer import value_name
-from protocol.mavlink import connect, mavlink
 from introspection.normalize import HistoryNormalizer
 from introspection.replay import replay_log
 from introspection.station import Station
+from introspection.tlog import TlogWriter
+from protocol.decision import Decision
+from protocol.mavlink import connect, mavlink
 from protocol.statustext import Reassembler
 from synthetic import decisions
-from introspection.tlog import TlogWriter
 from xdrone.scenario.processes import end_process, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from introspection.explainer import Explainer
-from protocol.mavlink import mavlink
 from introspection.replay import replay_log
+from protocol.mavlink import mavlink
 from synthetic import decisions, write_log
 from xdrone.cli import main
 

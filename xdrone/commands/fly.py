@@ -43,11 +43,11 @@ def parse_cell(text: str | None, cells: int = 40) -> tuple[int, int] | None:
 
 def run(args: argparse.Namespace) -> int:
     """Fly and print each step and the outcome."""
-    from protocol.actions import ACTIONS
     from learner.flight_backend import FlightSettings
     from learner.model_io import load_agent
     from learner.pilot import FlightGoal, fly
     from learner.vehicle_link import ArrivalSettings
+    from protocol.actions import ACTIONS
 
     for name in ("episodes", "steps", "finds"):
         v = getattr(args, name)

@@ -19,8 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Answer with the probabilities as the station computed them at that step (history up to then)."""
-    from protocol.actions import ACTIONS, action_index
     from introspection.sentences import percent
+    from protocol.actions import ACTIONS, action_index
     from xdrone.commands.replay import load, require_decisions
 
     try:

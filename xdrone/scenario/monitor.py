@@ -5,7 +5,8 @@ from __future__ import annotations
 import threading
 import time
 
-from protocol.mavlink import MONITOR_SYSID, STATION_COMPID, VEHICLE_COMPID, VEHICLE_SYSID, connect, mavlink, send_heartbeat
+from protocol.mavlink import (MONITOR_SYSID, STATION_COMPID, VEHICLE_COMPID, VEHICLE_SYSID, connect, mavlink,
+                              send_heartbeat)
 
 
 class Monitor(threading.Thread):
