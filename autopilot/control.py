@@ -18,16 +18,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from flightsim.f450 import STICK_RATE_GAIN
-
 G = 9.80665
 IDLE_THROTTLE = 0.08  # spins the props well below the ~0.41 hover point
 
 
 @dataclass
 class Gains:
-    """Controller gains and limits (the PSC_/ATC_/WPNAV_ parameters in SI units)."""
+    """Controller gains and limits (the PSC_/ATC_/WPNAV_ parameters in SI units), and the plant's stick scale."""
 
+    stick_rate_gain: float
+    """Body rate (rad/s) the airframe's own rate loop flies per unit stick: a property of the plant,
+    so whoever builds the aircraft fills it in (autopilot.hal.Aircraft.stick_rate_gain)."""
     pos_xy_p: float = 1.5
     vel_xy_p: float = 3.0
     vel_xy_i: float = 0.5
@@ -45,6 +46,21 @@ class Gains:
     angle_max: float = math.radians(30.0)
     lead_s: float = 0.0
     """Feed the attitude loop the path's acceleration this far ahead (tuning showed 0 is best with the jerk feedforward)."""
+
+    def set_from_params(self, params) -> None:
+        """Take the PSC_/ATC_/MOT_/WPNAV_/ANGLE_MAX parameters (ArduPilot's units: cm/s, centidegrees)."""
+        p = params.get
+        self.pos_xy_p, self.vel_xy_p, self.vel_xy_i = p("PSC_POSXY_P"), p("PSC_VELXY_P"), p("PSC_VELXY_I")
+        self.pos_z_p, self.vel_z_p, self.vel_z_i = p("PSC_POSZ_P"), p("PSC_VELZ_P"), p("PSC_VELZ_I")
+        self.ang_rp_p = 0.5 * (p("ATC_ANG_RLL_P") + p("ATC_ANG_PIT_P"))
+        self.ang_yaw_p = p("ATC_ANG_YAW_P")
+        self.hover_throttle = p("MOT_THST_HOVER")
+        self.speed_xy = p("WPNAV_SPEED") / 100.0
+        self.speed_up = p("WPNAV_SPEED_UP") / 100.0
+        self.speed_dn = p("WPNAV_SPEED_DN") / 100.0
+        self.accel_xy = p("WPNAV_ACCEL") / 100.0
+        self.jerk_xy = p("PSC_JERK_XY")
+        self.angle_max = math.radians(p("ANGLE_MAX") / 100.0)
 
 
 @dataclass
@@ -259,8 +275,8 @@ def _stop_step(p: list[float], v: list[float], a: list[float], j: list[float],
 class Controller:
     """Turns a Setpoint and the estimated state into F450 stick inputs."""
 
-    def __init__(self, gains: Gains | None = None) -> None:
-        self.gains = gains or Gains()
+    def __init__(self, gains: Gains) -> None:
+        self.gains = gains
         self.path = Path()
         self.reset()
 
@@ -352,7 +368,7 @@ class Controller:
         thr = g.hover_throttle * (1.0 - ad / G) / (tilt if tilt > 0.5 else 0.5)
         thr = 0.05 if thr < 0.05 else 0.95 if thr > 0.95 else thr
         # --- attitude -> body-rate requests (the F450's sticks), within the rate limit of its loop
-        k = 1.0 / STICK_RATE_GAIN
+        k = 1.0 / g.stick_rate_gain
         yaw_err = (sp.yaw - yaw + math.pi) % (2.0 * math.pi) - math.pi
         roll_s = (p_ff + g.ang_rp_p * (roll_c - roll)) * k
         pitch_s = (q_ff + g.ang_rp_p * (pitch_c - pitch)) * k

@@ -37,6 +37,12 @@ class EstimatorConfig:
     """GPS updates after the first fix before the estimate is trusted (pre-arm 'EKF not settled')."""
     settle_pos_sigma_m: float = 0.3
 
+    @classmethod
+    def from_params(cls, params) -> "EstimatorConfig":
+        """Read the EK3_* noise parameters (the settle criteria keep their defaults)."""
+        p = params.get
+        return cls(p("EK3_POSNE_M_NSE"), p("EK3_VELNE_M_NSE"), p("EK3_ALT_M_NSE"), p("EK3_ACC_P_NSE"))
+
 
 class Estimator:
     """The navigation filter; `predict` every IMU sample, `update_gps`/`update_baro` when data arrive."""

@@ -25,6 +25,12 @@ class FailsafeConfig:
     timeout_s: float = 5.0
     hold_s: float = 3.0
 
+    @classmethod
+    def from_params(cls, params) -> "FailsafeConfig":
+        """Read the FS_GCS_* parameters."""
+        p = params.get
+        return cls(int(p("FS_GCS_ENABLE")), p("FS_GCS_TIMEOUT"), p("FS_GCS_HOLD"))
+
 
 class GcsFailsafe:
     """Tracks the last GCS heartbeat; `check()` reports the transition into / out of failsafe."""

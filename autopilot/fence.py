@@ -13,6 +13,13 @@ from dataclasses import dataclass
 
 TYPE_ALT_MAX = 1
 TYPE_BOX = 4
+# FENCE_ACTION, ArduCopter's numbers for what a breach makes the vehicle do (its 3 and 5, SmartRTL,
+# are not offered: there is no SmartRTL here)
+ACTION_REPORT_ONLY = 0
+ACTION_RTL = 1
+ACTION_LAND = 2
+ACTION_BRAKE = 4
+"""Brake, then (ours) fly back inside and resume; ArduCopter stays in BRAKE."""
 
 
 @dataclass
@@ -27,7 +34,7 @@ class FenceConfig:
     e_max: float = 40.0
     alt_max: float = 30.0
     margin: float = 1.0
-    action: int = 4
+    action: int = ACTION_BRAKE
 
     @classmethod
     def from_params(cls, params) -> "FenceConfig":

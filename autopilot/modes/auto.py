@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 from autopilot import mission as m
-from autopilot.modes.base import Goto, Land, Mode, Takeoff
+from autopilot.mav_enums import SEV_INFO
+from autopilot.modes.base import Descend, Goto, Mode, Takeoff
+from autopilot.modes.context import ModeContext
 from autopilot.modes.rtl import ReturnToLaunch
+
+LAND_POINT_RADIUS_M = 0.3
+"""NAV_LAND with a position: how close above it the descent starts."""
 
 
 class Auto(Mode):
@@ -16,7 +21,7 @@ class Auto(Mode):
 
     def enter(self) -> str | None:
         """Armed: refuse without a mission, or on the ground unless the next nav item is a takeoff."""
-        v = self.v
+        v = self.ctx
         mis = v.mission
         self.speed: float | None = None
         if not mis.has_nav_items():
@@ -39,7 +44,7 @@ class Auto(Mode):
         self._start_item(max(seq, 1))
 
     def _start_item(self, seq: int) -> None:
-        v = self.v
+        v = self.ctx
         mis = v.mission
         # DO_ commands are executed immediately on the way to the next nav item
         while True:
@@ -58,8 +63,7 @@ class Auto(Mode):
             self._finish()
             return
         v.mission_current_changed(mis.current)
-        here = v.est_pos
-        target = m.item_target_ned(item, v.geo.to_ned, v.home_alt_msl, tuple(here))
+        target = v.item_target(item, tuple(v.position))
         if item.command == m.NAV_TAKEOFF:
             self.behaviour = Takeoff(v, max(-target[2], 0.5))
         elif item.command in (m.NAV_WAYPOINT, m.NAV_LOITER_TIME):
@@ -70,10 +74,10 @@ class Auto(Mode):
             self.behaviour = ReturnToLaunch(v)
 
     def _finish(self) -> None:
-        v = self.v
+        v = self.ctx
         if not self.complete:
             self.complete = True
-            v.statustext(6, "Mission complete")
+            v.statustext(SEV_INFO, "Mission complete")
         self.hold = None if v.landed else v.stopping_point()
 
     @property
@@ -89,7 +93,7 @@ class Auto(Mode):
 
     def update(self, dt: float) -> None:
         """Fly the current item; on completion report it and start the next."""
-        v = self.v
+        v = self.ctx
         if self.complete or self.item is None:
             if self.hold is None or not v.armed:
                 v.set_idle()
@@ -117,20 +121,20 @@ class Auto(Mode):
                     self._next()
 
     def _next(self) -> None:
-        self._start_item(self.v.mission.current + 1)
+        self._start_item(self.ctx.mission.current + 1)
 
 
 class _GotoThenLand:
     """NAV_LAND: fly to the given point at the current altitude (if any), then land."""
 
-    def __init__(self, v, target, speed) -> None:
-        self.v = v
-        self.goto = Goto(v, (target[0], target[1], v.est_pos[2]), 0.3, speed) if target else None
-        self.land: Land | None = None if self.goto else Land(v)
+    def __init__(self, v: ModeContext, target: tuple[float, float, float] | None, speed: float | None) -> None:
+        self.ctx = v
+        self.goto = Goto(v, (target[0], target[1], v.position[2]), LAND_POINT_RADIUS_M, speed) if target else None
+        self.land: Descend | None = None if self.goto else Descend(v)
 
     def update(self, dt: float) -> bool:
         if self.land is None:
             if self.goto.update():
-                self.land = Land(self.v, self.goto.target[0], self.goto.target[1])
+                self.land = Descend(self.ctx, self.goto.target[0], self.goto.target[1])
             return False
         return self.land.update(dt)

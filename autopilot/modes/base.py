@@ -3,10 +3,17 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # pragma: no cover
-    from autopilot.vehicle import Vehicle
+from autopilot.modes.context import ModeContext
+
+TAKEOFF_REACHED_M = 0.1
+"""A takeoff is complete this close below its altitude (the climb's last centimetres are slow)."""
+ARRIVED_VERTICAL_M = 0.3
+"""Goto's vertical arrival tolerance."""
+LANDED_ALT_M = 0.5
+LANDED_SINK_MPS = 0.1
+LANDED_STILL_S = 0.75
+"""Land detector: below LANDED_ALT_M, sinking slower than LANDED_SINK_MPS for LANDED_STILL_S."""
 
 
 class Mode:
@@ -19,8 +26,8 @@ class Mode:
     armable = False
     """ArduCopter lets you arm in this mode."""
 
-    def __init__(self, vehicle: "Vehicle") -> None:
-        self.v = vehicle
+    def __init__(self, ctx: ModeContext) -> None:
+        self.ctx = ctx
 
     def enter(self) -> str | None:
         """Prepare to run; return a refusal reason to stay in the previous mode."""
@@ -46,17 +53,17 @@ class Mode:
 class Takeoff:
     """Climb vertically from where the vehicle is to `alt` metres above home."""
 
-    def __init__(self, v: "Vehicle", alt: float) -> None:
-        self.v = v
-        n, e, _ = v.est_pos
+    def __init__(self, v: ModeContext, alt: float) -> None:
+        self.ctx = v
+        n, e, _ = v.position
         self.target = (n, e, -alt)
         self.done = False
 
     def update(self) -> bool:
         """Hold the climb target; True once within 10 cm of the altitude."""
-        v = self.v
+        v = self.ctx
         v.set_setpoint(*self.target)
-        if not self.done and -v.est_pos[2] >= -self.target[2] - 0.1:
+        if not self.done and -v.position[2] >= -self.target[2] - TAKEOFF_REACHED_M:
             self.done = True
         return self.done
 
@@ -64,27 +71,27 @@ class Takeoff:
 class Goto:
     """Fly to a local NED point and report arrival within a radius."""
 
-    def __init__(self, v: "Vehicle", target: tuple[float, float, float], radius: float,
+    def __init__(self, v: ModeContext, target: tuple[float, float, float], radius: float,
                  speed: float | None = None) -> None:
-        self.v = v
+        self.ctx = v
         self.target = target
         self.radius = radius
         self.speed = speed
 
     def update(self) -> bool:
         """Hold the target; True when inside the radius horizontally and 0.3 m vertically."""
-        v = self.v
+        v = self.ctx
         v.set_setpoint(*self.target, speed_xy=self.speed)
-        p = v.est_pos
+        p = v.position
         return (math.hypot(self.target[0] - p[0], self.target[1] - p[1]) <= self.radius
-                and abs(self.target[2] - p[2]) <= 0.3)
+                and abs(self.target[2] - p[2]) <= ARRIVED_VERTICAL_M)
 
 
-class Land:
-    """Descend at the current (or a given) horizontal position until touchdown, then disarm."""
+class Descend:
+    """The landing behaviour: descend at the current (or a given) horizontal position until touchdown, then disarm."""
 
-    def __init__(self, v: "Vehicle", north: float | None = None, east: float | None = None) -> None:
-        self.v = v
+    def __init__(self, v: ModeContext, north: float | None = None, east: float | None = None) -> None:
+        self.ctx = v
         p = v.stopping_point()  # where it can stop: landing on the spot would mean braking hard
         self.north = p[0] if north is None else north
         self.east = p[1] if east is None else east
@@ -93,23 +100,23 @@ class Land:
 
     def update(self, dt: float) -> bool:
         """Descend (fast high up, LAND_SPEED low down); True once touched down and disarmed."""
-        v = self.v
+        v = self.ctx
         if self.done or not v.armed:
             self.done = True
             v.set_idle()
             return True
         prm = v.params
-        alt = -v.est_pos[2]
+        alt = -v.position[2]
         rate = prm["LAND_SPEED"] / 100.0
         if alt > prm["LAND_ALT_LOW"] / 100.0:
             rate = max(rate, prm["WPNAV_SPEED_DN"] / 100.0)
-        v.set_setpoint(self.north, self.east, v.est_pos[2], climb_rate=rate)
+        v.set_setpoint(self.north, self.east, v.position[2], climb_rate=rate)
         # land detector: commanding a descent but not descending, close to the ground
-        if alt < 0.5 and v.est_vel[2] < 0.1:
+        if alt < LANDED_ALT_M and v.velocity[2] < LANDED_SINK_MPS:
             self.still_s += dt
         else:
             self.still_s = 0.0
-        if self.still_s >= 0.75:
+        if self.still_s >= LANDED_STILL_S:
             self.done = True
             v.touchdown()
         return self.done

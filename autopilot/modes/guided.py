@@ -15,13 +15,13 @@ class Guided(Mode):
     def enter(self) -> str | None:
         """Start by holding where the vehicle is (or, on the ground, idling)."""
         self.takeoff: Takeoff | None = None
-        v = self.v
+        v = self.ctx
         self.target = None if v.landed else v.stopping_point()
         return None
 
     def start_takeoff(self, alt: float) -> None:
         """Climb to alt metres above home at the current horizontal position."""
-        self.takeoff = Takeoff(self.v, alt)
+        self.takeoff = Takeoff(self.ctx, alt)
         self.target = self.takeoff.target
 
     def set_target(self, north: float, east: float, down: float) -> None:
@@ -35,7 +35,7 @@ class Guided(Mode):
 
     def update(self, dt: float) -> None:
         """Track the target, or idle while landed with no takeoff."""
-        v = self.v
+        v = self.ctx
         if self.takeoff is not None:
             if self.takeoff.update():
                 self.takeoff = None

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from autopilot.modes.base import Land as LandBehaviour
-from autopilot.modes.base import Mode
+from autopilot.modes.base import Descend, Mode
 
 
 class Land(Mode):
@@ -14,7 +13,7 @@ class Land(Mode):
 
     def enter(self) -> str | None:
         """Start descending at the current horizontal position."""
-        self.behaviour = LandBehaviour(self.v)
+        self.behaviour = Descend(self.ctx)
         return None
 
     @property
@@ -23,7 +22,7 @@ class Land(Mode):
 
     def update(self, dt: float) -> None:
         """Descend; once landed, idle (the vehicle disarms itself)."""
-        if self.v.landed and not self.v.armed:
-            self.v.set_idle()
+        if self.ctx.landed and not self.ctx.armed:
+            self.ctx.set_idle()
             return
         self.behaviour.update(dt)

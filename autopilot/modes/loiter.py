@@ -14,12 +14,12 @@ class Loiter(Mode):
 
     def enter(self) -> str | None:
         """Remember the stopping point."""
-        self.target = None if self.v.landed else self.v.stopping_point()
+        self.target = None if self.ctx.landed else self.ctx.stopping_point()
         return None
 
     def hold(self) -> bool:
         """Fly to the held point; idle on the ground or disarmed (False then)."""
-        v = self.v
+        v = self.ctx
         if self.target is None or not v.armed:
             v.set_idle()
             return False

@@ -15,10 +15,10 @@ class Stabilize(Mode):
 
     def enter(self) -> str | None:
         """Only on the ground: in the air it would need RC sticks we do not have."""
-        if not self.v.landed:
+        if not self.ctx.landed:
             return "Mode change failed: STABILIZE needs RC sticks, use GUIDED/LOITER"
         return None
 
     def update(self, dt: float) -> None:
         """Motors idle on the ground."""
-        self.v.set_idle()
+        self.ctx.set_idle()

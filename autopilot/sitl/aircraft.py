@@ -1,0 +1,175 @@
+"""The simulated aircraft: JSBSim's F450, wind, sensors, the mailbox world and the battery.
+
+This is the autopilot's SITL side (ArduPilot keeps its physics in libraries/SITL): it owns the
+truth, turns it into noisy sensor readings, applies the autopilot's stick outputs, counts the
+mailbox finds and takes the SIM_* parameters. The autopilot reaches it only through
+`autopilot.hal.Aircraft`, which `SimAircraft` implements.
+
+All sensors draw from one seeded random stream, so the order of the reads below is part of the
+simulation's determinism: IMU (attitude, gyro, accel) every control step, then GPS and
+barometer when the GPS is due, then the range sensor at the slow rate.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+from autopilot.params import ParamTable
+from autopilot.sitl.battery import Battery
+from flightsim.f450 import REST_HEIGHT_M, STICK_RATE_GAIN, F450, F450Config
+from flightsim.geo import GeoOrigin
+from flightsim.sensors import Barometer, GpsReading, SensorConfig, SensorSuite
+from flightsim.wind import Wind, WindConfig
+from flightsim.world import MailboxWorld, WorldConfig
+
+Vec3 = tuple[float, float, float]
+DEG = math.pi / 180.0
+
+
+class SimAircraft:
+    """One simulated F450 resting at home (the local origin), heading north, motors off."""
+
+    def __init__(self, home_lat: float, home_lon: float, home_alt: float, world: WorldConfig,
+                 mailbox_seed: int | None, sensors: SensorConfig, wind: WindConfig,
+                 physics_rate_hz: float, on_find: Callable[[int], None]) -> None:
+        self.geo = GeoOrigin(home_lat, home_lon, home_alt)
+        self.home_alt_msl = home_alt
+        self.model = F450(F450Config(home_lat, home_lon, home_alt, 0.0, physics_rate_hz))
+        self.dt = self.model.dt
+        self.stick_rate_gain = STICK_RATE_GAIN
+        self.world = MailboxWorld(world, seed=mailbox_seed)
+        self.sensors = SensorSuite(sensors, self.world)
+        self.wind = Wind(wind)
+        self.battery = Battery()
+        self.on_find = on_find
+        self.baro_alt = home_alt
+        self.range_m = self.world.range_to(0.0, 0.0)
+        self._found_inside = self.world.is_found(0.0, 0.0)
+
+    # ------------------------------------------------------------------ SIM_* parameters
+    def seed_params(self, params: ParamTable) -> None:
+        """Start the SIM_* parameters from the configuration the aircraft was built with."""
+        s, w = self.sensors.config, self.wind.config
+        params.set_many({
+            "SIM_GPS_NOISE": s.gps_noise_m, "SIM_GPS_VNOISE": s.gps_vel_noise_mps,
+            "SIM_GPS_HZ": round(s.gps_rate_hz), "SIM_GPS_NUMSATS": s.gps_satellites,
+            "SIM_BARO_RND": s.baro_noise_m, "SIM_ACC_RND": s.accel_noise_mps2, "SIM_GYR_RND": s.gyro_noise_rps,
+            "SIM_RNG_NOISE": s.range_noise_m, "SIM_WIND_SPD": w.speed_mps, "SIM_WIND_DIR": w.from_deg % 360.0,
+            "SIM_WIND_TURB": w.gust_sigma_mps,
+        })
+
+    def apply_params(self, params: ParamTable) -> None:
+        """Take the SIM_* parameters (and the battery's capacity) live."""
+        p = params.get
+        s = self.sensors.config
+        s.gps_noise_m, s.gps_vel_noise_mps = p("SIM_GPS_NOISE"), p("SIM_GPS_VNOISE")
+        s.gps_rate_hz, s.gps_satellites = p("SIM_GPS_HZ"), int(p("SIM_GPS_NUMSATS"))
+        s.baro_noise_m, s.accel_noise_mps2, s.gyro_noise_rps = p("SIM_BARO_RND"), p("SIM_ACC_RND"), p("SIM_GYR_RND")
+        s.range_noise_m = p("SIM_RNG_NOISE")
+        w = self.wind.config
+        w.speed_mps, w.from_deg, w.gust_sigma_mps = p("SIM_WIND_SPD"), p("SIM_WIND_DIR"), p("SIM_WIND_TURB")
+        self.battery.capacity_mah = p("BATT_CAPACITY")
+
+    # ------------------------------------------------------------------ autopilot.hal.Aircraft
+    def run(self, ticks: int) -> None:
+        """Advance the physics by `ticks` ticks."""
+        run = self.model.run
+        for _ in range(ticks):
+            run()
+
+    def read_imu(self) -> tuple[Vec3, Vec3, Vec3]:
+        """(AHRS attitude rad, gyro rad/s, specific force m/s/s in body axes)."""
+        m = self.model
+        imu = self.sensors.imu
+        att = imu.attitude(m.attitude())
+        gyro = imu.gyro(m.body_rates())
+        return att, gyro, imu.accel(m.specific_force_body())
+
+    def gps_due(self, t: float) -> bool:
+        """True when a GPS solution is due at simulation time t."""
+        return self.sensors.gps.due(t)
+
+    def sample_gps(self, t: float) -> tuple[GpsReading, float]:
+        """The GPS solution and barometric altitude (MSL, m) at time t."""
+        m = self.model
+        sens = self.sensors
+        r = sens.gps.sample(t, self.true_position_ned(), m.velocity_ned(), self.geo.to_lla)
+        self.baro_alt = sens.baro.altitude(m.alt_msl_m() - REST_HEIGHT_M)
+        return r, self.baro_alt
+
+    @property
+    def gps(self) -> GpsReading | None:
+        """The latest GPS solution (None before the first)."""
+        return self.sensors.gps.last
+
+    def baro(self) -> tuple[float, float]:
+        """(pressure hPa, temperature degC) of the latest barometer sample."""
+        return Barometer.pressure_pa(self.baro_alt) / 100.0, Barometer.temperature_c(self.baro_alt)
+
+    def sense_mailbox(self) -> None:
+        """Measure the range to the mailbox; arriving over one counts a find (and may respawn it)."""
+        n, e, _ = self.true_position_ned()
+        world = self.world
+        self.range_m = self.sensors.range.measure(n, e)
+        inside = world.is_found(n, e)
+        if inside and not self._found_inside:
+            world.register_find()  # non-episodic task: the world respawns the mailbox here
+            self.range_m = self.sensors.range.measure(n, e)
+            inside = world.is_found(n, e)
+            self.on_find(world.found_count)
+        self._found_inside = inside
+
+    def on_ground(self) -> bool:
+        """True while the gear carries the aircraft."""
+        return self.model.on_ground()
+
+    def update_wind(self, dt: float) -> None:
+        """Let the gusts evolve by dt (at the control rate) and blow the model with the result."""
+        wind = self.wind
+        if wind.active:
+            self.model.set_wind_ned(*wind.update(dt))
+
+    def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
+        """Apply (roll, pitch, yaw, throttle) stick outputs and draw the battery for dt seconds."""
+        self.model.set_sticks(*sticks)
+        self.battery.update(sticks[3], armed, dt)
+
+    def wind_ne(self) -> tuple[float, float]:
+        """Air velocity north, east (m/s), steady wind plus gust."""
+        wind = self.wind
+        wn, we = wind.steady_ned()
+        wn += wind.gust_n
+        we += wind.gust_e
+        return wn, we
+
+    @property
+    def range_max_m(self) -> float:
+        """The range sensor's maximum (the square's diagonal), m."""
+        return self.world.config.max_range
+
+    @property
+    def finds(self) -> int:
+        """Mailboxes found so far."""
+        return self.world.found_count
+
+    # ------------------------------------------------------------------ truth and the task (tests, tools)
+    def true_position_ned(self) -> Vec3:
+        """True local position NED (0 down = resting on the ground at home)."""
+        m = self.model
+        lat, lon = m.lat_lon_rad()
+        g = self.geo
+        return ((lat - g.lat_deg * DEG) * g.m_per_rad_lat, (lon - g.lon_deg * DEG) * g.m_per_rad_lon,
+                self.home_alt_msl - (m.alt_msl_m() - REST_HEIGHT_M))
+
+    def true_velocity_ned(self) -> Vec3:
+        """True velocity NED, m/s."""
+        return self.model.velocity_ned()
+
+    def reset_world(self, seed: int | None = None) -> None:
+        """New episode of the search: fresh mailbox(es) away from the drone, find count back to 0."""
+        n, e, _ = self.true_position_ned()
+        self.world.reset(seed)
+        self.world.spawn_away_from(n, e)
+        self._found_inside = self.world.is_found(n, e)
+        self.range_m = self.sensors.range.measure(n, e)
