@@ -1,16 +1,26 @@
-"""Wall time of the paper's full protocol: `xdrone reproduce --jobs 2` against the plain way.
+"""Wall time of the paper's full protocol: `xdrone reproduce` (batched trainer) against the plain way.
 
 The plain way is what a user writes without thinking about speed: one process, one
 environment made with `gym.make` (with its checker wrappers), SB3's `DQN("MlpPolicy", ...)`
 with torch's default threads, the same Q-value probes, agents one after another.
-Both sides run the same protocol: 2 tasks x N agents x STEPS time steps.
+Both sides run the same protocol: 2 tasks x N agents x STEPS time steps. Ours is the whole
+`xdrone reproduce` (training, logs, 200-episode evaluation, figures) with the batched trainer
+(`learner.batched_dqn`); `--trainer sb3` measures it with one SB3 DQN per agent instead, and
+`--also-sb3` adds that as a third line.
 
-Run: .venv/bin/python bench/reproduce.py [--steps 35000] [--seeds 0,1,2,3,4]
+Until `xdrone reproduce` has its `--trainer` option, the batched run calls the command's
+`reproduce()` in this process with `learner.reproduce.run_all` replaced by
+`learner.batched_reproduce.run_all_batched` (the same call the option will make); once the
+option exists, the command itself is run as a subprocess, start-up included.
+
+Run: .venv/bin/python bench/reproduce.py [--steps 35000] [--seeds 0,1,2,3,4] [--trainer batched|sb3]
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -38,14 +48,42 @@ def plain(seeds: list[int], steps: int, obs: str) -> float:
     return time.perf_counter() - t0
 
 
-def ours(seeds: list[int], steps: int, obs: str, jobs: int) -> float:
-    """The whole `xdrone reproduce` (training, logs, 200-episode evaluation, figures)."""
-    from xdrone.commands.reproduce import reproduce
+def _cli_has_trainer() -> bool:
+    """True once `xdrone reproduce` accepts --trainer."""
+    import argparse as ap
 
+    from xdrone.commands import reproduce as cmd
+
+    p = ap.ArgumentParser()
+    cmd.add_arguments(p)
+    return any("--trainer" in a.option_strings for a in p._actions)
+
+
+def ours(seeds: list[int], steps: int, obs: str, jobs: int, trainer: str) -> tuple[float, str]:
+    """The whole `xdrone reproduce` with `trainer`; (wall seconds, how it was run)."""
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        reproduce(Path(tmp), seeds, [obs], steps if steps != 35_000 else None, jobs, quiet=True)
-        return time.perf_counter() - t0
+        if _cli_has_trainer():
+            cmd = [sys.executable, "-m", "xdrone.cli", "reproduce", "--trainer", trainer, "--jobs", str(jobs),
+                   "--seeds", ",".join(map(str, seeds)), "--obs", obs, "--out", str(Path(tmp) / "r")]
+            if steps != 35_000:
+                cmd += ["--steps", str(steps)]
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+            return time.perf_counter() - t0, f"`xdrone reproduce --trainer {trainer} --jobs {jobs}` (subprocess)"
+        import learner.reproduce as rp
+        from xdrone.commands.reproduce import reproduce
+
+        original = rp.run_all
+        if trainer == "batched":
+            from learner.batched_reproduce import run_all_batched
+
+            rp.run_all = run_all_batched  # reproduce() imports run_all from learner.reproduce at call time
+        try:
+            t0 = time.perf_counter()
+            reproduce(Path(tmp), seeds, [obs], steps if steps != 35_000 else None, jobs, quiet=True)
+            return time.perf_counter() - t0, f"xdrone reproduce ({trainer} trainer, --jobs {jobs}, in-process)"
+        finally:
+            rp.run_all = original
 
 
 def main() -> None:
@@ -55,16 +93,22 @@ def main() -> None:
     ap.add_argument("--seeds", default="0,1,2,3,4")
     ap.add_argument("--obs", default="paper")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--trainer", choices=("batched", "sb3"), default="batched")
+    ap.add_argument("--also-sb3", action="store_true", help="also time xdrone reproduce with the SB3 trainer")
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     agents = 2 * len(seeds)
-    print(f"protocol: 2 tasks x {len(seeds)} agents x {args.steps} steps ({args.obs} observation)")
-    t_ours = ours(seeds, args.steps, args.obs, args.jobs)
-    print(f"xdrone reproduce --jobs {args.jobs}: {t_ours:7.1f} s  ({agents * args.steps / t_ours:,.0f} steps/s, "
-          f"incl. evaluation and figures)")
+    print(f"protocol: 2 tasks x {len(seeds)} agents x {args.steps} steps ({args.obs} observation)", flush=True)
+    t_ours, how = ours(seeds, args.steps, args.obs, args.jobs, args.trainer)
+    print(f"{how}: {t_ours:7.1f} s  ({agents * args.steps / t_ours:,.0f} steps/s, incl. evaluation and figures)",
+          flush=True)
+    if args.also_sb3 and args.trainer != "sb3":
+        t_sb3, how_sb3 = ours(seeds, args.steps, args.obs, args.jobs, "sb3")
+        print(f"{how_sb3}: {t_sb3:7.1f} s  ({t_sb3 / t_ours:.2f}x the batched run)", flush=True)
     t_plain = plain(seeds, args.steps, args.obs)
-    print(f"plain SB3, one process:   {t_plain:7.1f} s  ({agents * args.steps / t_plain:,.0f} steps/s, training only)")
-    print(f"speed-up: {t_plain / t_ours:.2f}x   (targets: under 120 s and at least 2.5x)")
+    print(f"plain SB3, one process: {t_plain:7.1f} s  ({agents * args.steps / t_plain:,.0f} steps/s, training only)")
+    target = "xdrone reproduce <= 60 s and at least 8x" if args.trainer == "batched" else "at least 2.5x"
+    print(f"speed-up: {t_plain / t_ours:.2f}x   (targets: {target})")
 
 
 if __name__ == "__main__":
