@@ -69,3 +69,18 @@ def test_text_ids_never_zero_and_wrap():
     assert ids.next() == 1
     with pytest.raises(ValueError):
         split_text("x" * 60, 0)
+
+
+def test_one_statustext_messages_for_the_vehicle_and_the_station():
+    from autopilot.mavlink.statustext import StatustextChunker
+    from protocol.statustext import statustext_messages
+
+    ids = TextIds()
+    short = statustext_messages("#3 Left 97% > right 88%", ids)
+    assert [(m.text, m.id, m.chunk_seq, m.severity) for m in short] == [("#3 Left 97% > right 88%", 0, 0, 6)]
+    long_text = "Step 3: " + "x" * 120
+    station = statustext_messages(long_text, ids, mavlink.MAV_SEVERITY_WARNING)
+    vehicle = StatustextChunker().messages(mavlink.MAV_SEVERITY_WARNING, long_text)
+    fields = [[(m.text, m.id, m.chunk_seq, m.severity) for m in msgs] for msgs in (station, vehicle)]
+    assert fields[0] == fields[1] and [f[1] for f in fields[0]] == [1, 1, 1]  # a short text used no id
+    assert "".join(t.text for t in _parse(station)) == long_text

@@ -1,0 +1,47 @@
+"""The pilot's one record per decision: the Decision built from the observation, Q-values and vehicle state."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flightsim.grid import GridWorld
+from flightsim.world import WorldConfig
+from learner.pilot import FlightLog, StepRecord, make_decision
+from learner.probes import QLOG_HEADER
+from learner.search_env import MailboxSearchEnv
+from learner.vehicle_link import VehicleState
+from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS
+from protocol.decision import Decision
+
+
+def test_decision_from_observation_q_values_and_vehicle_state():
+    env = MailboxSearchEnv(GridWorld(WorldConfig(respawn=True)), "non-episodic", "history")
+    env.reset(seed=3)
+    env.step(2)
+    q = np.array([1.0, 3.0, 2.0, -1.0], dtype=np.float32)
+    vehicle = VehicleState(time_s=12.5, north=20.4, east=7.6, range_m=9.25)
+    d = make_decision(env, q, vehicle, step=7, episode=2, found=1)
+    s = env.builder.discrete
+    assert (d.action, d.q, d.step, d.episode, d.found) == (1, (1.0, 3.0, 2.0, -1.0), 7, 2, 1)
+    assert (d.task_name, d.obs_mode, d.r_max) == ("non-episodic", 1, env.r_max)
+    assert d.state == s and d.state_key == s.key("history")
+    assert (d.north, d.east, d.range_m, d.time_usec) == (20.4, 7.6, 9.25, 12_500_000)
+    # what goes on the wire decodes to the same decision (floats as float32)
+    wire = Decision.from_floats(d.to_floats(), d.time_usec)
+    assert wire.state_key == d.state_key and wire.action == d.action
+
+
+def test_step_record_is_the_decision_plus_what_the_move_did():
+    d = Decision(step=4, action=3, q=(0.5, 0.25, 0.125, 1.0), r_max=100.0, episode=1)
+    rec = StepRecord(d, reward=-1.1, refused=False, found=False, north=3.5, east=4.5, range_m=2.0, time_s=9.0)
+    assert (rec.step, rec.episode, rec.action) == (5, 1, 3)
+    log = FlightLog("episodic", "paper", steps=[rec])
+    assert log.as_dict()["steps"] == [{"step": 5, "episode": 1, "action": 3, "q": [0.5, 0.25, 0.125, 1.0],
+                                       "north": 3.5, "east": 4.5, "range_m": 2.0, "reward": -1.1,
+                                       "refused": False, "found": False, "time_s": 9.0}]
+
+
+def test_per_action_columns_come_from_the_action_list():
+    assert Q_COLUMNS == tuple(f"q_{a}" for a in ACTIONS) == ("q_left", "q_right", "q_forward", "q_backward")
+    assert P_COLUMNS == ("p_left", "p_right", "p_forward", "p_backward")
+    assert QLOG_HEADER == ("step", "episode", "probe", *Q_COLUMNS)
