@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 from autopilot.mavlink.dialect import mavlink as M
 
-LOITER = 5
+# the vehicle numbers its modes as ArduCopter's custom_mode does, and the dialect names those
+LOITER = M.COPTER_MODE_LOITER
 FORCE_MAGIC = 21196
 """param2 of COMPONENT_ARM_DISARM that skips the checks (ArduPilot's value)."""
 

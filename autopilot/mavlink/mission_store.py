@@ -6,7 +6,8 @@ from autopilot.mavlink.dialect import mavlink as M
 from autopilot.mavlink.missions import GLOBAL_FRAMES
 from autopilot.mission import MissionItem
 
-GUIDED = 4
+# the vehicle numbers its modes as ArduCopter's custom_mode does, and the dialect names those
+GUIDED = M.COPTER_MODE_GUIDED
 RELATIVE_ALT_FRAMES = frozenset(GLOBAL_FRAMES - {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT})
 
 

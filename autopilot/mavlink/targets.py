@@ -27,7 +27,8 @@ import time
 
 from autopilot.mavlink.dialect import mavlink as M
 
-GUIDED = 4
+# the vehicle numbers its modes as ArduCopter's custom_mode does, and the dialect names those
+GUIDED = M.COPTER_MODE_GUIDED
 NOTE_EVERY_S = 2.0
 POS_IGNORE = 0b111  # POSITION_TARGET_TYPEMASK_X/Y/Z_IGNORE
 YAW_IGNORE = 1 << 10

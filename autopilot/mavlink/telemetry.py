@@ -14,7 +14,8 @@ import time
 
 from autopilot.mavlink.dialect import mavlink as M
 
-STABILIZE, AUTO = 0, 3
+# the vehicle numbers its modes as ArduCopter's custom_mode does, and the dialect names those
+STABILIZE, AUTO = M.COPTER_MODE_STABILIZE, M.COPTER_MODE_AUTO
 FIRMWARE_VERSION = (4, 5, 0)
 """Reported in AUTOPILOT_VERSION as an ArduCopter release, so clients pick ArduPilot behaviour."""
 CAPABILITIES = (
