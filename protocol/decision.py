@@ -19,7 +19,9 @@ from protocol.tasks import TASKS
 
 DECISION_NAME = "xrl"
 """DEBUG_FLOAT_ARRAY.name of a decision."""
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
+"""Version 2 adds the carried success estimates (data[21:48]); version 1 logs still decode, without them."""
+READ_VERSIONS = (1, 2)
 N_FLOATS = 58
 
 # Indices into DEBUG_FLOAT_ARRAY.data, as in docs/interfaces.md.
@@ -27,6 +29,95 @@ I_VERSION, I_TASK, I_R_MAX, I_SIGMA, I_STEP, I_EPISODE, I_ACTION = 0, 1, 2, 3, 4
 I_Q = slice(7, 11)
 I_OBS_MODE, I_X, I_Y, I_DIST, I_CHANGE, I_PREV = 11, 12, 13, 14, 15, 16
 I_NORTH, I_EAST, I_RANGE, I_FOUND = 17, 18, 19, 20
+# Version 2: estimates computed where the model is (docs/interfaces.md, "carried estimates").
+I_RO_SUCCESS, I_RO_STEPS, I_RO_SPREAD = slice(21, 25), slice(25, 29), slice(29, 33)
+I_RO_CANDIDATES, I_Q_LO, I_Q_HI, I_VISITS = 33, 34, 35, 36
+I_MEMORY, I_LEARNED = slice(37, 41), slice(41, 45)
+I_FLAGS, I_MOVES, I_MOVES_FAILED = 45, 46, 47
+F_ROLLOUT, F_BOUNDS, F_MEMORY, F_LEARNED = 1, 2, 4, 8
+NO_STEPS = -1.0
+"""Wire value of "no simulated find" in the expected-steps fields."""
+
+
+def _probabilities(values: Any, what: str) -> tuple[float, ...]:
+    vals = tuple(float(v) for v in values)
+    if len(vals) != N_ACTIONS or not all(math.isfinite(v) and 0.0 <= v <= 1.0 for v in vals):
+        raise ValueError(f"decision {what} must be {N_ACTIONS} probabilities in [0, 1], got {list(vals)!r}")
+    return vals
+
+
+@dataclass(frozen=True)
+class Estimates:
+    """Success estimates the pilot computed with the model and its training record (None = not carried)."""
+
+    rollout_success: tuple[float, ...] | None = None
+    rollout_steps: tuple[float, ...] | None = None
+    """Expected steps to the find per action (NaN where no simulated rollout found it)."""
+    rollout_spread: tuple[float, ...] | None = None
+    rollout_candidates: int = 0
+    """Mailbox positions the simulation weighed."""
+    q_bounds: tuple[float, float] | None = None
+    """(Qmin, Qmax) of this state over the agent's training."""
+    training_visits: int = 0
+    """How often training visited this state (0: the bounds are those over all states)."""
+    memory: tuple[float, ...] | None = None
+    learned: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.rollout_success is not None:
+            _probabilities(self.rollout_success, "rollout success")
+            _probabilities(self.rollout_spread or (0.0,) * N_ACTIONS, "rollout spread")
+            steps = tuple(self.rollout_steps or (math.nan,) * N_ACTIONS)
+            if len(steps) != N_ACTIONS or any(math.isinf(v) or v < 0 for v in steps if not math.isnan(v)):
+                raise ValueError(f"decision expected steps must be {N_ACTIONS} numbers >= 0 or NaN, got {list(steps)!r}")
+        if self.q_bounds is not None:
+            lo, hi = (float(v) for v in self.q_bounds)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise ValueError(f"decision training Q bounds must be finite with Qmin <= Qmax, got {self.q_bounds!r}")
+        if self.memory is not None:
+            _probabilities(self.memory, "memory estimates")
+        if self.learned is not None:
+            _probabilities(self.learned, "learned estimates")
+
+    @property
+    def flags(self) -> int:
+        """Bit set of the blocks carried (F_ROLLOUT | F_BOUNDS | F_MEMORY | F_LEARNED)."""
+        return ((F_ROLLOUT if self.rollout_success is not None else 0) | (F_BOUNDS if self.q_bounds is not None else 0)
+                | (F_MEMORY if self.memory is not None else 0) | (F_LEARNED if self.learned is not None else 0))
+
+    def write(self, data: list[float]) -> None:
+        """Fill data[21:46] (absent blocks stay 0 and their flag unset)."""
+        data[I_FLAGS] = float(self.flags)
+        if self.rollout_success is not None:
+            data[I_RO_SUCCESS] = list(self.rollout_success)
+            data[I_RO_STEPS] = [NO_STEPS if math.isnan(v) else v for v in (self.rollout_steps or (math.nan,) * N_ACTIONS)]
+            data[I_RO_SPREAD] = list(self.rollout_spread or (0.0,) * N_ACTIONS)
+            data[I_RO_CANDIDATES] = float(self.rollout_candidates)
+        if self.q_bounds is not None:
+            data[I_Q_LO], data[I_Q_HI] = (float(v) for v in self.q_bounds)
+            data[I_VISITS] = float(self.training_visits)
+        if self.memory is not None:
+            data[I_MEMORY] = list(self.memory)
+        if self.learned is not None:
+            data[I_LEARNED] = list(self.learned)
+
+    @classmethod
+    def read(cls, data: list[float]) -> Estimates:
+        """The blocks data[21:46] carries, by its flags."""
+        flags = _as_int(data[I_FLAGS], "estimate flags")
+        if not 0 <= flags < 16:
+            raise ValueError(f"decision estimate flags must be 0..15, got {flags}")
+        ro = flags & F_ROLLOUT
+        return cls(
+            rollout_success=tuple(float(v) for v in data[I_RO_SUCCESS]) if ro else None,
+            rollout_steps=tuple(math.nan if v < 0 else float(v) for v in data[I_RO_STEPS]) if ro else None,
+            rollout_spread=tuple(float(v) for v in data[I_RO_SPREAD]) if ro else None,
+            rollout_candidates=_as_int(data[I_RO_CANDIDATES], "rollout candidates") if ro else 0,
+            q_bounds=(float(data[I_Q_LO]), float(data[I_Q_HI])) if flags & F_BOUNDS else None,
+            training_visits=_as_int(data[I_VISITS], "training visits") if flags & F_BOUNDS else 0,
+            memory=tuple(float(v) for v in data[I_MEMORY]) if flags & F_MEMORY else None,
+            learned=tuple(float(v) for v in data[I_LEARNED]) if flags & F_LEARNED else None,
+        )
 
 
 def _choices(names: tuple[str, ...]) -> str:
@@ -61,6 +152,11 @@ class Decision:
     range_m: float = 0.0
     found: int = 0
     time_usec: int = 0
+    estimates: Estimates = field(default_factory=Estimates)
+    moves: int = 0
+    """Moves flown so far in this flight (the pilot's count behind sigma)."""
+    moves_failed: int = 0
+    """Of those, moves that did not end in the intended cell (refused, drifted, timed out)."""
     version: int = field(default=LAYOUT_VERSION)
 
     def __post_init__(self) -> None:
@@ -77,8 +173,10 @@ class Decision:
             raise ValueError(f"decision task must be {_choices(TASKS)}, got {self.task!r}")
         if self.obs_mode not in range(len(OBS_MODES)):
             raise ValueError(f"decision observation mode must be {_choices(OBS_MODES)}, got {self.obs_mode!r}")
-        if self.version != LAYOUT_VERSION:
-            raise ValueError(f"unsupported decision layout version {self.version} (this build reads {LAYOUT_VERSION})")
+        if self.version not in READ_VERSIONS:
+            raise ValueError(f"unsupported decision layout version {self.version} (this build reads {READ_VERSIONS})")
+        if not 0 <= self.moves_failed <= self.moves:
+            raise ValueError(f"decision failed moves must lie in 0..moves, got {self.moves_failed} of {self.moves}")
         if self.step < 0:
             raise ValueError(f"decision step must be >= 0, got {self.step}")
 
@@ -113,6 +211,9 @@ class Decision:
         data[I_CHANGE], data[I_PREV] = float(self.last_change), float(self.prev_action)
         data[I_NORTH], data[I_EAST], data[I_RANGE] = float(self.north), float(self.east), float(self.range_m)
         data[I_FOUND] = float(self.found)
+        if self.version >= 2:
+            self.estimates.write(data)
+            data[I_MOVES], data[I_MOVES_FAILED] = float(self.moves), float(self.moves_failed)
         return data
 
     def encode(self, mav: Any = None) -> Any:
@@ -136,8 +237,9 @@ class Decision:
         if len(data) != N_FLOATS:
             raise ValueError(f"a decision has {N_FLOATS} floats, got {len(data)}")
         version = _as_int(data[I_VERSION], "version")
-        if version != LAYOUT_VERSION:
-            raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {LAYOUT_VERSION})")
+        if version not in READ_VERSIONS:
+            raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {READ_VERSIONS})")
+        v2 = version >= 2
         return cls(
             step=_as_int(data[I_STEP], "step"),
             action=_as_int(data[I_ACTION], "action"),
@@ -157,6 +259,9 @@ class Decision:
             range_m=float(data[I_RANGE]),
             found=_as_int(data[I_FOUND], "mailboxes found"),
             time_usec=int(time_usec),
+            estimates=Estimates.read(data) if v2 else Estimates(),
+            moves=_as_int(data[I_MOVES], "moves flown") if v2 else 0,
+            moves_failed=_as_int(data[I_MOVES_FAILED], "failed moves") if v2 else 0,
             version=version,
         )
 

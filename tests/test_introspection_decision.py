@@ -7,7 +7,9 @@ import dataclasses
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from protocol.decision import N_FLOATS, Decision, is_decision
+import math
+
+from protocol.decision import N_FLOATS, Decision, Estimates, is_decision
 
 DECISION = Decision(step=70_001, action=2, q=(1.5, -2.25, 3.125, 0.5), r_max=100.0, task=1, sigma=0.25,
                     episode=3, obs_mode=1, x_cell=38, y_cell=2, distance_bin=17, last_change=-1, prev_action=1,
@@ -34,7 +36,7 @@ def test_round_trip_through_mavlink2_bytes():
 def test_layout_indices_follow_the_interface_document():
     data = DECISION.to_floats()
     assert len(data) == N_FLOATS == 58
-    assert data[:7] == [1.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
+    assert data[:7] == [2.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
     assert data[7:11] == [1.5, -2.25, 3.125, 0.5]
     assert data[11:21] == [1.0, 38.0, 2.0, 17.0, -1.0, 1.0, 38.5, 2.5, 17.25, 4.0]
     assert all(v == 0.0 for v in data[21:])
@@ -59,7 +61,8 @@ def test_other_messages_are_not_decisions():
 
 
 @pytest.mark.parametrize("index, value, match", [
-    (0, 2.0, "layout version"),
+    (0, 3.0, "layout version"),
+    (45, 16.0, "flags"),
     (6, 4.0, "unknown action"),
     (6, 0.5, "whole number"),
     (8, float("nan"), "finite"),
@@ -79,3 +82,41 @@ def test_bad_decisions_cannot_be_built():
         Decision(step=0, action=0, q=(1.0, 2.0), r_max=100.0)
     with pytest.raises(ValueError, match="unknown action"):
         Decision(step=0, action=7, q=(1.0,) * 4, r_max=100.0)
+
+
+CARRIED = Estimates(rollout_success=(0.75, 0.5, 1.0, 0.0), rollout_steps=(12.0, 30.0, 1.0, math.nan),
+                    rollout_spread=(0.125, 0.0, 0.0, 0.25), rollout_candidates=7, q_bounds=(-3.5, 42.0),
+                    training_visits=19, memory=(0.25, 0.5, 0.75, 1.0), learned=(0.5, 0.5, 0.625, 0.125))
+
+
+def test_carried_estimates_round_trip():
+    """Version 2: every carried block comes back, and "no simulated find" stays NaN."""
+    d = dataclasses.replace(DECISION, estimates=CARRIED, moves=40, moves_failed=3)
+    back = Decision.from_message(_wire(d.encode()))
+    assert back.estimates.rollout_success == CARRIED.rollout_success
+    assert back.estimates.rollout_steps[:3] == (12.0, 30.0, 1.0) and math.isnan(back.estimates.rollout_steps[3])
+    assert back.estimates.q_bounds == (-3.5, 42.0) and back.estimates.training_visits == 19
+    assert back.estimates.memory == CARRIED.memory and back.estimates.learned == CARRIED.learned
+    assert (back.moves, back.moves_failed) == (40, 3)
+    data = d.to_floats()
+    assert data[45] == 15.0 and data[21:25] == [0.75, 0.5, 1.0, 0.0] and data[28] == -1.0
+
+
+def test_version_1_logs_still_decode_without_estimates():
+    """A decision written by the first layout reads back with no carried estimates."""
+    data = dataclasses.replace(DECISION, version=1).to_floats()
+    assert data[0] == 1.0 and all(v == 0.0 for v in data[21:])
+    old = Decision.from_floats(data)
+    assert old.version == 1 and old.estimates == Estimates() and old.q == DECISION.q
+
+
+def test_bad_carried_estimates_are_rejected():
+    """Probabilities outside [0, 1] or inverted Q bounds are refused, on the wire and when built."""
+    data = dataclasses.replace(DECISION, estimates=CARRIED).to_floats()
+    data[22] = 1.5
+    with pytest.raises(ValueError, match="rollout success"):
+        Decision.from_floats(data)
+    with pytest.raises(ValueError, match="Q bounds"):
+        Estimates(q_bounds=(2.0, 1.0))
+    with pytest.raises(ValueError, match="failed moves"):
+        dataclasses.replace(DECISION, moves=2, moves_failed=3)
