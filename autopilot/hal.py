@@ -56,9 +56,6 @@ class BatteryState(Protocol):
 class LocalFrame(Protocol):
     """Conversions between lat/lon/alt and the local NED frame around home."""
 
-    lat_deg: float
-    lon_deg: float
-
     def to_ned(self, lat_deg: float, lon_deg: float, alt_m: float) -> Vec3:
         """Geodetic point -> local (north, east, down), m."""
 
@@ -73,12 +70,20 @@ class Aircraft(Protocol):
     """Physics tick, s."""
     stick_rate_gain: float
     """Body rate (rad/s) per unit stick of the airframe's own rate loop (the controller scales by it)."""
-    geo: LocalFrame
-    battery: BatteryState
-    gps: GpsSolution | None
-    """The latest GPS solution (None before the first)."""
     range_m: float
     """The latest mailbox range, m."""
+
+    @property
+    def geo(self) -> LocalFrame:
+        """The local frame around home (the aircraft's starting point)."""
+
+    @property
+    def battery(self) -> BatteryState:
+        """The battery monitor."""
+
+    @property
+    def gps(self) -> GpsSolution | None:
+        """The latest GPS solution (None before the first)."""
 
     def run(self, ticks: int) -> None:
         """Advance the physics by `ticks` ticks."""

@@ -94,7 +94,7 @@ from __future__ import annotations
 import functools
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Concatenate, ParamSpec, TypeVar
+from typing import Any, Callable, Concatenate, Generic, ParamSpec, TypeVar, cast, overload
 
 from autopilot import mission as msn
 from autopilot.arming import Arming
@@ -125,6 +125,7 @@ __all__ = ["Vehicle", "VehicleConfig", "CommandResult", "Result", "Home", "Batte
 
 P = ParamSpec("P")
 R = TypeVar("R")
+T = TypeVar("T")
 
 
 def _forward(part: str, fn: Callable[Concatenate[Any, P], R]) -> Callable[Concatenate[Any, P], R]:
@@ -137,11 +138,21 @@ def _forward(part: str, fn: Callable[Concatenate[Any, P], R]) -> Callable[Concat
     return method
 
 
-def _telemetry(prop: property) -> property:
-    """A read-only Vehicle property answered by its Telemetry (same getter and docstring)."""
-    getter = prop.fget
-    assert getter is not None
-    return property(lambda self: getter(self.telemetry), doc=prop.__doc__)
+class _FromTelemetry(Generic[T]):
+    """A read-only Vehicle attribute answered by the Vehicle's Telemetry (same getter and docstring)."""
+
+    def __init__(self, prop: Callable[[Telemetry], T]) -> None:
+        # a property read off its class (typed as its getter); `.fget` is the getter itself
+        self.fget = cast(Callable[[Telemetry], T], cast(property, prop).fget)
+        self.__doc__ = prop.__doc__
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> _FromTelemetry[T]: ...
+    @overload
+    def __get__(self, obj: Vehicle, owner: type | None = None) -> T: ...
+
+    def __get__(self, obj: Vehicle | None, owner: type | None = None) -> T | _FromTelemetry[T]:
+        return self if obj is None else self.fget(obj.telemetry)
 
 
 @dataclass
@@ -275,27 +286,27 @@ class Vehicle:
         """The setpoint the modes give the controller (tests and the bench read the GUIDED target here)."""
         return self.state.sp
 
-    position_ned = _telemetry(Telemetry.position_ned)
-    velocity_ned = _telemetry(Telemetry.velocity_ned)
-    attitude = _telemetry(Telemetry.attitude)
-    body_rates = _telemetry(Telemetry.body_rates)
-    global_position = _telemetry(Telemetry.global_position)
-    heading_deg = _telemetry(Telemetry.heading_deg)
-    groundspeed = _telemetry(Telemetry.groundspeed)
-    airspeed = _telemetry(Telemetry.airspeed)
-    climb_rate = _telemetry(Telemetry.climb_rate)
-    throttle_pct = _telemetry(Telemetry.throttle_pct)
-    gps = _telemetry(Telemetry.gps)
-    baro = _telemetry(Telemetry.baro)
-    sensor_bits = _telemetry(Telemetry.sensor_bits)
-    range_m = _telemetry(Telemetry.range_m)
-    range_max_m = _telemetry(Telemetry.range_max_m)
-    finds = _telemetry(Telemetry.finds)
-    armed = _telemetry(Telemetry.armed)
-    landed = _telemetry(Telemetry.landed)
-    mode = _telemetry(Telemetry.mode)
-    mode_name = _telemetry(Telemetry.mode_name)
-    landed_state = _telemetry(Telemetry.landed_state)
-    position_target = _telemetry(Telemetry.position_target)
-    mission_seq = _telemetry(Telemetry.mission_seq)
-    mission_count = _telemetry(Telemetry.mission_count)
+    position_ned = _FromTelemetry(Telemetry.position_ned)
+    velocity_ned = _FromTelemetry(Telemetry.velocity_ned)
+    attitude = _FromTelemetry(Telemetry.attitude)
+    body_rates = _FromTelemetry(Telemetry.body_rates)
+    global_position = _FromTelemetry(Telemetry.global_position)
+    heading_deg = _FromTelemetry(Telemetry.heading_deg)
+    groundspeed = _FromTelemetry(Telemetry.groundspeed)
+    airspeed = _FromTelemetry(Telemetry.airspeed)
+    climb_rate = _FromTelemetry(Telemetry.climb_rate)
+    throttle_pct = _FromTelemetry(Telemetry.throttle_pct)
+    gps = _FromTelemetry(Telemetry.gps)
+    baro = _FromTelemetry(Telemetry.baro)
+    sensor_bits = _FromTelemetry(Telemetry.sensor_bits)
+    range_m = _FromTelemetry(Telemetry.range_m)
+    range_max_m = _FromTelemetry(Telemetry.range_max_m)
+    finds = _FromTelemetry(Telemetry.finds)
+    armed = _FromTelemetry(Telemetry.armed)
+    landed = _FromTelemetry(Telemetry.landed)
+    mode = _FromTelemetry(Telemetry.mode)
+    mode_name = _FromTelemetry(Telemetry.mode_name)
+    landed_state = _FromTelemetry(Telemetry.landed_state)
+    position_target = _FromTelemetry(Telemetry.position_target)
+    mission_seq = _FromTelemetry(Telemetry.mission_seq)
+    mission_count = _FromTelemetry(Telemetry.mission_count)

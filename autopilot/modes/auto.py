@@ -63,7 +63,8 @@ class Auto(Mode):
             self._finish()
             return
         v.mission_current_changed(mis.current)
-        target = v.item_target(item, tuple(v.position))
+        here = v.position
+        target = v.item_target(item, (here[0], here[1], here[2]))
         if item.command == m.NAV_TAKEOFF:
             self.behaviour = Takeoff(v, max(-target[2], 0.5))
         elif item.command in (m.NAV_WAYPOINT, m.NAV_LOITER_TIME):

@@ -24,10 +24,17 @@ class Params(Protocol):
 class ModeContext(Protocol):
     """The vehicle's services for the flight modes."""
 
-    params: Params
-    mission: Mission
-    """The stored mission; AUTO moves its `current` pointer."""
-    fence: Fence
+    @property
+    def params(self) -> Params:
+        """The parameter table (read only)."""
+
+    @property
+    def mission(self) -> Mission:
+        """The stored mission; AUTO moves its `current` pointer."""
+
+    @property
+    def fence(self) -> Fence:
+        """The geofence (BRAKE finds its way back inside with it)."""
 
     @property
     def armed(self) -> bool:
