@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from introspection.explainer import Explainer, Explanation
+from introspection.explainer import STEP_COLUMNS, Explainer, Explanation
 from protocol.actions import P_COLUMNS, Q_COLUMNS
 from protocol.decision import is_decision
 from protocol.mavlink import STATION_COMPID, open_log
@@ -109,7 +109,8 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
 
 
 CSV_FIELDS = ["sysid", "compid", "time_usec", "task", "episode", "step", "action", "state", "north", "east",
-              "range_m", "found", *Q_COLUMNS, *P_COLUMNS, "degenerate", "short", "long"]
+              "range_m", "found", *Q_COLUMNS, *P_COLUMNS, *STEP_COLUMNS, "method", "sigma", "chosen_not_best",
+              "degenerate", "short", "long"]
 
 
 def write_csv(result: ReplayResult, path: str | Path) -> Path:
@@ -133,6 +134,8 @@ def summary(result: ReplayResult) -> dict[str, Any]:
         "bad_bytes": result.bad_bytes, "bad_packets": result.bad_packets,
         "decisions": len(result.explanations), "invalid_decisions": len(result.invalid_decisions),
         "statustexts": len(result.texts), "live_station_texts": len(result.station_texts()),
+        "chosen_not_best": sum(e.chosen_not_best for e in result.explanations),
+        "methods": sorted({e.method for e in result.explanations}),
         "live_match": result.live_match(),
     }
 

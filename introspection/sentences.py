@@ -126,3 +126,86 @@ def short_why_not(probs: ArrayLike, chosen: int | str, instead: int | str, step:
     flipped = {">": "<", "=": "=", "<": ">"}[rel]
     prefix = "" if step is None else f"#{int(step)} "
     return _fit(f"{prefix}Why not {ACTIONS[o]}? {po}% {flipped} {ACTIONS[c]} {pc}%")
+
+
+# -- Honest sentences for any estimator ------------------------------------------------------------
+# The paper's template above orders two numbers. With an estimate that has an uncertainty (and an
+# agent whose greedy choice is not always its best move), a sentence must not claim more than the
+# estimate says: within the uncertainty the moves are "about as good"; where the chosen move has
+# the lower estimate, the sentence says so.
+
+def _steps(steps: float) -> str:
+    return "" if not math.isfinite(steps) else f", about {int(round(steps))} steps"
+
+
+def relation(est, c: int, o: int) -> str:
+    """">" when the chosen move is honestly better than `o`, "~" about as good, "<" worse (by this estimate)."""
+    if est.about_equal(c, o):
+        return "~"
+    return ">" if est.success[c] > est.success[o] else "<"
+
+
+def honest_choice(est, chosen: int | str) -> str:
+    """The chosen move against the best alternative, claiming no order the estimate does not support."""
+    c = action_index(chosen)
+    o = _runner_up(tuple(est.success), c)
+    pc, po = percent(est.success[c]), percent(est.success[o])
+    me, other = ACTIONS[c], ACTIONS[o]
+    rel = relation(est, c, o)
+    if rel == ">":
+        return (f"I moved {me} because it has a success probability of {pc} %{_steps(est.steps[c])}, "
+                f"whereas moving {other} only has a success probability of {po} %")
+    if rel == "~":
+        return f"I moved {me} ({pc} %{_steps(est.steps[c])}); moving {other} is about as good ({po} %)"
+    return f"I moved {me} ({pc} %{_steps(est.steps[c])}), although moving {other} had a higher estimated success ({po} %)"
+
+
+def honest_all(est, chosen: int | str, step: int | None = None, beside: tuple[str, tuple[float, ...]] | None = None) -> str:
+    """The long text: step, the honest sentence, the other moves with their steps, the paper's figure beside."""
+    c = action_index(chosen)
+    o = _runner_up(tuple(est.success), c)
+    rest = ", ".join(f"{ACTIONS[i]} {percent(est.success[i])} %{_steps(est.steps[i])}"
+                     for i in range(N_ACTIONS) if i not in (c, o))
+    prefix = "" if step is None else f"Step {int(step)}: "
+    text = f"{prefix}{honest_choice(est, c)} ({rest})."
+    if beside is not None:
+        name, probs = beside
+        text += f" The {name} method says {ACTIONS[c]} {percent(probs[c])} %, {ACTIONS[o]} {percent(probs[o])} %."
+    return text
+
+
+def honest_why_not(est, chosen: int | str, instead: int | str) -> str:
+    """Counterfactual "why not <instead>?" from an estimate, as honest as `honest_choice`."""
+    c, o = action_index(chosen), action_index(instead)
+    if c == o:
+        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    pc, po = percent(est.success[c]), percent(est.success[o])
+    rel = relation(est, c, o)
+    if rel == ">":
+        return (f"Moving {ACTIONS[o]} has a success probability of {po} %{_steps(est.steps[o])}, "
+                f"whereas moving {ACTIONS[c]}, which I chose, has {pc} %")
+    if rel == "~":
+        return f"Moving {ACTIONS[o]} would have been about as good: {po} % against {pc} % for {ACTIONS[c]}, which I chose"
+    return (f"Moving {ACTIONS[o]} had a higher estimated success: {po} %{_steps(est.steps[o])}, "
+            f"whereas moving {ACTIONS[c]}, which I chose, has {pc} %")
+
+
+def honest_short(est, chosen: int | str, step: int | None = None) -> str:
+    """Short form within 50 characters: "#12 Left 97% > right 88% 11st", "~" about equal, "<" worse."""
+    c = action_index(chosen)
+    o = _runner_up(tuple(est.success), c)
+    prefix = "" if step is None else f"#{int(step)} "
+    text = f"{prefix}{ACTIONS[c].capitalize()} {percent(est.success[c])}% {relation(est, c, o)} {ACTIONS[o]} {percent(est.success[o])}%"
+    steps = est.steps[c]
+    with_steps = f"{text} {int(round(steps))}st" if math.isfinite(steps) else text
+    return _fit(with_steps if len(with_steps) <= STATUSTEXT_LEN else text)
+
+
+def honest_short_why_not(est, chosen: int | str, instead: int | str, step: int | None = None) -> str:
+    """Short counterfactual within 50 characters: "#12 Why not right? 88% < left 97%"."""
+    c, o = action_index(chosen), action_index(instead)
+    if c == o:
+        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    flipped = {">": "<", "~": "~", "<": ">"}[relation(est, c, o)]
+    prefix = "" if step is None else f"#{int(step)} "
+    return _fit(f"{prefix}Why not {ACTIONS[o]}? {percent(est.success[o])}% {flipped} {ACTIONS[c]} {percent(est.success[c])}%")

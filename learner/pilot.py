@@ -16,11 +16,16 @@ from typing import Callable
 import numpy as np
 
 from flightsim.world import WorldConfig
+from learner.decision_estimates import EstimateSource
 from learner.flight_backend import FlightBackend, FlightSettings
+from learner.observation import discretise
 from learner.policy import q_values
-from learner.search_env import MailboxSearchEnv
+from learner.rollouts import Drones
+from learner.truth import SUCCESS_HORIZON
+from learner.search_env import EPISODE_LIMIT, MailboxSearchEnv
 from learner.vehicle_link import VehicleLink, VehicleState
-from protocol.decision import Decision
+from protocol.actions import MOVES
+from protocol.decision import Decision, Estimates
 from protocol.state import OBS_MODES, check_mode
 from protocol.tasks import TASKS, check_task
 
@@ -35,15 +40,63 @@ class FlightGoal:
     land: bool = True
 
 
+RANGE_SIGMA_M = 0.3
+"""Standard error of one (position, range) reading in flight, for the rollout estimate's mailbox posterior:
+the drone settles within 0.1 m of the cell centre and GPS and the range sensor add their noise."""
+
+
 def make_decision(env: MailboxSearchEnv, q: np.ndarray, vehicle: VehicleState, step: int, episode: int,
-                  found: int) -> Decision:
+                  found: int, estimates: Estimates | None = None, sigma: float = 0.0, moves: int = 0,
+                  moves_failed: int = 0) -> Decision:
     """The greedy decision at the environment's current observation, with the vehicle's position and time."""
     d = env.builder.discrete
     return Decision(step=step, action=int(q.argmax()), q=tuple(float(v) for v in q), r_max=env.r_max,
-                    task=TASKS.index(env.task), episode=episode, obs_mode=OBS_MODES.index(env.obs_mode),
+                    task=TASKS.index(env.task), sigma=sigma, episode=episode, obs_mode=OBS_MODES.index(env.obs_mode),
                     x_cell=d.x, y_cell=d.y, distance_bin=d.d, last_change=d.delta, prev_action=d.prev_action,
                     north=vehicle.north, east=vehicle.east, range_m=vehicle.range_m, found=found,
-                    time_usec=int(vehicle.time_s * 1e6))
+                    time_usec=int(vehicle.time_s * 1e6), estimates=estimates or Estimates(), moves=moves,
+                    moves_failed=moves_failed)
+
+
+@dataclass
+class MoveFailures:
+    """The flight's sigma: the share of moves that did not end in the intended cell.
+
+    Counted: drift or a timeout that left the drone in another cell, and refusals of targets
+    inside the square (the fence margin, a busy vehicle). Not counted: a refused attempt to leave
+    the square, which the grid world refuses too and the agent's model of the world already has.
+    """
+
+    moves: int = 0
+    failed: int = 0
+
+    @property
+    def sigma(self) -> float:
+        """failed / moves (0 before the first move)."""
+        return self.failed / self.moves if self.moves else 0.0
+
+    def record(self, config: WorldConfig, before: tuple[int, int], action: int, refused: bool,
+               after: tuple[float, float]) -> None:
+        """Count one flown move."""
+        dn, de = MOVES[action]
+        target = (before[0] + dn, before[1] + de)
+        inside = 0 <= target[0] < config.cells and 0 <= target[1] < config.cells
+        if not inside:
+            return
+        self.moves += 1
+        x, y, _ = discretise(config, after[0], after[1], 0.0)
+        if refused or (x, y) != target:
+            self.failed += 1
+
+
+def flight_estimates(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndarray, readings: list,
+                     steps_left: int, sigma: float) -> Estimates:
+    """The carried estimates at the current state of a flight (readings since the episode began or the last find)."""
+    d = env.builder.discrete
+    drones = Drones(np.array([[d.x, d.y]]), np.zeros((1, 2)), np.array([d.prev_action]), np.array([d.delta]),
+                    np.array([readings[-1][2]]))
+    return source.compute(obs[None], drones, [np.array(readings)], np.array([steps_left]), sigma=sigma,
+                          range_sigma=RANGE_SIGMA_M)[0]
 
 
 @dataclass
@@ -109,8 +162,11 @@ class FlightLog:
 
 def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, settings: FlightSettings | None = None,
         seed: int = 0, world: WorldConfig | None = None, on_step: Callable[[StepRecord], None] | None = None,
-        wall_timeout_s: float = 30.0) -> FlightLog:
-    """Connect, take off, and search until the goal is met; then land."""
+        wall_timeout_s: float = 30.0, estimates: EstimateSource | None = None) -> FlightLog:
+    """Connect, take off, and search until the goal is met; then land.
+
+    With an `EstimateSource`, every decision carries the success estimates that need the model.
+    """
     check_task(task)
     check_mode(obs_mode)
     link = VehicleLink(connect, wall_timeout_s=wall_timeout_s)
@@ -120,13 +176,26 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         log = FlightLog(task, obs_mode)
         obs, _ = env.reset(seed=seed)
         step = episode_step = 0
+        failures = MoveFailures()
+        readings: list[tuple[float, float, float]] = []
         while True:
-            decision = make_decision(env, q_values(model, obs[None])[0], link.state, step, log.episodes, log.finds)
+            s = link.state
+            readings.append((s.north, s.east, s.range_m))
+            carried = None
+            if estimates is not None:
+                left = EPISODE_LIMIT - episode_step if task == "episodic" else SUCCESS_HORIZON
+                carried = flight_estimates(estimates, env, obs, readings, left, failures.sigma)
+            cell = (env.builder.discrete.x, env.builder.discrete.y)
+            decision = make_decision(env, q_values(model, obs[None])[0], s, step, log.episodes, log.finds, carried,
+                                     failures.sigma, failures.moves, failures.failed)
             decision.send(link.mav)
             obs, reward, terminated, truncated, info = env.step(decision.action)
             step += 1
             episode_step += 1
             s = link.state
+            failures.record(env.backend.config, cell, decision.action, info["refused"], (s.north, s.east))
+            if info["found"]:
+                readings.clear()  # a new mailbox: the earlier ranges were to the old one
             rec = StepRecord(decision, reward, info["refused"], info["found"], s.north, s.east, s.range_m, s.time_s)
             log.steps.append(rec)
             if info["found"]:
@@ -140,6 +209,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
                 if task == "episodic" and log.episodes >= goal.episodes:
                     break
                 obs, _ = env.reset(seed=seed + log.episodes)
+                readings.clear()
             if goal.steps is not None and step >= goal.steps:
                 break
             if goal.finds is not None and log.finds >= goal.finds:

@@ -9,12 +9,15 @@ from typing import Callable
 
 import torch
 from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import CallbackList
 
 from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
 from learner.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
 from learner.probes import QProbeCallback, default_probes, probe_observations
+from learner.observation import distance_bins
 from learner.search_env import check_task
+from learner.training_estimates import TrainingEstimatesRecorder
 from learner.observation import check_mode
 
 
@@ -50,11 +53,29 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     cb = QProbeCallback(probes, probe_observations(probes, obs_mode, env.backend.config),
                         episodic=(task == "episodic"), interval=PROBE_INTERVAL, start=learning_starts,
                         csv_path=out / "qlog.csv", progress=progress)
-    model.learn(total_timesteps=total, callback=cb)
+    cfg = env.backend.config
+    # The success estimators that need the training (docs: README, method section); it draws from
+    # its own random streams, so the agent trained is the same with or without it.
+    recorder = TrainingEstimatesRecorder(task, obs_mode, cfg.cells, distance_bins(cfg), learning_starts, seed)
+    model.learn(total_timesteps=total, callback=CallbackList([cb, recorder]))
     model_path = out / "model.zip"
     model.save(model_path)
+    recorder.save(out)
     meta = {"task": task, "obs_mode": obs_mode, "seed": seed, "total_timesteps": total,
             "learning_starts": learning_starts, "settings": settings.as_dict(),
-            "probes": [p.__dict__ for p in probes]}
+            "probes": [p.__dict__ for p in probes], "cpu": cpu_model()}
     (out / "train.json").write_text(json.dumps(meta, indent=2))
     return TrainResult(model_path, out / "qlog.csv", cb.rows)
+
+
+def cpu_model() -> str:
+    """The processor's name: float32 results, and so a seed's exact model, depend on it."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or platform.machine()

@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "vehicle": ("xdrone.commands.vehicle", "run the simulated ArduCopter-compatible vehicle (JSBSim F450)"),
     "fly": ("xdrone.commands.fly", "fly a trained agent through a MAVLink vehicle"),
     "station": ("xdrone.commands.station", "ground station: explain every decision as STATUSTEXT"),
+    "fidelity": ("xdrone.commands.fidelity", "score every success estimator of a model against Monte-Carlo truth"),
     "why": ("xdrone.commands.why", "counterfactual question about one decision in a log"),
     "replay": ("xdrone.commands.replay", "regenerate the explanations offline from a .tlog"),
     "mission": ("xdrone.commands.mission", "run a scripted mission (vehicle, station and pilot as processes)"),

@@ -28,14 +28,16 @@ class PaperEstimator:
 
     def tracker(self, decision: Decision, source: tuple = (0, 0)) -> HistoryNormalizer:
         """The history of this pilot, task and observation mode (states of different agents differ)."""
-        key = (source, decision.task, decision.obs_mode, decision.r_max, decision.sigma)
+        # sigma is not part of the key: in flight it is re-estimated every step, and eq. 2 is
+        # (1 - sigma) times its value at sigma = 0, so one history serves every sigma.
+        key = (source, decision.task, decision.obs_mode, decision.r_max)
         tracker = self._trackers.get(key)
         if tracker is None:
-            tracker = self._trackers[key] = HistoryNormalizer(decision.r_max, decision.sigma, self.b)
+            tracker = self._trackers[key] = HistoryNormalizer(decision.r_max, 0.0, self.b)
         return tracker
 
     def estimate(self, decision: Decision, source: tuple = (0, 0)) -> Estimate:
         """Record the decision's Q-values in its state's history and transform them."""
         tracker = self.tracker(decision, source)
-        probs = tracker.observe(decision.state_key, decision.q)
+        probs = tracker.observe(decision.state_key, decision.q) * (1.0 - decision.sigma)
         return Estimate(tuple(float(p) for p in probs), degenerate=tracker.degenerate(decision.state_key))

@@ -22,9 +22,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--settle", type=float, default=0.3, help="seconds the drone must stay within tolerance")
     p.add_argument("--move-timeout", type=float, default=15.0, help="simulated seconds allowed per move")
     p.add_argument("--start", default=None, help="start cell 'x,y' (default: random from --seed)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="start cells and the estimates' random draws (default 0)")
     p.add_argument("--no-land", action="store_true", help="stay in the air at the end")
     p.add_argument("--log", type=Path, default=None, help="write the flight log (JSON) here")
+    p.add_argument("--no-estimates", action="store_true",
+                   help="send decisions without the carried success estimates (the station then shows the paper's method)")
     p.add_argument("--wall-timeout", type=float, default=30.0, help="give up on a silent vehicle after this many seconds")
 
 
@@ -68,8 +70,15 @@ def run(args: argparse.Namespace) -> int:
               f"range {rec.range_m:5.1f} m reward {rec.reward:+7.1f}{tag}", flush=True)
 
     print(f"flying {agent.path} ({agent.task}, {agent.obs_mode} observation) via {args.connect}")
+    source = None
+    if not args.no_estimates:
+        from flightsim.world import WorldConfig
+        from learner.decision_estimates import EstimateSource
+
+        source = EstimateSource.for_model(agent.model, agent.path.parent, agent.obs_mode,
+                                          WorldConfig(respawn=agent.task == "non-episodic"), args.seed)
     log = fly(agent.model, args.connect, agent.task, agent.obs_mode, goal, settings, args.seed,
-              on_step=show, wall_timeout_s=args.wall_timeout)
+              on_step=show, wall_timeout_s=args.wall_timeout, estimates=source)
     print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves")
     if args.log:
         log.save(args.log)

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from protocol.errors import XdroneError
+from xdrone.method_option import add_method_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -16,16 +17,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, metavar="OUT", help="write the summary, decisions and texts to this JSON file")
     parser.add_argument("--short", action="store_true", help="print the 50-character short forms instead of the sentences")
     parser.add_argument("--texts", action="store_true", help="also print every (reassembled) STATUSTEXT found in the log")
+    add_method_argument(parser)
 
 
-def load(path: Path):
-    """Replay a log, turning unreadable files into one-line errors."""
+def load(path: Path, method: str | None = None):
+    """Replay a log with a success estimator, turning unreadable files into one-line errors."""
+    from introspection.estimators import DEFAULT
+    from introspection.explainer import Explainer
     from introspection.replay import replay_log
 
     if not path.is_file():
         raise XdroneError(f"{path}: no such log file")
     try:
-        return replay_log(path)
+        return replay_log(path, Explainer(method=method or DEFAULT))
     except OSError as exc:
         raise XdroneError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
@@ -46,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the regenerated explanations; write CSV/JSON; report bad bytes and the match with the live texts."""
     from introspection.replay import write_csv, write_json
 
-    result = load(args.log)
+    result = load(args.log, args.method)
     require_decisions(result)
     for e in result.explanations:
         print(e.short if args.short else e.long)
@@ -68,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
                       "(a log that starts after the station did, or lost packets, gives the replay another history)"}[live]
     print(f"replay: {len(result.explanations)} decisions from {result.messages} messages"
           f"{describe_damage(result)}; {verdict}", file=sys.stderr)
+    worse = sum(e.chosen_not_best for e in result.explanations)
+    shown = ", ".join(sorted({e.method for e in result.explanations}))
+    print(f"replay: method {shown}; the chosen move had a clearly lower estimated success than another in "
+          f"{worse} of {len(result.explanations)} decisions", file=sys.stderr)
     for w in result.invalid_decisions:
         print(f"replay: ignored a bad decision from {w}", file=sys.stderr)
     for path in written:

@@ -19,6 +19,9 @@ def default_tlog() -> Path:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of `xdrone station`."""
     from protocol.mavlink import STATION_COMPID, STATION_SYSID
+    from xdrone.method_option import add_method_argument
+
+    add_method_argument(parser)
 
     parser.add_argument("--connect", action="append", metavar="CONN",
                         help="pymavlink connection string (udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
@@ -40,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the ground station until stopped (Ctrl-C, SIGTERM, --duration, --max-decisions, --idle-timeout)."""
+    from introspection.explainer import Explainer
     from introspection.tlog import TlogWriter
     from protocol.mavlink import check_connection_string, connect
 
@@ -100,7 +104,8 @@ def _serve(args, conns, tlog, should_stop):
 
     kwargs = dict(duration=args.duration, max_decisions=args.max_decisions, idle_timeout=args.idle_timeout)
     if args.no_console:
-        station = Station(conns, tlog, on_explanation=lambda e: print(e.long, flush=True),
+        station = Station(conns, tlog, explainer=Explainer(method=args.method),
+                          on_explanation=lambda e: print(e.long, flush=True),
                           sysid=args.sysid, compid=args.compid)
         try:
             reason = station.run(should_stop, **kwargs)
@@ -111,7 +116,8 @@ def _serve(args, conns, tlog, should_stop):
 
         view = ConsoleView(size=args.size)
         questions = _question_reader()
-        station = Station(conns, tlog, on_message=view.observe, on_explanation=view.add_explanation,
+        station = Station(conns, tlog, explainer=Explainer(method=args.method), on_message=view.observe,
+                          on_explanation=view.add_explanation,
                           on_warning=lambda text: view.texts.append(f"! {text}"), sysid=args.sysid, compid=args.compid)
         last = [0.0]
         with Live(view.render(), auto_refresh=False, transient=False) as live:

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from protocol.errors import XdroneError
+from xdrone.method_option import add_method_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -15,6 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--instead", required=True, metavar="ACTION", help="the move asked about: left, right, forward or backward")
     parser.add_argument("--episode", type=int, help="episode of the decision, when several have step N")
     parser.add_argument("--short", action="store_true", help="answer in the 50-character short form")
+    add_method_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
         instead = action_index(args.instead)
     except ValueError as exc:
         raise XdroneError(str(exc)) from None
-    result = load(args.log)
+    result = load(args.log, args.method)
     require_decisions(result)
     matches = [e for e in result.explanations
                if e.decision.step == args.step and (args.episode is None or e.decision.episode == args.episode)]

@@ -1,0 +1,71 @@
+"""`xdrone fidelity`: how true each success estimator is for a trained model, against Monte-Carlo outcomes."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from protocol.errors import XdroneError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of `xdrone fidelity`."""
+    p.add_argument("--model", required=True, help="trained model (model.zip or its folder)")
+    p.add_argument("--task", default=None, help="episodic or non-episodic (default: the model's)")
+    p.add_argument("--states", type=int, default=1000, help="decision states per set, on- and off-policy (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampled states and rollouts (default 0)")
+    p.add_argument("--sigma", type=float, default=0.0, help="chance that a move is not executed (default 0, the grid)")
+    p.add_argument("--range-noise", type=float, default=0.0, help="range sensor noise in metres (default 0, the grid)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="truth rollouts per state and action (default 1 when deterministic, 16 when random)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/fidelity-<model>-<time>)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Sample states, measure, score, write fidelity.json, fidelity.csv and the figures; print the table."""
+    if args.states < 10:
+        raise XdroneError(f"--states must be at least 10, got {args.states}")
+    if not 0.0 <= args.sigma < 1.0:
+        raise XdroneError(f"--sigma must lie in [0, 1), got {args.sigma}")
+    if not 0.0 <= args.range_noise <= 10.0:
+        raise XdroneError(f"--range-noise must lie in [0, 10] m, got {args.range_noise}")
+    if args.repeats is not None and args.repeats < 1:
+        raise XdroneError(f"--repeats must be at least 1, got {args.repeats}")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise XdroneError(f"--out {args.out} is a file; give a folder")
+    from learner.fidelity import FidelitySettings, run_fidelity
+    from learner.model_io import load_agent
+
+    agent = load_agent(args.model, args.task)
+    out = args.out or Path("runs") / time.strftime(f"fidelity-{agent.path.parent.name}-%Y%m%d-%H%M%S", time.gmtime())
+    settings = FidelitySettings(args.states, args.seed, args.sigma, args.range_noise, args.repeats)
+    t0 = time.perf_counter()
+    result = run_fidelity(agent.model, agent.path.parent, agent.task, agent.obs_mode, settings, out,
+                          progress=lambda msg: print(f"fidelity: {msg}", flush=True))
+    print(format_table(result))
+    print(f"fidelity: {2 * args.states} states x 4 actions, truth in {result['truth_seconds']:.1f} s, "
+          f"all in {time.perf_counter() - t0:.1f} s; output: {out}")
+    return 0
+
+
+def format_table(result: dict) -> str:
+    """The estimators side by side, as the README shows them."""
+    def f(v, fmt="{:.3f}"):
+        return "-" if v is None else fmt.format(v)
+
+    lines = [f"{result['task']} / {result['obs_mode']}: base rate {result['base_rate']:.3f} "
+             f"(its Brier {result['base_rate_brier']:.4f}); truth from {result['truth_repeats']} rollout(s) per pair",
+             f"{'method':<15}{'Brier':>8}{'skill':>8}{'ECE':>7}{'AUROC':>7}{'rho':>7}{'order':>7}{'steps':>7}{'us/dec':>8}"]
+    for name, m in result["methods"].items():
+        if not m["available"]:
+            lines.append(f"{name:<15}  not carried by these decisions (model trained without the recorder)")
+            continue
+        star = " *" if name == result["default"] else ""
+        lines.append(f"{name:<15}{f(m['brier'], '{:.4f}'):>8}{f(m['brier_skill'], '{:.2f}'):>8}{f(m['ece']):>7}"
+                     f"{f(m['auroc'], '{:.2f}'):>7}{f(m['spearman'], '{:.2f}'):>7}"
+                     f"{f(m['ordering_agreement'], '{:.0%}'):>7}{f(m.get('steps_mae'), '{:.1f}'):>7}"
+                     f"{m['seconds_per_decision'] * 1e6:>8.0f}{star}")
+    lines.append("* the station's default; order = ordering agreement (true gap >= 10 points); "
+                 "steps = mean absolute error of expected steps")
+    return "\n".join(lines)
