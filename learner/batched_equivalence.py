@@ -13,7 +13,7 @@ both from scipy.stats, plus the mean difference with a 95 % t interval. It also 
 the first logged probe step at which the two runs' trajectories part (float rounding grows).
 
 Run: .venv/bin/python -m learner.batched_equivalence --out runs/equivalence [--seeds 0-9] [--obs paper,history]
-Writes `equivalence.json` and `equivalence.md` under --out; each trainer's runs are kept (and reused
+Writes `equivalence.json`, `equivalence.md` and SB3-vs-batched figures under --out; each trainer's runs are kept (and reused
 when rerun) under --out/sb3 and --out/batched.
 """
 
@@ -143,6 +143,41 @@ def markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def overlay_figures(report: dict, sb3: dict, batched: dict, folder: Path, points: int = 200) -> list[Path]:
+    """Per mode, task and shown probe: mean P per action over training, SB3 solid, batched dashed."""
+    from learner.figures import COLOURS, plt, read_problog
+    from learner.reproduce import FIGURES
+    from protocol.actions import ACTIONS
+
+    paths = []
+    for g in report["groups"]:
+        for task, probe in FIGURES:
+            if task != g["task"]:
+                continue
+            fig, ax = plt.subplots(figsize=(8, 4.2), dpi=110)
+            for data, style, name in ((sb3, "-", "SB3"), (batched, "--", "batched")):
+                logs = [Path(r["out"]) / "problog.csv" for r in data["agents"]
+                        if r["obs_mode"] == g["obs_mode"] and r["task"] == task]
+                curves = [c for c in (read_problog(p, probe) for p in logs) if len(c[0]) >= 2]
+                grid = np.linspace(max(c[0][0] for c in curves), min(c[0][-1] for c in curves), points)
+                for i, a in enumerate(ACTIONS):
+                    m = np.stack([np.interp(grid, s, p[:, i]) for s, p in curves]).mean(axis=0)
+                    ax.plot(grid, m * 100, style, color=COLOURS[a], label=f"{a}, {name} (final {m[-1] * 100:.0f} %)")
+            ax.set_xlabel("time step")
+            ax.set_ylabel("success probability (%)")
+            ax.set_ylim(0, 102)
+            ax.set_title(f"{task}, {probe.replace('_', '-')} ({g['obs_mode']} obs): mean over {len(g['seeds'])} seeds")
+            ax.grid(alpha=0.3)
+            ax.legend(loc="lower right", fontsize=7, ncol=2)
+            fig.tight_layout()
+            path = folder / f"{g['obs_mode']}-{task}-{probe}.png"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path)
+            plt.close(fig)
+            paths.append(path)
+    return paths
+
+
 def _seeds(text: str) -> list[int]:
     if "-" in text and "," not in text:
         lo, hi = (int(v) for v in text.split("-"))
@@ -159,6 +194,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--eval-episodes", type=int, default=200)
+    ap.add_argument("--figures", type=Path, default=None, help="folder for the SB3-vs-batched figures (default OUT/figures)")
     args = ap.parse_args()
     modes = [m for m in args.obs.split(",") if m]
     args.out.mkdir(parents=True, exist_ok=True)
@@ -171,6 +207,8 @@ def main() -> None:
     md = markdown(report)
     (args.out / "equivalence.md").write_text(md)
     print(md)
+    for path in overlay_figures(report, sb3, batched, args.figures or args.out / "figures"):
+        print(f"figure: {path}")
 
 
 if __name__ == "__main__":
