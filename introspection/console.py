@@ -68,6 +68,9 @@ class ConsoleView:
         self.texts: deque[str] = deque(maxlen=max_texts)
         self._statustexts = Reassembler()
         self._by_step: dict[int, Explanation] = {}  # newest decision per step number, for "why" questions
+        self.decisions = 0
+        self.chosen_not_best = 0
+        """Decisions whose move had a clearly lower estimated success than another move."""
 
     # -- inputs ------------------------------------------------------------------------------
     def observe(self, msg: Any) -> None:
@@ -110,6 +113,8 @@ class ConsoleView:
         self.readings.append((d.north, d.east, d.range_m))
         del self.readings[:-40]
         self.texts.append(explanation.long)
+        self.decisions += 1
+        self.chosen_not_best += int(explanation.chosen_not_best)
         self._by_step[d.step] = explanation
         if len(self._by_step) > 100_000:
             self._by_step.pop(next(iter(self._by_step)))
@@ -171,13 +176,19 @@ class ConsoleView:
                      expand=False)
 
     def render_bars(self) -> Panel:
-        """A bar per action with its success probability; the chosen one highlighted."""
+        """A bar per action with its success probability and expected steps, the paper's figure beside; the chosen one highlighted."""
         table = Table.grid(padding=(0, 1))
-        d = self.last.decision if self.last else None
+        e = self.last
+        d = e.decision if e else None
         for i, name in enumerate(ACTIONS):
-            p = self.last.probabilities[i] if self.last else 0.0
+            p = e.probabilities[i] if e else 0.0
             style = "bold green" if d is not None and d.action == i else ""
-            table.add_row(Text(name, style=style), Text(bar(p), style=style or "dim"), Text(f"{p * 100:5.1f} %", style=style))
+            steps = e.steps[i] if e else float("nan")
+            extra = f" ~{steps:4.0f} st" if steps == steps else "        "
+            if e is not None and e.method != "paper" and e.paper is not None:
+                extra += f"  paper {e.paper[i] * 100:3.0f} %"
+            table.add_row(Text(name, style=style), Text(bar(p), style=style or "dim"),
+                          Text(f"{p * 100:5.1f} %{extra}", style=style))
         if self.armed is None:
             info = Text("vehicle: no heartbeat yet\n")
         else:
@@ -185,8 +196,11 @@ class ConsoleView:
         if d is not None:
             info.append(f"{d.task_name}  episode {d.episode}  step {d.step}\n")
             rng = self.range_m if self.range_m is not None else d.range_m
-            info.append(f"range {rng:.1f} m  found {self.found}")
-        return Panel(Group(table, info), title="success probabilities", expand=False)
+            info.append(f"range {rng:.1f} m  found {self.found}\n")
+            info.append(f"sigma {d.sigma:.2f} ({d.moves_failed} of {d.moves} moves off target)\n")
+            info.append(f"chosen move not the best: {self.chosen_not_best} of {self.decisions}")
+        title = f"success ({e.method})" if e else "success probabilities"
+        return Panel(Group(table, info), title=title, expand=False)
 
     def render(self, width: int = 80, height: int | None = None) -> Group:
         """The whole view; with a terminal height, only the newest explanations that fit are shown."""

@@ -86,3 +86,45 @@ def test_percent_rounds_halves_up_and_runner_up_breaks_ties_by_index():
 def test_bad_input_is_rejected(probs, action, match):
     with pytest.raises(ValueError, match=match):
         explain_choice(probs, action)
+
+
+# -- honest sentences from any estimator ---------------------------------------------------------
+
+from introspection.estimators import Estimate  # noqa: E402
+from introspection.sentences import (honest_all, honest_choice, honest_short, honest_short_why_not,  # noqa: E402
+                                     honest_why_not)
+
+
+def test_honest_sentence_orders_only_what_the_estimate_supports() -> None:
+    """Better: the paper's words plus steps; within the uncertainty: about as good; worse: says so."""
+    better = Estimate((0.97, 0.88, 0.5, 0.1), steps=(11.0, 20.0, 30.0, float("nan")))
+    assert honest_choice(better, 0) == ("I moved left because it has a success probability of 97 %, about 11 steps, "
+                                        "whereas moving right only has a success probability of 88 %")
+    close = Estimate((0.97, 0.96, 0.5, 0.1))
+    assert honest_choice(close, 0) == "I moved left (97 %); moving right is about as good (96 %)"
+    noisy = Estimate((0.90, 0.80, 0.5, 0.1), spread=(0.05, 0.05, 0.0, 0.0))
+    assert "about as good" in honest_choice(noisy, 0)
+    worse = Estimate((0.94, 0.20, 0.96, 0.1))
+    assert honest_choice(worse, 0) == "I moved left (94 %), although moving forward had a higher estimated success (96 %)"
+
+
+def test_honest_long_text_lists_steps_and_the_paper_beside() -> None:
+    """The long form names every move with its steps and, when asked, the paper's figure."""
+    e = Estimate((0.97, 0.88, 0.5, 0.1), steps=(11.0, 20.0, 30.0, float("nan")))
+    text = honest_all(e, 0, step=12, beside=("paper's", (1.0, 0.48, 0.2, 0.0)))
+    assert text.startswith("Step 12: I moved left")
+    assert "forward 50 %, about 30 steps, backward 10 %)" in text
+    assert text.endswith("The paper's method says left 100 %, right 48 %.")
+
+
+def test_honest_counterfactuals_and_short_forms() -> None:
+    """Why-not answers follow the same three cases; short forms stay within one STATUSTEXT."""
+    e = Estimate((0.94, 0.20, 0.96, 0.955), steps=(30.0, float("nan"), 12.0, 13.0))
+    assert honest_why_not(e, 0, 2).startswith("Moving forward had a higher estimated success: 96 %, about 12 steps")
+    assert honest_why_not(e, 0, 1).startswith("Moving right has a success probability of 20 %")
+    assert "about as good" in honest_why_not(e, 2, 3)
+    short = honest_short(e, 0, step=123456)
+    assert short == "#123456 Left 94% < forward 96% 30st" and len(short) <= 50
+    assert honest_short_why_not(e, 0, 2, step=7) == "#7 Why not forward? 96% > left 94%"
+    with pytest.raises(ValueError, match="did move"):
+        honest_why_not(e, 1, 1)
