@@ -184,9 +184,9 @@ class ConsoleView:
             p = e.probabilities[i] if e else 0.0
             style = "bold green" if d is not None and d.action == i else ""
             steps = e.steps[i] if e else float("nan")
-            extra = f" ~{steps:4.0f} st" if steps == steps else "        "
+            extra = f" {steps:3.0f}st" if steps == steps else "      "
             if e is not None and e.method != "paper" and e.paper is not None:
-                extra += f"  paper {e.paper[i] * 100:3.0f} %"
+                extra += f" paper{e.paper[i] * 100:4.0f}%"
             table.add_row(Text(name, style=style), Text(bar(p), style=style or "dim"),
                           Text(f"{p * 100:5.1f} %{extra}", style=style))
         if self.armed is None:

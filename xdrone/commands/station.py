@@ -43,7 +43,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the ground station until stopped (Ctrl-C, SIGTERM, --duration, --max-decisions, --idle-timeout)."""
-    from introspection.explainer import Explainer
     from introspection.tlog import TlogWriter
     from protocol.mavlink import check_connection_string, connect
 
@@ -100,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
 def _serve(args, conns, tlog, should_stop):
     """Run the station with or without the console; return (why it stopped, the station)."""
     from introspection.console import ConsoleView
+    from introspection.explainer import Explainer
     from introspection.station import Station
 
     kwargs = dict(duration=args.duration, max_decisions=args.max_decisions, idle_timeout=args.idle_timeout)
