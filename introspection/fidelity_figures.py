@@ -70,3 +70,25 @@ def by_action_figure(path: Path, estimates: dict[str, np.ndarray], truth: np.nda
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def brier_figure(path: Path, per_task: dict, title: str) -> Path:
+    """Per task: each estimator's Brier score (mean over agents) against the constant base rate's."""
+    tasks = list(per_task)
+    methods = sorted({m for cell in per_task.values() for m in cell["methods"]})
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5.5 * len(tasks), 4.0), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        cell = per_task[task]
+        vals = [cell["methods"].get(m, {}).get("brier") or 0.0 for m in methods]
+        ax.bar(methods, vals, color=["tab:green" if m == "rollout" else "tab:grey" for m in methods])
+        ax.axhline(cell["base_rate_brier"], color="tab:red", ls="--", label="constant base rate")
+        ax.set_title(f"{task} ({cell['agents']} agents)")
+        ax.set_ylabel("Brier score (lower is better)")
+        ax.tick_params(axis="x", rotation=30)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

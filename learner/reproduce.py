@@ -71,7 +71,45 @@ def run_job(job: Job, eval_episodes: int = 200) -> dict:
     probs = probe_probabilities(res.rows, job.task)
     write_problog(job.out / "problog.csv", res.rows, probs)
     return {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
-            "eval": ev.as_dict(), "final": {p: dict(zip(ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v}}
+            "eval": ev.as_dict(), "final": {p: dict(zip(ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v},
+            "fidelity": audit(model, job)}
+
+
+FIDELITY_STATES = 200
+"""States per set (on- and off-policy) of the fidelity audit of each reproduced agent."""
+FIDELITY_KEYS = ("brier", "brier_skill", "ece", "auroc", "ordering_agreement")
+
+
+def audit(model, job: Job) -> dict:
+    """How true each estimator is for this agent (a short `xdrone fidelity`, written beside the model)."""
+    from learner.fidelity import FidelitySettings, run_fidelity
+
+    doc = run_fidelity(model, job.out, job.task, job.obs_mode, FidelitySettings(FIDELITY_STATES, job.seed),
+                       job.out / "fidelity")
+    return {"base_rate": doc["base_rate"], "base_rate_brier": doc["base_rate_brier"],
+            "methods": {m: {k: e.get(k) for k in FIDELITY_KEYS} for m, e in doc["methods"].items() if e["available"]}}
+
+
+def fidelity_summary(results: list[dict]) -> dict:
+    """Per mode and task, the mean over agents of each estimator's scores and of the base rate's Brier."""
+    out: dict = {}
+    for r in results:
+        f = r.get("fidelity")
+        if not f:
+            continue
+        cell = out.setdefault(r["obs_mode"], {}).setdefault(r["task"], {"agents": 0, "base_rate_brier": [], "methods": {}})
+        cell["agents"] += 1
+        cell["base_rate_brier"].append(f["base_rate_brier"])
+        for m, scores in f["methods"].items():
+            for k, v in scores.items():
+                cell["methods"].setdefault(m, {}).setdefault(k, []).append(v)
+    for per_task in out.values():
+        for cell in per_task.values():
+            cell["base_rate_brier"] = float(np.mean(cell["base_rate_brier"]))
+            for m, scores in cell["methods"].items():
+                cell["methods"][m] = {k: (None if any(v is None for v in vs) else float(np.mean(vs)))
+                                      for k, vs in scores.items()}
+    return out
 
 
 def probe_probabilities(rows: list, task: str) -> dict[str, list[tuple[int, np.ndarray]]]:

@@ -73,6 +73,13 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
             if logs:
                 title = f"{task}, {probe.replace('_', '-')} ({mode} observation)"
                 figures.append(probability_figure(logs, probe, title, out / "figures" / f"{mode}-{task}-{probe}.png"))
+    from introspection.fidelity_figures import brier_figure
+    from learner.reproduce import fidelity_summary
+
+    summary["fidelity"] = fidelity_summary(results)
+    for mode, per_task in summary["fidelity"].items():
+        figures.append(brier_figure(out / "figures" / f"{mode}-fidelity.png", per_task,
+                                    f"How true each estimator is ({mode} observation, mean over agents)"))
     summary["protocol"]["wall_time_s"] = round(time.perf_counter() - t0, 1)
     summary["figures"] = [str(f) for f in figures]
     path = write_results(out, summary)
@@ -83,6 +90,10 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
             for task, t in per_task.items():
                 print(f"[{mode}, {task}] evaluation success rate {t['success_rate_mean'] * 100:.1f} % "
                       f"± {t['success_rate_std'] * 100:.1f} over {len(t['agents'])} agents")
+        for mode, per_task in summary["fidelity"].items():
+            for task, cell in per_task.items():
+                scores = "  ".join(f"{m} {v['brier']:.3f}/{v['ece']:.3f}" for m, v in cell["methods"].items())
+                print(f"[{mode}, {task}] fidelity Brier/ECE (base rate Brier {cell['base_rate_brier']:.3f}): {scores}")
         print(f"results: {path}")
         print(f"output: {out}  ({summary['protocol']['wall_time_s']} s)")
     return summary
