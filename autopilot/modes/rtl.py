@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from autopilot.fence import TYPE_ALT_MAX
 from autopilot.modes.base import Descend, Goto, Mode
 from autopilot.modes.context import ModeContext
 
@@ -23,7 +24,7 @@ class ReturnToLaunch:
         prm = v.params
         fence_top = prm["FENCE_ALT_MAX"] - max(prm["FENCE_MARGIN"], 0.5)
         want = prm["RTL_ALT"] / 100.0
-        if prm["FENCE_ENABLE"] and int(prm["FENCE_TYPE"]) & 1:
+        if prm["FENCE_ENABLE"] and int(prm["FENCE_TYPE"]) & TYPE_ALT_MAX:
             want = min(want, fence_top)  # as ArduPilot: never climb into the fence ceiling
         n, e, d = v.position
         self.alt = max(want, -d)
