@@ -92,8 +92,13 @@ def test_small_reproduction_writes_logs_results_and_figures(tmp_path):
         assert rows[0].startswith("step,episode,probe,q_left") and len(rows) > 2
         assert (out / "history" / task / "seed1" / "model.zip").exists()
     figs = sorted(p.name for p in (out / "figures").glob("*.png"))
-    assert figs == ["history-episodic-bottom_right.png", "history-non-episodic-bottom_right.png",
+    assert figs == ["history-episodic-bottom_right.png", "history-fidelity.png", "history-non-episodic-bottom_right.png",
                     "history-non-episodic-top_left.png"]
+    # every agent is audited: the estimators' mean scores per task, the default beating the paper's method
+    fid = json.loads((out / "results.json").read_text())["fidelity"]["history"]
+    for task in ("episodic", "non-episodic"):
+        assert fid[task]["agents"] == 2
+        assert fid[task]["methods"]["rollout"]["brier"] < fid[task]["methods"]["paper"]["brier"]
     assert all((out / "figures" / f).stat().st_size > 10_000 for f in figs)
     assert "I moved" in res.stdout and "success probability" in res.stdout
 
