@@ -10,7 +10,7 @@ the evaluation success rate and the final success probability at every probe and
   weights and the random streams, so pairing is more sensitive to a systematic difference),
 
 both from scipy.stats, plus the mean difference with a 95 % t interval. It also reports, per seed,
-the first logged probe step at which the two runs' trajectories part (float rounding grows).
+the first logged probe step at which the two runs part (float rounding grows until an action differs).
 
 Run: .venv/bin/python -m learner.batched_equivalence --out runs/equivalence [--seeds 0-9] [--obs paper,history]
 Writes `equivalence.json`, `equivalence.md` and SB3-vs-batched figures under --out; each trainer's runs are kept (and reused
@@ -52,12 +52,18 @@ def _load_or_run(out: Path, trainer: str, seeds: list[int], modes: list[str], st
     return data
 
 
-def _divergence(a: Path, b: Path) -> int | None:
-    """First probe step where the two logs' (step, episode) columns differ; None if they never do."""
+def _divergence(a: Path, b: Path, tol: float = 1e-3) -> int | None:
+    """First probe step where the two logs part: other (step, episode) or a Q-value off by > tol.
+
+    While two runs take the same actions their Q-values differ by float drift only (below 1e-4
+    in these runs); once an action differs they move apart by 1e-2 and more within a few probes.
+    The episode column alone would miss that: most `paper` episodes end at the 150-step limit
+    whatever the actions, and the non-episodic task has no episodes. None: they never part.
+    """
     with a.open() as fa, b.open() as fb:
         ra, rb = list(csv.reader(fa))[1:], list(csv.reader(fb))[1:]
     for x, y in zip(ra, rb):
-        if x[:3] != y[:3]:
+        if x[:3] != y[:3] or np.abs(np.array(x[3:], float) - np.array(y[3:], float)).max() > tol:
             return int(min(int(x[0]), int(y[0])))
     return None if len(ra) == len(rb) else int((ra if len(ra) < len(rb) else rb)[-1][0])
 
@@ -130,7 +136,7 @@ def markdown(report: dict) -> str:
         lines.append("Per-seed success rate, SB3 / batched: " + ", ".join(
             f"{s}: {x * 100:.1f} / {y * 100:.1f}" for s, x, y in zip(g["seeds"], sr["sb3"], sr["batched"])) + " %.")
         div = ["never" if d is None else str(d) for d in g["divergence_step"]]
-        lines.append("First probe step where the two runs' trajectories part, per seed: " + ", ".join(div) + ".\n")
+        lines.append("First probe step where the two runs part (another episode end, or a Q-value off by more than 1e-3), per seed: " + ", ".join(div) + ".\n")
     ps = [m["mannwhitney_p"] for g in report["groups"] for m in g["metrics"]]
     pw = [m["wilcoxon_p"] for g in report["groups"] for m in g["metrics"]]
     lines.append(f"{n_tests} comparisons; smallest p: Mann-Whitney {min(ps):.3f}, Wilcoxon {min(pw):.3f} "
