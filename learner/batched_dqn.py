@@ -45,15 +45,15 @@ from typing import Callable, Protocol, Sequence
 import numpy as np
 import torch
 
-from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
-from learner.grid_env import make_grid_env
-from learner.observation import check_mode
-from learner.policy import DQNMlpPolicy
-from learner.probes import default_probes, probe_observations, write_qlog
-from learner.search_env import check_task
 from learner.batched_support import check_supported as _check_supported
 from learner.batched_support import mlp_shapes as _mlp_shapes
+from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
+from learner.grid_env import make_grid_env
+from learner.policy import DQNMlpPolicy
+from learner.probes import default_probes, probe_observations, write_qlog
 from learner.train import TrainResult
+from protocol.state import check_mode
+from protocol.tasks import check_task
 
 TRAINER_NAME = "batched"
 """Written to train.json as `trainer`, beside the fields `train_agent` writes."""
