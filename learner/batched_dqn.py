@@ -21,11 +21,12 @@ exactly as `learner.train.train_agent` builds it, so defaults cannot drift):
 - the update: one replay buffer per agent (timeouts are not terminal, as SB3 handles them), the
   TD target from the target network's max, the Huber loss (smooth L1, mean over the batch), the
   gradient norm clipped per agent to `max_grad_norm`, torch's single-tensor Adam arithmetic,
-- the probe log of `learner.probes.QProbeCallback` (same rows, same `qlog.csv`).
+- the probe log of `learner.probes.QProbeCallback` (same rows, same `qlog.csv`), and the
+  training-time success estimates of `learner.training_estimates` (`learner.batched_estimates`).
 
 The results are saved per agent as `train_agent` saves them: `model.zip` (a normal SB3 DQN with
 `learner.policy.DQNMlpPolicy`, its Adam state included, so `DQN.load` and the rest of the
-project read it unchanged), `qlog.csv` and `train.json`.
+project read it unchanged), `qlog.csv`, `estimators.npz` and `train.json`.
 
 Not bit-identical to SB3: stacked BLAS calls round differently from torch's per-layer kernels in
 the last bits, and those differences grow over a run like any chaotic system's. Equivalence is
@@ -36,7 +37,6 @@ trajectory before learning starts, and a gradient step from the same replay data
 from __future__ import annotations
 
 import json
-import math
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,13 +45,15 @@ from typing import Callable, Protocol, Sequence
 import numpy as np
 import torch
 
+from learner.batched_estimates import BatchedEstimates
+from learner.batched_nets import Adam, Stack, backward, clip_per_agent
 from learner.batched_support import check_supported as _check_supported
 from learner.batched_support import mlp_shapes as _mlp_shapes
 from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
 from learner.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
 from learner.probes import default_probes, probe_observations, write_qlog
-from learner.train import TrainResult
+from learner.train import TrainResult, cpu_model
 from protocol.state import check_mode
 from protocol.tasks import check_task
 
@@ -139,37 +141,6 @@ class _Agent:
     episodes: int = 0
 
 
-class _Stack:
-    """The parameters of A MLPs as one (A, N) float32 array, with per-layer (A, in, out) views."""
-
-    def __init__(self, n_agents: int, shapes: list[tuple[int, int]]) -> None:
-        self.shapes = shapes
-        sizes = [i * o + o for i, o in shapes]
-        self.flat = np.zeros((n_agents, sum(sizes)), dtype=np.float32)
-        self.layers: list[tuple[np.ndarray, np.ndarray]] = []
-        off = 0
-        for i, o in shapes:
-            w = self.flat[:, off:off + i * o].reshape(n_agents, i, o)
-            off += i * o
-            b = self.flat[:, off:off + o].reshape(n_agents, 1, o)
-            off += o
-            # Views, not copies: an in-place update of `flat` is an update of every layer.
-            assert np.shares_memory(w, self.flat) and np.shares_memory(b, self.flat)
-            self.layers.append((w, b))
-
-    def forward(self, x: np.ndarray, keep: list | None = None) -> np.ndarray:
-        """Q-values of (A, rows, in) inputs; `keep` collects each layer's input for the backward pass."""
-        last = len(self.layers) - 1
-        for i, (w, b) in enumerate(self.layers):
-            if keep is not None:
-                keep.append(x)
-            x = np.matmul(x, w)
-            x += b
-            if i < last:
-                np.maximum(x, 0.0, out=x)
-        return x
-
-
 class BatchedDQN:
     """A batch of agents sharing settings and run length, trained in lockstep (see module docstring)."""
 
@@ -208,27 +179,23 @@ class BatchedDQN:
         self.max_grad_norm = float(m0.max_grad_norm)
         self.exploration_schedule = m0.exploration_schedule
         self.lr_schedule = m0.lr_schedule
-        group = m0.policy.optimizer.param_groups[0]
-        self.beta1, self.beta2 = (float(b) for b in group["betas"])
-        self.eps = float(group["eps"])
         self.buffer_size = int(m0.buffer_size)
 
         shapes = _mlp_shapes(m0)
         n = len(self.agents)
-        self.params = _Stack(n, shapes)
-        self.target = _Stack(n, shapes)
-        self.grads = _Stack(n, shapes)
+        self.params, self.target, self.grads = Stack(n, shapes), Stack(n, shapes), Stack(n, shapes)
         for k, a in enumerate(self.agents):
             linears = [m for m in a.model.q_net.q_net if isinstance(m, torch.nn.Linear)]
-            for (w, b), lin in zip(self.params.layers, linears):
-                w[k] = lin.weight.detach().numpy().T
-                b[k, 0] = lin.bias.detach().numpy()
+            self.params.load_linears(k, linears)
+            # The model's Q-network becomes a view of its slice: whatever reads it during training
+            # (the training-estimates recorder) sees the current weights without a copy.
+            self.params.alias_linears(k, linears)
             # SB3's replay buffer is not used (ours is stacked); it is excluded from the zip anyway.
             a.model.replay_buffer = None
         self.target.flat[:] = self.params.flat
-        self.exp_avg = np.zeros_like(self.params.flat)
-        self.exp_avg_sq = np.zeros_like(self.params.flat)
-        self.adam_steps = 0
+        group = m0.policy.optimizer.param_groups[0]
+        self.adam = Adam(self.params.flat, group["betas"], group["eps"])
+        self.estimates = BatchedEstimates(self.agents, self.learning_starts)
         self.n_updates = 0
         self._ar = np.arange(n)[:, None]
         self._rows = np.arange(self.batch_size)[None, :]
@@ -247,8 +214,10 @@ class BatchedDQN:
     def gradient_step(self, inds: np.ndarray, lr: float) -> None:
         """One DQN update of every agent on its own replay rows `inds` (A, batch)."""
         ar, rows = self._ar, self._rows
-        obs, nxt = self.buf_obs[ar, inds], self.buf_next[ar, inds]
-        act, rew, done = self.buf_act[ar, inds], self.buf_rew[ar, inds], self.buf_done[ar, inds]
+        obs, nxt = self.buf["obs"][ar, inds], self.buf["next"][ar, inds]
+        act, rew = self.buf["act"][ar, inds], self.buf["rew"][ar, inds]
+        # SB3 samples dones * (1 - timeouts): a time-limit truncation still bootstraps.
+        done = self.buf["done"][ar, inds] * (1 - self.buf["timeout"][ar, inds])
         # TD target, as SB3: r + (1 - done) * gamma * max_a Q_target(s', a).
         next_q = self.target.forward(nxt).max(axis=2)
         target = rew + (1 - done) * np.float32(self.gamma) * next_q
@@ -258,37 +227,10 @@ class BatchedDQN:
         # d/dq of smooth_l1_loss (beta 1, mean over the batch): the clipped difference / batch.
         g = np.zeros_like(q)
         g[ar, rows, act] = np.clip(diff, -1.0, 1.0) * np.float32(1.0 / self.batch_size)
-        last = len(self.params.layers) - 1
-        for i in range(last, -1, -1):
-            w = self.params.layers[i][0]
-            gw, gb = self.grads.layers[i]
-            gw[...] = np.matmul(inputs[i].transpose(0, 2, 1), g)
-            np.sum(g, axis=1, keepdims=True, out=gb)
-            if i > 0:
-                g = np.matmul(g, w.transpose(0, 2, 1))
-                g *= inputs[i] > 0  # ReLU: the layer's input is the previous ReLU's output
-        grad = self.grads.flat
-        # clip_grad_norm_ per agent: the norm over all of that agent's parameters.
-        norm = np.sqrt((grad * grad).sum(axis=1))
-        coef = np.minimum(np.float32(self.max_grad_norm) / (norm + np.float32(1e-6)), np.float32(1.0))
-        grad *= coef[:, None]
-        self._adam(grad, lr)
+        backward(self.params, inputs, g, self.grads)
+        clip_per_agent(self.grads.flat, self.max_grad_norm)
+        self.adam.step(self.params.flat, self.grads.flat, lr)
         self.n_updates += 1
-
-    def _adam(self, grad: np.ndarray, lr: float) -> None:
-        """torch.optim.Adam's single-tensor step, on all agents' parameters at once (elementwise)."""
-        self.adam_steps += 1
-        t = self.adam_steps
-        b1, b2 = self.beta1, self.beta2
-        m, v = self.exp_avg, self.exp_avg_sq
-        m += (grad - m) * np.float32(1 - b1)           # exp_avg.lerp_(grad, 1 - beta1)
-        v *= np.float32(b2)                             # exp_avg_sq.mul_(beta2).addcmul_(g, g, 1 - beta2)
-        v += np.float32(1 - b2) * grad * grad
-        step_size = lr / (1 - b1 ** t)
-        denom = np.sqrt(v)
-        denom /= np.float32(math.sqrt(1 - b2 ** t))
-        denom += np.float32(self.eps)
-        self.params.flat -= np.float32(step_size) * (m / denom)  # param.addcdiv_(m, denom, -step_size)
 
     def _update_target(self) -> None:
         if self.tau == 1.0:
@@ -306,21 +248,21 @@ class BatchedDQN:
         # SB3's learn loop collects whole rollouts of train_freq steps until it has `total`.
         run = -(-self.total // self.train_freq) * self.train_freq
         cap = min(self.buffer_size, run)
-        self.buf_obs = np.zeros((n, cap, d), dtype=np.float32)
-        self.buf_next = np.zeros((n, cap, d), dtype=np.float32)
-        self.buf_act = np.zeros((n, cap), dtype=np.int64)
-        self.buf_rew = np.zeros((n, cap), dtype=np.float32)
-        self.buf_done = np.zeros((n, cap), dtype=np.float32)
+        # One replay buffer per agent, stacked, with SB3's fields (dones and timeouts kept apart).
+        self.buf = {"obs": np.zeros((n, cap, d), dtype=np.float32), "next": np.zeros((n, cap, d), dtype=np.float32),
+                    "act": np.zeros((n, cap), dtype=np.int64), "rew": np.zeros((n, cap), dtype=np.float32),
+                    "done": np.zeros((n, cap), dtype=np.float32), "timeout": np.zeros((n, cap), dtype=np.float32)}
         pos, full = 0, False
         probe_obs = np.stack([a.probe_obs for a in agents])
         episodic = np.array([a.job.task == "episodic" for a in agents])
         start = self.learning_starts
+        models = [a.model for a in agents]
         # SB3's _setup_learn resets the VecEnv with the seed (train_agent had reset it already).
         obs = np.stack([a.env.reset(seed=a.job.seed)[0] for a in agents])
         actions = np.zeros(n, dtype=np.int64)
-        rewards = np.zeros(n, dtype=np.float32)
-        dones = np.zeros(n, dtype=np.float32)
-        nxt = np.empty_like(obs)
+        step = {"rew": np.zeros(n, dtype=np.float32), "done": np.zeros(n, dtype=np.float32),
+                "timeout": np.zeros(n, dtype=np.float32), "next": np.empty_like(obs)}
+        infos: list = [None] * n
         exploration = 0.0  # DQN.__init__'s value, used if learning starts at step 0
         progress_remaining = 1.0
         t = 0
@@ -335,36 +277,41 @@ class BatchedDQN:
                         # DQN.predict: one uniform draw from the (per-agent) global stream per step.
                         actions[k] = a.model.action_space.sample() if a.rng.rand() < exploration else greedy[k]
                 new_obs = np.empty_like(obs)
-                ended = []
+                ended = [False] * n
                 for k, a in enumerate(agents):
-                    o, r, terminated, truncated, _ = a.env.step(actions[k])
-                    rewards[k] = r
-                    # Only a true termination is terminal in the TD target (SB3's timeout handling).
-                    dones[k] = terminated
-                    nxt[k] = o
+                    o, r, terminated, truncated, infos[k] = a.env.step(actions[k])
+                    step["rew"][k] = r
+                    # As DummyVecEnv and SB3's buffer: done = terminated or truncated, and a
+                    # timeout flag for a truncation that did not also terminate.
+                    step["done"][k] = terminated or truncated
+                    step["timeout"][k] = truncated and not terminated
+                    step["next"][k] = o
                     if terminated or truncated:
-                        ended.append(k)
+                        ended[k] = True
                         a.episodes += 1
                         o, _ = a.env.reset()  # DummyVecEnv's auto-reset: no seed, the env's own stream
                     new_obs[k] = o
                 t += 1
-                # QProbeCallback: episodic agents after each episode, the others every PROBE_INTERVAL
-                # steps, both from the start of learning, with the network as it is at this step.
+                # The callbacks of train_agent, at this point of SB3's step (after the env step,
+                # before the transition is stored), with the network as it is now.
+                # QProbeCallback: episodic agents after each episode, the others every
+                # PROBE_INTERVAL steps, both from the start of learning.
                 if t >= start:
-                    due = [k for k in ended if episodic[k]]
+                    due = [k for k in range(n) if ended[k] and episodic[k]]
                     if t % PROBE_INTERVAL == 0:
                         due += [k for k in range(n) if not episodic[k]]
                     if due:
                         q = self.params.forward(probe_obs)
                         for k in sorted(due):
                             self._log(agents[k], t, q[k])
+                if self.estimates.on_step(t, models, obs, actions, infos, ended):
+                    self.estimates.train(cap if full else pos, self.params, self.buf)
                 if progress is not None and t % 500 == 0:
                     progress(500 * n)
-                self.buf_obs[:, pos] = obs
-                self.buf_next[:, pos] = nxt
-                self.buf_act[:, pos] = actions
-                self.buf_rew[:, pos] = rewards
-                self.buf_done[:, pos] = dones
+                self.buf["obs"][:, pos] = obs
+                self.buf["act"][:, pos] = actions
+                for name, values in step.items():
+                    self.buf[name][:, pos] = values
                 pos += 1
                 if pos == cap:
                     full, pos = True, 0
@@ -390,21 +337,14 @@ class BatchedDQN:
         model, job = a.model, a.job
         linears = [m for m in model.q_net.q_net if isinstance(m, torch.nn.Linear)]
         target_linears = [m for m in model.q_net_target.q_net if isinstance(m, torch.nn.Linear)]
-        with torch.no_grad():
-            for stack, mods in ((self.params, linears), (self.target, target_linears)):
-                for (w, b), lin in zip(stack.layers, mods):
-                    lin.weight.copy_(torch.from_numpy(np.ascontiguousarray(w[k].T)))
-                    lin.bias.copy_(torch.from_numpy(b[k, 0].copy()))
+        self.params.store_linears(k, linears)
+        self.target.store_linears(k, target_linears)
         opt = model.policy.optimizer
-        if self.adam_steps:
-            m_stack, v_stack = _Stack(1, self.params.shapes), _Stack(1, self.params.shapes)
-            m_stack.flat[0], v_stack.flat[0] = self.exp_avg[k], self.exp_avg_sq[k]
+        if self.adam.steps:
             state = {}
-            for i, ((mw, mb), (vw, vb)) in enumerate(zip(m_stack.layers, v_stack.layers)):
-                for j, (m_, v_) in enumerate(((mw[0].T, vw[0].T), (mb[0, 0], vb[0, 0]))):
-                    state[2 * i + j] = {"step": torch.tensor(float(self.adam_steps), dtype=torch.float32),
-                                        "exp_avg": torch.from_numpy(np.ascontiguousarray(m_)),
-                                        "exp_avg_sq": torch.from_numpy(np.ascontiguousarray(v_))}
+            pairs = zip(self.params.slice_tensors(self.adam.exp_avg[k]), self.params.slice_tensors(self.adam.exp_avg_sq[k]))
+            for i, (m_, v_) in enumerate(pairs):  # the optimiser's parameter order: weight, bias per layer
+                state[i] = {"step": torch.tensor(float(self.adam.steps), dtype=torch.float32), "exp_avg": m_, "exp_avg_sq": v_}
             sd = opt.state_dict()
             sd["state"] = state
             opt.load_state_dict(sd)
@@ -427,8 +367,9 @@ class BatchedDQN:
         model_path = out / "model.zip"
         model.save(model_path)
         write_qlog(out / "qlog.csv", a.rows)
+        self.estimates.save(k, out)
         meta = {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "total_timesteps": self.total,
                 "learning_starts": self.learning_starts, "settings": job.settings.as_dict(),
-                "probes": [p.__dict__ for p in a.probes], "trainer": TRAINER_NAME}
+                "probes": [p.__dict__ for p in a.probes], "cpu": cpu_model(), "trainer": TRAINER_NAME}
         (out / "train.json").write_text(json.dumps(meta, indent=2))
         return TrainResult(model_path, out / "qlog.csv", a.rows)

@@ -3,10 +3,11 @@
 `run_all_batched(jobs, n_jobs, eval_episodes, show_progress)` takes the jobs of
 `learner.reproduce.plan` and returns the same per-agent dicts as `run_all` (so `summarise`, the
 figures and results.json work unchanged), with the same files per agent: model.zip, qlog.csv,
-train.json (from `learner.batched_dqn`) and problog.csv. The jobs are split into `n_jobs`
-contiguous chunks, one worker process each (2 cores: one chunk per core); a worker trains its
-chunk as one batch per compatible group, then evaluates each agent as `run_job` does. An agent's
-result does not depend on the chunk it lands in (`tests/test_batched_trainer.py`).
+train.json (from `learner.batched_dqn`), problog.csv and the fidelity audit. The jobs are split
+into `n_jobs` contiguous chunks, one worker process each (2 cores: one chunk per core); a worker
+trains its chunk as one batch per compatible group, then evaluates and audits each agent as
+`run_job` does. An agent's result does not depend on the chunk it lands in
+(`tests/test_batched_trainer.py`).
 """
 
 from __future__ import annotations
@@ -43,7 +44,11 @@ def chunks(jobs: Sequence[JobLike], n: int) -> list[list[JobLike]]:
 
 
 def finish_job(job: JobLike, model_path, rows: list, eval_episodes: int = 200) -> dict:
-    """After training: evaluate, write problog.csv and return `run_job`'s dict for one agent."""
+    """What `run_job` does after `train_agent`: evaluation, problog.csv, fidelity audit; its dict.
+
+    Kept step for step with `learner.reproduce.run_job` (a test compares the two dicts' structure
+    and files); once run_job is split into training and this, it can call that instead.
+    """
     from stable_baselines3 import DQN
 
     from learner import reproduce as rp
@@ -55,7 +60,8 @@ def finish_job(job: JobLike, model_path, rows: list, eval_episodes: int = 200) -
     rp.write_problog(job.out / "problog.csv", rows, probs)
     return {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
             "eval": ev.as_dict(),
-            "final": {p: dict(zip(rp.ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v}}
+            "final": {p: dict(zip(rp.ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v},
+            "fidelity": rp.audit(model, job)}
 
 
 def run_chunk(jobs: list[JobLike], eval_episodes: int = 200) -> list[dict]:

@@ -76,6 +76,22 @@ def test_matches_sb3_dqn_step_for_step(tmp_path, extra):
             assert torch.allclose(sa[i]["exp_avg_sq"], sb[i]["exp_avg_sq"], atol=1e-8, rtol=1e-3)
         assert ma.num_timesteps == mb.num_timesteps and ma._episode_num == mb._episode_num
         assert ma._n_updates == mb._n_updates and ma.exploration_rate == mb.exploration_rate
+        _same_estimates(res.model_path.parent, ref.model_path.parent)
+
+
+def _same_estimates(ours: Path, ref: Path) -> None:
+    """estimators.npz of the two trainers: the same tables, the same success network to float noise."""
+    a, b = np.load(ours / "estimators.npz"), np.load(ref / "estimators.npz")
+    assert sorted(a.files) == sorted(b.files)
+    for name in ("keys", "visits", "successes", "base_rate", "task", "obs_mode"):
+        assert np.array_equal(a[name], b[name]), name
+    assert np.allclose(a["q_extremes"], b["q_extremes"], atol=1e-4, equal_nan=True)
+    assert np.allclose(a["global_q"], b["global_q"], atol=1e-4)
+    learned = [f for f in a.files if f.startswith("learned_")]
+    assert learned
+    for name in learned:
+        assert np.allclose(a[name], b[name], atol=1e-4), name
+    assert b["visits"].sum() > 0 and np.isfinite(b["q_extremes"]).any()
 
 
 def test_replay_buffer_is_sb3s_bit_for_bit(tmp_path):
@@ -88,14 +104,15 @@ def test_replay_buffer_is_sb3s_bit_for_bit(tmp_path):
     model = DQN(DQNMlpPolicy, env, seed=seed, verbose=0, device="cpu", **PAPER.dqn_kwargs() | {"learning_starts": starts})
     model.learn(STEPS)
     rb, n = model.replay_buffer, model.replay_buffer.pos
+    buf = batched.buf
     assert n == STEPS
-    assert np.array_equal(rb.observations[:n, 0], batched.buf_obs[0, :n])
-    assert np.array_equal(rb.next_observations[:n, 0], batched.buf_next[0, :n])
-    assert np.array_equal(rb.actions[:n, 0, 0], batched.buf_act[0, :n])
-    assert np.array_equal(rb.rewards[:n, 0], batched.buf_rew[0, :n])
-    # SB3 samples dones * (1 - timeouts): only true terminations stop the bootstrap.
-    assert np.array_equal(rb.dones[:n, 0] * (1 - rb.timeouts[:n, 0]), batched.buf_done[0, :n])
-    assert rb.timeouts[:n, 0].sum() > 0 and batched.buf_done[0, :n].sum() >= 0
+    assert np.array_equal(rb.observations[:n, 0], buf["obs"][0, :n])
+    assert np.array_equal(rb.next_observations[:n, 0], buf["next"][0, :n])
+    assert np.array_equal(rb.actions[:n, 0, 0], buf["act"][0, :n])
+    assert np.array_equal(rb.rewards[:n, 0], buf["rew"][0, :n])
+    assert np.array_equal(rb.dones[:n, 0], buf["done"][0, :n])
+    assert np.array_equal(rb.timeouts[:n, 0], buf["timeout"][0, :n])
+    assert rb.timeouts[:n, 0].sum() > 0  # the run has time-limit truncations, so that case is covered
 
 
 def test_gradient_steps_match_sb3_train_on_the_same_replay_data(tmp_path):
@@ -109,9 +126,9 @@ def test_gradient_steps_match_sb3_train_on_the_same_replay_data(tmp_path):
     b = BatchedDQN([AgentJob("non-episodic", "history", seed, tmp_path / "b", n,
                              DQNSettings(learning_starts=n, total_timesteps=n, extra={"max_grad_norm": 0.5}))])
     rb = model.replay_buffer
-    b.buf_obs, b.buf_next = rb.observations[:n, 0][None].copy(), rb.next_observations[:n, 0][None].copy()
-    b.buf_act, b.buf_rew = rb.actions[:n, 0, 0][None].astype(np.int64), rb.rewards[:n, 0][None].copy()
-    b.buf_done = (rb.dones[:n, 0] * (1 - rb.timeouts[:n, 0]))[None].copy()
+    b.buf = {"obs": rb.observations[:n, 0][None].copy(), "next": rb.next_observations[:n, 0][None].copy(),
+             "act": rb.actions[:n, 0, 0][None].astype(np.int64), "rew": rb.rewards[:n, 0][None].copy(),
+             "done": rb.dones[:n, 0][None].copy(), "timeout": rb.timeouts[:n, 0][None].copy()}
     state = np.random.get_state()
     b.agents[0].rng.set_state(state)  # the stream SB3's buffer samples from
     before = b.params.flat.copy()
@@ -120,7 +137,7 @@ def test_gradient_steps_match_sb3_train_on_the_same_replay_data(tmp_path):
     np.random.set_state(state)
     model.train(gradient_steps=30, batch_size=32)
     assert np.abs(b.params.flat - before).max() > 1e-3
-    b._save(b.agents[0], 0, b.buf_obs[0, 0], n, 0.05, 0.0)
+    b._save(b.agents[0], 0, b.buf["obs"][0, 0], n, 0.05, 0.0)
     ours = DQN.load(tmp_path / "b" / "model.zip", device="cpu")
     for x, y in zip(_params(ours)[:6], [p.detach() for p in model.q_net.parameters()]):
         assert torch.allclose(x, y, atol=1e-6, rtol=1e-5)
@@ -204,3 +221,27 @@ def test_run_all_batched_is_a_drop_in_for_run_all(tmp_path):
         assert r["eval"]["episodes"] == 4 and set(r["final"]) == {"bottom_right", "top_left"}
     summary = summarise(results, ["paper"])
     assert set(summary["modes"]["paper"]) == {"episodic", "non-episodic"}
+
+
+def _structure(value):
+    """The nested keys and value types of a result dict (numbers as one type)."""
+    if isinstance(value, dict):
+        return {k: _structure(v) for k, v in value.items()}
+    return "number" if isinstance(value, (int, float)) and not isinstance(value, bool) else type(value).__name__
+
+
+def test_finish_job_returns_what_run_job_returns(tmp_path):
+    """The batched pipeline's per-agent dict and files have run_job's structure (catches drift)."""
+    from learner.batched_reproduce import run_chunk
+    from learner.reproduce import Job, run_job
+
+    ref = run_job(Job("non-episodic", "paper", 1, tmp_path / "sb3", 600), eval_episodes=3)
+    ours = run_chunk([Job("non-episodic", "paper", 1, tmp_path / "batched", 600)], eval_episodes=3)[0]
+    ref["out"], ours["out"] = "", ""
+    assert _structure(ours) == _structure(ref)
+    assert ours["final"].keys() == ref["final"].keys()
+
+    def files(root):
+        return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
+
+    assert files(tmp_path / "batched") == files(tmp_path / "sb3")
