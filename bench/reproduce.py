@@ -6,7 +6,8 @@ with torch's default threads, the same Q-value probes, agents one after another.
 Both sides run the same protocol: 2 tasks x N agents x STEPS time steps. Ours is the whole
 `xdrone reproduce` (training, logs, 200-episode evaluation, figures) with the batched trainer
 (`learner.batched_dqn`); `--trainer sb3` measures it with one SB3 DQN per agent instead, and
-`--also-sb3` adds that as a third line.
+`--also-sb3` adds that as a line; the batched trainer's training alone (no evaluation, audit or
+figures, like the plain side) is a line too.
 
 Until `xdrone reproduce` has its `--trainer` option, the batched run calls the command's
 `reproduce()` in this process with `learner.reproduce.run_all` replaced by
@@ -46,6 +47,29 @@ def plain(seeds: list[int], steps: int, obs: str) -> float:
             model = DQN("MlpPolicy", env, learning_rate=PAPER.learning_rate, learning_starts=starts, seed=seed, verbose=0)
             model.learn(steps, callback=cb)
     return time.perf_counter() - t0
+
+
+def _train_chunk(jobs: list) -> int:
+    """Worker: train a chunk of jobs with the batched trainer (what run_all_batched does before evaluating)."""
+    from learner.batched_dqn import train_agents_batched
+
+    return len(train_agents_batched(jobs))
+
+
+def batched_training(seeds: list[int], steps: int, obs: str, jobs: int) -> float:
+    """Training alone with the batched trainer, `jobs` worker processes, as the project trains (probes, estimates)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from learner.batched_reproduce import chunks
+    from learner.reproduce import plan
+
+    with tempfile.TemporaryDirectory() as tmp:
+        parts = chunks(plan(Path(tmp), seeds, [obs], steps if steps != 35_000 else None), jobs)
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=len(parts), mp_context=mp.get_context("spawn")) as pool:
+            assert sum(pool.map(_train_chunk, parts)) == 2 * len(seeds)
+        return time.perf_counter() - t0
 
 
 def _cli_has_trainer() -> bool:
@@ -105,10 +129,18 @@ def main() -> None:
     if args.also_sb3 and args.trainer != "sb3":
         t_sb3, how_sb3 = ours(seeds, args.steps, args.obs, args.jobs, "sb3")
         print(f"{how_sb3}: {t_sb3:7.1f} s  ({t_sb3 / t_ours:.2f}x the batched run)", flush=True)
+    t_train = None
+    if args.trainer == "batched":
+        t_train = batched_training(seeds, args.steps, args.obs, args.jobs)
+        print(f"batched trainer, training only, {args.jobs} processes: {t_train:7.1f} s  "
+              f"({agents * args.steps / t_train:,.0f} steps/s, with the probes and estimators.npz train_agent records)",
+              flush=True)
     t_plain = plain(seeds, args.steps, args.obs)
     print(f"plain SB3, one process: {t_plain:7.1f} s  ({agents * args.steps / t_plain:,.0f} steps/s, training only)")
     target = "xdrone reproduce <= 60 s and at least 8x" if args.trainer == "batched" else "at least 2.5x"
     print(f"speed-up: {t_plain / t_ours:.2f}x   (targets: {target})")
+    if t_train is not None:
+        print(f"training alone: {t_plain / t_train:.2f}x")
 
 
 if __name__ == "__main__":
