@@ -24,6 +24,20 @@ from filterpy.kalman import KalmanFilter
 
 G = 9.80665
 
+# EKF_STATUS_FLAGS of ArduPilot's dialect (EKF_STATUS_REPORT.flags): autopilot/ does not import the
+# MAVLink dialect, so the values it reports are spelled out here
+EKF_ATTITUDE = 1
+EKF_VELOCITY_HORIZ = 2
+EKF_VELOCITY_VERT = 4
+EKF_POS_HORIZ_REL = 8
+EKF_POS_HORIZ_ABS = 16
+EKF_POS_VERT_ABS = 32
+EKF_CONST_POS_MODE = 128
+EKF_PRED_POS_HORIZ_REL = 256
+EKF_PRED_POS_HORIZ_ABS = 512
+VEL_GATE_MPS = 1.0
+"""Velocity 1-sigma that EKF_STATUS_REPORT's velocity_variance reports as 1.0 (the "bad" level)."""
+
 
 @dataclass
 class EstimatorConfig:
@@ -196,3 +210,25 @@ class Estimator:
         """1-sigma horizontal and vertical position uncertainty, m."""
         p = self.kf.P
         return math.sqrt(max(p[0, 0], p[1, 1])), math.sqrt(p[2, 2])
+
+    def status_flags(self) -> int:
+        """EKF_STATUS_REPORT flags as ArduPilot's EKF3 sets them, from this filter's state."""
+        flags = EKF_ATTITUDE  # the AHRS attitude comes from the IMU from the start
+        if not self.has_position:
+            return flags | EKF_CONST_POS_MODE  # no GPS yet: ArduPilot holds a constant position
+        flags |= EKF_VELOCITY_HORIZ | EKF_VELOCITY_VERT | EKF_POS_HORIZ_REL | EKF_POS_VERT_ABS | EKF_PRED_POS_HORIZ_REL
+        if self.settled:
+            flags |= EKF_POS_HORIZ_ABS | EKF_PRED_POS_HORIZ_ABS
+        return flags
+
+    def variances(self) -> tuple[float, float, float]:
+        """(velocity, horizontal position, vertical position) as EKF_STATUS_REPORT's ratios: 1.0 = the gate.
+
+        The position ratios use the settle threshold as the gate, so the horizontal one is below 1
+        exactly when the uncertainty part of ``settled`` holds.
+        """
+        p = self.kf.P
+        gate = self.config.settle_pos_sigma_m
+        vel = math.sqrt(max(p[3, 3], p[4, 4], p[5, 5])) / VEL_GATE_MPS
+        horiz, vert = self.pos_sigma
+        return vel, horiz / gate, vert / gate

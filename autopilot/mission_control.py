@@ -67,13 +67,11 @@ class MissionControl:
         return ACCEPTED
 
     def mission_items(self) -> list[msn.MissionItem]:
-        """The stored mission for download; item 0 is the current home."""
-        items = [msn.MissionItem(**vars(it)) for it in self.mission.items]
+        """The mission for download: item 0 is the current home, there even with no mission (ArduPilot's way)."""
         h = self.home
+        # DroneKit reads home_location from it and appends to a downloaded mission after it
         home = msn.MissionItem(0, msn.NAV_WAYPOINT, msn.FRAME_GLOBAL, x=h.lat_deg, y=h.lon_deg, z=h.alt_msl_m)
-        if items:
-            items[0] = home
-        return items
+        return [home] + [msn.MissionItem(**vars(it)) for it in self.mission.items[1:]]
 
     def clear_mission(self) -> CommandResult:
         """Delete the mission (AUTO, if flying, falls back to LOITER)."""

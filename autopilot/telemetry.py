@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from autopilot.arming import Arming
-from autopilot.estimator import Estimator
+from autopilot.estimator import EKF_PRED_POS_HORIZ_ABS, Estimator
 from autopilot.fence import Fence
 from autopilot.hal import Aircraft, BatteryState, GpsSolution
 from autopilot.mav_enums import (GPS_FIX_3D, LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF,
@@ -128,6 +128,18 @@ class Telemetry:
         if self.estimator.has_position and self.fence.breach(*self.state.est_pos):
             health &= ~SENSOR_GEOFENCE
         return present, enabled, health
+
+    @property
+    def ekf_status(self) -> tuple[int, float, float, float]:
+        """EKF_STATUS_REPORT's (flags, velocity, horizontal and vertical position ratios)."""
+        est = self.estimator
+        flags = est.status_flags()
+        if not self.state.armed and self.arming.prearm_failures():
+            # on the ground, clients (DroneKit's is_armable, ArduCopter's own position_ok()) read the
+            # predicted absolute position as "ready to fly": it is set only when arming would pass
+            flags &= ~EKF_PRED_POS_HORIZ_ABS
+        vel, horiz, vert = est.variances()
+        return flags, vel, horiz, vert
 
     @property
     def range_m(self) -> float:

@@ -166,7 +166,7 @@ def upload(sim, items):
     """Upload (frame, cmd, lat, lon, alt) items through the mission protocol; returns the MISSION_ACK."""
     sim.gcs.mav.mission_count_send(1, 1, len(items), 0)
     for _ in range(len(items)):
-        req = sim.wait_for("MISSION_REQUEST_INT", sim_timeout=3)
+        req = sim.wait_for("MISSION_REQUEST", sim_timeout=3)
         assert req is not None
         frame, cmd, lat, lon, alt = items[req.seq]
         sim.gcs.mav.mission_item_int_send(1, 1, req.seq, frame, cmd, 0, 1, 0, 0, 0, 0, int(lat * 1e7),
@@ -220,7 +220,7 @@ def test_mission_refused_and_deprecated_upload(sim):
     # deprecated MISSION_ITEM answers are accepted
     sim.gcs.mav.mission_count_send(1, 1, 2, 0)
     for seq in range(2):
-        req = sim.wait_for("MISSION_REQUEST_INT", sim_timeout=3)
+        req = sim.wait_for("MISSION_REQUEST", sim_timeout=3)
         lat, lon = v.geo.to_lla(2.0 * seq, 1.0, 0.0)[:2]
         sim.gcs.mav.mission_item_send(1, 1, req.seq, 3, 16, 0, 1, 0, 0, 0, 0, lat, lon, 5.0, 0)
     assert sim.wait_for("MISSION_ACK", sim_timeout=3).type == M.MAV_MISSION_ACCEPTED

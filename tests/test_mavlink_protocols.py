@@ -137,7 +137,7 @@ def test_mission_upload_download_roundtrip():
     h.feed(M.MAVLink_mission_count_message(1, 1, 3))
     for seq in range(3):
         (req,) = h.pop()
-        assert req.get_type() == "MISSION_REQUEST_INT" and req.seq == seq and req.target_system == 255
+        assert req.get_type() == "MISSION_REQUEST" and req.seq == seq and req.target_system == 255
         h.feed(item_int(seq, lat=-35.0 + seq * 1e-5))
     (ack,) = h.pop()
     assert ack.get_type() == "MISSION_ACK" and ack.type == M.MAV_MISSION_ACCEPTED

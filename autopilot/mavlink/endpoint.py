@@ -75,6 +75,7 @@ class Endpoint:
         for name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._handlers[name] = self.params.handle
         self._echo_pending = False
+        self._greeted: set[tuple[Peer, int, int]] = set()
         self._setup_poller()
 
     # ------------------------------------------------------------ sending
@@ -205,6 +206,22 @@ class Endpoint:
     def _heartbeat(self, peer: Peer, msg) -> None:
         if msg.type == M.MAV_TYPE_GCS:
             self.vehicle.gcs_heartbeat(self.clock())
+            self._greet(peer, msg)
+
+    def _greet(self, peer: Peer, msg) -> None:
+        """AUTOPILOT_VERSION to a ground station at its first heartbeat, unasked.
+
+        DroneKit asks for it (REQUEST_AUTOPILOT_CAPABILITIES) only at the vehicle's heartbeat
+        after the one it connected on, and its connect() returns as soon as our 52 parameters are
+        in, which can be before that: `vehicle.version` then read "APM:Copter-None.None.None".
+        """
+        key = (peer, msg.get_srcSystem(), msg.get_srcComponent())
+        if key in self._greeted:
+            return
+        if len(self._greeted) > 256:  # peers come and go on a udpin link: forget the old ones
+            self._greeted.clear()
+        self._greeted.add(key)
+        self.request_message(peer, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
 
     def _target(self, peer: Peer, msg) -> None:
         handle_position_target(self, peer, msg)

@@ -1,9 +1,14 @@
 """The MAVLink mission protocol: upload, download, clear, set-current, with wall-clock retries.
 
-Upload: MISSION_COUNT -> MISSION_REQUEST_INT(0) -> MISSION_ITEM_INT(0) -> ... -> MISSION_ACK.
-The deprecated MISSION_REQUEST / MISSION_ITEM (float latitude) are accepted as well, and a
-download answers MISSION_REQUEST with MISSION_ITEM. As in ArduPilot, item 0 is home: it is
-accepted (and ignored) on upload and reported as the current home on download.
+Upload: MISSION_COUNT -> MISSION_REQUEST(0) -> MISSION_ITEM_INT or MISSION_ITEM(0) -> ... -> MISSION_ACK.
+The vehicle asks with MISSION_REQUEST, as ArduPilot's MissionItemProtocol does: DroneKit and the
+classic pymavlink/mavwp upload loops answer only that, and MAVProxy, MAVSDK (for an ArduPilot)
+and QGroundControl answer it with MISSION_ITEM_INT. A download answers MISSION_REQUEST_INT with
+MISSION_ITEM_INT and MISSION_REQUEST with MISSION_ITEM.
+
+Item 0 is home, as in ArduPilot: a download always has it (MISSION_COUNT is at least 1, even
+with no mission stored), it is accepted (and ignored) on upload, and AUTO flies from item 1;
+MISSION_CURRENT and MISSION_ITEM_REACHED count in the same numbering.
 
 A request that gets no item is sent again after ``RESEND_S`` of WALL-CLOCK time (a peer that
 is alive answers in milliseconds whatever the simulation speed; see design.md "Two clocks");
@@ -26,7 +31,7 @@ from autopilot.mission import MissionItem
 
 M = mavlink
 RESEND_S = 1.0
-"""Wall-clock seconds before a MISSION_REQUEST_INT is sent again."""
+"""Wall-clock seconds before a MISSION_REQUEST is sent again."""
 MAX_RESENDS = 5
 """Resends of one request before the upload is given up."""
 MAX_ITEMS = 700
@@ -162,7 +167,7 @@ class MissionProtocol:
     def _request(self, up: _Upload) -> None:
         seq = len(up.items)
         up.last_request = self.clock()
-        self.send(M.MAVLink_mission_request_int_message(up.sysid, up.compid, seq, M.MAV_MISSION_TYPE_MISSION), up.peer)
+        self.send(M.MAVLink_mission_request_message(up.sysid, up.compid, seq, M.MAV_MISSION_TYPE_MISSION), up.peer)
 
     def _item(self, peer, msg) -> None:
         if msg.current == 2:  # not an upload: ArduPilot's "guided mode waypoint" (MAVProxy `guided`)

@@ -41,6 +41,7 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
     M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 4.0,
     M.MAVLINK_MSG_ID_DISTANCE_SENSOR: 10.0,
+    M.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 2.0,
 }
 """Simulated-time rates a link starts with (what the endpoint can generate)."""
 
@@ -54,7 +55,7 @@ DATA_STREAM_GROUPS: dict[int, tuple[int, ...]] = {
     M.MAV_DATA_STREAM_EXTRA2: (M.MAVLINK_MSG_ID_VFR_HUD,),
     M.MAV_DATA_STREAM_EXTRA3: (
         M.MAVLINK_MSG_ID_SYSTEM_TIME, M.MAVLINK_MSG_ID_DISTANCE_SENSOR, M.MAVLINK_MSG_ID_BATTERY_STATUS,
-        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE),
+        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, M.MAVLINK_MSG_ID_EKF_STATUS_REPORT),
 }
 MAX_RATE_HZ = 400.0
 """Fastest simulated-time rate a client may ask for (the physics runs at 240 Hz anyway)."""

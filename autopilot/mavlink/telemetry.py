@@ -16,7 +16,7 @@ from autopilot.mavlink.dialect import mavlink as M
 
 # the vehicle numbers its modes as ArduCopter's custom_mode does, and the dialect names those
 STABILIZE, AUTO = M.COPTER_MODE_STABILIZE, M.COPTER_MODE_AUTO
-FIRMWARE_VERSION = (4, 5, 0)
+FIRMWARE_VERSION = (4, 5, 7)
 """Reported in AUTOPILOT_VERSION as an ArduCopter release, so clients pick ArduPilot behaviour."""
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -64,6 +64,7 @@ class Telemetry:
             M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: self.position_target_local_ned,
             M.MAVLINK_MSG_ID_DISTANCE_SENSOR: self.distance_sensor,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
+            M.MAVLINK_MSG_ID_EKF_STATUS_REPORT: self.ekf_status_report,
         }
 
     def can_build(self, msg_id: int) -> bool:
@@ -192,6 +193,11 @@ class Telemetry:
         return M.MAVLink_distance_sensor_message(
             v.time_boot_ms, 0, _u16(v.range_max_m * 100.0), _u16(v.range_m * 100.0), M.MAV_DISTANCE_SENSOR_UNKNOWN,
             v.finds % 256, M.MAV_SENSOR_ROTATION_NONE, 255)
+
+    def ekf_status_report(self):
+        """EKF_STATUS_REPORT (ardupilotmega): the estimator's flags; DroneKit's ekf_ok and is_armable read them."""
+        flags, vel, horiz, vert = self.v.telemetry.ekf_status
+        return M.MAVLink_ekf_status_report_message(flags, vel, horiz, vert, 0.0, 0.0, 0.0)
 
     def autopilot_version(self):
         """AUTOPILOT_VERSION: capabilities and an ArduCopter-style version number."""
