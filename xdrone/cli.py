@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 from protocol.errors import XdroneError
@@ -42,9 +44,27 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     return parser
 
 
+def _die_with_parent() -> None:
+    """A launcher's child: the kernel sends us SIGTERM when the launcher dies, even by SIGKILL."""
+    from xdrone.scenario.processes import PARENT_ENV
+
+    parent = os.environ.pop(PARENT_ENV, None)
+    if not parent or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if str(os.getppid()) != parent:  # the launcher died before prctl took effect
+        sys.exit(143)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `xdrone` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    _die_with_parent()
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):

@@ -40,13 +40,15 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
     flown = json.loads(run.flight_log.read_text())["steps"] if run.flight_log.exists() else None
     fig = mission_figure(run.tlog, scenario.world.size, out / "path.png",
                          f"{scenario.mission.name}: {report['steps']} steps, {report['finds']} finds",
-                         scenario.mailbox_list(), flown)
+                         scenario.mailbox_list(), flown) if run.tlog.exists() else None
     report["artefacts"]["figure"] = str(fig) if fig else None
     path = write_report(report, out / "report.json")
     print(f"{report['steps']} steps, {report['finds']} finds, {report['refused_moves']} refused moves, "
           f"{report['explanations']} explanations, {report['wall_time_s']:.1f} s")
     for c in report["checks"]:
         print(f"  [{'PASS' if c['passed'] else 'FAIL'}] {c['name']}: expected {c['expected']}, got {c['actual']}")
+    if report["child_failure"]:
+        print(f"  mission ended early: {report['child_failure']}")
     if report["pilot_error"]:
         print(f"  pilot: {report['pilot_error']}")
     print(f"report: {path}")

@@ -15,7 +15,7 @@ from pathlib import Path
 from protocol.errors import XdroneError
 from xdrone.scenario.file import Scenario
 from xdrone.scenario.monitor import Monitor
-from xdrone.scenario.processes import Child, free_udp_ports
+from xdrone.scenario.processes import Child, free_udp_ports, stop_all, stop_signals
 
 READY_TIMEOUT_S = 60.0
 """Wall-clock seconds for the vehicle to load JSBSim and open its links."""
@@ -33,6 +33,8 @@ class ScenarioRun:
     wall_time_s: float = 0.0
     monitor_texts: list[str] = field(default_factory=list)
     ports: dict[str, int] = field(default_factory=dict)
+    child_failure: str = ""
+    """Set when the vehicle or the station died before the pilot finished: which, how, and its log."""
 
 
 def vehicle_args(s: Scenario, links: list[str]) -> list[str]:
@@ -71,8 +73,29 @@ def pilot_args(s: Scenario, connect: str, flight_log: Path) -> list[str]:
     return args
 
 
+def wait_for_pilot(pilot: Child, others: list[Child], timeout_s: float) -> tuple[int | None, str]:
+    """Wait (wall clock) for the pilot to end; stop early when another child dies. (code, failure)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        code = pilot.wait(0.1)
+        if code is not None:
+            return code, ""
+        for child in others:
+            rc = child.proc.poll()
+            if rc is not None:
+                return None, (f"the {child.name} exited with code {rc} during the mission: "
+                              f"{child.last_error or 'no message'} (see {child.log_path})")
+        if time.monotonic() > deadline:
+            return None, ""
+
+
 def run_scenario(s: Scenario, out: Path, console: bool = False, extra_links: list[str] | None = None) -> ScenarioRun:
     """Start the three processes, fly the scenario, stop everything; return where the artefacts are."""
+    with stop_signals():
+        return _run(s, out, console, extra_links)
+
+
+def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -> ScenarioRun:
     out.mkdir(parents=True, exist_ok=True)
     pilot_port, station_port, monitor_port = free_udp_ports(3)
     links = [f"udpin:127.0.0.1:{p}" for p in (pilot_port, station_port, monitor_port)] + list(extra_links or [])
@@ -93,21 +116,18 @@ def run_scenario(s: Scenario, out: Path, console: bool = False, extra_links: lis
         pilot = Child("pilot", pilot_args(s, f"udpout:127.0.0.1:{pilot_port}", flight_log), out / "pilot.log")
         children.append(pilot)
         remaining = s.mission.timeout_s - (time.monotonic() - t0)
-        code = pilot.wait(max(remaining, 1.0))
-        error = "" if code == 0 else (pilot.last_error or "")
-        if code is None:
+        code, failure = wait_for_pilot(pilot, [vehicle, station], max(remaining, 1.0))
+        error = "" if code == 0 or failure else (pilot.last_error or "")
+        if code is None and not failure:
             error = f"the pilot did not finish within mission.timeout_s = {s.mission.timeout_s:g} s"
-        if flight_log.exists():
+        if flight_log.exists() and not failure:
             steps = len(json.loads(flight_log.read_text())["steps"])
             if steps:
                 # The station explains each decision as it arrives; wait for the last one before stopping it.
                 monitor.wait_for_step(steps - 1, timeout=10.0)
         return ScenarioRun(out, tlog, flight_log, code, error, time.monotonic() - t0, list(monitor.station_texts),
-                          {"pilot": pilot_port, "station": station_port, "monitor": monitor_port})
-    except XdroneError:
-        raise
+                          {"pilot": pilot_port, "station": station_port, "monitor": monitor_port}, failure)
     finally:
-        for child in reversed(children):
-            child.stop()
+        stop_all(children)
         if monitor is not None:
             monitor.close()

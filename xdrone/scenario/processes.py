@@ -9,12 +9,48 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
 from protocol.errors import XdroneError
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]
+PARENT_ENV = "XDRONE_PARENT_PID"
+"""Set in every child's environment: the child asks the kernel to end it when this parent dies."""
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+"""Signals that stop a launcher cleanly (SIGINT already raises KeyboardInterrupt)."""
+
+
+class Stopped(XdroneError):
+    """The launcher was told to stop by a signal; its children have been ended."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"stopped by {signal.Signals(signum).name}; every child process was ended")
+        self.exit_code = 128 + signum
+
+
+@contextmanager
+def stop_signals() -> Iterator[None]:
+    """Within the block SIGTERM and SIGHUP raise Stopped (once), so `finally` blocks end the children."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    raised = False
+
+    def handler(signum: int, frame) -> None:  # noqa: ARG001 - signal handler signature
+        nonlocal raised
+        if not raised:  # a second signal must not interrupt the cleanup the first one started
+            raised = True
+            raise Stopped(signum)
+
+    old = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 def free_udp_ports(n: int, host: str = "127.0.0.1") -> list[int]:
@@ -65,7 +101,7 @@ class Child:
         self._log: IO[str] = log_path.open("w")
         self.ready = threading.Event()
         self._marker = ready_marker
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", **{PARENT_ENV: str(os.getpid())})
         self.proc = subprocess.Popen([*XDRONE, *args], stdin=subprocess.DEVNULL,
                                      stdout=None if passthrough else subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True, env=env)
@@ -113,3 +149,27 @@ class Child:
             t.join(timeout=2.0)
         self._log.close()
         return self.proc.returncode
+
+
+def stop_all(children: Sequence[Child], timeout: float = 10.0) -> None:
+    """End every child at once (SIGINT, then SIGTERM, then SIGKILL), immune to further stop signals meanwhile."""
+    sigs = (signal.SIGINT, *STOP_SIGNALS)
+    main = threading.current_thread() is threading.main_thread()
+    # Why: a second Ctrl-C or SIGTERM during the cleanup would abandon the children still running.
+    old = {sig: signal.signal(sig, signal.SIG_IGN) for sig in sigs} if main else {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [c for c in children if c.proc.poll() is None]
+            for c in alive:
+                c.proc.send_signal(sig)
+            deadline = time.monotonic() + timeout
+            for c in alive:
+                try:
+                    c.proc.wait(max(deadline - time.monotonic(), 0.01))
+                except subprocess.TimeoutExpired:
+                    pass
+        for c in children:
+            c.stop(timeout)  # every one has ended by now: this joins its output threads and closes its log
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)

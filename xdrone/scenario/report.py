@@ -47,6 +47,8 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
     explanations = len(replay.station_texts(sysid=s.station.sysid)) // 2 if replay else 0
     excursion, breaches = fence_excursion(run.tlog, s.world.size) if run.tlog.exists() else (math.nan, [])
     checks: list[Check] = [Check("pilot finished", 0, run.pilot_code, run.pilot_code == 0)]
+    if run.child_failure:
+        checks.append(Check("vehicle and station ran to the end", True, run.child_failure, False))
     e = s.expect
     if e.found_within_steps is not None:
         first = flight["found_steps"][0] if flight["found_steps"] else None
@@ -67,7 +69,7 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
     return {
         "mission": s.mission.name, "file": str(s.path), "task": s.mission.task, "model": str(s.model_path),
         "passed": all(c.passed for c in checks), "checks": [asdict(c) for c in checks],
-        "pilot_error": run.pilot_error, "wall_time_s": round(run.wall_time_s, 2),
+        "pilot_error": run.pilot_error, "child_failure": run.child_failure, "wall_time_s": round(run.wall_time_s, 2),
         "steps": len(flight["steps"]), "finds": flight["finds"], "found_steps": flight["found_steps"],
         "refused_moves": len(flight["refusals"]), "explanations": explanations,
         "monitor_texts_seen": len(run.monitor_texts), "fence_excursion_m": round(excursion, 3),
