@@ -1,5 +1,6 @@
 """Mission files: validation names the field and the file, and the CLI exits 2 without a traceback."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -24,7 +25,9 @@ found_within_steps = 50
 
 @pytest.fixture
 def folder(tmp_path):
-    (tmp_path / "model.zip").write_bytes(b"placeholder: validation only checks that the file exists")
+    # Validation loads the model (issue 9, defect 4): a real one, as the pilot would fly it.
+    shutil.copy(Path(__file__).resolve().parents[1] / "mission_files/models/episodic-history/model.zip",
+                tmp_path / "model.zip")
     return tmp_path
 
 

@@ -208,6 +208,16 @@ def _fail(file: Path, name: str, why: str) -> None:
     raise ScenarioError(f"{file}: {name} {why}")
 
 
+def check_model(s: Scenario) -> None:
+    """Load the model as the pilot will, so a bad one is refused before any process starts."""
+    from learner.model_io import load_agent
+
+    try:
+        load_agent(s.model_path, s.mission.task)
+    except XdroneError as exc:
+        raise ScenarioError(f"{s.path}: mission.model: {exc}") from None
+
+
 def validate(s: Scenario) -> Scenario:
     """Check values (not only types); the message names the field and the file."""
     f = s.path
@@ -218,6 +228,7 @@ def validate(s: Scenario) -> Scenario:
         _fail(f, "mission.model", "is missing: name the trained model to fly")
     if not s.model_path.exists():
         _fail(f, "mission.model", f"file {s.model_path} does not exist")
+    check_model(s)
     if isinstance(m.speedup, str) and m.speedup != "max":
         _fail(f, "mission.speedup", f"must be 'max' or a positive number, got {m.speedup!r}")
     if not isinstance(m.speedup, str) and not (m.speedup > 0 and math.isfinite(m.speedup)):
