@@ -32,7 +32,7 @@ from autopilot.mavlink.router import Router
 from autopilot.mavlink.statustext import StatustextChunker
 from autopilot.mavlink.streams import WALL_CAP_HZ, StreamSchedule
 from autopilot.mavlink.targets import handle_position_target
-from autopilot.mavlink.telemetry import Telemetry
+from autopilot.mavlink.telemetry import FIRMWARE_VERSION, Telemetry
 
 IGNORED_TYPES = frozenset({"BAD_DATA", "UNKNOWN"})
 
@@ -72,8 +72,9 @@ class Endpoint:
         }
         for name in MissionProtocol._handlers:
             self._handlers[name] = self.missions.handle
-        for name in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
+        for name in ("PARAM_REQUEST_READ", "PARAM_SET"):
             self._handlers[name] = self.params.handle
+        self._handlers["PARAM_REQUEST_LIST"] = self._param_list
         self._echo_pending = False
         self._greeted: set[tuple[Peer, int, int]] = set()
         self._setup_poller()
@@ -208,13 +209,20 @@ class Endpoint:
             self.vehicle.gcs_heartbeat(self.clock())
             self._greet(peer, msg)
 
-    def _greet(self, peer: Peer, msg) -> None:
-        """AUTOPILOT_VERSION to a ground station at its first heartbeat, unasked.
+    def _param_list(self, peer: Peer, msg) -> None:
+        """PARAM_REQUEST_LIST: the banner and AUTOPILOT_VERSION first, then the parameters.
 
-        DroneKit asks for it (REQUEST_AUTOPILOT_CAPABILITIES) only at the vehicle's heartbeat
-        after the one it connected on, and its connect() returns as soon as our 52 parameters are
-        in, which can be before that: `vehicle.version` then read "APM:Copter-None.None.None".
+        ArduPilot sends its banner here ("requesting parameters is a convenient way to get extra
+        information"); the version goes with it because DroneKit asks for AUTOPILOT_VERSION only
+        at the vehicle's second heartbeat, and with 52 parameters (not ArduCopter's 900) its
+        connect() can return before that: `vehicle.version` read "APM:Copter-None.None.None".
         """
+        self.statustext(M.MAV_SEVERITY_INFO, "ArduCopter V{}.{}.{} (xdrone)".format(*FIRMWARE_VERSION), peer)
+        self.request_message(peer, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        self.params.handle(peer, msg)
+
+    def _greet(self, peer: Peer, msg) -> None:
+        """AUTOPILOT_VERSION to a ground station at its first heartbeat, unasked (see `_param_list`)."""
         key = (peer, msg.get_srcSystem(), msg.get_srcComponent())
         if key in self._greeted:
             return
