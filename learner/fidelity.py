@@ -105,7 +105,7 @@ def estimates_of(decisions: list[Decision], method: str) -> tuple[np.ndarray, np
 
 def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: FidelitySettings, out: Path,
                  progress: Callable[[str], None] | None = None,
-                 rollout: RolloutSettings | None = None) -> dict:
+                 rollout: RolloutSettings | None = None, figures: bool = True) -> dict:
     """Sample states, measure the truth, score every estimator; write the artefacts into `out`."""
     say = progress or (lambda _msg: None)
     config = WorldConfig(respawn=(task == "non-episodic"))
@@ -159,6 +159,8 @@ def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: Fid
     out.mkdir(parents=True, exist_ok=True)
     (out / "fidelity.json").write_text(json.dumps(result, indent=2, default=_json_default))
     _write_csv(out / "fidelity.csv", sets, y_all, ys_all, columns)
+    if not figures:
+        return result
     from introspection.fidelity_figures import by_action_figure, reliability_figure
 
     reliability_figure(out / "reliability.png", columns, y_all, f"{task} / {mode}")

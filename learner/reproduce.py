@@ -75,7 +75,7 @@ def run_job(job: Job, eval_episodes: int = 200) -> dict:
             "fidelity": audit(model, job)}
 
 
-FIDELITY_STATES = 200
+FIDELITY_STATES = 100
 """States per set (on- and off-policy) of the fidelity audit of each reproduced agent."""
 FIDELITY_KEYS = ("brier", "brier_skill", "ece", "auroc", "ordering_agreement")
 
@@ -85,7 +85,7 @@ def audit(model, job: Job) -> dict:
     from learner.fidelity import FidelitySettings, run_fidelity
 
     doc = run_fidelity(model, job.out, job.task, job.obs_mode, FidelitySettings(FIDELITY_STATES, job.seed),
-                       job.out / "fidelity")
+                       job.out / "fidelity", figures=False)
     return {"base_rate": doc["base_rate"], "base_rate_brier": doc["base_rate_brier"],
             "methods": {m: {k: e.get(k) for k in FIDELITY_KEYS} for m, e in doc["methods"].items() if e["available"]}}
 

@@ -194,9 +194,7 @@ def mailbox_posterior(history: np.ndarray, config: WorldConfig, range_sigma: flo
     pred = np.hypot(cand[:, None, 0] - h[None, :, 0], cand[:, None, 1] - h[None, :, 1])
     loglik = -0.5 * (((pred - h[None, :, 2]) / s) ** 2).sum(axis=1)
     # The mailbox was not found at any cell the drone stood on since (the find would have ended it).
-    visited = np.zeros(len(cand), dtype=bool)
-    for north, east, _ in h:
-        visited |= np.hypot(cand[:, 0] - north, cand[:, 1] - east) < config.found_radius
+    visited = (pred < config.found_radius).any(axis=1)
     loglik[visited] = -np.inf
     if not np.isfinite(loglik).any():
         loglik = np.zeros(len(cand))

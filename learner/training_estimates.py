@@ -17,6 +17,7 @@ touches the training's random streams, so a seed trains the same agent with or w
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,6 +48,20 @@ def state_keys(obs: np.ndarray, mode: str, cells: int, bins: int) -> np.ndarray:
         prev = np.where(onehot.max(axis=1) > 0.5, onehot.argmax(axis=1), -1)
         cols += [np.rint(obs[:, 3] * CHANGE_STEPS), prev]
     return np.stack(cols, axis=1).astype(np.int64)
+
+
+def state_key(obs: np.ndarray, mode: str, cells: int, bins: int) -> tuple[int, ...]:
+    """`state_keys` of one observation in plain Python (called on every training step, where numpy's
+    per-call cost would be most of the recorder's time); the same rounding (half to even)."""
+    v = obs.reshape(-1).tolist()
+    last = max(cells - 1, 1)
+    key = (round(v[0] * last), round(v[1] * last), round(v[2] * max(bins, 1)))
+    if mode != "history":
+        return key
+    onehot = v[4:4 + N_ACTIONS]
+    top = max(onehot)
+    prev = onehot.index(top) if top > 0.5 else -1
+    return key + (round(v[3] * CHANGE_STEPS), prev)
 
 
 class _SuccessNet(torch.nn.Module):
@@ -93,7 +108,7 @@ class TrainingEstimatesRecorder(BaseCallback):
         self.q_ext: dict[tuple, list[float]] = {}
         self.visits: dict[tuple, np.ndarray] = {}
         self.succ: dict[tuple, np.ndarray] = {}
-        self.pending: list[tuple[int, tuple, int]] = []
+        self.pending: deque[tuple[int, tuple, int]] = deque()
         self.net: _SuccessNet | None = None
         self.target: _SuccessNet | None = None
         self.opt: torch.optim.Optimizer | None = None
@@ -113,7 +128,7 @@ class TrainingEstimatesRecorder(BaseCallback):
         info = self.locals["infos"][0]
         done = bool(np.asarray(self.locals["dones"]).ravel()[0])
         t = self.num_timesteps
-        key = tuple(state_keys(obs, self.mode, self.cells, self.bins)[0])
+        key = state_key(obs, self.mode, self.cells, self.bins)
         if t > self.learning_starts:
             layers = self.model.policy._numpy_layers()
             q = _forward(layers, obs.reshape(1, -1))[0] if layers is not None else \
@@ -147,7 +162,7 @@ class TrainingEstimatesRecorder(BaseCallback):
 
     def _expire(self, now: int) -> None:
         while self.pending and now - self.pending[0][0] >= HORIZON - 1:
-            _, key, a = self.pending.pop(0)
+            _, key, a = self.pending.popleft()
             self._count(key, a, False)
 
     def _train_success_net(self) -> None:

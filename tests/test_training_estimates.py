@@ -64,3 +64,18 @@ def test_saved_estimates_load_and_answer(tmp_path) -> None:
     p = est.learned_success(obs[None])
     assert p.shape == (1, 4) and np.all((p > 0) & (p < 1))
     assert TrainingEstimates.load(tmp_path / "nothing") is None
+
+
+def test_the_per_step_key_equals_the_batch_keys() -> None:
+    """The plain-Python key of one observation is the numpy key, on random states of both modes."""
+    from learner.training_estimates import state_key
+
+    cfg = make_grid_env("episodic", "history").backend.config
+    rng = np.random.default_rng(0)
+    for mode in ("paper", "history"):
+        states = [Discrete(int(rng.integers(40)), int(rng.integers(40)), int(rng.integers(57)),
+                           int(rng.integers(-10, 11)) if mode == "history" else 0,
+                           int(rng.integers(-1, 4)) if mode == "history" else -1) for _ in range(300)]
+        obs = np.stack([encode(mode, s, cfg) for s in states])
+        batch = state_keys(obs, mode, cfg.cells, distance_bins(cfg))
+        assert [state_key(o, mode, cfg.cells, distance_bins(cfg)) for o in obs] == [tuple(k) for k in batch]

@@ -28,6 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output folder (default runs/reproduce)")
     p.add_argument("--eval-episodes", type=int, default=200)
     p.add_argument("--tasks", default="episodic,non-episodic", help=argparse.SUPPRESS)
+    p.add_argument("--trainer", choices=("batched", "sb3"), default="batched",
+                   help="batched: a task's agents trained together in stacked networks with SB3's DQN semantics "
+                        "(default; docs/batched-trainer.md); sb3: Stable-Baselines3's own DQN, one agent at a time")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,12 +51,13 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"--steps must be at least 100, got {args.steps}")
     if args.jobs < 1:
         raise XdroneError(f"--jobs must be at least 1, got {args.jobs}")
-    reproduce(args.out, args.seeds, modes, args.steps, args.jobs, args.eval_episodes, tasks)
+    reproduce(args.out, args.seeds, modes, args.steps, args.jobs, args.eval_episodes, tasks, trainer=args.trainer)
     return 0
 
 
 def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, jobs: int,
-              eval_episodes: int = 200, tasks: list[str] | None = None, quiet: bool = False) -> dict:
+              eval_episodes: int = 200, tasks: list[str] | None = None, quiet: bool = False,
+              trainer: str = "batched") -> dict:
     """Run the whole protocol and write its artefacts under `out`; return the summary."""
     from learner.figures import probability_figure
     from learner.reproduce import FIGURES, explanation_lines, plan, run_all, summarise, write_results
@@ -62,10 +66,12 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     job_list = plan(out, seeds, modes, steps, tuple(tasks or TASKS))
+    if trainer == "batched":
+        from learner.batched_reproduce import run_all_batched as run_all
     results = run_all(job_list, n_jobs=jobs, eval_episodes=eval_episodes, show_progress=not quiet)
     summary = summarise(results, modes)
     summary["protocol"] = {"seeds": seeds, "steps": steps or 35_000, "obs_modes": modes, "jobs": jobs,
-                           "eval_episodes": eval_episodes, "wall_time_s": None}
+                           "eval_episodes": eval_episodes, "trainer": trainer, "wall_time_s": None}
     figures = []
     for mode in modes:
         for task, probe in FIGURES:
