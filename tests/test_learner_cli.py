@@ -115,3 +115,21 @@ def test_train_then_explain(tmp_path):
     assert res.returncode == 0, res.stderr
     assert res.stdout.count(" P = ") == 4 and "I moved" in res.stdout
     assert "non-episodic" in res.stdout
+
+
+@pytest.mark.parametrize("method", ["rollout", "paper", "memory"])
+def test_explain_takes_the_estimator(method):
+    """`xdrone explain --method` shows that estimator's numbers; the rollout adds expected steps."""
+    res = run("explain", "--model", str(MODELS / "non-episodic-history"), "--x", "5", "--y", "30",
+              "--distance", "12", "--method", method)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.count(" P = ") == 4 and "I moved" in res.stdout
+    assert ("normalised over" in res.stdout) == (method == "paper")
+    assert (f"estimated by the {method} method" in res.stdout) == (method != "paper")
+
+
+def test_explain_rejects_a_step_past_the_limit():
+    """A step the episodic task never reaches is named, one line, exit 2."""
+    res = run("explain", "--model", str(MODELS / "episodic-history"), "--x", "5", "--y", "5", "--distance", "3",
+              "--step", "150")
+    assert res.returncode == 2 and "--step must lie in 0..149" in res.stderr and "Traceback" not in res.stderr

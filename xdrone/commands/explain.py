@@ -19,6 +19,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"history mode: last range change in decimetres, a whole number in "
                         f"-{CHANGE_STEPS}..{CHANGE_STEPS} (default 0)")
     p.add_argument("--prev", default=None, help="history mode: previous action name")
+    p.add_argument("--step", type=int, default=0, help="episodic: steps already taken in the episode (default 0)")
+    from xdrone.method_option import add_method_argument
+
+    add_method_argument(p)
 
 
 def parse_delta(text: str) -> int:
@@ -58,23 +62,63 @@ def run(args: argparse.Namespace) -> int:
         prev = -1 if args.prev is None else action_index(args.prev)
     except ValueError as exc:
         raise XdroneError(str(exc)) from None
+    if not 0 <= args.step < 150:
+        raise XdroneError(f"--step must lie in 0..149 (the episodic limit is 150 steps), got {args.step}")
     agent = load_agent(args.model, args.task)
     x, y, d = discretise(cfg, cfg.cell_centre(args.x), cfg.cell_centre(args.y), args.distance)
     state = Discrete(x, y, d, delta, prev)
     obs = encode(agent.obs_mode, state, cfg)
     q = q_values(agent.model, obs[None])[0]
-    p, source = probabilities_for(agent, state, q, max_reward(agent.task))
     chosen = int(q.argmax())
+    steps = [float("nan")] * len(ACTIONS)
+    if args.method == "paper":
+        p, source = probabilities_for(agent, state, q, max_reward(agent.task))
+        sentence = explain_choice(p, chosen)
+        why_not = lambda i: explain_why_not(p, chosen, i)  # noqa: E731
+    else:
+        e = method_explanation(agent, args, cfg, state, obs, q)
+        p, steps, source = e.probabilities, e.steps, f"the {e.method} method"
+        from introspection.sentences import honest_choice
+
+        sentence = honest_choice(e.estimate, chosen) if e.method != "paper" else e.long.rstrip(".")
+        why_not = lambda i: e.why_not(i)[1]  # noqa: E731
     print(f"state: x={x} y={y} distance={d} m ({agent.obs_mode} observation, {agent.task} task)")
     if agent.obs_mode == "history":
         print(f"       last range change {delta:+d} dm, previous action {ACTIONS[prev] if prev >= 0 else 'none'}")
     for i, a in enumerate(ACTIONS):
         mark = "  <- chosen" if i == chosen else ""
-        print(f"  {a:<9} Q = {q[i]:9.3f}   P = {p[i] * 100:5.1f} %{mark}")
-    print(f"(normalised over {source})")
-    print(explain_choice(p, chosen) + ".")
+        more = f"   about {steps[i]:.0f} steps" if steps[i] == steps[i] else ""
+        print(f"  {a:<9} Q = {q[i]:9.3f}   P = {p[i] * 100:5.1f} %{more}{mark}")
+    print(f"(normalised over {source})" if args.method == "paper" else f"(estimated by {source})")
+    print(sentence + ".")
     for i in np.argsort(p):
         if i != chosen:
-            print(f"Why not {ACTIONS[i]}? " + explain_why_not(p, chosen, int(i)) + ".")
+            print(f"Why not {ACTIONS[i]}? " + why_not(int(i)) + ".")
             break
     return 0
+
+
+def method_explanation(agent, args: argparse.Namespace, cfg, state, obs, q):
+    """The station's explanation of this one state with `--method`: the decision the pilot would send."""
+    import numpy as np
+
+    from introspection.explainer import Explainer
+    from learner.decision_estimates import EstimateSource
+    from learner.rewards import max_reward
+    from learner.rollouts import Drones
+    from protocol.decision import Decision
+    from protocol.state import OBS_MODES
+    from protocol.tasks import TASKS
+
+    world = type(cfg)(respawn=agent.task == "non-episodic")
+    source = EstimateSource.for_model(agent.model, agent.path.parent, agent.obs_mode, world)
+    north, east = cfg.cell_centre(state.x), cfg.cell_centre(state.y)
+    drones = Drones(np.array([[state.x, state.y]]), np.zeros((1, 2)), np.array([state.prev_action]),
+                    np.array([state.delta]), np.array([args.distance]))
+    left = 150 - args.step if agent.task == "episodic" else 150
+    carried = source.compute(obs[None], drones, [np.array([[north, east, args.distance]])], np.array([left]))[0]
+    decision = Decision(step=args.step, action=int(q.argmax()), q=tuple(map(float, q)), r_max=max_reward(agent.task),
+                        task=TASKS.index(agent.task), obs_mode=OBS_MODES.index(agent.obs_mode), x_cell=state.x,
+                        y_cell=state.y, distance_bin=state.d, last_change=state.delta, prev_action=state.prev_action,
+                        north=north, east=east, range_m=args.distance, estimates=carried)
+    return Explainer(method=args.method).explain(Decision.from_floats(decision.to_floats()))
