@@ -44,24 +44,10 @@ def chunks(jobs: Sequence[JobLike], n: int) -> list[list[JobLike]]:
 
 
 def finish_job(job: JobLike, model_path, rows: list, eval_episodes: int = 200) -> dict:
-    """What `run_job` does after `train_agent`: evaluation, problog.csv, fidelity audit; its dict.
+    """What `run_job` does after training (`learner.reproduce.finish_job`, the one implementation)."""
+    from learner.reproduce import finish_job as finish
 
-    Kept step for step with `learner.reproduce.run_job` (a test compares the two dicts' structure
-    and files); once run_job is split into training and this, it can call that instead.
-    """
-    from stable_baselines3 import DQN
-
-    from learner import reproduce as rp
-    from learner.evaluate import evaluate
-
-    model = DQN.load(model_path, device="cpu")
-    ev = evaluate(model, job.task, job.obs_mode, episodes=eval_episodes)
-    probs = rp.probe_probabilities(rows, job.task)
-    rp.write_problog(job.out / "problog.csv", rows, probs)
-    return {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
-            "eval": ev.as_dict(),
-            "final": {p: dict(zip(rp.ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v},
-            "fidelity": rp.audit(model, job)}
+    return finish(job, model_path, rows, eval_episodes)
 
 
 def run_chunk(jobs: list[JobLike], eval_episodes: int = 200) -> list[dict]:

@@ -60,16 +60,22 @@ def _report(n: int) -> None:
 def run_job(job: Job, eval_episodes: int = 200) -> dict:
     """Train, log, evaluate one agent (runs in a worker process)."""
     # Imported here: the parent process only schedules and never needs torch.
-    from stable_baselines3 import DQN
-
-    from learner.evaluate import evaluate
     from learner.train import train_agent
 
     res = train_agent(job.task, job.obs_mode, job.seed, job.out, job.settings, job.steps, progress=_report)
-    model = DQN.load(res.model_path, device="cpu")
+    return finish_job(job, res.model_path, res.rows, eval_episodes)
+
+
+def finish_job(job, model_path: Path, rows: list, eval_episodes: int = 200) -> dict:
+    """After training (either trainer): evaluation, problog.csv, the fidelity audit; the agent's result dict."""
+    from stable_baselines3 import DQN
+
+    from learner.evaluate import evaluate
+
+    model = DQN.load(model_path, device="cpu")
     ev = evaluate(model, job.task, job.obs_mode, episodes=eval_episodes)
-    probs = probe_probabilities(res.rows, job.task)
-    write_problog(job.out / "problog.csv", res.rows, probs)
+    probs = probe_probabilities(rows, job.task)
+    write_problog(job.out / "problog.csv", rows, probs)
     return {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
             "eval": ev.as_dict(), "final": {p: dict(zip(ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v},
             "fidelity": audit(model, job)}
