@@ -49,10 +49,11 @@ from learner.batched_estimates import BatchedEstimates
 from learner.batched_nets import Adam, Stack, backward, clip_per_agent
 from learner.batched_support import check_supported as _check_supported
 from learner.batched_support import mlp_shapes as _mlp_shapes
-from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
+from learner.dqn_config import PROBE_INTERVAL, DQNSettings
 from learner.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
 from learner.probes import default_probes, probe_observations, write_qlog
+from learner.reproduce import Job
 from learner.train import TrainResult, cpu_model
 from protocol.state import check_mode
 from protocol.tasks import check_task
@@ -72,16 +73,8 @@ class JobLike(Protocol):
     settings: DQNSettings
 
 
-@dataclass
-class AgentJob:
-    """One agent to train (the fields of `learner.reproduce.Job`)."""
-
-    task: str
-    obs_mode: str
-    seed: int
-    out: Path
-    steps: int | None = None
-    settings: DQNSettings = field(default_factory=lambda: PAPER)
+AgentJob = Job
+"""One agent to train: the reproduction's own job record."""
 
 
 def learning_starts_for(settings: DQNSettings, steps: int | None) -> int:
