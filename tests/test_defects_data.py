@@ -38,7 +38,7 @@ def test_train_force_overwrites(tmp_path):
     assert (tmp_path / "model.zip").read_bytes()[:2] == b"PK" and "nan" not in res.stdout
 
 
-@pytest.mark.parametrize("command", ["train"])
+@pytest.mark.parametrize("command", ["train", "reproduce"])
 @pytest.mark.parametrize("where", ["file", "under-file"])
 def test_out_file_is_one_line(tmp_path, command, where):
     f = tmp_path / "results.txt"

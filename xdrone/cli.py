@@ -13,6 +13,20 @@ import signal
 import sys
 
 from protocol.errors import XdroneError
+from xdrone import __version__
+
+DESCRIPTION = """An explainable drone autopilot. A reinforcement-learning agent (DQN) searches a square for a
+mailbox, flying a simulated quadcopter (JSBSim F450) through an ArduCopter-compatible MAVLink
+vehicle; a ground station explains each decision in plain words ("I moved left because it has a
+success probability of 99 %, whereas ..."), which MAVProxy, QGroundControl and MAVSDK show as
+STATUSTEXT. Train agents, reproduce the paper's experiment, run the vehicle for your own ground
+station, fly an agent, explain and replay its decisions."""
+
+EPILOG = """start here:
+  xdrone demo                                  two scripted missions with the shipped models, live
+  xdrone mission mission_files/demo-episodic.toml
+  xdrone vehicle                               a vehicle for MAVProxy / QGroundControl on 127.0.0.1
+  xdrone COMMAND --help                        the options of one command"""
 
 # name -> (module, one-line help). Each module defines `add_arguments(parser)` and `run(args) -> int`.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -32,7 +46,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     """Build the top-level parser; only the chosen subcommand's module is imported."""
-    parser = argparse.ArgumentParser(prog="xdrone", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="xdrone", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"xdrone {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     chosen = next((a for a in argv if not a.startswith("-")), None)
     for name, (module, help_text) in COMMANDS.items():

@@ -26,6 +26,10 @@ def load(path: Path, method: str | None = None):
     from introspection.explainer import Explainer
     from introspection.replay import replay_log
 
+    if path.is_dir():
+        inside = sorted(path.glob("*.tlog")) or sorted(path.glob("*/*.tlog"))
+        hint = f", e.g. {inside[0]}" if inside else ""
+        raise XdroneError(f"{path} is a folder, not a log file: give a .tlog file{hint}")
     if not path.is_file():
         raise XdroneError(f"{path}: no such log file")
     try:

@@ -26,7 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--obs", default="paper", help="observation mode(s): paper, history or 'paper,history' (default paper)")
     p.add_argument("--jobs", type=int, default=2, help="agents trained at once (default 2, one per core)")
     p.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output folder (default runs/reproduce)")
-    p.add_argument("--eval-episodes", type=int, default=200)
+    p.add_argument("--eval-episodes", type=int, default=200,
+                   help="greedy episodes flown on the grid by each trained agent to measure its success rate (default 200)")
     p.add_argument("--tasks", default="episodic,non-episodic", help=argparse.SUPPRESS)
     p.add_argument("--trainer", choices=("batched", "sb3"), default="batched",
                    help="batched: a task's agents trained together in stacked networks with SB3's DQN semantics "
@@ -51,6 +52,11 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"--steps must be at least 100, got {args.steps}")
     if args.jobs < 1:
         raise XdroneError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.eval_episodes < 1:
+        raise XdroneError(f"--eval-episodes must be at least 1, got {args.eval_episodes}")
+    for folder in (args.out, *args.out.parents):
+        if folder.exists() and not folder.is_dir():
+            raise XdroneError(f"--out {args.out}: {folder} is a file; give a folder for the results")
     reproduce(args.out, args.seeds, modes, args.steps, args.jobs, args.eval_episodes, tasks, trainer=args.trainer)
     return 0
 

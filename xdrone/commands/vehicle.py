@@ -125,6 +125,15 @@ def build_config(args: argparse.Namespace):
     return config
 
 
+def _link_error(name: str, exc: Exception) -> str:
+    """One line that names the connection string a link could not be opened from."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    if name in text:
+        return text
+    return (f"--link {name!r} is not a connection string that can be opened ({text}); use udpin:HOST:PORT, "
+            "udpout:HOST:PORT, tcpin:HOST:PORT, tcp:HOST:PORT or a serial device")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the vehicle until Ctrl-C, SIGTERM or --duration."""
     from autopilot.mavlink.endpoint import Endpoint
@@ -132,6 +141,9 @@ def run(args: argparse.Namespace) -> int:
     from autopilot.mavlink.streams import WALL_CAP_HZ
     from autopilot.runner import Runner, install_signal_handlers, parse_speedup
 
+    if str(args.speedup).strip().lower().lstrip("+") in ("inf", "infinity"):
+        raise XdroneError(f"--speedup {args.speedup}: an infinite speed is not a speed; "
+                          "give 'max' (as fast as the machine can) or a finite positive number")
     try:
         speedup = parse_speedup(args.speedup)
     except ValueError as exc:
@@ -156,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         for link in links:
             link.close()
-        raise XdroneError(str(exc)) from None
+        raise XdroneError(_link_error(name, exc)) from None
 
     endpoint = Endpoint(vehicle, links, wall_cap_hz=cap)
     if args.verbose:
