@@ -10,11 +10,27 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import time
 
 from protocol.errors import XdroneError
 
-DEFAULT_LINKS = ("udpin:0.0.0.0:14550", "udpin:0.0.0.0:14540")
+DEFAULT_LINKS = ("udpin:127.0.0.1:14550", "udpin:127.0.0.1:14540")
+"""This machine only: listening beyond it is the operator's explicit choice (a --link on another address)."""
+LISTENING = ("udpin", "udp", "tcpin")
+
+
+def listens_beyond_machine(name: str) -> bool:
+    """True for a link that accepts peers from other machines (a listening link on a non-loopback address)."""
+    scheme, sep, rest = name.partition(":")
+    if scheme in LISTENING and sep:
+        host = rest.rpartition(":")[0]
+    elif sep and rest.isdigit():  # bare HOST:PORT is a udp input, as in mavutil
+        host = scheme
+    else:
+        return False  # outgoing links and serial devices reach only the peer they name
+    host = host.strip("[]").lower()
+    return not (host == "localhost" or host.startswith("127.") or host == "::1")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,7 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--link", action="append", metavar="CONN",
                         help="pymavlink connection string, repeatable (udpin:HOST:PORT serves any number of "
                              "clients, udpout:HOST:PORT, tcpin:HOST:PORT, tcp:HOST:PORT, serial device); "
-                             f"default {' and '.join(DEFAULT_LINKS)}")
+                             f"default {' and '.join(DEFAULT_LINKS)} (this machine only; a listening link on another "
+                             "address, e.g. udpin:0.0.0.0:14550, is open to the network)")
     parser.add_argument("--speedup", default="1", metavar="N|max",
                         help="simulation speed: 1 = real time, N times real time, or max (default 1)")
     parser.add_argument("--params", metavar="FILE", help="parameter file (MAVProxy `param save` format)")
@@ -174,6 +191,10 @@ def run(args: argparse.Namespace) -> int:
     if args.verbose:
         vehicle.on_statustext.connect(
             lambda sev, text: print(f"[{vehicle.time_s:9.2f}] {text}", flush=True))
+    exposed = [name for name in args.link or DEFAULT_LINKS if listens_beyond_machine(name)]
+    if exposed:
+        print(f"xdrone vehicle: warning: open to the network without MAVLink signing on {', '.join(exposed)}: "
+              "anyone who can reach this machine can arm and fly the vehicle", file=sys.stderr, flush=True)
     runner = Runner(vehicle, endpoint, speedup)
     install_signal_handlers(runner)
     speed = "max" if speedup is None else f"{speedup:g}x"
