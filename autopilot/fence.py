@@ -1,7 +1,8 @@
 """The geofence: a box in the local frame (by default the task square) plus a maximum altitude.
 
 Two different questions, answered with different tolerances:
-- is a TARGET allowed? Strictly inside the box (borders included) and not above the ceiling;
+- is a TARGET allowed? Inside the box widened by TARGET_TOLERANCE_M (so a move along an edge,
+  computed from an estimate a millimetre outside it, is not refused) and not above the ceiling;
 - is the vehicle in BREACH? Outside by more than FENCE_MARGIN. The margin matters because home
   is the square's south-west corner: a vehicle sitting at home is on two edges at once and
   estimate noise alone would otherwise put it "outside".
@@ -20,6 +21,10 @@ ACTION_RTL = 1
 ACTION_LAND = 2
 ACTION_BRAKE = 4
 """Brake, then (ours) fly back inside and resume; ArduCopter stays in BRAKE."""
+TARGET_TOLERANCE_M = 0.25
+"""How far outside the box a target may lie: estimate noise at an edge (centimetres) passes, while a
+1 m move off the square (half a cell, 0.5 m, outside) is still refused. A quarter cell, the same
+excursion a mission report tolerates; well within FENCE_MARGIN, so an accepted target never breaches."""
 
 
 @dataclass
@@ -57,7 +62,8 @@ class Fence:
         if not c.enabled:
             return None
         if c.type_mask & TYPE_BOX:
-            if not (c.n_min <= north <= c.n_max and c.e_min <= east <= c.e_max):
+            t = min(TARGET_TOLERANCE_M, c.margin)
+            if not (c.n_min - t <= north <= c.n_max + t and c.e_min - t <= east <= c.e_max + t):
                 return (f"Fence: target N {north:.1f} E {east:.1f} is outside the box "
                         f"N {c.n_min:g}..{c.n_max:g} E {c.e_min:g}..{c.e_max:g} m")
         if c.type_mask & TYPE_ALT_MAX and -down > c.alt_max:
