@@ -8,9 +8,10 @@ from learner.search_env import MailboxSearchEnv
 
 
 def make_grid_env(task: str = "episodic", obs_mode: str = "paper", world: WorldConfig | None = None,
-                  max_episode_steps: int | None = None, render_mode: str | None = None) -> MailboxSearchEnv:
-    """The mailbox search on the kinematic grid world."""
+                  max_episode_steps: int | None = None, render_mode: str | None = None,
+                  reward: str | None = None) -> MailboxSearchEnv:
+    """The mailbox search on the kinematic grid world; `reward` names a `learner.rewards.REWARDS` entry (default: the paper's)."""
     config = world or WorldConfig(respawn=(task == "non-episodic"))
     if task == "non-episodic" and not config.respawn:
         raise ValueError("the non-episodic task needs a world with respawn=True")
-    return MailboxSearchEnv(GridWorld(config), task, obs_mode, max_episode_steps, render_mode)
+    return MailboxSearchEnv(GridWorld(config), task, obs_mode, max_episode_steps, render_mode, reward)

@@ -1,4 +1,12 @@
-"""The paper's two reward functions, and R_M derived from them.
+"""The paper's two reward functions, a documented variant, and R_M derived from each.
+
+Rewards are data (`RewardSpec`) selected by name (`REWARDS`); a task's default is the paper's
+reward of the same name, so everything that does not ask for another reward runs the paper.
+Variant `non-episodic-away`: the paper's non-episodic reward with -1 for a step away, as its
+episodic task has. The paper's non-episodic reward pays +1 for a step closer and nothing for a
+step away, so flying back and forth earns +1 every two steps forever and an agent learns to farm
+it instead of finding (the shipped paper-reward agent finds about 0.2 mailboxes per 1000 steps);
+with -1 for a step away an oscillation earns nothing and only finds pay.
 
 How the cases combine on one step (the paper lists them without saying):
 the terms are added. Every step pays `step` (episodic: -0.1). A move out of the square is
@@ -27,6 +35,10 @@ class RewardSpec:
     closer: float
     farther: float
     found: float
+    task: str = "episodic"
+    """The task this reward is defined for."""
+    about: str = ""
+    """Where it comes from, in one line."""
 
 
 @dataclass(frozen=True)
@@ -40,9 +52,26 @@ class StepOutcome:
     time_limit: bool = False
 
 
-EPISODIC = RewardSpec(step=-0.1, time_limit=-100.0, outside=-100.0, closer=1.0, farther=-1.0, found=100.0)
-NON_EPISODIC = RewardSpec(step=0.0, time_limit=0.0, outside=-100.0, closer=1.0, farther=0.0, found=100.0)
-REWARDS: dict[str, RewardSpec] = {"episodic": EPISODIC, "non-episodic": NON_EPISODIC}
+EPISODIC = RewardSpec(step=-0.1, time_limit=-100.0, outside=-100.0, closer=1.0, farther=-1.0, found=100.0,
+                      task="episodic", about="the paper's episodic reward")
+NON_EPISODIC = RewardSpec(step=0.0, time_limit=0.0, outside=-100.0, closer=1.0, farther=0.0, found=100.0,
+                          task="non-episodic", about="the paper's non-episodic reward")
+NON_EPISODIC_AWAY = RewardSpec(step=0.0, time_limit=0.0, outside=-100.0, closer=1.0, farther=-1.0, found=100.0,
+                               task="non-episodic",
+                               about="the paper's non-episodic reward with -1 for a step away (no farming)")
+REWARDS: dict[str, RewardSpec] = {"episodic": EPISODIC, "non-episodic": NON_EPISODIC,
+                                  "non-episodic-away": NON_EPISODIC_AWAY}
+"""Every reward by name; the paper's two are named after their tasks (each task's default)."""
+
+
+def check_reward(task: str, reward: str | None = None) -> str:
+    """The reward's name (the task's paper reward when None); refuses unknown names and other tasks' rewards."""
+    name = task if reward is None else reward
+    if name not in REWARDS:
+        raise ValueError(f"unknown reward {name!r}; choose one of {', '.join(REWARDS)}")
+    if REWARDS[name].task != task:
+        raise ValueError(f"reward {name!r} is defined for the {REWARDS[name].task} task, not {task}")
+    return name
 
 
 def outcome(refused: bool, range_before: float, range_after: float, found: bool, time_limit: bool = False) -> StepOutcome:
@@ -79,9 +108,13 @@ def feasible_outcomes() -> list[StepOutcome]:
     return out
 
 
-def max_reward(task: str) -> float:
-    """R_M of the introspection transform: the terminal reward (episodic), else the largest one-step reward."""
-    spec = REWARDS[task]
-    if task == "episodic":
+def max_reward(reward: str) -> float:
+    """R_M of the introspection transform: the terminal reward (episodic), else the largest one-step reward.
+
+    `reward` is a name in `REWARDS`; a task's name gives its paper reward, so callers that pass
+    the task keep the paper's R_M.
+    """
+    spec = REWARDS[reward]
+    if spec.task == "episodic":
         return spec.found
     return max(step_reward(spec, o) for o in feasible_outcomes())

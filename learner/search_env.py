@@ -16,7 +16,7 @@ from gymnasium import spaces
 from flightsim.grid import MoveResult
 from flightsim.world import WorldConfig
 from learner.observation import ObservationBuilder, check_mode
-from learner.rewards import REWARDS, max_reward, outcome, step_reward
+from learner.rewards import REWARDS, check_reward, max_reward, outcome, step_reward
 from protocol.actions import N_ACTIONS
 from protocol.tasks import TASKS, check_task
 
@@ -51,11 +51,14 @@ class MailboxSearchEnv(gym.Env):
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(self, backend: Backend, task: str = "episodic", obs_mode: str = "paper",
-                 max_episode_steps: int | None = None, render_mode: str | None = None) -> None:
+                 max_episode_steps: int | None = None, render_mode: str | None = None,
+                 reward: str | None = None) -> None:
         self.backend = backend
         self.task = check_task(task)
-        self.rewards = REWARDS[task]
-        self.r_max = max_reward(task)
+        # One reward implementation for both backends: the spec is chosen here, by name.
+        self.reward = check_reward(task, reward)
+        self.rewards = REWARDS[self.reward]
+        self.r_max = max_reward(self.reward)
         self.builder = ObservationBuilder(check_mode(obs_mode), backend.config)
         self.obs_mode = obs_mode
         self.observation_space = self.builder.space

@@ -32,8 +32,8 @@ class TrainResult:
 
 def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSettings = PAPER,
                 steps: int | None = None, progress: Callable[[int], None] | None = None,
-                threads: int = 1) -> TrainResult:
-    """Train one agent with the paper's settings; save the model, the probe log and the settings."""
+                threads: int = 1, reward: str | None = None) -> TrainResult:
+    """Train one agent (the paper's settings and reward unless given); save the model, the probe log and the settings."""
     check_task(task)
     check_mode(obs_mode)
     # One thread per agent: the 64x64 network is far too small to gain from intra-op threads,
@@ -42,7 +42,7 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     total = steps if steps is not None else settings.total_timesteps
     # Keep the paper's proportion when the run is shortened (9 750 of 35 000 steps).
     learning_starts = settings.learning_starts if steps is None else int(round(total * settings.learning_starts / settings.total_timesteps))
-    env = make_grid_env(task, obs_mode)
+    env = make_grid_env(task, obs_mode, reward=reward)
     env.reset(seed=seed)
     kwargs = settings.dqn_kwargs() | {"learning_starts": learning_starts}
     # Not Adam's fused kernel: it would be about a tenth faster per gradient step, but its floating
@@ -61,7 +61,7 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     model_path = out / "model.zip"
     model.save(model_path)
     recorder.save(out)
-    meta = {"task": task, "obs_mode": obs_mode, "seed": seed, "total_timesteps": total,
+    meta = {"task": task, "obs_mode": obs_mode, "reward": env.reward, "seed": seed, "total_timesteps": total,
             "learning_starts": learning_starts, "settings": settings.as_dict(),
             "probes": [p.__dict__ for p in probes], "cpu": cpu_model()}
     (out / "train.json").write_text(json.dumps(meta, indent=2))

@@ -116,3 +116,14 @@ def test_refused_move_keeps_position_and_reset_avoids_instant_find():
     for seed in range(50):
         env.reset(seed=seed)
         assert env.backend.range >= env.backend.config.found_radius
+
+
+def test_train_agent_records_the_reward_it_trained_with(tmp_path):
+    import json
+
+    from learner.train import train_agent
+
+    train_agent("non-episodic", "history", 0, tmp_path / "away", steps=300, reward="non-episodic-away")
+    assert json.loads((tmp_path / "away" / "train.json").read_text())["reward"] == "non-episodic-away"
+    train_agent("non-episodic", "history", 0, tmp_path / "paper", steps=300)
+    assert json.loads((tmp_path / "paper" / "train.json").read_text())["reward"] == "non-episodic"

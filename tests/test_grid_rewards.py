@@ -4,15 +4,16 @@ import pytest
 
 from flightsim.world import WorldConfig
 from learner.grid_env import make_grid_env
-from learner.rewards import EPISODIC, NON_EPISODIC, max_reward, outcome, step_reward
+from learner.rewards import (EPISODIC, NON_EPISODIC, NON_EPISODIC_AWAY, REWARDS, check_reward, feasible_outcomes,
+                             max_reward, outcome, step_reward)
 
 LEFT, RIGHT, FORWARD, BACKWARD = range(4)
 
 
-def env_at(task, start, mailbox, obs="paper"):
+def env_at(task, start, mailbox, obs="paper", reward=None):
     """An environment whose drone and (first) mailbox sit at given cells."""
     cfg = WorldConfig(mailboxes=[(mailbox[0] + 0.5, mailbox[1] + 0.5), (30.5, 30.5)], respawn=task == "non-episodic")
-    env = make_grid_env(task, obs, world=cfg)
+    env = make_grid_env(task, obs, world=cfg, reward=reward)
     env.reset(seed=0)
     env.backend.cell = start
     env.backend.world.reset()
@@ -105,3 +106,44 @@ def test_outcome_find_counts_as_closer_even_after_respawn():
     o = outcome(refused=False, range_before=1.0, range_after=25.0, found=True)
     assert o.closer and not o.farther and o.found
     assert step_reward(NON_EPISODIC, o) == 101.0
+
+
+def test_non_episodic_away_pays_minus_one_for_a_step_away_and_otherwise_the_paper():
+    env = env_at("non-episodic", (10, 10), (10, 12), reward="non-episodic-away")
+    assert env.reward == "non-episodic-away" and env.rewards is NON_EPISODIC_AWAY
+    _, r, *_ = env.step(LEFT)
+    assert r == pytest.approx(-1.0)  # farther: -1, the one term that differs from the paper's
+    _, r, *_ = env.step(RIGHT)
+    assert r == pytest.approx(1.0)
+    env.step(RIGHT)
+    _, r, term, trunc, info = env.step(RIGHT)
+    assert info["found"] and r == pytest.approx(101.0) and not term and not trunc
+    assert env.backend.world.mailbox == (30.5, 30.5)
+    _, r, *_ = env_at("non-episodic", (0, 3), (5, 5), reward="non-episodic-away").step(BACKWARD)
+    assert r == pytest.approx(-100.0)
+
+
+def test_oscillation_pays_nothing_with_the_variant_and_plus_one_with_the_paper():
+    # Why the variant exists: back and forth earns +1 per two steps under the paper's reward.
+    for reward, expected in (("non-episodic", 1.0), ("non-episodic-away", 0.0)):
+        env = env_at("non-episodic", (10, 10), (10, 30), reward=reward)
+        total = sum(env.step(a)[1] for a in (LEFT, RIGHT) * 10)
+        assert total == pytest.approx(10 * expected)
+
+
+def test_the_paper_reward_is_every_default():
+    assert make_grid_env("non-episodic").reward == "non-episodic"
+    assert make_grid_env("episodic").reward == "episodic"
+    assert check_reward("non-episodic") == "non-episodic"
+    with pytest.raises(ValueError, match="unknown reward"):
+        check_reward("non-episodic", "nope")
+    with pytest.raises(ValueError, match="defined for the non-episodic task"):
+        make_grid_env("episodic", reward="non-episodic-away")
+
+
+def test_r_max_of_every_reward_is_its_largest_single_step_reward():
+    assert max_reward("non-episodic-away") == NON_EPISODIC_AWAY.found + NON_EPISODIC_AWAY.closer == 101.0
+    assert make_grid_env("non-episodic", reward="non-episodic-away").r_max == 101.0
+    for name, spec in REWARDS.items():
+        if spec.task == "non-episodic":
+            assert max_reward(name) == max(step_reward(spec, o) for o in feasible_outcomes())
