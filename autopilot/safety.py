@@ -7,7 +7,10 @@ one mode switch. Behaviour notes (ArduCopter-like unless said):
   resumes the previous mode (GUIDED holds that point). Ours: ArduCopter stays in BRAKE;
 - the GCS failsafe (FS_GCS_ENABLE 7, default) brakes, holds FS_GCS_HOLD simulated seconds, then
   lands; it watches only a GCS seen at least once, on the WALL clock;
-- armed and idle on the ground for DISARM_DELAY seconds, or touched down: disarm.
+- armed and idle on the ground for DISARM_DELAY seconds, or touched down: disarm. Ours: idle also
+  for AUTO_DISARM_WALL_S of wall-clock time, since the idle vehicle waits for its operator's next
+  command (another process): at --speedup max DISARM_DELAY passes in a tenth of a second, before a
+  takeoff sent over a slow link can arrive.
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ from autopilot.modes.guided import Guided
 from autopilot.params import ParamTable
 from autopilot.state import FlightState
 
+AUTO_DISARM_WALL_S = 5.0
+"""Wall-clock seconds an armed vehicle idles on the ground, besides DISARM_DELAY simulated ones, before auto-disarm."""
 FENCE_REACTION = {ACTION_BRAKE: BRAKE, FENCE_RTL: RTL, FENCE_LAND: LAND}
 """FENCE_ACTION -> the mode a breach switches to (any other action only reports the breach)."""
 RESUMABLE = (GUIDED, AUTO, LOITER)
@@ -46,6 +51,7 @@ class Safety:
         self.arming = arming
         self.texts = texts
         self._breached = False
+        self._idle_wall_start: float | None = None
 
     def check(self) -> None:
         """The slow-rate checks: fence breach (in flight) and the GCS heartbeat."""
@@ -120,7 +126,12 @@ class Safety:
         st = self.state
         if st.armed and st.landed and st.sp.idle:
             st.idle_s += dt
-            if st.idle_s >= self.params["DISARM_DELAY"] > 0:
+            now = self.failsafe.clock()
+            if self._idle_wall_start is None:
+                self._idle_wall_start = now
+            delay = self.params["DISARM_DELAY"]
+            if st.idle_s >= delay > 0 and now - self._idle_wall_start >= min(delay, AUTO_DISARM_WALL_S):
                 self.arming.disarm_now("Disarming: idle on the ground")
         else:
             st.idle_s = 0.0
+            self._idle_wall_start = None

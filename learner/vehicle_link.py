@@ -35,6 +35,16 @@ class ArrivalSettings:
     accept_timeout_s: float = 5.0
     """Wall-clock seconds to wait for the vehicle to take or refuse a new target (a protocol
     answer, not flight: at high speedups telemetry is capped in wall-clock time)."""
+    resend_s: float = 1.0
+    """Wall-clock seconds after which an unanswered target is sent again (it is absolute, so a
+    resend cannot fly the move twice)."""
+
+
+ACK_TIMEOUT_S = 1.5
+"""Wall-clock seconds to wait for one COMMAND_ACK before resending: a protocol answer, so wall
+time (at --speedup max three simulated seconds pass in milliseconds)."""
+COMMAND_ATTEMPTS = 5
+"""Sends of one command before giving up (a lossy link loses the command or its answer)."""
 
 
 @dataclass
@@ -75,6 +85,8 @@ class VehicleLink:
         self._find_base = 0
         self._find_raw = None
         self.listeners: list = []
+        self.last_resent = False
+        """Whether the last command() needed more than one send (so an earlier one may have worked)."""
 
     # -- receiving -----------------------------------------------------------------------------
     def _heartbeat(self) -> None:
@@ -174,8 +186,8 @@ class VehicleLink:
                                            0, 0, 0, 0, 0)
 
     # -- commands ------------------------------------------------------------------------------
-    def command(self, cmd: int, *params: float, sim_timeout: float = 3.0) -> int:
-        """COMMAND_LONG and its COMMAND_ACK result (retried on silence, like a GCS)."""
+    def command(self, cmd: int, *params: float, ack_timeout: float = ACK_TIMEOUT_S) -> int:
+        """COMMAND_LONG and its COMMAND_ACK result, resent on silence like a GCS (wall-clock waits)."""
         p = list(params) + [0.0] * (7 - len(params))
         result: list[int] = []
 
@@ -185,13 +197,15 @@ class VehicleLink:
 
         self.listeners.append(on_ack)
         try:
-            for attempt in range(3):
-                self.mav.mav.command_long_send(self.target_system, self.target_component, cmd, attempt, *p)
+            for attempt in range(COMMAND_ATTEMPTS):
+                self.last_resent = attempt > 0
+                confirmation = min(attempt, 255)
+                self.mav.mav.command_long_send(self.target_system, self.target_component, cmd, confirmation, *p)
                 try:
-                    self.wait(lambda: bool(result), sim_timeout=sim_timeout, what=f"COMMAND_ACK of command {cmd}")
+                    self.wait(lambda: bool(result), wall_timeout=ack_timeout, what=f"COMMAND_ACK of command {cmd}")
                     return result[0]
                 except LinkError:
-                    if attempt == 2:
+                    if attempt == COMMAND_ATTEMPTS - 1:
                         raise
         finally:
             self.listeners.remove(on_ack)
@@ -203,7 +217,7 @@ class VehicleLink:
         res = self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
         if res != mavlink.MAV_RESULT_ACCEPTED:
             raise LinkError(f"vehicle refused mode {name}: {self._last_text()}")
-        self.wait(lambda: self.state.mode == mode, sim_timeout=5.0, what=f"mode {name}")
+        self.wait(lambda: self.state.mode == mode, wall_timeout=5.0, what=f"mode {name}")
 
     def arm(self, sim_timeout: float = 30.0) -> None:
         """Arm, retrying while pre-arm checks fail (GPS fix, estimator) until `sim_timeout`."""
@@ -211,7 +225,7 @@ class VehicleLink:
         while True:
             res = self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             if res == mavlink.MAV_RESULT_ACCEPTED:
-                self.wait(lambda: self.state.armed, sim_timeout=5.0, what="the armed flag")
+                self.wait(lambda: self.state.armed, wall_timeout=5.0, what="the armed flag")
                 return
             if self.state.time_s - start > sim_timeout:
                 raise LinkError(f"vehicle would not arm: {self._last_text()}")
@@ -220,10 +234,25 @@ class VehicleLink:
 
     def takeoff(self, altitude_m: float) -> None:
         """Take off in GUIDED and wait until the search height is reached."""
-        res = self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m)
-        if res != mavlink.MAV_RESULT_ACCEPTED:
+        for attempt in range(3):
+            n_texts = len(self.state.texts)
+            res = self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m)
+            if res == mavlink.MAV_RESULT_ACCEPTED or (self.last_resent and self._took_off(n_texts)):
+                break
+            if attempt < 2 and not self.state.armed:
+                # Disarmed itself (idle on the ground) while the command was lost on the way: arm again.
+                self.arm()
+                continue
             raise LinkError(f"vehicle refused takeoff: {self._last_text()}")
         self.wait(lambda: -self.state.down >= 0.95 * altitude_m, sim_timeout=30.0, what=f"takeoff to {altitude_m:g} m")
+
+    def _took_off(self, n_texts: int) -> bool:
+        """After a resent NAV_TAKEOFF: did an earlier send (its ACK lost) start the climb?"""
+        s = self.state
+        said = any("already flying" in text.lower() for _, _, text in s.texts[n_texts:])
+        # The answer's STATUSTEXT may be lost too: an armed vehicle off the ground in GUIDED says the same.
+        airborne = s.armed and s.mode == COPTER_MODES["GUIDED"] and -s.down > 0.3
+        return said or airborne
 
     def land(self) -> None:
         """Switch to LAND and wait for the automatic disarm."""
@@ -239,9 +268,12 @@ class VehicleLink:
         s = self.state
         n_texts = len(s.texts)
         sent_at = s.time_s
-        self.mav.mav.set_position_target_local_ned_send(
-            int(s.time_s * 1000) & 0xFFFFFFFF, self.target_system, self.target_component,
-            mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
+
+        def send() -> None:
+            self.mav.mav.set_position_target_local_ned_send(
+                int(s.time_s * 1000) & 0xFFFFFFFF, self.target_system, self.target_component,
+                mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
+
         verdict: list[str] = []
 
         def decided() -> bool:
@@ -255,7 +287,18 @@ class VehicleLink:
                 return True
             return False
 
-        self.wait(decided, wall_timeout=arrival.accept_timeout_s, what="the vehicle to take or refuse the target")
+        deadline = time.monotonic() + arrival.accept_timeout_s
+        while True:  # a lost target (or its echo) is sent again until the vehicle takes or refuses it
+            send()
+            left = deadline - time.monotonic()
+            try:
+                self.wait(decided, wall_timeout=min(arrival.resend_s, max(left, 0.0)),
+                          what="the vehicle to take or refuse the target")
+                break
+            except LinkError:
+                if time.monotonic() >= deadline:
+                    raise LinkError(f"the vehicle did not take or refuse the target ({north:.1f}, {east:.1f}) "
+                                    f"within {arrival.accept_timeout_s:g} s") from None
         if verdict[0]:
             return False, verdict[0]
         settled_since: list[float] = []

@@ -1,0 +1,99 @@
+"""Issue 9, defect 8: the pilot flies through a slow or lossy link (a UDP relay adding latency or dropping packets).
+
+Every wait for the vehicle's answer counts wall-clock time, and a resent command recognises its own earlier
+success (a resent NAV_TAKEOFF answered "already flying").
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+import random
+import select
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from xdrone.scenario.processes import end_process, free_udp_ports
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "mission_files" / "models" / "episodic-history" / "model.zip"
+XDRONE = [sys.executable, "-m", "xdrone.cli"]
+
+
+class Relay(threading.Thread):
+    """Forwards UDP between a client (which sends to `listen`) and a server at `to`, delaying and dropping packets."""
+
+    def __init__(self, listen: int, to: int, latency_s: float, loss: float, seed: int = 1) -> None:
+        super().__init__(name="relay", daemon=True)
+        self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.front.bind(("127.0.0.1", listen))
+        self.back = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.back.bind(("127.0.0.1", 0))
+        self.server = ("127.0.0.1", to)
+        self.client: tuple[str, int] | None = None
+        self.latency_s, self.loss, self.rng = latency_s, loss, random.Random(seed)
+        self.queue: list[tuple[float, int, socket.socket, bytes, tuple]] = []
+        self.count = 0
+        self.dropped = 0
+        self.halt = threading.Event()
+        self.start()
+
+    def _schedule(self, sock: socket.socket, data: bytes, dest: tuple) -> None:
+        if self.rng.random() < self.loss:
+            self.dropped += 1
+            return
+        self.count += 1
+        heapq.heappush(self.queue, (time.monotonic() + self.latency_s, self.count, sock, data, dest))
+
+    def run(self) -> None:
+        while not self.halt.is_set():
+            wait = max(0.0, min(0.01, self.queue[0][0] - time.monotonic())) if self.queue else 0.01
+            ready, _, _ = select.select([self.front, self.back], [], [], wait)
+            for sock in ready:
+                data, addr = sock.recvfrom(65535)
+                if sock is self.front:
+                    self.client = addr
+                    self._schedule(self.back, data, self.server)
+                elif self.client is not None:
+                    self._schedule(self.front, data, self.client)
+            now = time.monotonic()
+            while self.queue and self.queue[0][0] <= now:
+                _, _, sock, data, dest = heapq.heappop(self.queue)
+                sock.sendto(data, dest)
+
+    def close(self) -> None:
+        self.halt.set()
+        self.join(timeout=2.0)
+        self.front.close()
+        self.back.close()
+
+
+@pytest.mark.parametrize("latency_s, loss", [(0.1, 0.0), (0.0, 0.2), (0.1, 0.2)], ids=["100ms", "loss20", "both"])
+def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, latency_s, loss):
+    vehicle_port, relay_port = free_udp_ports(2)
+    vehicle = subprocess.Popen([*XDRONE, "vehicle", "--speedup", "max", "--link", f"udpin:127.0.0.1:{vehicle_port}"],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    relay = None
+    try:
+        line = vehicle.stdout.readline()  # blocks until the ready line (or EOF if it died): bounded by the fly timeout
+        assert "ready" in line, line
+        relay = Relay(relay_port, vehicle_port, latency_s, loss)
+        log = tmp_path / "flight.json"
+        res = subprocess.run([*XDRONE, "fly", "--model", str(MODEL), "--connect", f"udpout:127.0.0.1:{relay_port}",
+                              "--start", "20,20", "--steps", "4", "--no-estimates", "--log", str(log)],
+                             capture_output=True, text=True, timeout=240)
+        assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+        steps = json.loads(log.read_text())["steps"]
+        assert 1 <= len(steps) <= 4
+        if loss:
+            assert relay.dropped > 0
+    finally:
+        if relay is not None:
+            relay.close()
+        end_process(vehicle, 10)
