@@ -95,6 +95,9 @@ def fly(vehicle, out: dict) -> None:
     wait_until(lambda: vehicle.mode.name == "AUTO", 10, "AUTO")
     wait_until(lambda: len(points) in reached, 120, "the last waypoint reached")
     out["reached"] = list(reached)
+    # "reached" fires inside the waypoint radius; then AUTO holds at the last waypoint, as ArduCopter does
+    end = points[-1]
+    wait_until(lambda: math.dist(ned(geo, vehicle.location.global_frame), end) < 0.5, 30, "holding at the end")
     out["mission_end"] = ned(geo, vehicle.location.global_frame)
 
     vehicle.mode = VehicleMode("RTL")
@@ -126,5 +129,5 @@ def test_dronekit_classic_script():
     assert [pytest.approx(p, abs=0.5) for p in out["downloaded"]] == [(12.0, 6.0), (12.0, 12.0), (6.0, 12.0)]
     assert out["downloaded_alt"] == [ALT] * 3
     assert out["reached"][:3] == [1, 2, 3]
-    assert math.dist(out["mission_end"], (6.0, 12.0)) < 1.0
+    assert math.dist(out["mission_end"], (6.0, 12.0)) < 0.6
     assert math.hypot(*out["landed"]) < 1.0 and abs(out["landed_alt"]) < 0.5
