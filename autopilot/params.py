@@ -98,6 +98,9 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
         _p("EK3_ACC_P_NSE", 0.5, 0.001, 10, "Estimator: accelerometer process noise", "m/s/s"),
         # --- battery
         _p("BATT_CAPACITY", 3300, 100, 50000, "Battery capacity", "mAh"),
+        # --- telemetry links (ArduPilot sets a radio's rate with SERIALn_BAUD)
+        _p("SR_BUDGET_BPS", 250000, 0, 10000000, "Wall-clock bandwidth of each link, as a radio's baud rate limits "
+           "it: telemetry is skipped when spent, texts wait (0 = unlimited)", "B/s", is_int=True),
         # --- simulation (ArduPilot SITL names)
         _p("SIM_GPS_NOISE", 0.02, 0, 10, "GPS position noise (1 sigma)", "m"),
         _p("SIM_GPS_VNOISE", 0.02, 0, 5, "GPS velocity noise (1 sigma)", "m/s"),

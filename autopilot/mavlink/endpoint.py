@@ -12,6 +12,9 @@
 
 Replies (COMMAND_ACK, mission and parameter answers, refusals) go to the peer that asked;
 telemetry, the vehicle's own STATUSTEXT and PARAM_VALUE echoes of a set go to every peer.
+Everything but telemetry (and what the router forwards) is queued per link ahead of telemetry
+within the link's bandwidth budget (``pacing``, parameter SR_BUDGET_BPS): when a link is slow,
+telemetry samples are skipped, never texts.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from autopilot.mavlink.dialect import mavlink as M
 from autopilot.mavlink.links import Link, Peer, UdpInLink, UdpOutLink, all_fds
 from autopilot.mavlink.mission_store import VehicleMissionStore
 from autopilot.mavlink.missions import MissionProtocol
+from autopilot.mavlink.pacing import LinkPacer
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.router import Router
 from autopilot.mavlink.statustext import StatustextChunker
@@ -47,14 +51,16 @@ class Endpoint:
         self.system = system
         self.component = component
         self.clock = clock
-        self.router = Router(links, system)
+        self.stats = {"received": 0, "dropped": 0, "handler_errors": 0, "sent": 0, "skipped": 0}
+        budget = self._budget if wall_cap_hz and wall_cap_hz > 0 else (lambda: 0.0)  # 0: no wall-clock limit
+        self.pacers: dict[Link, LinkPacer] = {link: LinkPacer(link, budget, clock, self.stats) for link in links}
+        self.router = Router(links, system, self.pacers)
         self.schedules: dict[Link, StreamSchedule] = {link: StreamSchedule(wall_cap_hz=wall_cap_hz) for link in links}
         self.chunker = StatustextChunker()
         self.telemetry = Telemetry(vehicle)
         self.params = ParamProtocol(vehicle.params, self.send, self.statustext)
         self.missions = MissionProtocol(VehicleMissionStore(vehicle), self.send, self.statustext, clock=clock)
         self.commands = CommandHandler(self)
-        self.stats = {"received": 0, "dropped": 0, "handler_errors": 0, "sent": 0}
         self._reported_errors: set[str] = set()
         vehicle.on_statustext.connect(self._vehicle_text)
         vehicle.on_mission_item_reached.connect(self._item_reached)
@@ -84,13 +90,20 @@ class Endpoint:
         """Send one of the vehicle's messages to `peer`, or to every peer of every link."""
         if peer is not None:
             if peer in peer.link.peers:
-                peer.send(peer.link.pack(msg))
+                self.pacers[peer.link].push(peer.link.pack(msg), to=peer)
                 self.stats["sent"] += 1
             return
         for link in self.links:
             if link.peers:
-                link.send_all(link.pack(msg))
+                self.pacers[link].push(link.pack(msg))
                 self.stats["sent"] += 1
+
+    def _budget(self) -> float:
+        """SR_BUDGET_BPS: each link's bytes per wall-clock second (0 = unlimited)."""
+        try:
+            return float(self.vehicle.params.get("SR_BUDGET_BPS"))
+        except (KeyError, AttributeError, TypeError, ValueError):
+            return 0.0
 
     def statustext(self, severity: int, text: str, peer: Peer | None = None) -> None:
         """Send a STATUSTEXT (chunked when longer than 50 characters)."""
@@ -136,6 +149,9 @@ class Endpoint:
             msg = self.telemetry.position_target_local_ned()
             if msg is not None:
                 self.send(msg)
+        for pacer in self.pacers.values():
+            if pacer.queue:
+                pacer.flush()
         ready = self._poller.poll(0) if self._fd_link else ()
         for fd, _event in ready:
             self._read(self._fd_link[fd])
@@ -200,8 +216,13 @@ class Endpoint:
                         self._report(f"telemetry {msg_id}", exc)
                     built[msg_id] = msg
                 if msg is not None:
-                    link.send_all(link.pack(msg))
-                    self.stats["sent"] += 1
+                    buf = link.pack(msg)
+                    if self.pacers[link].telemetry_ok(len(buf)):
+                        link.send_all(buf)
+                        self.stats["sent"] += 1
+                    else:  # over budget or texts waiting: this sample is skipped, and its number unused
+                        link.encoder.seq = (link.encoder.seq - 1) & 0xFF
+                        self.stats["skipped"] += 1
 
     # ------------------------------------------------------------ handlers
     def _heartbeat(self, peer: Peer, msg) -> None:

@@ -11,18 +11,23 @@ every other peer on every link unless it is addressed to the vehicle alone:
 
 Peers on the same ``udpin`` link are routed to each other too, because several clients
 pointed at 14550 (MAVProxy, the pilot, our ground station) expect to hear each other.
+
+Forwarded messages go through each link's queue (``pacing``): like the vehicle's own texts they
+wait for the link's budget ahead of telemetry and are never dropped for it.
 """
 
 from __future__ import annotations
 
 from autopilot.mavlink.links import Link, Peer
+from autopilot.mavlink.pacing import LinkPacer
 
 
 class Router:
     """Learns which system is behind which peer and forwards what is not for us alone."""
 
-    def __init__(self, links: list[Link], system: int = 1) -> None:
+    def __init__(self, links: list[Link], system: int = 1, pacers: dict[Link, LinkPacer] | None = None) -> None:
         self.links = links
+        self.pacers = pacers or {}
         self.system = system
         self.routes: dict[int, set[Peer]] = {}
 
@@ -48,10 +53,18 @@ class Router:
             known = [p for p in self.routes.get(target, ()) if p is not origin and _alive(p)]
             if known:
                 for peer in known:
-                    peer.send(buf)
+                    pacer = self.pacers.get(peer.link)
+                    if pacer is None:
+                        peer.send(buf)
+                    else:
+                        pacer.push(buf, to=peer)
                 return
         for link in self.links:
-            link.send_all(buf, exclude=origin)
+            pacer = self.pacers.get(link)
+            if pacer is None:
+                link.send_all(buf, exclude=origin)
+            elif any(p is not origin for p in link.peers):
+                pacer.push(buf, exclude=origin)
 
     def forget(self, peer: Peer) -> None:
         """Drop a peer from the routes (e.g. a closed TCP client)."""

@@ -1,18 +1,23 @@
-"""Telemetry stream rates of one link, counted on simulation time, capped on wall-clock time.
+"""Telemetry stream rates of one link: simulation time for the pilot, wall-clock time for the others.
 
 Rates are kept per link, as ArduPilot keeps them per channel (its SRx_ parameters), so
 MAVProxy asking for everything at 4 Hz on 14550 does not slow down the pilot's position
 feed on 14540.
 
-Intervals are simulation time: at ``--speedup 10`` a 10 Hz stream arrives 100 times per
-wall-clock second, carrying 10 Hz of simulated flight. The wall-clock cap (default
-``WALL_CAP_HZ`` per stream and link) keeps ``--speedup max`` from flooding slow Python
-clients: a stream is never sent more often than that in wall-clock time, whatever its
-simulated rate, so at very high speedups clients see fewer samples per simulated second (the
-samples in between are skipped, evenly), not a growing backlog. With the defaults a client
-gets every sample up to 20x real time for the 10 Hz streams and up to 200x for the 1 Hz ones;
-``--stream-cap`` changes the ceiling, and SET_MESSAGE_INTERVAL still sets the simulated rate. Events (STATUSTEXT, COMMAND_ACK, MISSION_ITEM_REACHED, parameter and
-mission replies) are never capped.
+A link whose client asked for rates with SET_MESSAGE_INTERVAL (the pilot does, see
+learner/vehicle_link.py) gets them in simulation time: at ``--speedup 10`` a 10 Hz stream arrives
+100 times per wall-clock second, carrying 10 Hz of simulated flight, up to the wall-clock cap
+(``WALL_CAP_HZ``, ``--stream-cap``) at which the link's streams are looked at.
+
+Every other link (ground stations: MAVProxy, QGroundControl and DroneKit ask with
+REQUEST_DATA_STREAM, or take the defaults, as from ArduCopter's SRx_ parameters) is *paced*: a
+stream's rate is also its ceiling in wall-clock time, so at ``--speedup max`` MAVProxy's 4 Hz are
+4 messages a wall-clock second (the simulated samples in between are skipped, evenly) and a slow
+Python client keeps up at any speed. At ``--speedup 1`` both are the same. ``wall_cap_hz=0``
+turns every wall-clock limit off (in-process tests on a fake clock).
+
+Events (STATUSTEXT, COMMAND_ACK, MISSION_ITEM_REACHED, parameter and mission replies) are not
+streams: `pacing` queues them ahead of telemetry within the link's bandwidth budget.
 """
 
 from __future__ import annotations
@@ -71,6 +76,9 @@ class StreamSchedule:
         self._last_eval = -1e9
         self.min_wall = 1.0 / wall_cap_hz if wall_cap_hz and wall_cap_hz > 0 else 0.0
         self._earliest = 0.0
+        self.next_wall: dict[int, float] = {}
+        self.sim_rates = False
+        """True once a client asked with SET_MESSAGE_INTERVAL: rates are then simulated-time only."""
         for msg_id, hz in self.defaults.items():
             self.set_rate(msg_id, hz)
 
@@ -99,6 +107,7 @@ class StreamSchedule:
             self.set_rate(msg_id, self.defaults[msg_id])
         elif interval_us > 0:
             self.set_rate(msg_id, 1e6 / interval_us)
+            self.sim_rates = True
         else:
             return False
         return True
@@ -119,23 +128,36 @@ class StreamSchedule:
             for msg_id in group:
                 self.set_rate(msg_id, hz)
 
+    @property
+    def paced(self) -> bool:
+        """True when rates are also wall-clock ceilings (every link but one that asked for simulated rates)."""
+        return self.min_wall > 0 and not self.sim_rates
+
     def due(self, sim_t: float, wall_t: float) -> list[int] | tuple:
         """Messages to send now; advances their schedules.
 
         The link's streams are looked at no more than ``wall_cap_hz`` times per wall-clock second,
         which caps every stream at that rate; a sample that fell due in simulated time since the
         last look is sent once (the ones in between are skipped, evenly), never in a burst.
+        On a paced link a stream is also sent no more often than its rate in wall-clock time.
         """
         if sim_t < self._earliest or wall_t - self._last_eval < self.min_wall:
             return ()  # the common case at high speedups: one comparison, no loop
         self._last_eval = wall_t
         out = []
         next_sim = self.next_sim
+        paced, next_wall = self.paced, self.next_wall
         earliest = float("inf")
         for msg_id, period in self.period.items():
             nxt = next_sim[msg_id]
             if nxt - sim_t > period + 1.0:  # simulation time went backwards (vehicle reset)
                 nxt = sim_t
+            if paced and sim_t >= nxt:
+                if wall_t < next_wall.get(msg_id, 0.0):  # due in simulated time, not yet in wall-clock time
+                    if nxt < earliest:
+                        earliest = nxt
+                    continue
+                next_wall[msg_id] = wall_t + period
             if sim_t >= nxt:
                 nxt += period
                 if nxt <= sim_t:
