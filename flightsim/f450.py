@@ -1,6 +1,9 @@
 """The JSBSim F450 quadcopter: loading, our own initial condition, stick inputs, the true state.
 
-The F450 model ships in the `jsbsim` package's aircraft folder. Its inner rate loop (a PID per
+The model is the project's own copy of JSBSim's F450 (LGPL, credited in the files), in
+`flightsim/aircraft/F450/`: the same airframe, motors and rate loop, on skids instead of wheels
+(STRUCTURE contacts in Gear.xml, so a parked drone does not roll away in wind). Engines, propellers
+and the sensor systems it references still come from the `jsbsim` package's folders. Its inner rate loop (a PID per
 axis in FlightControl.xml) runs only with `fcs/ScasEngage` = 1; each stick input in [-1, 1]
 times 0.75 is the body-rate request in rad/s (so 0.75 rad/s is the largest rate). Throttle is
 collective, added to every motor by the mixer; the model hovers at about 0.41-0.42.
@@ -18,6 +21,9 @@ import jsbsim
 
 FT = 0.3048  # metres per foot
 STICK_RATE_GAIN = 0.75  # rad/s per unit stick (FlightControl.xml pure_gain refRoll/refPitch/refYaw)
+AIRCRAFT_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "aircraft")
+"""Our aircraft folder (F450/F450.xml and its parts); JSBSim's root stays the package's for engines and systems."""
+SETTLE_S = 1.0  # seconds the model rests on its skids, wind still, before reset() returns
 REST_HEIGHT_M = 0.1523  # CG height above ground when resting on the gear (Gear.xml contacts at z = -0.1524 m)
 
 
@@ -54,6 +60,7 @@ def _load_quiet(root: str) -> "jsbsim.FGFDMExec":
         with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
             fdm = jsbsim.FGFDMExec(root, None)
             fdm.set_debug_level(0)
+            fdm.set_aircraft_path(AIRCRAFT_DIR)  # absolute, so not taken relative to root
             ok = fdm.load_model("F450")
         if not ok:
             raise RuntimeError("JSBSim could not load the F450 model:\n" + sink.getvalue()[-2000:])
@@ -104,7 +111,10 @@ class F450:
         self._n_ele = node("fcs/elevator-cmd-norm", False)
         self._n_rud = node("fcs/rudder-cmd-norm", False)
         self._n_thr = node("fcs/throttle-cmd-norm", False)
-        self._n_wow = node("gear/unit[1]/WOW", False)
+        # STRUCTURE contacts (skids) are contact/unit[i], not gear/unit[i]; JSBSim's gear/wow counts only wheels.
+        self._n_wow = [node(f"contact/unit{'' if i == 0 else f'[{i}]'}/WOW", False) for i in range(3)]
+        if any(n is None for n in self._n_wow):
+            raise RuntimeError("the F450 model has no skid contacts contact/unit[0..2] (not our aircraft folder?)")
         self._n_wn = node("atmosphere/wind-north-fps", False)
         self._n_we = node("atmosphere/wind-east-fps", False)
         self._n_wd = node("atmosphere/wind-down-fps", False)
@@ -128,6 +138,15 @@ class F450:
         self.set_sticks(0.0, 0.0, 0.0, 0.0)
         self.set_wind_ned(0.0, 0.0, 0.0)
         f.run_ic()
+        # Let the skids take the weight before anything else happens. The IC puts the contacts
+        # just touching; while the springs compress JSBSim's friction is dynamic (sliding), and a
+        # wind applied from the first tick keeps it sliding at a few mm/s for tens of seconds
+        # (5 cm in 20 s at 8 m/s). Once at rest the static friction holds it. Rate loop off
+        # meanwhile (its integrators would wind up against the ground); the clock restarts at 0.
+        run = f.run
+        for _ in range(int(SETTLE_S / self.dt)):
+            run()
+        f.set_sim_time(0.0)
         f["fcs/ScasEngage"] = 1.0  # the F450's rate loop is inert without it
         self.ground_msl_m = c.ground_alt_m
 
@@ -182,8 +201,11 @@ class F450:
                 self._n_az.get_double_value() * FT)
 
     def on_ground(self) -> bool:
-        """True when a landing-gear contact carries weight."""
-        return self._n_wow.get_double_value() > 0.5
+        """True when a skid contact carries weight."""
+        for n in self._n_wow:
+            if n.get_double_value() > 0.5:
+                return True
+        return False
 
     def throttle(self) -> float:
         """The collective throttle command in [0, 1]."""

@@ -1,0 +1,47 @@
+<?xml version="1.0" ?>
+<!--
+  xdrone's copy of Effectors.xml.
+  From the JSBSim project's F450 quadcopter (https://github.com/JSBSim-Team/jsbsim,
+  aircraft/F450, as shipped in the jsbsim 1.3.3 Python package), Copyright the JSBSim
+  developers, distributed under the GNU Lesser General Public License 2.1 or later (LGPL);
+  see jsbsim's LICENSE.txt. Unchanged.
+-->
+<system name="Effectors">
+  <channel name="Electronic Speed Conrollers">
+    <actuator name="Front Right">
+      <input>fcs/cmdEscFR_nd</input>
+      <clipto>
+        <min>0.0</min>
+        <max>1.0</max>
+      </clipto>
+      <output>fcs/throttle-pos-norm[0]</output>
+    </actuator>
+
+    <actuator name="Aft Left">
+      <input>fcs/cmdEscAL_nd</input>
+      <clipto>
+        <min>0.0</min>
+        <max>1.0</max>
+      </clipto>
+      <output>fcs/throttle-pos-norm[1]</output>
+    </actuator>
+
+    <actuator name="Front Left">
+      <input>fcs/cmdEscFL_nd</input>
+      <clipto>
+        <min>0.0</min>
+        <max>1.0</max>
+      </clipto>
+      <output>fcs/throttle-pos-norm[2]</output>
+    </actuator>
+
+    <actuator name="Aft Right">
+      <input>fcs/cmdEscAR_nd</input>
+      <clipto>
+        <min>0.0</min>
+        <max>1.0</max>
+      </clipto>
+      <output>fcs/throttle-pos-norm[3]</output>
+    </actuator>
+  </channel>
+</system>
