@@ -170,6 +170,8 @@ class VehicleConfig:
     param_file: str | None = None
     control_rate_hz: float = 60.0
     physics_rate_hz: float = 240.0
+    start_ne: tuple[float, float] = (0.0, 0.0)
+    """Where the drone stands at boot, metres north/east of home (home stays the local origin and RTL point)."""
 
 
 class Vehicle:
@@ -188,7 +190,7 @@ class Vehicle:
         self.statustext_log = self.texts.log
         # the simulated aircraft, and the handles tests and tools use
         self.sim = sim = SimAircraft(c.home_lat, c.home_lon, c.home_alt, c.world, c.mailbox_seed, c.sensors,
-                                     c.wind, c.physics_rate_hz, self.on_find)
+                                     c.wind, c.physics_rate_hz, self.on_find, c.start_ne)
         self.geo, self.world, self.sensors, self.battery = sim.geo, sim.world, sim.sensors, sim.battery
         self.home = Home(c.home_lat, c.home_lon, c.home_alt)
         self.home_alt_msl = c.home_alt

@@ -59,3 +59,25 @@ def test_a_disarmed_vehicle_stays_at_home_in_wind():
     n, e, _ = v.true_position_ned()
     assert math.hypot(n, e) < LIMIT_M
     assert v.sim.on_ground()
+
+
+def test_the_vehicle_starts_where_it_is_told_and_home_stays_the_origin():
+    """Issue 9 defect 1: `xdrone vehicle` puts the drone inside the square (its centre by default), not on the fence's corner."""
+    import argparse
+
+    from xdrone.commands import vehicle as cmd
+
+    parser = argparse.ArgumentParser()
+    cmd.add_arguments(parser)
+    assert cmd.build_config(parser.parse_args([])).start_ne == (20.0, 20.0)
+    assert cmd.build_config(parser.parse_args(["--start", "5,7"])).start_ne == (5.0, 7.0)
+    for bad in ("0,5", "5,40", "-1,3", "5"):
+        with pytest.raises(Exception):
+            cmd.build_config(parser.parse_args([f"--start={bad}"]))
+    v = Vehicle(VehicleConfig(start_ne=(20.0, 20.0)))
+    v.run_for(3.0)
+    n, e, _ = v.true_position_ned()
+    assert abs(n - 20.0) < 0.01 and abs(e - 20.0) < 0.01 and v.sim.on_ground()
+    en, ee, _ = v.state.est_pos
+    assert abs(en - 20.0) < 1.0 and abs(ee - 20.0) < 1.0  # the estimate is in home's frame too
+    assert (v.home.lat_deg, v.home.lon_deg) == (v.config.home_lat, v.config.home_lon)

@@ -28,14 +28,20 @@ DEG = math.pi / 180.0
 
 
 class SimAircraft:
-    """One simulated F450 resting at home (the local origin), heading north, motors off."""
+    """One simulated F450 resting at `start_ne` (metres from home, the local origin), heading north, motors off.
+
+    Home stays the square's south-west corner (the local origin, and where RTL goes); the start
+    is only where the airframe is put down on the ground.
+    """
 
     def __init__(self, home_lat: float, home_lon: float, home_alt: float, world: WorldConfig,
                  mailbox_seed: int | None, sensors: SensorConfig, wind: WindConfig,
-                 physics_rate_hz: float, on_find: Callable[[int], None]) -> None:
+                 physics_rate_hz: float, on_find: Callable[[int], None],
+                 start_ne: tuple[float, float] = (0.0, 0.0)) -> None:
         self.geo = GeoOrigin(home_lat, home_lon, home_alt)
         self.home_alt_msl = home_alt
-        self.model = F450(F450Config(home_lat, home_lon, home_alt, 0.0, physics_rate_hz))
+        start_lat, start_lon, _ = self.geo.to_lla(start_ne[0], start_ne[1], 0.0)
+        self.model = F450(F450Config(start_lat, start_lon, home_alt, 0.0, physics_rate_hz))
         self.dt = self.model.dt
         self.stick_rate_gain = STICK_RATE_GAIN
         self.world = MailboxWorld(world, seed=mailbox_seed)
@@ -44,8 +50,8 @@ class SimAircraft:
         self.battery = Battery()
         self.on_find = on_find
         self.baro_alt = home_alt
-        self.range_m = self.world.range_to(0.0, 0.0)
-        self._found_inside = self.world.is_found(0.0, 0.0)
+        self.range_m = self.world.range_to(*start_ne)
+        self._found_inside = self.world.is_found(*start_ne)
 
     # ------------------------------------------------------------------ SIM_* parameters
     def seed_params(self, params: ParamTable) -> None:

@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--respawn", action="store_true",
                         help="non-episodic task: a found mailbox is replaced by a new one")
     parser.add_argument("--square", type=float, default=40.0, metavar="M", help="side of the search square (m)")
+    parser.add_argument("--start", default=None, metavar="N,E",
+                        help="where the drone stands at boot, metres north,east of home, strictly inside the square "
+                             "(home, the south-west corner, is on the fence); default the square's centre")
     parser.add_argument("--gps-noise", type=float, metavar="M", help="GPS horizontal noise, 1 sigma (m)")
     parser.add_argument("--baro-noise", type=float, metavar="M", help="barometer noise, 1 sigma (m)")
     parser.add_argument("--range-noise", type=float, metavar="M", help="mailbox range sensor noise, 1 sigma (m)")
@@ -130,6 +133,14 @@ def build_config(args: argparse.Namespace):
         sensors.range_noise_m = args.range_noise
     wind = WindConfig(speed_mps=args.wind_speed, from_deg=args.wind_dir % 360.0, gust_sigma_mps=args.wind_gust)
     config = VehicleConfig(world=world, mailbox_seed=args.mailbox_seed, sensors=sensors, wind=wind)
+    if args.start:
+        n, e = _float_list(args.start, 2, "--start")
+        if not (0.0 < n < world.size and 0.0 < e < world.size):
+            raise XdroneError(f"--start {args.start!r} is not inside the square: north and east must be between 0 "
+                              f"and {world.size:g} m (exclusive; home, the south-west corner, is on the fence)")
+        config.start_ne = (n, e)
+    else:
+        config.start_ne = (world.size / 2.0, world.size / 2.0)
     if args.home:
         lat, lon, alt = _float_list(args.home, 3, "--home")
         if not (-90 < lat < 90 and -180 <= lon <= 180):
@@ -199,7 +210,8 @@ def run(args: argparse.Namespace) -> int:
     install_signal_handlers(runner)
     speed = "max" if speedup is None else f"{speedup:g}x"
     print(f"xdrone vehicle: ready on {' '.join(link.describe() for link in links)} (speedup {speed}, "
-          f"home {config.home_lat:.6f},{config.home_lon:.6f},{config.home_alt:g})", flush=True)
+          f"home {config.home_lat:.6f},{config.home_lon:.6f},{config.home_alt:g}, "
+          f"start {config.start_ne[0]:g},{config.start_ne[1]:g} m from home)", flush=True)
     wall0 = time.monotonic()
     try:
         runner.run(args.duration)
