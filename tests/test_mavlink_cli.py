@@ -76,7 +76,8 @@ def test_ready_line_params_file_and_clean_stop(tmp_path, sig):
             pv = wait_msg(conn, "PARAM_VALUE", lambda m: m.param_id == "FENCE_ALT_MAX", 5)
             assert pv.param_value == 22.0
             ds = wait_msg(conn, "DISTANCE_SENSOR", timeout=5)
-            assert abs(ds.current_distance - round((10.5 ** 2 + 20.5 ** 2) ** 0.5 * 100)) <= 5
+            # the drone stands at the square's centre (20, 20) by default, the mailbox at (10.5, 20.5)
+            assert abs(ds.current_distance - round((9.5 ** 2 + 0.5 ** 2) ** 0.5 * 100)) <= 5
             if port != veh.ports[0]:
                 conn.close()
                 conn = None
