@@ -17,18 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Sequence
 
 from learner.batched_dqn import JobLike
-
-_progress_queue = None
-
-
-def _init_worker(queue) -> None:
-    global _progress_queue
-    _progress_queue = queue
-
-
-def _report(n: int) -> None:
-    if _progress_queue is not None:
-        _progress_queue.put(n)
+from learner.reproduce import _init_worker, _report  # the workers report progress as run_all's do
 
 
 def chunks(jobs: Sequence[JobLike], n: int) -> list[list[JobLike]]:
