@@ -108,8 +108,6 @@ class Explainer:
         self.method = check_method(method)
         self.paper = PaperEstimator(b)
         self.estimator = self.paper if self.method == "paper" else make_estimator(self.method)
-        self.fallbacks = 0
-        """Decisions shown with the paper's method because they carried nothing for the asked one."""
 
     def explain(self, decision: Decision, source: Source = (0, 0)) -> Explanation:
         """Record the decision's Q-values in its state's history and explain it with the chosen method."""
@@ -118,7 +116,6 @@ class Explainer:
             return self._paper_explanation(decision, source, paper)
         est = self.estimator.estimate(decision)
         if est is None:
-            self.fallbacks += 1
             e = self._paper_explanation(decision, source, paper)
             return Explanation(decision, source, e.probabilities, e.degenerate, e.short,
                                e.long + FALLBACK_NOTE.format(method=self.method), "paper", paper, e.probabilities)

@@ -45,6 +45,14 @@ def runner_up(probs: ArrayLike, chosen: int | str) -> int:
     return _runner_up(_check_probs(probs), action_index(chosen))
 
 
+def _other(chosen: int | str, instead: int | str) -> tuple[int, int]:
+    """(chosen, asked-about) indices of a counterfactual; ValueError when they are the same move."""
+    c, o = action_index(chosen), action_index(instead)
+    if c == o:
+        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    return c, o
+
+
 def _runner_up(values: tuple[float, ...], c: int) -> int:
     return max((i for i in range(N_ACTIONS) if i != c), key=lambda i: (values[i], -i))
 
@@ -77,9 +85,7 @@ def explain_choice(probs: ArrayLike, chosen: int | str) -> str:
 def explain_why_not(probs: ArrayLike, chosen: int | str, instead: int | str) -> str:
     """Counterfactual answer to "why not <instead>?" for a decision that chose `chosen`."""
     arr = _check_probs(probs)
-    c, o = action_index(chosen), action_index(instead)
-    if c == o:
-        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    c, o = _other(chosen, instead)
     pc, po, rel = _compare(arr, c, o)
     if rel == ">":
         return _sentence(arr, c, o)
@@ -119,9 +125,7 @@ def short_choice(probs: ArrayLike, chosen: int | str, step: int | None = None) -
 def short_why_not(probs: ArrayLike, chosen: int | str, instead: int | str, step: int | None = None) -> str:
     """Short counterfactual within 50 characters: "#12 Why not right? 88% < left 97%"."""
     arr = _check_probs(probs)
-    c, o = action_index(chosen), action_index(instead)
-    if c == o:
-        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    c, o = _other(chosen, instead)
     pc, po, rel = _compare(arr, c, o)
     flipped = {">": "<", "=": "=", "<": ">"}[rel]
     prefix = "" if step is None else f"#{int(step)} "
@@ -176,9 +180,7 @@ def honest_all(est, chosen: int | str, step: int | None = None, beside: tuple[st
 
 def honest_why_not(est, chosen: int | str, instead: int | str) -> str:
     """Counterfactual "why not <instead>?" from an estimate, as honest as `honest_choice`."""
-    c, o = action_index(chosen), action_index(instead)
-    if c == o:
-        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    c, o = _other(chosen, instead)
     pc, po = percent(est.success[c]), percent(est.success[o])
     rel = relation(est, c, o)
     if rel == ">":
@@ -203,9 +205,7 @@ def honest_short(est, chosen: int | str, step: int | None = None) -> str:
 
 def honest_short_why_not(est, chosen: int | str, instead: int | str, step: int | None = None) -> str:
     """Short counterfactual within 50 characters: "#12 Why not right? 88% < left 97%"."""
-    c, o = action_index(chosen), action_index(instead)
-    if c == o:
-        raise ValueError(f"the agent did move {ACTIONS[c]}; ask about one of the other moves")
+    c, o = _other(chosen, instead)
     flipped = {">": "<", "~": "~", "<": ">"}[relation(est, c, o)]
     prefix = "" if step is None else f"#{int(step)} "
     return _fit(f"{prefix}Why not {ACTIONS[o]}? {percent(est.success[o])}% {flipped} {ACTIONS[c]} {percent(est.success[c])}%")

@@ -63,9 +63,10 @@ def decisions_of(states: States, q: np.ndarray, task: str, mode: str, config: Wo
     carried = source.compute(obs, states.drones, states.history, states.steps_left, sigma, range_noise)
     d = states.drones
     r_max = max_reward(task)
+    keys_all = obs_keys(obs, mode, config)
     out = []
     for i in range(len(states)):
-        keys = obs_keys(obs[i:i + 1], mode, config)[0]
+        keys = keys_all[i]
         dec = Decision(step=int(states.step[i]), action=int(q[i].argmax()), q=tuple(map(float, q[i])), r_max=r_max,
                        task=TASKS.index(task), sigma=sigma, obs_mode=OBS_MODES.index(mode), x_cell=int(keys[0]),
                        y_cell=int(keys[1]), distance_bin=int(keys[2]),

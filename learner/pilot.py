@@ -21,7 +21,6 @@ from learner.flight_backend import FlightBackend, FlightSettings
 from learner.observation import discretise
 from learner.policy import q_values
 from learner.rollouts import Drones
-from learner.truth import SUCCESS_HORIZON
 from learner.search_env import EPISODE_LIMIT, MailboxSearchEnv
 from learner.vehicle_link import VehicleLink, VehicleState
 from protocol.actions import MOVES
@@ -183,7 +182,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
             readings.append((s.north, s.east, s.range_m))
             carried = None
             if estimates is not None:
-                left = EPISODE_LIMIT - episode_step if task == "episodic" else SUCCESS_HORIZON
+                left = EPISODE_LIMIT - episode_step if task == "episodic" else EPISODE_LIMIT  # non-episodic: next find within 150
                 carried = flight_estimates(estimates, env, obs, readings, left, failures.sigma)
             cell = (env.builder.discrete.x, env.builder.discrete.y)
             decision = make_decision(env, q_values(model, obs[None])[0], s, step, log.episodes, log.finds, carried,

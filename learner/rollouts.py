@@ -223,11 +223,5 @@ def standard_error(p: np.ndarray, n_eff: float) -> np.ndarray:
     return np.sqrt(np.clip(p * (1 - p), 0, None) / max(n_eff, 1.0))
 
 
-def manhattan(cell: np.ndarray, mailbox: np.ndarray, config: WorldConfig) -> np.ndarray:
-    """Fewest moves from each cell to its mailbox's cell."""
-    m = np.floor(np.asarray(mailbox) / config.cell).astype(np.int64)
-    return np.abs(np.asarray(cell) - m).sum(axis=-1)
-
-
 __all__ = ["Drones", "Outcomes", "action_outcomes", "cell_centres", "effective_size", "greedy_layers", "mailbox_posterior",
-           "manhattan", "move", "observe", "posterior_sample", "q_forward", "rollout", "standard_error"]
+           "move", "observe", "posterior_sample", "q_forward", "rollout", "standard_error"]

@@ -121,6 +121,8 @@ def test_the_demo_flies_both_missions(tmp_path):
     non_episodic = json.loads((out / "demo-non-episodic" / "report.json").read_text())
     assert episodic["passed"] and non_episodic["passed"]
     assert episodic["finds"] == 1
+    # every flown decision carried the pilot's estimates, so the station showed the default method
+    assert episodic["replay"]["methods"] == ["rollout"] and non_episodic["replay"]["methods"] == ["rollout"]
     # The non-episodic run flies all its steps and every decision is explained; how many mailboxes
     # the paper-reward agent finds in 100 steps is its typical figure (usually none), not a pass mark.
     assert non_episodic["steps"] == 100 and non_episodic["explanations"] >= 100
