@@ -41,6 +41,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("xdrone.commands.replay", "regenerate the explanations offline from a .tlog"),
     "mission": ("xdrone.commands.mission", "run a scripted mission (vehicle, station and pilot as processes)"),
     "demo": ("xdrone.commands.demo", "the default demo with the shipped models"),
+    "relay": ("xdrone.commands.relay", "MAVLink relay that injects link faults (loss, latency, jitter, duplicates, reordering, corruption)"),
+    "sweep": ("xdrone.commands.sweep", "train a grid of tasks x observations x seeds x DQN settings (locally or on Ray)"),
 }
 
 
