@@ -8,6 +8,11 @@ the long text as MAVLink 2 chunks. Everything is sent from one thread and the ch
 go out back to back, so two chunked texts never interleave; every text starts with the step
 number, so consecutive texts differ (MAVProxy drops a repeat within 2 s). Every message
 received or sent is recorded in a .tlog.
+
+With MAVLink 2 signing (`protocol.signing.apply_signing` on the connections, `xdrone station
+--signing`) the station signs what it sends, and what arrives unsigned, badly signed or replayed
+comes back from pymavlink as BAD_DATA: counted by kind in `rejected` (said once per kind), never
+recorded, never explained.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from introspection.explainer import Explainer, Explanation
 from introspection.tlog import TlogWriter
 from protocol.decision import is_decision
 from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil
+from protocol.signing import REJECTED, rejection_kind
 from protocol.statustext import TextIds, statustext_messages
 
 HEARTBEAT_PERIOD = 1.0
@@ -59,6 +65,8 @@ class Station:
         self.bad_decisions = 0
         self.messages = 0
         self.bad_bytes = 0
+        self.rejected = dict.fromkeys(REJECTED, 0)
+        """Messages the signing check refused, by kind (unsigned, bad signature, replayed)."""
         self.last_message_time = time.monotonic()
         self._next_heartbeat = 0.0
         self._eof = [False] * len(self.conns)
@@ -96,6 +104,12 @@ class Station:
         """Process one received message."""
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
+            kind = rejection_kind(msg)
+            if kind is not None:
+                self.rejected[kind] += 1
+                if self.rejected[kind] == 1:
+                    self.on_warning(f"signing: rejecting {kind} messages (counted)")
+                return
             self.bad_bytes += len(getattr(msg, "data", b"") or b"")
             return
         if msg.get_srcSystem() == self.sysid and msg.get_srcComponent() == self.compid:

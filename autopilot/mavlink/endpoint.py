@@ -3,8 +3,9 @@
 ``Endpoint.service()`` is called by the runner between physics steps. It
 
 1. reads what has arrived on every link (never blocking), parses it per peer, drops what
-   does not parse (garbage, bad CRC, unknown ids: counted in ``stats``), learns routes and
-   forwards what is not for the vehicle alone (see ``router``);
+   does not parse (garbage, bad CRC, unknown ids: counted in ``stats``) and, with a signing
+   key, what is unsigned, badly signed or replayed (counted by kind, said once per link; see
+   ``signing``), learns routes and forwards what is not for the vehicle alone (see ``router``);
 2. dispatches what is for the vehicle to the command, position-target, mission, parameter,
    stream-rate and FTP handlers. A handler that raises is caught here: bad input is refused
    or ignored, never a crash of the vehicle;
@@ -33,10 +34,12 @@ from autopilot.mavlink.missions import MissionProtocol
 from autopilot.mavlink.pacing import LinkPacer
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.router import Router
+from autopilot.mavlink.signing import VehicleSigning
 from autopilot.mavlink.statustext import StatustextChunker
 from autopilot.mavlink.streams import WALL_CAP_HZ, StreamSchedule
 from autopilot.mavlink.targets import handle_position_target
 from autopilot.mavlink.telemetry import FIRMWARE_VERSION, Telemetry
+from protocol.signing import rejection_kind
 
 IGNORED_TYPES = frozenset({"BAD_DATA", "UNKNOWN"})
 
@@ -45,9 +48,12 @@ class Endpoint:
     """Makes one Vehicle (autopilot/vehicle.py) available on a set of MAVLink links."""
 
     def __init__(self, vehicle, links: list[Link], wall_cap_hz: float = WALL_CAP_HZ,
-                 system: int = 1, component: int = 1, clock: Callable[[], float] = time.monotonic) -> None:
+                 system: int = 1, component: int = 1, clock: Callable[[], float] = time.monotonic,
+                 signing: VehicleSigning | None = None) -> None:
         self.vehicle = vehicle
         self.links = links
+        self.signing = signing or VehicleSigning()  # without a key it still accepts a SETUP_SIGNING
+        self.signing.attach(links)
         self.system = system
         self.component = component
         self.clock = clock
@@ -75,6 +81,7 @@ class Endpoint:
             "REQUEST_DATA_STREAM": self._request_data_stream,
             "FILE_TRANSFER_PROTOCOL": self._ftp,
             "TIMESYNC": self._timesync,
+            "SETUP_SIGNING": self._setup_signing,
         }
         for name in MissionProtocol._handlers:
             self._handlers[name] = self.missions.handle
@@ -171,6 +178,10 @@ class Endpoint:
         kind = msg.get_type()
         if kind in IGNORED_TYPES:
             self.stats["dropped"] += 1
+            if kind == "BAD_DATA" and self.signing.enabled:
+                rejected = rejection_kind(msg)
+                if rejected is not None:
+                    self._rejected(peer, rejected)
             return
         if msg.get_srcSystem() == self.system and msg.get_srcComponent() == self.component:
             self.stats["dropped"] += 1
@@ -191,6 +202,19 @@ class Endpoint:
         except Exception as exc:  # bad input must never stop the vehicle
             self.stats["handler_errors"] += 1
             self._report(f"ignored {kind} that could not be handled", exc)
+
+    def _rejected(self, peer: Peer, kind: str) -> None:
+        """A message the signing check refused: counted; the first on each link is said to everyone."""
+        link = peer.link
+        if self.signing.rejected(link, kind):
+            n = self.links.index(link) + 1  # one STATUSTEXT (<= 50 characters): "link N" is the Nth --link
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Signing: rejected {kind} message on link {n}")
+            print(f"xdrone vehicle: signing: rejecting {kind} messages on link {n} ({link.describe()}); "
+                  "counted, said once per link", file=sys.stderr, flush=True)
+
+    def _setup_signing(self, peer: Peer, msg) -> None:
+        """SETUP_SIGNING: over any link while there is no key, only signed once there is (the parser's check)."""
+        self.statustext(M.MAV_SEVERITY_NOTICE, self.signing.setup(msg))
 
     def _report(self, what: str, exc: Exception) -> None:
         """One stderr line per kind of failure (not one per packet)."""

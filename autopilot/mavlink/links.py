@@ -41,7 +41,7 @@ class Peer:
     def __init__(self, link: "Link", address, send) -> None:
         self.link = link
         self.address = address
-        self.parser = new_codec()
+        self.parser = link.new_parser()
         self.last_heard = time.monotonic()
         self.systems: set[int] = set()
         self._send = send
@@ -58,7 +58,7 @@ class Peer:
         try:
             return self.parser.parse_buffer(data) or []
         except Exception:  # pymavlink raises on a few malformed headers even when robust
-            self.parser = new_codec()
+            self.parser = self.link.new_parser()
             return []
 
     def __repr__(self) -> str:
@@ -72,6 +72,17 @@ class Link:
         self.name = name
         self.encoder = new_codec(system, component)
         self.peers: list[Peer] = []
+        self._parser_factory = new_codec
+
+    def new_parser(self):
+        """A parser for one new peer (the vehicle's signing checks, once `use_parsers` has set them)."""
+        return self._parser_factory()
+
+    def use_parsers(self, factory) -> None:
+        """Make every peer's parser with `factory` from now on, and replace those of the current peers."""
+        self._parser_factory = factory
+        for peer in self.peers:
+            peer.parser = factory()
 
     def pack(self, msg) -> bytes:
         """Pack one of the vehicle's messages with this link's next sequence number."""

@@ -6,6 +6,7 @@ every other peer on every link unless it is addressed to the vehicle alone:
 - no ``target_system`` field, or ``target_system == 0`` (broadcast): forwarded to all others
   (and also handled by the vehicle);
 - ``target_system`` is the vehicle: handled, not forwarded;
+- SETUP_SIGNING is never forwarded, whatever its target: it carries a secret key;
 - ``target_system`` is someone else: forwarded to the peers that system has been heard on, or
   to all others while it has not been heard yet (the first messages between two clients).
 
@@ -19,7 +20,10 @@ wait for the link's budget ahead of telemetry and are never dropped for it.
 from __future__ import annotations
 
 from autopilot.mavlink.links import Link, Peer
+from autopilot.mavlink.dialect import mavlink
 from autopilot.mavlink.pacing import LinkPacer
+
+SETUP_SIGNING = mavlink.MAVLINK_MSG_ID_SETUP_SIGNING
 
 
 class Router:
@@ -46,8 +50,8 @@ class Router:
     def forward(self, origin: Peer, msg) -> None:
         """Forward the raw bytes of `msg` from `origin` to wherever the rules say."""
         target = getattr(msg, "target_system", 0)
-        if target == self.system:
-            return
+        if target == self.system or msg.get_msgId() == SETUP_SIGNING:
+            return  # for us alone; and a signing key never travels further than the vehicle
         buf = msg.get_msgbuf()
         if target:
             known = [p for p in self.routes.get(target, ()) if p is not origin and _alive(p)]

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from protocol.errors import XdroneError
+from protocol.signing import REJECTED, add_signing_argument, apply_signing, signing_key
 
 
 def default_tlog() -> Path:
@@ -39,12 +40,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "which show only texts from the vehicle's own system)")
     parser.add_argument("--compid", type=int, default=STATION_COMPID,
                         help=f"our MAVLink component id (default {STATION_COMPID})")
+    add_signing_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ground station until stopped (Ctrl-C, SIGTERM, --duration, --max-decisions, --idle-timeout)."""
     from introspection.tlog import TlogWriter
-    from protocol.mavlink import check_connection_string, connect
+    from protocol.mavlink import check_connection_string, connect, mavutil
 
     conns_spec = args.connect or ["udpin:0.0.0.0:14550"]
     for spec in conns_spec:
@@ -62,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError("--size must be a positive number of metres")
     if not (1 <= args.sysid <= 255 and 1 <= args.compid <= 255):
         raise XdroneError("--sysid and --compid must lie in 1..255")
+    key = signing_key(args)
 
     conns = []
     try:
@@ -70,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
                 conns.append(connect(spec, args.sysid, args.compid))
             except Exception as exc:  # pymavlink raises OSError, ValueError, serial errors ...
                 raise XdroneError(f"cannot open {spec}: {exc}") from None
+            if not isinstance(conns[-1], mavutil.mavlogfile):  # a log is read as recorded: its stamps are old
+                apply_signing(conns[-1], key, link_id=len(conns) - 1)
         tlog_path = args.tlog or default_tlog()
         try:
             tlog = TlogWriter(tlog_path)
@@ -84,8 +89,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"station: listening on {', '.join(conns_spec)}; recording {tlog_path}", file=sys.stderr, flush=True)
         with tlog:
             reason, station = _serve(args, conns, tlog, lambda: stop["flag"])
+        rejected = ""
+        if key is not None:
+            rejected = "; signing rejected " + ", ".join(f"{station.rejected[k]} {k}" for k in REJECTED)
         print(f"station: {reason}; explained {station.decisions} decisions "
-              f"({station.bad_decisions} bad) from {station.messages} messages", file=sys.stderr)
+              f"({station.bad_decisions} bad) from {station.messages} messages{rejected}", file=sys.stderr)
         print(f"station: tlog {tlog_path}", flush=True)
         return 0
     finally:

@@ -14,6 +14,7 @@ import sys
 import time
 
 from protocol.errors import XdroneError
+from protocol.signing import add_signing_argument, signing_key
 
 DEFAULT_LINKS = ("udpin:127.0.0.1:14550", "udpin:127.0.0.1:14540")
 """This machine only: listening beyond it is the operator's explicit choice (a --link on another address)."""
@@ -67,6 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after this many simulated seconds (default: run until stopped)")
     parser.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages")
+    add_signing_argument(parser)
 
 
 def _int(text: str) -> int:
@@ -182,7 +184,9 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(cap) and cap > 0):
         raise XdroneError(f"--stream-cap must be a positive number of Hz, got {args.stream_cap!r}")
     config = build_config(args)
+    key = signing_key(args)
 
+    from autopilot.mavlink.signing import VehicleSigning
     from autopilot.vehicle import Vehicle
 
     try:
@@ -198,18 +202,19 @@ def run(args: argparse.Namespace) -> int:
             link.close()
         raise XdroneError(_link_error(name, exc)) from None
 
-    endpoint = Endpoint(vehicle, links, wall_cap_hz=cap)
+    endpoint = Endpoint(vehicle, links, wall_cap_hz=cap, signing=VehicleSigning(key))
     if args.verbose:
         vehicle.on_statustext.connect(
             lambda sev, text: print(f"[{vehicle.time_s:9.2f}] {text}", flush=True))
     exposed = [name for name in args.link or DEFAULT_LINKS if listens_beyond_machine(name)]
-    if exposed:
+    if exposed and key is None:
         print(f"xdrone vehicle: warning: open to the network without MAVLink signing on {', '.join(exposed)}: "
               "anyone who can reach this machine can arm and fly the vehicle", file=sys.stderr, flush=True)
     runner = Runner(vehicle, endpoint, speedup)
     install_signal_handlers(runner)
     speed = "max" if speedup is None else f"{speedup:g}x"
-    print(f"xdrone vehicle: ready on {' '.join(link.describe() for link in links)} (speedup {speed}, "
+    signed = ", MAVLink 2 signing" if key is not None else ""
+    print(f"xdrone vehicle: ready on {' '.join(link.describe() for link in links)} (speedup {speed}{signed}, "
           f"home {config.home_lat:.6f},{config.home_lon:.6f},{config.home_alt:g}, "
           f"start {config.start_ne[0]:g},{config.start_ne[1]:g} m from home)", flush=True)
     wall0 = time.monotonic()
@@ -220,9 +225,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         endpoint.close()
     wall = time.monotonic() - wall0
+    rejected = f"; signing rejected {endpoint.signing.summary()}" if endpoint.signing.enabled else ""
     try:
         print(f"xdrone vehicle: stopped after {vehicle.time_s:.1f} s simulated in {wall:.1f} s "
-              f"({vehicle.time_s / max(wall, 1e-9):.1f}x real time)", flush=True)
+              f"({vehicle.time_s / max(wall, 1e-9):.1f}x real time){rejected}", flush=True)
     except (BrokenPipeError, OSError):  # whoever read our output has gone: nothing to tell
         pass
     return 0
