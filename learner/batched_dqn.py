@@ -49,7 +49,7 @@ from learner.batched_estimates import BatchedEstimates
 from learner.batched_nets import Adam, Stack, backward, clip_per_agent
 from learner.batched_support import check_supported as _check_supported
 from learner.batched_support import mlp_shapes as _mlp_shapes
-from learner.dqn_config import PROBE_INTERVAL, DQNSettings
+from learner.dqn_config import PROBE_INTERVAL, DQNSettings, learning_starts_for
 from learner.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
 from learner.probes import default_probes, probe_observations, write_qlog
@@ -75,13 +75,6 @@ class JobLike(Protocol):
 
 AgentJob = Job
 """One agent to train: the reproduction's own job record."""
-
-
-def learning_starts_for(settings: DQNSettings, steps: int | None) -> int:
-    """Learning start of a run, by `train_agent`'s rule: the paper's proportion when shortened."""
-    if steps is None:
-        return settings.learning_starts
-    return int(round(steps * settings.learning_starts / settings.total_timesteps))
 
 
 def _group_key(job: JobLike) -> tuple:
@@ -154,7 +147,7 @@ class BatchedDQN:
             check_mode(job.obs_mode)
             # Built exactly as train_agent builds it: the same seeded initial weights, action space
             # and environment state, and every DQN default read from the object itself.
-            env = make_grid_env(job.task, job.obs_mode)
+            env = make_grid_env(job.task, job.obs_mode, reward=getattr(job, "reward", None))
             env.reset(seed=job.seed)
             kwargs = job.settings.dqn_kwargs() | {"learning_starts": self.learning_starts}
             model = DQN(DQNMlpPolicy, env, seed=job.seed, verbose=0, device="cpu", **kwargs)
@@ -361,7 +354,8 @@ class BatchedDQN:
         model.save(model_path)
         write_qlog(out / "qlog.csv", a.rows)
         self.estimates.save(k, out)
-        meta = {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "total_timesteps": self.total,
+        meta = {"task": job.task, "obs_mode": job.obs_mode, "reward": a.env.reward, "seed": job.seed,
+                "total_timesteps": self.total,
                 "learning_starts": self.learning_starts, "settings": job.settings.as_dict(),
                 "probes": [p.__dict__ for p in a.probes], "cpu": cpu_model(), "trainer": TRAINER_NAME}
         (out / "train.json").write_text(json.dumps(meta, indent=2))

@@ -23,11 +23,25 @@ class DQNSettings:
 
     def dqn_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for `stable_baselines3.DQN` (besides policy and env)."""
-        return {"learning_rate": self.learning_rate, "learning_starts": self.learning_starts, **self.extra}
+        extra = dict(self.extra)
+        # `net_arch` is a policy argument; kept flat in `extra` so train.json reads like the command.
+        if "net_arch" in extra:
+            extra["policy_kwargs"] = {**extra.get("policy_kwargs", {}), "net_arch": list(extra.pop("net_arch"))}
+        return {"learning_rate": self.learning_rate, "learning_starts": self.learning_starts, **extra}
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict for results files."""
         return asdict(self)
+
+
+def learning_starts_for(settings: DQNSettings, steps: int | None) -> int:
+    """Learning start of a run: the paper's proportion (9 750 of 35 000) when `steps` shortens or
+    lengthens it, unless `learning_starts` was set explicitly in `extra` (then that, as given)."""
+    if "learning_starts" in settings.extra:
+        return int(settings.extra["learning_starts"])
+    if steps is None:
+        return settings.learning_starts
+    return int(round(steps * settings.learning_starts / settings.total_timesteps))
 
 
 PAPER = DQNSettings()

@@ -42,6 +42,8 @@ class Job:
     out: Path
     steps: int | None = None
     settings: DQNSettings = field(default_factory=lambda: PAPER)
+    reward: str | None = None
+    """A `learner.rewards.REWARDS` name (default: the task's paper reward)."""
 
 
 _progress_queue = None
@@ -62,7 +64,8 @@ def run_job(job: Job, eval_episodes: int = 200) -> dict:
     # Imported here: the parent process only schedules and never needs torch.
     from learner.train import train_agent
 
-    res = train_agent(job.task, job.obs_mode, job.seed, job.out, job.settings, job.steps, progress=_report)
+    res = train_agent(job.task, job.obs_mode, job.seed, job.out, job.settings, job.steps, progress=_report,
+                      reward=job.reward)
     return finish_job(job, res.model_path, res.rows, eval_episodes)
 
 
@@ -74,7 +77,7 @@ def finish_job(job, model_path: Path, rows: list, eval_episodes: int = 200) -> d
 
     model = DQN.load(model_path, device="cpu")
     ev = evaluate(model, job.task, job.obs_mode, episodes=eval_episodes)
-    probs = probe_probabilities(rows, job.task)
+    probs = probe_probabilities(rows, getattr(job, "reward", None) or job.task)
     write_problog(job.out / "problog.csv", rows, probs)
     return {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
             "eval": ev.as_dict(), "final": {p: dict(zip(ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v},
@@ -119,7 +122,9 @@ def fidelity_summary(results: list[dict]) -> dict:
 
 
 def probe_probabilities(rows: list, task: str) -> dict[str, list[tuple[int, np.ndarray]]]:
-    """Per probe: (step, P per action) for every logged row, normalised over that probe's history."""
+    """Per probe: (step, P per action) for every logged row, normalised over that probe's history.
+
+    `task` is a task or a reward name (R_M is the trained reward's)."""
     r_max = max_reward(task)
     out: dict[str, list[tuple[int, np.ndarray]]] = {}
     for probe in sorted({r[2] for r in rows}):

@@ -11,7 +11,7 @@ import torch
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import CallbackList
 
-from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings
+from learner.dqn_config import PAPER, PROBE_INTERVAL, DQNSettings, learning_starts_for
 from learner.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
 from learner.probes import QProbeCallback, default_probes, probe_observations
@@ -40,8 +40,7 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     # and parallel agents (xdrone reproduce --jobs) would otherwise fight over the cores.
     torch.set_num_threads(threads)
     total = steps if steps is not None else settings.total_timesteps
-    # Keep the paper's proportion when the run is shortened (9 750 of 35 000 steps).
-    learning_starts = settings.learning_starts if steps is None else int(round(total * settings.learning_starts / settings.total_timesteps))
+    learning_starts = learning_starts_for(settings, steps)
     env = make_grid_env(task, obs_mode, reward=reward)
     env.reset(seed=seed)
     kwargs = settings.dqn_kwargs() | {"learning_starts": learning_starts}

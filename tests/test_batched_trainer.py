@@ -45,21 +45,30 @@ def _same_model(a: Path, b: Path) -> bool:
             and all(torch.equal(sa[i][k], sb[i][k]) for i in sa for k in sa[i]))
 
 
-@pytest.mark.parametrize("extra", [
-    {},  # the paper's settings, shortened
-    # clipping active on every step, target copies within the run, other SB3 knobs read from the DQN
-    {"max_grad_norm": 0.05, "target_update_interval": 300, "train_freq": 2, "batch_size": 16,
-     "gamma": 0.9, "exploration_fraction": 0.3},
+@pytest.mark.parametrize("settings, reward", [
+    (DQNSettings(), None),  # the paper's settings, shortened
+    # clipping active on every step, target copies within the run, other SB3 knobs read from the DQN;
+    # the options `xdrone train --lr/--dqn/--reward` set (another net, absolute learning start)
+    # (the learning rate is left at 1e-3 here: the success network's target takes an argmax over Q, and
+    # near-ties there turn float noise into different targets; --lr itself is tested in test_learner_cli)
+    (DQNSettings(extra={
+        "max_grad_norm": 0.05, "target_update_interval": 300, "train_freq": 2, "batch_size": 16,
+        "gamma": 0.9, "exploration_fraction": 0.3, "net_arch": [32, 16], "learning_starts": 250}),
+     "non-episodic-away"),
 ], ids=["paper", "clipped-target-knobs"])
-def test_matches_sb3_dqn_step_for_step(tmp_path, extra):
+def test_matches_sb3_dqn_step_for_step(tmp_path, settings, reward):
     """Same seed: the same episodes and probe steps as SB3's own DQN, Q-values and weights equal to float noise."""
-    settings = DQNSettings(extra=extra)
     jobs = [AgentJob("episodic", "paper", 4, tmp_path / "b-ep", STEPS, settings),
-            AgentJob("non-episodic", "history", 2, tmp_path / "b-ne", STEPS, settings)]
+            AgentJob("non-episodic", "history", 2, tmp_path / "b-ne", STEPS, settings,
+                     reward)]
     # Two observation modes: two batches of one, so also the grouping is exercised.
     ours = train_agents_batched(jobs)
     for job, res in zip(jobs, ours):
-        ref = train_agent(job.task, job.obs_mode, job.seed, tmp_path / f"sb3-{job.task}", settings, STEPS)
+        ref = train_agent(job.task, job.obs_mode, job.seed, tmp_path / f"sb3-{job.task}", settings, STEPS,
+                          reward=job.reward)
+        meta = json.loads((res.model_path.parent / "train.json").read_text())
+        assert meta["reward"] == json.loads((ref.model_path.parent / "train.json").read_text())["reward"]
+        assert meta["learning_starts"] == (250 if reward else learning_starts_for(PAPER, STEPS))
         a, b = _rows(res.qlog_path), _rows(ref.qlog_path)
         assert len(a) == len(b) > 3
         assert [r[:3] for r in a] == [r[:3] for r in b]  # step, episode, probe: the same trajectory

@@ -20,6 +20,12 @@ def run(*args, timeout=240):
     (["train", "--obs", "pixels"], "unknown observation mode"),
     (["reproduce", "--obs", "paper,pixels"], "unknown observation mode"),
     (["reproduce", "--jobs", "0"], "--jobs"),
+    (["train", "--dqn", "gama=0.9"], "unknown DQN setting 'gama'"),
+    (["train", "--dqn", "gamma=1.5"], "--dqn gamma=1.5: expected a number in [0, 1]"),
+    (["train", "--dqn", "net_arch=128,x"], "--dqn net_arch=128,x"),
+    (["train", "--dqn", "batch_size"], "expected KEY=VALUE"),
+    (["train", "--dqn", "train_freq=2.5"], "--dqn train_freq=2.5: expected a whole number"),
+    (["train", "--lr", "-1"], "--lr must be a number > 0"),
     (["explain", "--model", "/nonexistent/model.zip", "--x", "1", "--y", "1", "--distance", "3"], "does not exist"),
 ])
 def test_bad_arguments_give_one_line_and_exit_2(args, message):
@@ -115,6 +121,64 @@ def test_train_then_explain(tmp_path):
     assert res.returncode == 0, res.stderr
     assert res.stdout.count(" P = ") == 4 and "I moved" in res.stdout
     assert "non-episodic" in res.stdout
+
+
+def test_dqn_options_become_settings_and_the_recorded_command():
+    from learner.dqn_config import learning_starts_for
+    from learner.dqn_options import option_args, parse_pairs, settings_from
+
+    values = parse_pairs(["net_arch=128,128", "gamma=0.95", "target_update_interval=2000", "learning_starts=500"])
+    settings = settings_from({**values, "learning_rate": 3e-4})
+    assert settings.learning_rate == 3e-4 and settings.extra["net_arch"] == [128, 128]
+    kwargs = settings.dqn_kwargs()
+    assert kwargs["policy_kwargs"] == {"net_arch": [128, 128]} and "net_arch" not in kwargs
+    assert kwargs["gamma"] == 0.95 and kwargs["target_update_interval"] == 2000
+    # An explicit learning start is absolute; otherwise the paper's proportion of the run.
+    assert learning_starts_for(settings, 100_000) == 500
+    assert learning_starts_for(settings_from({}), 3500) == 975
+    args = option_args(settings)
+    assert args[:2] == ["--lr", "0.0003"] and "net_arch=128,128" in args and "gamma=0.95" in args
+    # A sweep's TOML values (numbers, lists) go through the same checks.
+    assert settings_from({"net_arch": [32, 32], "batch_size": 64}).extra == {"net_arch": [32, 32], "batch_size": 64}
+    with pytest.raises(ValueError, match="batch_size=0"):
+        settings_from({"batch_size": 0})
+
+
+@pytest.mark.slow
+def test_train_with_dqn_options_records_a_command_that_remakes_the_model(tmp_path):
+    out = tmp_path / "agent"
+    opts = ["--task", "non-episodic", "--obs", "history", "--steps", "800", "--seed", "2", "--reward", "non-episodic-away",
+            "--lr", "5e-4", "--dqn", "net_arch=32,16", "--dqn", "gamma=0.9", "--dqn", "learning_starts=200"]
+    res = run("train", *opts, "--eval-episodes", "2", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    meta = json.loads((out / "train.json").read_text())
+    assert meta["reward"] == "non-episodic-away" and meta["learning_starts"] == 200
+    assert meta["settings"]["learning_rate"] == 5e-4 and meta["settings"]["extra"]["net_arch"] == [32, 16]
+    from stable_baselines3 import DQN
+
+    model = DQN.load(out / "model.zip", device="cpu")
+    assert [m.out_features for m in model.q_net.q_net if hasattr(m, "out_features")] == [32, 16, 4]
+    assert model.gamma == 0.9 and model.learning_rate == 5e-4
+    # The recorded command, read by the command's own parser, trains the same network again
+    # (in this process: the evaluation and audit the CLI adds are not needed to compare).
+    import argparse
+    import shlex
+
+    import torch
+
+    from learner.train import train_agent
+    from xdrone.commands import train as cmd
+
+    command = shlex.split(meta["command"])
+    assert command[:2] == ["xdrone", "train"]
+    parser = argparse.ArgumentParser()
+    cmd.add_arguments(parser)
+    args = parser.parse_args(command[2:])
+    again = train_agent(args.task, args.obs, args.seed, tmp_path / "again", cmd.dqn_settings(args.lr, args.dqn),
+                        args.steps, reward=args.reward)
+    remade = DQN.load(again.model_path, device="cpu")
+    assert all(torch.equal(a, b) for a, b in zip(model.policy.state_dict().values(), remade.policy.state_dict().values()))
+    assert again.qlog_path.read_bytes() == (out / "qlog.csv").read_bytes()
 
 
 @pytest.mark.parametrize("method", ["rollout", "paper", "memory"])

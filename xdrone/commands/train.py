@@ -18,6 +18,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reward", default=None,
                    help="reward by name from learner.rewards (default: the task's paper reward; "
                         "non-episodic-away = the paper's non-episodic reward with -1 for a step away)")
+    p.add_argument("--lr", type=float, default=None, help="learning rate (default: the paper's 0.001)")
+    p.add_argument("--dqn", action="append", default=[], metavar="KEY=VALUE",
+                   help="a DQN setting, repeatable: exploration_fraction, exploration_initial_eps, "
+                        "exploration_final_eps, gamma, tau, target_update_interval, batch_size, buffer_size, "
+                        "train_freq, gradient_steps, max_grad_norm, learning_starts (absolute), "
+                        "net_arch (e.g. 128,128) (default: the paper's, SB3's defaults)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/train/<task>-<obs>-seed<N>)")
     p.add_argument("--eval-episodes", type=int, default=200,
                    help="greedy episodes flown on the grid after training to measure the success rate (default 200)")
@@ -39,6 +45,46 @@ def check_out(out: Path, force: bool) -> None:
                           "use --force to overwrite it or choose another folder")
 
 
+def dqn_settings(lr: float | None, pairs: list[str]):
+    """The paper's settings with `--lr` and the `--dqn KEY=VALUE` pairs applied; XdroneError naming a bad one."""
+    from learner.dqn_options import parse_pairs, settings_from
+
+    try:
+        values = parse_pairs(pairs)
+        if lr is not None:
+            if not lr > 0 or lr == float("inf"):
+                raise ValueError(f"--lr must be a number > 0, got {lr}")
+            if "learning_rate" in values and values["learning_rate"] != lr:
+                raise ValueError("--lr and --dqn learning_rate disagree; give one")
+            values["learning_rate"] = lr
+        return settings_from(values)
+    except ValueError as exc:
+        raise XdroneError(str(exc)) from None
+
+
+def training_command(args: argparse.Namespace, settings) -> str:
+    """The `xdrone train` command line that remakes this run (seed, steps, reward and settings explicit)."""
+    import shlex
+
+    from learner.dqn_options import option_args
+
+    argv = ["xdrone", "train", "--task", args.task, "--obs", args.obs, "--seed", str(args.seed)]
+    if args.steps is not None:
+        argv += ["--steps", str(args.steps)]
+    if args.reward is not None:
+        argv += ["--reward", args.reward]
+    return shlex.join(argv + option_args(settings))
+
+
+def record_command(meta_path: Path, args: argparse.Namespace, settings) -> None:
+    """Add the training command to train.json, so the model says how to remake it."""
+    import json
+
+    meta = json.loads(meta_path.read_text())
+    meta["command"] = training_command(args, settings)
+    meta_path.write_text(json.dumps(meta, indent=2))
+
+
 def run(args: argparse.Namespace) -> int:
     """Train, save, evaluate and print where everything is."""
     from protocol.state import check_mode
@@ -56,20 +102,14 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"--steps must be at least 100, got {args.steps}")
     if args.eval_episodes < 1:
         raise XdroneError("--eval-episodes must be at least 1")
+    settings = dqn_settings(args.lr, args.dqn)
     out = args.out or Path("runs/train") / f"{args.task}-{args.obs}-seed{args.seed}"
     check_out(out, args.force)
     from learner.reproduce import Job, run_all
 
-    job = Job(args.task, args.obs, args.seed, out, args.steps)
-    if args.reward is None:
-        results = run_all([job], n_jobs=1, eval_episodes=args.eval_episodes)
-    else:
-        # Job has no reward field: train in this process, then the same finish as run_all's worker.
-        from learner.reproduce import finish_job
-        from learner.train import train_agent
-
-        res = train_agent(job.task, job.obs_mode, job.seed, out, job.settings, job.steps, reward=args.reward)
-        results = [finish_job(job, res.model_path, res.rows, args.eval_episodes)]
+    job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward)
+    results = run_all([job], n_jobs=1, eval_episodes=args.eval_episodes)
+    record_command(out / "train.json", args, settings)
     ev = results[0]["eval"]
     ratio = "n/a (no episode succeeded)" if ev["mean_ratio"] is None else f"{ev['mean_ratio']:.2f}"
     print(f"success rate {ev['success_rate'] * 100:.1f} % over {ev['episodes']} episodes; steps / optimal path {ratio}")
