@@ -84,3 +84,52 @@ def test_vehicle_params_file_is_resolved_and_checked(folder):
     assert s.params_path == folder / "fence.parm"
     with pytest.raises(ScenarioError, match="vehicle.params file"):
         load_scenario(write(folder, GOOD + '\n[vehicle]\nparams = "nope.parm"\n'))
+
+
+FAULTS = GOOD + """
+[faults]
+loss = 20
+latency = "100ms"
+jitter = 20
+duplicate = 1
+gps_dropout = [10, 5.5]
+[signing]
+passphrase = "correct-horse"
+"""
+
+
+def test_faults_and_signing_tables_load(folder):
+    from xdrone.scenario.launcher import pilot_args, vehicle_args
+
+    s = load_scenario(write(folder, FAULTS))
+    pilot, station, monitor = (s.link_faults(name) for name in ("pilot", "station", "monitor"))
+    assert pilot.loss == pytest.approx(0.2) and pilot.latency_s == pytest.approx(0.1)
+    assert pilot.jitter_s == pytest.approx(0.02) and pilot.duplicate == pytest.approx(0.01)
+    assert len({pilot.seed, station.seed, monitor.seed}) == 3  # each link its own fault pattern
+    assert s.gps_dropout == (10.0, 5.5)
+    assert vehicle_args(s, [])[-2:] == ["--signing", "correct-horse"]
+    assert pilot_args(s, "udpout:127.0.0.1:1", Path("f.json"))[-2:] == ["--signing", "correct-horse"]
+    plain = load_scenario(write(folder, GOOD))
+    assert plain.link_faults("pilot") is None and plain.gps_dropout is None and plain.passphrase is None
+    assert "--signing" not in vehicle_args(plain, []) + pilot_args(plain, "udpout:127.0.0.1:1", Path("f.json"))
+
+
+@pytest.mark.parametrize("edit, message", [
+    (FAULTS.replace("loss = 20", "loss = 120"), "faults.loss must be a percentage in [0, 100]"),
+    (FAULTS.replace("loss = 20", 'loss = "lots"'), "faults.loss must be a number"),
+    (FAULTS.replace('latency = "100ms"', 'latency = "soon"'), "faults.latency must be milliseconds"),
+    (FAULTS.replace("jitter = 20", "jitter = -5"), "faults.jitter must be milliseconds"),
+    (FAULTS.replace("duplicate = 1", "duplicate = 1\nsnow = 3"), "unknown key 'faults.snow'"),
+    (FAULTS.replace("[10, 5.5]", "[10]"), "faults.gps_dropout must be [after_s, duration_s]"),
+    (FAULTS.replace("[10, 5.5]", "[10, 0]"), "faults.gps_dropout must have after_s >= 0 and duration_s > 0"),
+    (FAULTS.replace("[10, 5.5]", '"soon"'), "faults.gps_dropout must be a list"),
+    (FAULTS.replace('"correct-horse"', '""'), "signing.passphrase is missing or empty"),
+    (FAULTS.replace('"correct-horse"', '"two words"'), "signing.passphrase must be one word of printable ASCII"),
+    (FAULTS.replace('"correct-horse"', '"caf\\u00e9"'), "signing.passphrase must be one word"),
+    (FAULTS.replace('passphrase = "correct-horse"', "key = 1"), "unknown key 'signing.key'"),
+])
+def test_bad_faults_and_signing_name_the_field(folder, edit, message):
+    path = write(folder, edit)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    assert message in str(err.value) and str(path) in str(err.value)

@@ -116,7 +116,8 @@ class Counts:
     def as_dict(self) -> dict:
         """Plain dict for the stats JSON (the keys the issue names: in, out)."""
         d = asdict(self)
-        return {"in": d.pop("received"), **d, "out": d.pop("sent")}
+        received, sent = d.pop("received"), d.pop("sent")
+        return {"in": received, **d, "out": sent}
 
 
 @dataclass

@@ -15,6 +15,14 @@ A scenario is a handful of tables; every key has a default except `mission.model
     [sensors]  gps_noise, baro_noise, range_noise, seed
     [run]      episodes, steps, finds
     [expect]   found_within_steps, min_finds, never_outside_fence, min_explanations
+    [faults]   loss, duplicate, reorder, corrupt (percent per datagram and direction), latency, jitter
+               (a number of milliseconds, or "100ms" / "0.1s"), seed (default mission.seed): a relay
+               with these faults on every link (pilot, station and monitor to the vehicle);
+               gps_dropout = [after_s, duration_s]: simulated seconds after take-off, GPS off
+               (the vehicle's SIM_GPS_DISABLE parameter, set by the monitor)
+    [signing]  passphrase: MAVLink 2 signing on every process and link (`--signing PASSPHRASE`)
+
+Without a [faults] or [signing] table the mission runs as before: no relay, no signing.
 """
 
 from __future__ import annotations
@@ -128,6 +136,31 @@ class ExpectTable:
 
 
 @dataclass
+class FaultsTable:
+    """[faults]: link faults on every link of the mission, and an injected GPS dropout."""
+
+    loss: float = 0.0
+    latency: str | float = 0.0
+    jitter: str | float = 0.0
+    duplicate: float = 0.0
+    reorder: float = 0.0
+    corrupt: float = 0.0
+    seed: int | None = None
+    gps_dropout: list | None = None
+
+
+@dataclass
+class SigningTable:
+    """[signing]: MAVLink 2 signing with the key SHA-256(passphrase), as MAVProxy's `signing setup`."""
+
+    passphrase: str = ""
+
+
+LINK_NAMES = ("pilot", "station", "monitor")
+"""The mission's links to the vehicle, in the order their relays' seeds are numbered."""
+
+
+@dataclass
 class Scenario:
     """A whole mission file."""
 
@@ -141,6 +174,8 @@ class Scenario:
     sensors: SensorsTable = field(default_factory=SensorsTable)
     run: RunTable = field(default_factory=RunTable)
     expect: ExpectTable = field(default_factory=ExpectTable)
+    faults: FaultsTable | None = None
+    signing: SigningTable | None = None
     path: Path = Path("mission.toml")
 
     @property
@@ -165,6 +200,34 @@ class Scenario:
     def mailbox_list(self) -> list[tuple[float, float]]:
         """Fixed mailbox positions, or [] for random ones."""
         return [] if self.world.mailboxes == "random" else [(float(n), float(e)) for n, e in self.world.mailboxes]
+
+    def link_faults(self, link: str):
+        """The FaultConfig of one mission link, or None without a [faults] table.
+
+        Each link has its own fault pattern: seed * 10 + the link's index in LINK_NAMES.
+        """
+        from xdrone.linkfaults.model import FaultConfig, parse_duration
+
+        f = self.faults
+        if f is None:
+            return None
+        seed = self.mission.seed if f.seed is None else f.seed
+        return FaultConfig(loss=f.loss / 100, latency_s=parse_duration(f.latency, "faults.latency"),
+                           jitter_s=parse_duration(f.jitter, "faults.jitter"), duplicate=f.duplicate / 100,
+                           reorder=f.reorder / 100, corrupt=f.corrupt / 100, seed=seed * 10 + LINK_NAMES.index(link))
+
+    @property
+    def gps_dropout(self) -> tuple[float, float] | None:
+        """(after_s, duration_s) in simulated seconds after take-off, or None."""
+        if self.faults is None or self.faults.gps_dropout is None:
+            return None
+        after, duration = self.faults.gps_dropout
+        return float(after), float(duration)
+
+    @property
+    def passphrase(self) -> str | None:
+        """The signing passphrase, or None without a [signing] table."""
+        return None if self.signing is None else self.signing.passphrase
 
     def start_cell(self) -> tuple[int, int] | None:
         """The fixed start cell, or None for a random one."""
@@ -292,7 +355,44 @@ def validate(s: Scenario) -> Scenario:
         v = getattr(e, name)
         if v is not None and v < 0:
             _fail(f, f"expect.{name}", f"must not be negative, got {v}")
+    if s.faults is not None:
+        _validate_faults(f, s.faults)
+    if s.signing is not None:
+        _validate_signing(f, s.signing)
     return s
+
+
+def _validate_faults(f: Path, t: FaultsTable) -> None:
+    from xdrone.linkfaults.model import MAX_DELAY_S, parse_duration
+
+    for name in ("loss", "duplicate", "reorder", "corrupt"):
+        v = getattr(t, name)
+        if not 0 <= v <= 100:
+            _fail(f, f"faults.{name}", f"must be a percentage in [0, 100], got {v}")
+    for name in ("latency", "jitter"):
+        v = getattr(t, name)
+        try:
+            parse_duration(v, name)
+        except XdroneError:
+            _fail(f, f"faults.{name}", f"must be milliseconds (a number) or a duration such as \"100ms\" or \"0.1s\", "
+                                       f"in [0, {MAX_DELAY_S:g} s], got {v!r}")
+    if t.seed is not None and t.seed < 0:
+        _fail(f, "faults.seed", f"must not be negative, got {t.seed}")
+    g = t.gps_dropout
+    if g is not None:
+        if not (len(g) == 2 and all(_type_ok(v, float) and math.isfinite(v) for v in g)):
+            _fail(f, "faults.gps_dropout", f"must be [after_s, duration_s] in simulated seconds, got {g!r}")
+        if g[0] < 0 or g[1] <= 0:
+            _fail(f, "faults.gps_dropout", f"must have after_s >= 0 and duration_s > 0, got {g!r}")
+
+
+def _validate_signing(f: Path, t: SigningTable) -> None:
+    # MAVProxy's `signing setup PASSPHRASE` takes one word and hashes its ASCII bytes.
+    p = t.passphrase
+    if not p:
+        _fail(f, "signing.passphrase", "is missing or empty: name the passphrase the vehicle's key is made from")
+    if not (p.isascii() and p.isprintable()) or any(c.isspace() for c in p):
+        _fail(f, "signing.passphrase", "must be one word of printable ASCII (as MAVProxy's `signing setup` takes it)")
 
 
 TABLES = {f.name: f.type for f in fields(Scenario) if f.name != "path"}
@@ -312,5 +412,8 @@ def load_scenario(path: str | Path) -> Scenario:
     for key, value in data.items():
         if key not in TABLES:
             raise ScenarioError(f"{p}: unknown table [{key}] (known: {', '.join(TABLES)})")
-        tables[key] = _build(hints[key], value, key, p)
+        kind = hints[key]
+        # An optional table ([faults], [signing]): build its dataclass, absent stays None.
+        kind = next((k for k in typing.get_args(kind) if k is not type(None)), kind)
+        tables[key] = _build(kind, value, key, p)
     return validate(Scenario(**tables, path=p))

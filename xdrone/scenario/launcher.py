@@ -3,6 +3,10 @@
 This is the hardware-in-the-loop arrangement: each piece talks MAVLink on its own vehicle link,
 so any of them can be replaced by real equipment (a real autopilot on the pilot's and station's
 links, QGroundControl or MAVProxy on `--link`).
+
+With a [faults] table every one of those links goes through a fault-injecting relay
+(`xdrone.linkfaults`, run here as threads), and an onboard view on a link of its own records what
+the vehicle executed. With a [signing] table every process and the launcher's own links sign.
 """
 
 from __future__ import annotations
@@ -13,8 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from protocol.errors import XdroneError
-from xdrone.scenario.file import Scenario
+from xdrone.linkfaults.engine import Relay
+from xdrone.scenario.file import LINK_NAMES, Scenario
 from xdrone.scenario.monitor import Monitor
+from xdrone.scenario.onboard import OnboardView
 from xdrone.scenario.processes import Child, free_udp_ports, stop_all, stop_signals
 
 READY_TIMEOUT_S = 60.0
@@ -35,6 +41,12 @@ class ScenarioRun:
     ports: dict[str, int] = field(default_factory=dict)
     child_failure: str = ""
     """Set when the vehicle or the station died before the pilot finished: which, how, and its log."""
+    relays: dict[str, dict] = field(default_factory=dict)
+    """Each faulted link's relay counts (empty without [faults])."""
+    onboard: OnboardView | None = None
+    """What the vehicle executed and routed (only with [faults]); closed, its records kept."""
+    gps_dropout: dict | None = None
+    """The injected GPS dropout's record (only with faults.gps_dropout)."""
 
 
 def vehicle_args(s: Scenario, links: list[str]) -> list[str]:
@@ -55,7 +67,18 @@ def vehicle_args(s: Scenario, links: list[str]) -> list[str]:
             args += [flag, f"{v:g}"]
     if s.wind.speed or s.wind.gust:
         args += ["--wind-speed", f"{s.wind.speed:g}", "--wind-dir", f"{s.wind.direction:g}", "--wind-gust", f"{s.wind.gust:g}"]
-    return args
+    return args + signing_args(s)
+
+
+def signing_args(s: Scenario) -> list[str]:
+    """`--signing PASSPHRASE` for a child process, only when the mission has a [signing] table."""
+    return [] if s.passphrase is None else ["--signing", s.passphrase]
+
+
+def quiet_s(s: Scenario) -> float | None:
+    """How long a silent station means the last explanation is not coming (faulted links only)."""
+    f = s.link_faults("station")
+    return None if f is None else 1.0 + 4 * (f.latency_s + f.jitter_s)
 
 
 def pilot_args(s: Scenario, connect: str, flight_log: Path) -> list[str]:
@@ -70,7 +93,7 @@ def pilot_args(s: Scenario, connect: str, flight_log: Path) -> list[str]:
         args += ["--steps", str(s.run.steps)]
     if s.run.finds is not None:
         args += ["--finds", str(s.run.finds)]
-    return args
+    return args + signing_args(s)
 
 
 def wait_for_pilot(pilot: Child, others: list[Child], timeout_s: float) -> tuple[int | None, str]:
@@ -95,25 +118,43 @@ def run_scenario(s: Scenario, out: Path, console: bool = False, extra_links: lis
         return _run(s, out, console, extra_links)
 
 
+def _start_relays(s: Scenario, vehicle_ports: dict[str, int]) -> dict[str, Relay]:
+    """One relay per link with the scenario's faults, listening on a port of the OS's choosing."""
+    relays = {}
+    for name in LINK_NAMES:
+        relays[name] = Relay(("127.0.0.1", 0), ("127.0.0.1", vehicle_ports[name]), s.link_faults(name),
+                             name=f"relay-{name}").start()
+    return relays
+
+
 def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -> ScenarioRun:
     out.mkdir(parents=True, exist_ok=True)
-    pilot_port, station_port, monitor_port = free_udp_ports(3)
-    links = [f"udpin:127.0.0.1:{p}" for p in (pilot_port, station_port, monitor_port)] + list(extra_links or [])
+    faulted = s.faults is not None
+    ports = free_udp_ports(len(LINK_NAMES) + (1 if faulted else 0))
+    vehicle_ports = dict(zip(LINK_NAMES, ports))
+    links = [f"udpin:127.0.0.1:{p}" for p in ports] + list(extra_links or [])
     tlog, flight_log = out / "session.tlog", out / "flight.json"
     t0 = time.monotonic()
     children: list[Child] = []
-    monitor = None
+    monitor = onboard = None
+    relays: dict[str, Relay] = {}
+    run = None
     try:
         vehicle = Child("vehicle", vehicle_args(s, links), out / "vehicle.log", ready_marker="ready")
         children.append(vehicle)
         vehicle.wait_ready(READY_TIMEOUT_S)
-        station_cmd = ["station", "--connect", f"udpout:127.0.0.1:{station_port}", "--tlog", str(tlog),
-                       "--size", f"{s.world.size:g}", "--sysid", str(s.station.sysid)]
+        client_ports = dict(vehicle_ports)
+        if faulted:
+            onboard = OnboardView(f"udpout:127.0.0.1:{ports[-1]}", s.passphrase)
+            relays = _start_relays(s, vehicle_ports)
+            client_ports = {name: r.port for name, r in relays.items()}
+        station_cmd = ["station", "--connect", f"udpout:127.0.0.1:{client_ports['station']}", "--tlog", str(tlog),
+                       "--size", f"{s.world.size:g}", "--sysid", str(s.station.sysid), *signing_args(s)]
         station = Child("station", station_cmd + ([] if console else ["--no-console"]), out / "station.log",
                         passthrough=console)
         children.append(station)
-        monitor = Monitor(f"udpout:127.0.0.1:{monitor_port}", s.station.sysid)
-        pilot = Child("pilot", pilot_args(s, f"udpout:127.0.0.1:{pilot_port}", flight_log), out / "pilot.log")
+        monitor = Monitor(f"udpout:127.0.0.1:{client_ports['monitor']}", s.station.sysid, s.passphrase, s.gps_dropout)
+        pilot = Child("pilot", pilot_args(s, f"udpout:127.0.0.1:{client_ports['pilot']}", flight_log), out / "pilot.log")
         children.append(pilot)
         remaining = s.mission.timeout_s - (time.monotonic() - t0)
         code, failure = wait_for_pilot(pilot, [vehicle, station], max(remaining, 1.0))
@@ -123,11 +164,21 @@ def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -
         if flight_log.exists() and not failure:
             steps = len(json.loads(flight_log.read_text())["steps"])
             if steps:
-                # The station explains each decision as it arrives; wait for the last one before stopping it.
-                monitor.wait_for_step(steps - 1, timeout=10.0)
-        return ScenarioRun(out, tlog, flight_log, code, error, time.monotonic() - t0, list(monitor.station_texts),
-                          {"pilot": pilot_port, "station": station_port, "monitor": monitor_port}, failure)
+                # The station explains each decision as it arrives; wait for the last one before stopping it
+                # (on a lossy link it may never come: then until the station has been quiet a while).
+                monitor.wait_for_step(steps - 1, timeout=10.0, quiet_s=quiet_s(s))
+        run = ScenarioRun(out, tlog, flight_log, code, error, time.monotonic() - t0, list(monitor.station_texts),
+                          {"pilot": vehicle_ports["pilot"], "station": vehicle_ports["station"],
+                           "monitor": vehicle_ports["monitor"]}, failure)
+        return run
     finally:
         stop_all(children)
+        stats = {name: r.stop() for name, r in relays.items()}
+        if onboard is not None:
+            onboard.close()
         if monitor is not None:
             monitor.close()
+        if run is not None:
+            run.relays, run.onboard = stats, onboard
+            if monitor.dropout is not None:
+                run.gps_dropout = monitor.dropout.finish().as_dict()

@@ -1,4 +1,8 @@
-"""A MAVLink listener on its own vehicle link: sees the station's texts as any ground station would."""
+"""A MAVLink listener on its own vehicle link: sees the station's texts as any ground station would.
+
+It also injects a mission's GPS dropout (`gps_dropout`), since it is the launcher's one link
+that talks to the vehicle like a ground station.
+"""
 
 from __future__ import annotations
 
@@ -7,17 +11,23 @@ import time
 
 from protocol.mavlink import (MONITOR_SYSID, STATION_COMPID, VEHICLE_COMPID, VEHICLE_SYSID, connect, mavlink,
                               send_heartbeat)
+from xdrone.scenario.gps_dropout import GpsDropout
+from xdrone.scenario.link_signing import sign_connection
 
 
 class Monitor(threading.Thread):
     """Collects the STATUSTEXT the station sends (short forms start with '#<step> ')."""
 
-    def __init__(self, link: str, station_sysid: int) -> None:
+    def __init__(self, link: str, station_sysid: int, passphrase: str | None = None,
+                 gps_dropout: tuple[float, float] | None = None) -> None:
         super().__init__(name="scenario-monitor", daemon=True)
         self.station = (station_sysid, STATION_COMPID)
         self.conn = connect(link, MONITOR_SYSID, STATION_COMPID)
+        sign_connection(self.conn, passphrase)
         self.station_texts: list[str] = []
         self.steps_explained: set[int] = set()
+        self.last_text_at = time.monotonic()
+        self.dropout = GpsDropout(*gps_dropout) if gps_dropout else None
         self._halt = threading.Event()
         self.start()
 
@@ -30,20 +40,34 @@ class Monitor(threading.Thread):
                 send_heartbeat(self.conn)
                 # The monitor needs texts only: spare the vehicle the telemetry on this link.
                 self.conn.mav.request_data_stream_send(VEHICLE_SYSID, VEHICLE_COMPID, mavlink.MAV_DATA_STREAM_ALL, 0, 0)
-            msg = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.1)
-            if msg is None or (msg.get_srcSystem(), msg.get_srcComponent()) != self.station:
+                if self.dropout is not None:
+                    self.dropout.request_rates(self.conn.mav)
+            if self.dropout is not None:
+                self.dropout.tick(self.conn.mav)
+            msg = self.conn.recv_match(blocking=True, timeout=0.1)
+            if msg is None:
+                continue
+            if self.dropout is not None and msg.get_srcSystem() == VEHICLE_SYSID:
+                self.dropout.on_message(msg)
+            if msg.get_type() != "STATUSTEXT" or (msg.get_srcSystem(), msg.get_srcComponent()) != self.station:
                 continue
             self.station_texts.append(msg.text)
+            self.last_text_at = time.monotonic()
             if msg.text.startswith("#"):
                 head = msg.text[1:].split(" ", 1)[0]
                 if head.isdigit():
                     self.steps_explained.add(int(head))
 
-    def wait_for_step(self, step: int, timeout: float) -> bool:
-        """Wait (wall clock) until the station's explanation of `step` has been seen."""
+    def wait_for_step(self, step: int, timeout: float, quiet_s: float | None = None) -> bool:
+        """Wait (wall clock) until the station's explanation of `step` has been seen.
+
+        With `quiet_s` (a lossy link, where that explanation may never come) also stop once the
+        station has said nothing for `quiet_s` seconds.
+        """
         deadline = time.monotonic() + timeout
         while step not in self.steps_explained:
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline or (quiet_s is not None and now - self.last_text_at > quiet_s):
                 return False
             time.sleep(0.02)
         return True

@@ -11,6 +11,7 @@ from introspection.replay import iter_log, replay_log, summary
 from protocol.mavlink import VEHICLE_SYSID
 from xdrone.scenario.file import Scenario
 from xdrone.scenario.launcher import ScenarioRun
+from xdrone.scenario.link_report import check_moves, commanded_targets, decision_accounting
 
 
 @dataclass
@@ -66,6 +67,22 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         checks.append(Check("min explanations", e.min_explanations, explanations, explanations >= e.min_explanations))
     if replay is not None and replay.station_texts():
         checks.append(Check("replay identical to live", True, replay.live_match(), bool(replay.live_match())))
+    onboard = run.onboard
+    decisions = decision_accounting(flight["steps"], [x.decision.step for x in replay.explanations] if replay else [],
+                                    onboard.decisions if onboard is not None else None)
+    moves = None
+    if s.faults is not None:
+        checks.append(Check("every decision in the tlog or counted as lost", True,
+                            {k: decisions[k] for k in ("flown", "in_tlog", "lost")}, decisions["accounted"]))
+    if onboard is not None and run.pilot_code == 0:
+        moves = check_moves(commanded_targets(flight["steps"]), onboard.targets).as_dict()
+        checks.append(Check("no move executed twice", 0, {k: moves[k] for k in ("moves_executed_twice",
+                                                                               "unexpected_targets")},
+                            moves["moves_executed_twice"] == 0 and moves["unexpected_targets"] == 0))
+    if run.gps_dropout is not None:
+        g = run.gps_dropout
+        checks.append(Check("gps dropout injected", f"{g['duration_s']:g} s from take-off + {g['after_s']:g} s",
+                            g["error"] or {"off_at_s": g["off_at_s"], "on_at_s": g["on_at_s"]}, g["done"]))
     return {
         "mission": s.mission.name, "file": str(s.path), "task": s.mission.task, "model": str(s.model_path),
         "passed": all(c.passed for c in checks), "checks": [asdict(c) for c in checks],
@@ -73,7 +90,8 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         "steps": len(flight["steps"]), "finds": flight["finds"], "found_steps": flight["found_steps"],
         "refused_moves": len(flight["refusals"]), "explanations": explanations,
         "monitor_texts_seen": len(run.monitor_texts), "fence_excursion_m": round(excursion, 3),
-        "replay": rep_summary,
+        "replay": rep_summary, "decisions": decisions, "lost_decisions": decisions["lost"], "moves": moves,
+        "links": run.relays, "gps_dropout": run.gps_dropout,
         "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out)},
     }
 
