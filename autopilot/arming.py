@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Callable
+
 from autopilot import mission as msn
+from autopilot.battery_failsafe import NONE as BATT_OK
+from autopilot.battery_failsafe import BatteryFailsafe
 from autopilot.control import Controller
 from autopilot.estimator import Estimator
 from autopilot.events import StatusTexts
@@ -24,7 +28,8 @@ class Arming:
 
     def __init__(self, state: FlightState, params: ParamTable, aircraft: Aircraft, estimator: Estimator,
                  fence: Fence, mission: msn.Mission, modes: ModeSwitch, controller: Controller,
-                 texts: StatusTexts) -> None:
+                 texts: StatusTexts, battery_failsafe: BatteryFailsafe,
+                 takeoff_refusal: Callable[[str], str | None]) -> None:
         self.state = state
         self.params = params
         self.aircraft = aircraft
@@ -34,6 +39,8 @@ class Arming:
         self.modes = modes
         self.controller = controller
         self.texts = texts
+        self.battery_failsafe = battery_failsafe
+        self.takeoff_refusal = takeoff_refusal
 
     def prearm_failures(self) -> list[str]:
         """Reasons arming would be refused right now (empty when ready)."""
@@ -47,6 +54,11 @@ class Arming:
             out.append("PreArm: Vehicle outside fence")
         if self.aircraft.battery.remaining_pct < MIN_ARM_BATTERY_PCT:
             out.append(f"PreArm: Battery below {MIN_ARM_BATTERY_PCT:.0f}%")
+        bfs = self.battery_failsafe
+        if bfs.level > BATT_OK:
+            out.append("PreArm: Battery failsafe")  # ArduPilot's: only a reboot clears it
+        if bfs.config.inverted():
+            out.append("PreArm: Battery 1 voltage failsafe critical >= low")
         return out
 
     def arm(self, force: bool = False) -> CommandResult:
@@ -67,6 +79,9 @@ class Arming:
             first = self.mission.first_nav(max(self.mission.current, 1))
             if first is None or first.command != msn.NAV_TAKEOFF:
                 return texts.refuse("Arm: AUTO mission must start with a takeoff", Result.FAILED)
+            why = self.takeoff_refusal("Arm")  # arming in AUTO starts the mission's takeoff
+            if why:
+                return texts.refuse(why, Result.DENIED)
         st.armed = True
         st.landed = True
         st.idle_s = 0.0

@@ -12,6 +12,14 @@ sample arrives (5 Hz by default); between samples an output predictor integrates
 (60 Hz) from the filter's latest state, so the controllers always see a current estimate.
 This keeps the numpy work at the GPS rate, which is what lets the whole vehicle run far faster than
 real time (the filter at 60 Hz cost as much as the controller).
+
+Without GPS (a dropout, SIM_GPS_DISABLE) the filter dead-reckons on the IMU: the output predictor
+integrates the accelerometer as before, the barometer still holds the height, and the horizontal
+covariance grows. After DEAD_RECKON_GPS_S without a fix the absolute position is no longer claimed
+(EKF_POS_HORIZ_ABS off, `settled` false); after DEAD_RECKON_S the filter gives the horizontal
+solution up (velocity and relative position flags off, EKF_CONST_POS_MODE on, `position_ok` false),
+which the EKF failsafe (ekf_check.py) turns into a landing one second later. A fix that returns
+before that is fused again at once (the grown covariance lets it pull the estimate straight back).
 """
 
 from __future__ import annotations
@@ -37,6 +45,11 @@ EKF_PRED_POS_HORIZ_REL = 256
 EKF_PRED_POS_HORIZ_ABS = 512
 VEL_GATE_MPS = 1.0
 """Velocity 1-sigma that EKF_STATUS_REPORT's velocity_variance reports as 1.0 (the "bad" level)."""
+DEAD_RECKON_GPS_S = 1.0
+"""Seconds without a GPS fix after which the estimate is dead reckoning (EKF3 declares it after 1 s)."""
+DEAD_RECKON_S = 7.0
+"""Seconds of dead reckoning before the horizontal solution is given up (EKF3's 7 s GPS retry time
+without airspeed, after which it falls back to a constant position)."""
 
 
 @dataclass
@@ -104,6 +117,8 @@ class Estimator:
         self.kf.P = np.eye(6) * 100.0
         self.gps_updates = 0
         self.has_position = False
+        self.since_gps_s = 0.0
+        """Simulated seconds since the last GPS fix was fused."""
         self.pos = [0.0, 0.0, 0.0]
         self.vel = [0.0, 0.0, 0.0]
         self.accel_ned = (0.0, 0.0, 0.0)
@@ -136,6 +151,7 @@ class Estimator:
         """Output predictor: integrate one IMU sample (the filter itself predicts at the next update)."""
         an, ae, ad = accel_ned
         self.accel_ned = accel_ned
+        self.since_gps_s += dt
         s = self._acc_sum
         s[0] += an * dt
         s[1] += ae * dt
@@ -171,8 +187,10 @@ class Estimator:
             # first fix: jump to it instead of dragging the estimate in from (0, 0)
             self.kf.x[0], self.kf.x[1] = north, east
             self.kf.x[3:6] = (vn, ve, vd)
-            self.kf.P[:2, :2] = np.eye(2) * c.gps_pos_noise_m ** 2
-            self.kf.P[3:, 3:] = np.eye(3) * c.gps_vel_noise_mps ** 2
+            # a fresh diagonal covariance: keeping the old cross terms against the new, small variances
+            # left P indefinite (a negative height variance one step later)
+            p2, v2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2
+            self.kf.P = np.diag([p2, p2, self.kf.P[2, 2], v2, v2, v2])
             self.has_position = True
         if baro_down is not None:
             z = self._z6
@@ -183,6 +201,7 @@ class Estimator:
             z = np.array([north, east, vn, ve, vd])
             self.kf.update(z, R=np.diag([p2, p2, v2, v2, v2]), H=self._h_gps)
         self.gps_updates += 1
+        self.since_gps_s = 0.0
         self._publish()
 
     def update_baro(self, down: float) -> None:
@@ -197,10 +216,20 @@ class Estimator:
         self.vel = [float(x[3]), float(x[4]), float(x[5])]
 
     @property
+    def dead_reckoning(self) -> bool:
+        """True when the position has been known but no GPS fix was fused for DEAD_RECKON_GPS_S."""
+        return self.has_position and self.since_gps_s > DEAD_RECKON_GPS_S
+
+    @property
+    def position_ok(self) -> bool:
+        """True while there is a horizontal solution: known, and not dead reckoning for longer than DEAD_RECKON_S."""
+        return self.has_position and self.since_gps_s <= DEAD_RECKON_S
+
+    @property
     def settled(self) -> bool:
-        """True once the position is known and its uncertainty is small."""
+        """True once the position is known and its uncertainty is small (and GPS keeps coming)."""
         c = self.config
-        if not self.has_position or self.gps_updates < c.settle_gps_updates:
+        if not self.has_position or self.gps_updates < c.settle_gps_updates or self.dead_reckoning:
             return False
         p = self.kf.P
         return math.sqrt(max(p[0, 0], p[1, 1])) < c.settle_pos_sigma_m
@@ -214,8 +243,12 @@ class Estimator:
     def status_flags(self) -> int:
         """EKF_STATUS_REPORT flags as ArduPilot's EKF3 sets them, from this filter's state."""
         flags = EKF_ATTITUDE  # the AHRS attitude comes from the IMU from the start
-        if not self.has_position:
-            return flags | EKF_CONST_POS_MODE  # no GPS yet: ArduPilot holds a constant position
+        if not self.position_ok:
+            # no GPS yet, or dead reckoning given up: ArduPilot holds a constant position
+            flags |= EKF_CONST_POS_MODE
+            if self.has_position:
+                flags |= EKF_VELOCITY_VERT | EKF_POS_VERT_ABS  # the barometer still holds the height
+            return flags
         flags |= EKF_VELOCITY_HORIZ | EKF_VELOCITY_VERT | EKF_POS_HORIZ_REL | EKF_POS_VERT_ABS | EKF_PRED_POS_HORIZ_REL
         if self.settled:
             flags |= EKF_POS_HORIZ_ABS | EKF_PRED_POS_HORIZ_ABS

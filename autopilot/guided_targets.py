@@ -7,6 +7,7 @@ target outside the fence is refused ("Fence: ..." WARNING) and the previous one 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 from autopilot.events import StatusTexts
 from autopilot.fence import Fence
@@ -23,13 +24,15 @@ class GuidedTargets:
     """Turns GUIDED commands into targets for the GUIDED mode."""
 
     def __init__(self, state: FlightState, modes: ModeSwitch, fence: Fence, geo: LocalFrame,
-                 home_alt_msl: float, texts: StatusTexts) -> None:
+                 home_alt_msl: float, texts: StatusTexts,
+                 takeoff_refusal: Callable[[], str | None] = lambda: None) -> None:
         self.state = state
         self.modes = modes
         self.fence = fence
         self.geo = geo
         self.home_alt_msl = home_alt_msl
         self.texts = texts
+        self.takeoff_refusal = takeoff_refusal
 
     def _flying_or_taking_off(self) -> bool:
         st = self.state
@@ -50,6 +53,9 @@ class GuidedTargets:
             return refuse("Takeoff: arm first", Result.FAILED)
         if not self.state.landed:
             return refuse("Takeoff: already flying", Result.FAILED)
+        why = self.takeoff_refusal()
+        if why:
+            return refuse(why, Result.DENIED)
         n, e, _ = self.state.est_pos
         c = self.fence.config
         # the climb is checked where it will end up: a vehicle at home sits on the box's edges

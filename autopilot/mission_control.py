@@ -103,6 +103,10 @@ class MissionControl:
             self.mission.current = f
         mode = self.modes.current
         if isinstance(mode, Auto):
+            ctx = mode.ctx
+            why = ctx.takeoff_refusal("Mission") if ctx.armed and ctx.landed else None
+            if why:
+                return self.texts.refuse(why, Result.DENIED)
             mode.restart(self.mission.current)
             return ACCEPTED
         return self.modes.request(AUTO)

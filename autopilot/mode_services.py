@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 from autopilot import mission as msn
 from autopilot.control import Controller
@@ -22,7 +22,8 @@ class ModeServices:
 
     def __init__(self, state: FlightState, params: ParamTable, mission: msn.Mission, fence: Fence,
                  geo: LocalFrame, home_alt_msl: float, controller: Controller, texts: StatusTexts,
-                 safety: Safety, missions: MissionControl) -> None:
+                 safety: Safety, missions: MissionControl,
+                 takeoff_refusal: Callable[[str], str | None]) -> None:
         self.state = state
         self.params = params
         self.mission = mission
@@ -33,6 +34,7 @@ class ModeServices:
         self.texts = texts
         self.safety = safety
         self.missions = missions
+        self._takeoff_refusal = takeoff_refusal
 
     @property
     def armed(self) -> bool:
@@ -110,3 +112,7 @@ class ModeServices:
     def failsafe_hold_done(self) -> None:
         """BRAKE held for the GCS failsafe's FS_GCS_HOLD: land."""
         self.safety.failsafe_hold_done()
+
+    def takeoff_refusal(self, what: str = "Takeoff") -> str | None:
+        """Why a takeoff must not start now (the wind above TKOFF_WIND_MAX), or None."""
+        return self._takeoff_refusal(what)

@@ -67,6 +67,11 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
            is_int=True, values=(0, 1, 5, 7)),
         _p("FS_GCS_TIMEOUT", 5, 2, 120, "Wall-clock seconds without a GCS heartbeat before the failsafe", "s"),
         _p("FS_GCS_HOLD", 3, 0, 120, "Action 7: seconds (simulation) to hold before landing", "s"),
+        _p("FS_EKF_ACTION", 1, 0, 3, "EKF failsafe (no position estimate, or its variances over FS_EKF_THRESH, for "
+           "1 s): 0 report only, 1 land, 3 land even from STABILIZE", is_int=True, values=(0, 1, 3)),
+        _p("FS_EKF_THRESH", 0.8, 0, 1, "EKF failsafe variance threshold (EKF_STATUS_REPORT ratios; 0 = off)"),
+        _p("TKOFF_WIND_MAX", 10, 0, 30, "Takeoff is refused when the measured wind (10 s mean) is above this "
+           "(0 = no limit); the F450 holds about 12 m/s (docs/faults/weather.md)", "m/s"),
         # --- navigation speeds
         _p("WPNAV_SPEED", 500, 20, 2000, "Maximum horizontal speed in GUIDED/AUTO", "cm/s"),
         _p("WPNAV_SPEED_UP", 250, 10, 1000, "Maximum climb rate", "cm/s"),
@@ -96,8 +101,19 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
         _p("EK3_VELNE_M_NSE", 0.1, 0.001, 5, "Estimator: GPS velocity noise", "m/s"),
         _p("EK3_ALT_M_NSE", 0.1, 0.001, 10, "Estimator: barometer altitude noise", "m"),
         _p("EK3_ACC_P_NSE", 0.5, 0.001, 10, "Estimator: accelerometer process noise", "m/s/s"),
-        # --- battery
+        # --- battery (ArduCopter's monitor and failsafe; the voltages suit the simulated 4S pack)
         _p("BATT_CAPACITY", 3300, 100, 50000, "Battery capacity", "mAh"),
+        _p("BATT_LOW_VOLT", 14.4, 0, 60, "Low battery failsafe below this voltage for BATT_LOW_TIMER (0 = off)", "V"),
+        _p("BATT_CRT_VOLT", 14.0, 0, 60, "Critical battery failsafe below this voltage for BATT_LOW_TIMER (0 = off)",
+           "V"),
+        _p("BATT_LOW_MAH", 0, 0, 50000, "Low battery failsafe when less than this is left (0 = off)", "mAh"),
+        _p("BATT_CRT_MAH", 0, 0, 50000, "Critical battery failsafe when less than this is left (0 = off)", "mAh"),
+        _p("BATT_LOW_TIMER", 10, 0, 120, "Seconds (simulated) below a voltage before its failsafe (0 = no voltage "
+           "failsafes)", "s", is_int=True),
+        _p("BATT_FS_LOW_ACT", 2, 0, 2, "Low battery action: 0 none (report only), 1 land, 2 RTL (ArduCopter's "
+           "default is 0)", is_int=True),
+        _p("BATT_FS_CRT_ACT", 1, 0, 2, "Critical battery action: 0 none, 1 land, 2 RTL (ArduCopter's default is 0)",
+           is_int=True),
         # --- telemetry links (ArduPilot sets a radio's rate with SERIALn_BAUD)
         _p("SR_BUDGET_BPS", 250000, 0, 10000000, "Wall-clock bandwidth of each link, as a radio's baud rate limits "
            "it: telemetry is skipped when spent, texts wait (0 = unlimited)", "B/s", is_int=True),
@@ -110,9 +126,15 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
         _p("SIM_ACC_RND", 0.05, 0, 5, "Accelerometer noise (1 sigma)", "m/s/s"),
         _p("SIM_GYR_RND", 0.002, 0, 1, "Gyro noise (1 sigma)", "rad/s"),
         _p("SIM_RNG_NOISE", 0.0, 0, 10, "Mailbox range sensor noise (1 sigma)", "m"),
-        _p("SIM_WIND_SPD", 0, 0, 20, "Steady wind speed", "m/s"),
+        _p("SIM_WIND_SPD", 0, 0, 40, "Steady wind speed", "m/s"),
         _p("SIM_WIND_DIR", 0, 0, 360, "Direction the steady wind blows FROM", "deg"),
         _p("SIM_WIND_TURB", 0, 0, 10, "Gust amplitude (1 sigma)", "m/s"),
+        _p("SIM_GPS_DISABLE", 0, 0, 1, "1 = the GPS delivers no fix (a dropout; settable in flight)", is_int=True),
+        _p("SIM_BATT_VOLTAGE", 16.8, 0, 60, "Simulated pack's resting voltage: setting it re-initialises the charge "
+           "(constant voltage when SIM_BATT_CAP_AH is 0)", "V"),
+        _p("SIM_BATT_CAP_AH", 3.3, 0, 50, "Simulated pack's capacity (0 = unlimited, constant voltage); setting it "
+           "re-initialises the charge", "Ah"),
+        _p("SIM_BATT_RES_OHM", 0.03, 0, 1, "Simulated pack's internal resistance (voltage sag under load)", "Ohm"),
     ]
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from autopilot.arming import Arming
+from autopilot.battery_failsafe import CRITICAL, LOW
 from autopilot.estimator import EKF_PRED_POS_HORIZ_ABS, Estimator
 from autopilot.fence import Fence
 from autopilot.hal import Aircraft, BatteryState, GpsSolution
@@ -127,7 +128,15 @@ class Telemetry:
             health &= ~SENSOR_PREARM
         if self.estimator.has_position and self.fence.breach(*self.state.est_pos):
             health &= ~SENSOR_GEOFENCE
+        if self.arming.battery_failsafe.level:
+            health &= ~SENSOR_BATTERY  # as ArduPilot: a battery in failsafe is reported unhealthy
         return present, enabled, health
+
+    @property
+    def battery_charge_state(self) -> int:
+        """MAV_BATTERY_CHARGE_STATE: 1 ok, 2 low, 3 critical (the battery failsafe's level)."""
+        level = self.arming.battery_failsafe.level
+        return 3 if level >= CRITICAL else 2 if level >= LOW else 1
 
     @property
     def ekf_status(self) -> tuple[int, float, float, float]:

@@ -37,7 +37,8 @@ Telemetry (from the ESTIMATE, as ArduPilot reports its EKF, unless named true_*)
     v.heading_deg (0..360)  v.groundspeed  v.airspeed  v.climb_rate (m/s, up +)  v.throttle_pct (0..100)
     v.gps -> flightsim.sensors.GpsReading (fix_type, satellites, lat_deg, lon_deg, alt_msl_m, eph_m,
              epv_m, vn/ve/vd, groundspeed, cog_deg, time_s) or None before the first sample
-    v.battery -> Battery (voltage_v, current_a, remaining_pct, consumed_mah)
+    v.battery -> Battery (voltage_v, current_a, remaining_pct, consumed_mah; the simulated 4S pack drained by
+             JSBSim's motors, autopilot/sitl/battery.py)   v.battery_charge_state (MAV_BATTERY_CHARGE_STATE)
     v.sensor_bits -> (present, enabled, health) MAV_SYS_STATUS_SENSOR bitmasks for SYS_STATUS
     v.baro -> (pressure_hpa, temperature_c)
     v.home -> Home (lat_deg, lon_deg, alt_msl_m; local origin (0, 0, 0))
@@ -83,7 +84,7 @@ Parameters
     get/set (ValueError with a reason), spec(name).mav_type, load_file(path). Changes apply live.
 
 Also useful: v.prearm_failures() (list of "PreArm: ..." strings), v.failsafe.active (GCS
-failsafe in force), v.statustext_log (recent (time_s, severity, text)), v.world (the
+failsafe in force), v.in_failsafe (GCS, battery or EKF failsafe), v.takeoff_refusal() (the wind limit), v.statustext_log (recent (time_s, severity, text)), v.world (the
 MailboxWorld: mailbox, found_count), v.geo (GeoOrigin: to_ned/to_lla around home), v.sim (the
 simulated aircraft), modes.MODE_NAMES {custom_mode: name}. Behaviour notes: autopilot/safety.py
 (fence, failsafe, auto-disarm) and autopilot/mission_control.py (item 0 is home, never flown).
@@ -98,6 +99,7 @@ from typing import Any, Callable, Concatenate, Generic, ParamSpec, TypeVar, cast
 
 from autopilot import mission as msn
 from autopilot.arming import Arming
+from autopilot.battery_failsafe import BatteryFailsafe, BatteryFailsafeConfig
 from autopilot.control import Controller, Gains, Setpoint
 from autopilot.estimator import Estimator, EstimatorConfig
 from autopilot.events import Hook, StatusTexts
@@ -117,6 +119,7 @@ from autopilot.safety import Safety
 from autopilot.sitl import Battery, SensorConfig, SimAircraft, WindConfig, WorldConfig
 from autopilot.state import FlightState, Home
 from autopilot.telemetry import Telemetry
+from autopilot.wind_limit import WindMonitor
 
 __all__ = ["Vehicle", "VehicleConfig", "CommandResult", "Result", "Home", "Battery", "Hook", "SLOW_RATE_HZ",
            "SEV_CRITICAL", "SEV_ERROR", "SEV_WARNING", "SEV_NOTICE", "SEV_INFO",
@@ -201,6 +204,8 @@ class Vehicle:
         self.controller = Controller(Gains(stick_rate_gain=sim.stick_rate_gain))  # the plant's constant
         self.fence = Fence()
         self.failsafe = GcsFailsafe(FailsafeConfig(), clock=wall_clock)
+        self.battery_failsafe = BatteryFailsafe()
+        self.wind = WindMonitor()
         self.mission = msn.Mission()
         self.params = ParamTable(default_specs(c.world.size))
         sim.seed_params(self.params)
@@ -209,19 +214,26 @@ class Vehicle:
         self.params.subscribe(self._apply_params)
         self._apply_params()
         texts = self.texts
-        self.modes = ModeSwitch(st, texts, lambda: self.estimator.has_position)
+        self.modes = ModeSwitch(st, texts, lambda: self.estimator.position_ok)
         self.arming = Arming(st, self.params, sim, self.estimator, self.fence, self.mission, self.modes,
-                             self.controller, texts)
-        self.safety = Safety(st, self.params, self.fence, self.failsafe, self.modes, self.arming, texts)
-        self.guided = GuidedTargets(st, self.modes, self.fence, sim.geo, c.home_alt, texts)
+                             self.controller, texts, self.battery_failsafe, self.takeoff_refusal)
+        self.safety = Safety(st, self.params, self.fence, self.failsafe, self.modes, self.arming, texts, sim,
+                             self.estimator, self.battery_failsafe, self.wind, lambda: self.time_s)
+        self.guided = GuidedTargets(st, self.modes, self.fence, sim.geo, c.home_alt, texts,
+                                    self.takeoff_refusal)
         self.missions = MissionControl(st, self.mission, self.modes, self.fence, sim.geo, self.home, texts,
                                        self.on_mission_current, self.on_mission_item_reached)
         self.loop = FlightLoop(sim, st, self.estimator, self.controller, self.modes, self.safety, c.home_alt,
                                c.physics_rate_hz, c.control_rate_hz)
         self.dt, self.ctrl_dt = self.loop.dt, self.loop.ctrl_dt
         self.modes.start(ModeServices(st, self.params, self.mission, self.fence, sim.geo, c.home_alt,
-                                      self.controller, texts, self.safety, self.missions), STABILIZE)
+                                      self.controller, texts, self.safety, self.missions, self.takeoff_refusal),
+                         STABILIZE)
         self.telemetry = Telemetry(st, sim, self.estimator, self.fence, self.arming, self.modes, self.mission)
+
+    def takeoff_refusal(self, what: str = "Takeoff") -> str | None:
+        """Why a takeoff must not start now (the mean wind above TKOFF_WIND_MAX), or None."""
+        return self.wind.refusal(self.params["TKOFF_WIND_MAX"], what)
 
     def _apply_params(self, *_changed: object) -> None:
         """Push the parameter table into the parts (called on every change: they take effect live)."""
@@ -229,6 +241,7 @@ class Vehicle:
         self.controller.gains.set_from_params(p)
         self.fence.config = FenceConfig.from_params(p)
         self.failsafe.config = FailsafeConfig.from_params(p)
+        self.battery_failsafe.config = BatteryFailsafeConfig.from_params(p)
         self.estimator.configure(EstimatorConfig.from_params(p))
         self.sim.apply_params(p)
 
@@ -278,6 +291,11 @@ class Vehicle:
         """NAV_RETURN_TO_LAUNCH: switch to RTL."""
         return self.modes.request(RTL)
 
+    @property
+    def in_failsafe(self) -> bool:
+        """True while a failsafe (GCS, battery, EKF) is in force."""
+        return self.safety.in_failsafe
+
     def gcs_heartbeat(self, wall_time_s: float | None = None) -> None:
         """Record a heartbeat from a ground station (wall-clock seconds; default now)."""
         self.failsafe.heartbeat(wall_time_s)
@@ -301,6 +319,7 @@ class Vehicle:
     gps = _FromTelemetry(Telemetry.gps)
     baro = _FromTelemetry(Telemetry.baro)
     sensor_bits = _FromTelemetry(Telemetry.sensor_bits)
+    battery_charge_state = _FromTelemetry(Telemetry.battery_charge_state)
     range_m = _FromTelemetry(Telemetry.range_m)
     range_max_m = _FromTelemetry(Telemetry.range_max_m)
     finds = _FromTelemetry(Telemetry.finds)

@@ -33,6 +33,8 @@ class SensorConfig:
     gps_fix_delay_s: float = 1.0
     """Simulation seconds from boot until the first 3D fix."""
     gps_satellites: int = 12
+    gps_disabled: bool = False
+    """A GPS dropout (ArduPilot SITL's SIM_GPS_DISABLE): the receiver delivers no fix and sees no satellites."""
     baro_noise_m: float = 0.05
     accel_noise_mps2: float = 0.05
     gyro_noise_rps: float = 0.002
@@ -122,7 +124,7 @@ class Gps:
         c = self.config
         self._next_t = t + 1.0 / c.gps_rate_hz
         g = self.noise
-        sats = int(c.gps_satellites)
+        sats = 0 if c.gps_disabled else int(c.gps_satellites)
         fix = GPS_FIX_3D if (t >= c.gps_fix_delay_s and sats >= MIN_SATS_3D) else GPS_FIX_NONE
         if fix < GPS_FIX_3D:
             self.last = GpsReading(t, fix, sats, 0.0, 0.0, 0.0, math.nan, math.nan, math.nan,

@@ -86,7 +86,7 @@ class Telemetry:
             base |= M.MAV_MODE_FLAG_GUIDED_ENABLED  # every other mode runs the position controller
         if v.armed:
             base |= M.MAV_MODE_FLAG_SAFETY_ARMED
-        failsafe = getattr(getattr(v, "failsafe", None), "active", False)
+        failsafe = v.in_failsafe
         status = M.MAV_STATE_CRITICAL if failsafe else M.MAV_STATE_ACTIVE if v.armed else M.MAV_STATE_STANDBY
         return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
                                            v.mode, status, 3)
@@ -151,12 +151,13 @@ class Telemetry:
         return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, self.v.landed_state)
 
     def battery_status(self):
-        """BATTERY_STATUS of the simulated pack."""
+        """BATTERY_STATUS of the simulated pack; charge_state follows the battery failsafe (LOW, CRITICAL)."""
         b = self.v.battery
         cells = [_u16(b.voltage_v * 1000.0)] + [65535] * 9
         return M.MAVLink_battery_status_message(0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767,
                                                 cells, _i16(b.current_a * 100.0), int(b.consumed_mah), -1,
-                                                int(max(0, min(100, b.remaining_pct))))
+                                                int(max(0, min(100, b.remaining_pct))), 0,
+                                                self.v.battery_charge_state)
 
     def system_time(self):
         """SYSTEM_TIME: Unix time = wall-clock start + simulated time, boot time = simulated."""

@@ -34,6 +34,9 @@ class Auto(Mode):
             first = mis.first_nav(max(mis.current, 1))
             if first is None or first.command != m.NAV_TAKEOFF:
                 return "Mode change failed: mission must start with a takeoff"
+            why = v.takeoff_refusal("Mode change failed")
+            if why:
+                return why
         self.complete = False
         self._start_item(max(mis.current, 1))
         return None

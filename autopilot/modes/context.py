@@ -82,3 +82,6 @@ class ModeContext(Protocol):
 
     def failsafe_hold_done(self) -> None:
         """BRAKE held for the GCS failsafe's FS_GCS_HOLD: land."""
+
+    def takeoff_refusal(self, what: str = "Takeoff") -> str | None:
+        """Why a takeoff must not start now (the wind above TKOFF_WIND_MAX), or None."""

@@ -10,6 +10,8 @@ class Land(Mode):
 
     number = 9
     name = "LAND"
+    requires_position = False
+    """As ArduCopter, LAND works without a position (an EKF failsafe lands this way)."""
 
     def enter(self) -> str | None:
         """Start descending at the current horizontal position."""

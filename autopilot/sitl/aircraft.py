@@ -48,6 +48,11 @@ class SimAircraft:
         self.sensors = SensorSuite(sensors, self.world)
         self.wind = Wind(wind)
         self.battery = Battery()
+        node = self.model.fdm.get_property_manager().get_node
+        # what the motors draw: each ESC takes throttle x motor current (see sitl/battery.py)
+        self._motor_nodes = [(node(f"fcs/throttle-pos-norm[{i}]", False),
+                              node(f"propulsion/engine[{i}]/current-amperes", False)) for i in range(4)]
+        self._batt_applied: tuple[float, float] | None = None
         self.on_find = on_find
         self.baro_alt = home_alt
         self.range_m = self.world.range_to(*start_ne)
@@ -62,8 +67,10 @@ class SimAircraft:
             "SIM_GPS_HZ": round(s.gps_rate_hz), "SIM_GPS_NUMSATS": s.gps_satellites,
             "SIM_BARO_RND": s.baro_noise_m, "SIM_ACC_RND": s.accel_noise_mps2, "SIM_GYR_RND": s.gyro_noise_rps,
             "SIM_RNG_NOISE": s.range_noise_m, "SIM_WIND_SPD": w.speed_mps, "SIM_WIND_DIR": w.from_deg % 360.0,
-            "SIM_WIND_TURB": w.gust_sigma_mps,
+            "SIM_WIND_TURB": w.gust_sigma_mps, "SIM_GPS_DISABLE": int(s.gps_disabled),
         })
+        self._batt_applied = (params.get("SIM_BATT_VOLTAGE"), params.get("SIM_BATT_CAP_AH"))
+        self.battery.restart(*self._batt_applied)
 
     def apply_params(self, params: ParamTable) -> None:
         """Take the SIM_* parameters (and the battery's capacity) live."""
@@ -73,9 +80,15 @@ class SimAircraft:
         s.gps_rate_hz, s.gps_satellites = p("SIM_GPS_HZ"), int(p("SIM_GPS_NUMSATS"))
         s.baro_noise_m, s.accel_noise_mps2, s.gyro_noise_rps = p("SIM_BARO_RND"), p("SIM_ACC_RND"), p("SIM_GYR_RND")
         s.range_noise_m = p("SIM_RNG_NOISE")
+        s.gps_disabled = bool(p("SIM_GPS_DISABLE"))
         w = self.wind.config
         w.speed_mps, w.from_deg, w.gust_sigma_mps = p("SIM_WIND_SPD"), p("SIM_WIND_DIR"), p("SIM_WIND_TURB")
-        self.battery.capacity_mah = p("BATT_CAPACITY")
+        b = self.battery
+        b.capacity_mah, b.resistance_ohm = p("BATT_CAPACITY"), p("SIM_BATT_RES_OHM")
+        batt = (p("SIM_BATT_VOLTAGE"), p("SIM_BATT_CAP_AH"))
+        if batt != self._batt_applied:  # only a change re-initialises the pack (every set calls this)
+            self._batt_applied = batt
+            b.restart(*batt)
 
     # ------------------------------------------------------------------ autopilot.hal.Aircraft
     def run(self, ticks: int) -> None:
@@ -139,7 +152,7 @@ class SimAircraft:
     def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
         """Apply (roll, pitch, yaw, throttle) stick outputs and draw the battery for dt seconds."""
         self.model.set_sticks(*sticks)
-        self.battery.update(sticks[3], armed, dt)
+        self.battery.update(sum(t.get_double_value() * a.get_double_value() for t, a in self._motor_nodes), dt)
 
     def wind_ne(self) -> tuple[float, float]:
         """Air velocity north, east (m/s), steady wind plus gust."""

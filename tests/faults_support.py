@@ -1,0 +1,185 @@
+"""The fault campaign's ground station (no tests here): pymavlink flying `xdrone vehicle --speedup max`.
+
+Written after ArduPilot's autotest (Tools/autotest/vehicle_test_suite.py): a real vehicle process on a
+real UDP port, a pymavlink client that sets parameters with PARAM_SET, changes modes, arms, takes
+off, and waits for modes, texts and messages. Every wait has a wall-clock timeout; simulated delays
+(`delay_sim`) read the vehicle's own clock from the messages' time_boot_ms. The client asks for its
+streams with SET_MESSAGE_INTERVAL, so they come in simulated time (a fast HEARTBEAT shows a mode change
+within a tenth of a simulated second at any speedup).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+from pymavlink import mavutil
+
+from test_mavlink_support import VehicleProcess, client
+
+M = mavutil.mavlink
+MODES = {name: number for number, name in mavutil.mode_mapping_acm.items()}  # ArduCopter name -> custom_mode
+STREAMS_HZ = {
+    M.MAVLINK_MSG_ID_HEARTBEAT: 10, M.MAVLINK_MSG_ID_SYS_STATUS: 5, M.MAVLINK_MSG_ID_BATTERY_STATUS: 5,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 5, M.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 5, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5,
+}
+POSITION_ONLY = 0x0DF8
+
+
+class Timeout(AssertionError):
+    """A wait ran out of wall-clock time."""
+
+
+class Autotest:
+    """One vehicle process and the GCS that flies it."""
+
+    def __init__(self, *vehicle_args: str, wall_timeout: float = 30.0) -> None:
+        self.proc = VehicleProcess(*vehicle_args)
+        self.conn = client(self.proc.ports[0])
+        self.wall_timeout = wall_timeout
+        self.heartbeats = True
+        self.texts: list[str] = []
+        self.last: dict[str, object] = {}
+        self.sim_ms = 0
+        self._hb = 0.0
+        for msg_id, hz in STREAMS_HZ.items():
+            self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
+
+    # ------------------------------------------------------------------ receiving
+    def _pump(self, block_s: float = 0.05):
+        """Receive one message (or nothing within block_s); keeps heartbeats going unless stopped."""
+        now = time.monotonic()
+        if self.heartbeats and now - self._hb > 0.25:
+            self._hb = now
+            self.conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        msg = self.conn.recv_match(blocking=True, timeout=block_s)
+        if msg is None or msg.get_type() == "BAD_DATA":
+            return None
+        kind = msg.get_type()
+        self.last[kind] = msg
+        t = getattr(msg, "time_boot_ms", None)
+        if t is not None:
+            self.sim_ms = max(self.sim_ms, t)
+        if kind == "STATUSTEXT":
+            self.texts.append(msg.text)
+        return msg
+
+    def wait(self, done: Callable[[], object], what: str, timeout: float | None = None):
+        """Receive until done() is truthy (returns it); Timeout after `timeout` wall seconds."""
+        end = time.monotonic() + (timeout or self.wall_timeout)
+        while time.monotonic() < end:
+            got = done()
+            if got:
+                return got
+            self._pump()
+        raise Timeout(f"timed out waiting for {what}; last texts: {self.texts[-6:]}")
+
+    def wait_message(self, kind: str, cond: Callable[[object], bool] = lambda m: True,
+                     timeout: float | None = None):
+        """The next `kind` message satisfying cond."""
+        end = time.monotonic() + (timeout or self.wall_timeout)
+        while time.monotonic() < end:
+            msg = self._pump()
+            if msg is not None and msg.get_type() == kind and cond(msg):
+                return msg
+        raise Timeout(f"timed out waiting for {kind}; last texts: {self.texts[-6:]}")
+
+    def wait_text(self, fragment: str, timeout: float | None = None, since: int = 0) -> str:
+        """The first STATUSTEXT (from index `since`) containing `fragment`."""
+        def found():
+            return next((t for t in self.texts[since:] if fragment in t), None)
+        return self.wait(found, f"the text {fragment!r}", timeout)
+
+    def delay_sim(self, seconds: float) -> None:
+        """Let `seconds` of simulated time pass (read off the vehicle's messages)."""
+        self.wait_message("HEARTBEAT")
+        end = self.sim_ms + seconds * 1000.0
+        self.wait(lambda: self.sim_ms >= end, f"{seconds} simulated seconds")
+
+    # ------------------------------------------------------------------ state
+    @property
+    def mode(self) -> int | None:
+        """The latest HEARTBEAT's custom_mode."""
+        hb = self.last.get("HEARTBEAT")
+        return None if hb is None else hb.custom_mode
+
+    @property
+    def armed(self) -> bool:
+        """The latest HEARTBEAT's armed flag."""
+        hb = self.last.get("HEARTBEAT")
+        return bool(hb and hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def wait_mode(self, name: str, timeout: float | None = None) -> None:
+        """Until the vehicle reports mode `name`."""
+        want = MODES[name]
+        self.wait_message("HEARTBEAT", lambda m: m.custom_mode == want, timeout)
+
+    def wait_disarmed(self, timeout: float | None = None) -> None:
+        """Until a HEARTBEAT says disarmed."""
+        self.wait_message("HEARTBEAT", lambda m: not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED, timeout)
+
+    def position(self) -> tuple[float, float, float]:
+        """The latest LOCAL_POSITION_NED (the vehicle's estimate)."""
+        p = self.wait_message("LOCAL_POSITION_NED")
+        return p.x, p.y, p.z
+
+    # ------------------------------------------------------------------ commands
+    def command(self, cmd: int, *params: float, timeout: float = 10.0):
+        """COMMAND_LONG; returns its COMMAND_ACK (resent every wall second until answered)."""
+        p = [float(x) for x in params] + [0.0] * (7 - len(params))
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.conn.mav.command_long_send(1, 1, cmd, 0, *p)
+            try:
+                return self.wait_message("COMMAND_ACK", lambda m: m.command == cmd, timeout=1.0)
+            except Timeout:
+                continue
+        raise Timeout(f"no COMMAND_ACK for command {cmd}")
+
+    def set_param(self, name: str, value: float, timeout: float = 10.0) -> None:
+        """PARAM_SET, until its PARAM_VALUE echo carries the value."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.conn.mav.param_set_send(1, 1, name.encode(), float(value), M.MAV_PARAM_TYPE_REAL32)
+            try:
+                self.wait_message("PARAM_VALUE", lambda m: m.param_id == name and math.isclose(
+                    m.param_value, value, rel_tol=1e-6, abs_tol=1e-6), timeout=1.0)
+                return
+            except Timeout:
+                continue
+        raise Timeout(f"{name} was not set to {value}")
+
+    def change_mode(self, name: str) -> None:
+        """DO_SET_MODE, accepted, and reported."""
+        ack = self.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MODES[name])
+        assert ack.result == M.MAV_RESULT_ACCEPTED, (name, ack.result, self.texts[-3:])
+        self.wait_mode(name)
+
+    def wait_ready_to_arm(self) -> None:
+        """Until EKF_STATUS_REPORT says a position is predicted (what arming needs)."""
+        self.wait_message("EKF_STATUS_REPORT", lambda m: m.flags & M.EKF_PRED_POS_HORIZ_ABS)
+
+    def takeoff(self, alt: float = 5.0, mode: str = "GUIDED") -> None:
+        """Mode, arm, NAV_TAKEOFF, and wait at the altitude."""
+        self.wait_ready_to_arm()
+        self.change_mode(mode)
+        ack = self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert ack.result == M.MAV_RESULT_ACCEPTED, self.texts[-3:]
+        ack = self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, alt)
+        assert ack.result == M.MAV_RESULT_ACCEPTED, self.texts[-3:]
+        self.wait_message("LOCAL_POSITION_NED", lambda m: -m.z > alt - 0.15)
+
+    def goto(self, north: float, east: float, down: float, tolerance: float = 0.2) -> None:
+        """A LOCAL_NED position target, and wait until the estimate is within `tolerance` of it."""
+        self.conn.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, POSITION_ONLY,
+                                                         north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
+        self.wait_message("LOCAL_POSITION_NED", lambda m: math.dist((m.x, m.y, m.z), (north, east, down)) < tolerance)
+
+    def close(self) -> None:
+        """Close the client and end the vehicle by its handle."""
+        try:
+            self.conn.close()
+        finally:
+            self.proc.stop()
