@@ -124,8 +124,8 @@ def test_faults_and_signing_tables_load(folder):
     (FAULTS.replace("[10, 5.5]", "[10, 0]"), "faults.gps_dropout must have after_s >= 0 and duration_s > 0"),
     (FAULTS.replace("[10, 5.5]", '"soon"'), "faults.gps_dropout must be a list"),
     (FAULTS.replace('"correct-horse"', '""'), "signing.passphrase is missing or empty"),
-    (FAULTS.replace('"correct-horse"', '"two words"'), "signing.passphrase must be one word of printable ASCII"),
-    (FAULTS.replace('"correct-horse"', '"caf\\u00e9"'), "signing.passphrase must be one word"),
+    (FAULTS.replace('"correct-horse"', '"two words"'), "signing.passphrase is refused: the signing passphrase must not contain spaces"),
+    (FAULTS.replace('"correct-horse"', '"caf\\u00e9"'), "signing.passphrase is refused: the signing passphrase must be printable ASCII"),
     (FAULTS.replace('passphrase = "correct-horse"', "key = 1"), "unknown key 'signing.key'"),
 ])
 def test_bad_faults_and_signing_name_the_field(folder, edit, message):

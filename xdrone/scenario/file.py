@@ -387,12 +387,14 @@ def _validate_faults(f: Path, t: FaultsTable) -> None:
 
 
 def _validate_signing(f: Path, t: SigningTable) -> None:
-    # MAVProxy's `signing setup PASSPHRASE` takes one word and hashes its ASCII bytes.
-    p = t.passphrase
-    if not p:
+    from protocol.signing import check_passphrase
+
+    if not t.passphrase:
         _fail(f, "signing.passphrase", "is missing or empty: name the passphrase the vehicle's key is made from")
-    if not (p.isascii() and p.isprintable()) or any(c.isspace() for c in p):
-        _fail(f, "signing.passphrase", "must be one word of printable ASCII (as MAVProxy's `signing setup` takes it)")
+    try:
+        check_passphrase(t.passphrase)  # the rules of `--signing`: what MAVProxy's `signing setup` can type
+    except ValueError as exc:
+        _fail(f, "signing.passphrase", f"is refused: {exc}")
 
 
 TABLES = {f.name: f.type for f in fields(Scenario) if f.name != "path"}

@@ -3,10 +3,16 @@
 The clock is the vehicle's: `after_s` counts simulated seconds from take-off, the first
 GLOBAL_POSITION_INT whose relative altitude is above TAKEOFF_ALT_M (sampled at SAMPLE_HZ
 simulated, so the dropout starts within 1 / SAMPLE_HZ of the time asked). Then the monitor sets
-SIM_GPS_DISABLE = 1 (ArduPilot SITL's parameter) and, `duration_s` later, back to 0. Each set is
-sent again every RESEND_S wall-clock seconds until the vehicle echoes the new value in
-PARAM_VALUE, at most ATTEMPTS times: the monitor's link may be lossy too. A vehicle without the
-parameter says "Param: unknown parameter" (or nothing): that is reported, not hidden.
+SIM_GPS_DISABLE = 1 (ArduPilot SITL's parameter) and, `duration_s` later, back to 0. Each set goes
+as a burst of BURST copies (a set is idempotent, and on a lossy link one copy of three gets
+through far more often than one), again every RESEND_S wall-clock seconds until the vehicle
+echoes the new value in PARAM_VALUE, at most ATTEMPTS times. A vehicle without the parameter
+says "Param: unknown parameter" (or nothing): that is reported, not hidden.
+
+The times recorded are those of the echoes, so they lag the vehicle's change by the link's
+delay: at `--speedup max` a wall-clock millisecond is about 0.1 simulated second, so on a
+link with 100 ms latency the dropout starts and ends some 10-30 simulated seconds late. Time a
+dropout precisely at a low speedup, or without latency on the monitor's link.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ TAKEOFF_ALT_M = 1.0
 SAMPLE_HZ = 2.0
 RESEND_S = 1.0
 ATTEMPTS = 8
+BURST = 3
 
 
 @dataclass
@@ -97,8 +104,9 @@ class GpsDropout:
                 return
             self._sends += 1
             self._last_send = now
-            mav.param_set_send(VEHICLE_SYSID, VEHICLE_COMPID, PARAM.encode("ascii"), self._want,
-                               mavlink.MAV_PARAM_TYPE_INT8)
+            for _ in range(BURST):
+                mav.param_set_send(VEHICLE_SYSID, VEHICLE_COMPID, PARAM.encode("ascii"), self._want,
+                                   mavlink.MAV_PARAM_TYPE_INT8)
 
     def _start(self, value: float) -> None:
         self._want, self._sends, self._last_send = value, 0, 0.0

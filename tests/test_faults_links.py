@@ -1,0 +1,180 @@
+"""Issue 9, campaign item 1: missions through link faults (a relay on every link), and what the report counts.
+
+The full campaign (20 seeds, loss 0-30 %) is bench/faults_links.py; here a few seeded missions at
+20 % loss and 100 ms +- 20 ms, and fast tests of the accounting the report does.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from protocol.mavlink import connect, mavlink
+from xdrone.scenario import gps_dropout
+from xdrone.scenario.gps_dropout import GpsDropout
+from xdrone.scenario.link_report import check_moves, commanded_targets, decision_accounting
+from xdrone.scenario.processes import free_udp_port
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "mission_files" / "models" / "episodic-history" / "model.zip"
+XDRONE = [sys.executable, "-m", "xdrone.cli"]
+
+
+def step(n: int, north: float, east: float, action: int = 0, refused: bool = False, episode: int = 0) -> dict:
+    return {"step": n, "episode": episode, "action": action, "north": north, "east": east, "refused": refused}
+
+
+# actions: 0 left (-east), 1 right (+east), 2 forward (+north), 3 backward (-north) -- protocol/actions.py
+FLOWN = [step(1, 10.52, 12.49, 2), step(2, 10.47, 13.55, 1), step(3, 10.5, 13.5, 1, refused=True),
+         step(4, 11.5, 13.51, 2)]
+
+
+def test_commanded_targets_start_cell_then_each_accepted_move():
+    assert commanded_targets(FLOWN) == [(9.5, 12.5), (10.5, 12.5), (10.5, 13.5), (11.5, 13.5)]
+
+
+def change(n: float, e: float, t: float = 0.0):
+    return SimpleNamespace(time_s=t, north=n, east=e)
+
+
+def test_a_stale_target_after_the_next_one_is_a_move_executed_twice():
+    commanded = commanded_targets(FLOWN)
+    takeoff = change(20.0, 20.0)
+    clean = check_moves(commanded, [takeoff] + [change(*t) for t in commanded])
+    assert clean.as_dict()["moves_executed_twice"] == 0 and clean.unexpected == [] and clean.missing == 0
+    # the resend of (10.5, 12.5) overtaken by the next target: the vehicle flies back to it
+    stale = [takeoff, change(9.5, 12.5), change(10.5, 12.5), change(10.5, 13.5), change(10.5, 12.5, 7.0),
+             change(11.5, 13.5)]
+    twice = check_moves(commanded, stale)
+    assert len(twice.executed_twice) == 1 and twice.executed_twice[0]["time_s"] == 7.0 and twice.missing == 0
+    odd = check_moves(commanded, stale[:4] + [change(30.5, 1.5)] + stale[5:])
+    assert len(odd.unexpected) == 1 and not odd.executed_twice
+    # a setpoint the onboard view did not sample is missing, not a double move
+    skipped = check_moves(commanded, [takeoff] + [change(*t) for t in commanded if t != (10.5, 13.5)])
+    assert skipped.missing == 1 and not skipped.executed_twice and not skipped.unexpected
+
+
+def test_every_flown_decision_is_in_the_tlog_or_lost():
+    flown = [{"step": k} for k in range(1, 11)]
+    acc = decision_accounting(flown, [0, 1, 1, 3, 4, 5, 9], vehicle_steps={0, 1, 2, 3, 4, 5, 9})
+    assert acc["flown"] == 10 and acc["in_tlog"] == 6 and acc["lost"] == 4 and acc["lost_steps"] == [2, 6, 7, 8]
+    assert acc["lost_before_vehicle"] == 3 and acc["lost_after_vehicle"] == 1 and acc["duplicated_in_tlog"] == 1
+    assert acc["accounted"]
+    assert not decision_accounting(flown, [0, 42], None)["accounted"]  # a decision nobody flew: not accounted
+
+
+def test_gps_dropout_reports_a_vehicle_without_the_parameter():
+    d = GpsDropout(after_s=2.0, duration_s=1.0)
+    pos = mavlink.MAVLink_global_position_int_message(10_000, 0, 0, 0, 1500, 0, 0, 0, 0)
+    d.on_message(pos)
+    assert d.record.takeoff_s == 10.0
+    sink = connect(f"udpout:127.0.0.1:{free_udp_port()}", 251, 190)  # nobody listens: the sets go nowhere
+    try:
+        d.tick(sink.mav)
+        assert d._want is None  # not yet: 2 s after take-off
+        d.on_message(mavlink.MAVLink_global_position_int_message(12_500, 0, 0, 0, 5000, 0, 0, 0, 0))
+        d.tick(sink.mav)
+        assert d._want == 1.0 and d._sends == 1
+        d.on_message(mavlink.MAVLink_statustext_message(4, b"Param: unknown parameter 'SIM_GPS_DISABLE'"))
+        r = d.finish()
+        assert not r.done and "no parameter SIM_GPS_DISABLE" in r.error and "unknown parameter" in r.error
+    finally:
+        sink.close()
+
+
+def test_gps_dropout_gives_up_on_a_silent_vehicle(monkeypatch):
+    monkeypatch.setattr(gps_dropout, "RESEND_S", 0.0)
+    d = GpsDropout(after_s=0.0, duration_s=1.0)
+    d.on_message(mavlink.MAVLink_global_position_int_message(1000, 0, 0, 0, 2000, 0, 0, 0, 0))
+    sink = connect(f"udpout:127.0.0.1:{free_udp_port()}", 251, 190)
+    try:
+        for _ in range(gps_dropout.ATTEMPTS + 1):
+            d.tick(sink.mav)
+        assert d._sends == gps_dropout.ATTEMPTS and "did not acknowledge SIM_GPS_DISABLE = 1" in d.finish().error
+    finally:
+        sink.close()
+    early = GpsDropout(after_s=50.0, duration_s=1.0)
+    assert "no take-off" in early.finish().error
+
+
+def mission(tmp_path: Path, name: str, tables: str) -> tuple[subprocess.CompletedProcess, dict]:
+    """A short episodic search (about 6 moves) with the given extra tables."""
+    path = tmp_path / f"{name}.toml"
+    path.write_text(f"""
+[mission]
+name = "{name}"
+seed = 1
+model = "{MODEL}"
+timeout_s = 150
+[world]
+mailboxes = [[21.5, 20.5]]
+[flight]
+start = [18, 17]
+{tables}
+""")
+    out = tmp_path / f"out-{name}"
+    res = subprocess.run([*XDRONE, "mission", str(path), "--out", str(out)], capture_output=True, text=True,
+                         timeout=240)
+    report = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else {}
+    return res, report
+
+
+def lossy(seed: int, extra: str = "") -> str:
+    """20 % loss and 100 ms +- 20 ms on every link, the fault pattern of `seed`."""
+    return f'[faults]\nloss = 20\nlatency = "100ms"\njitter = "20ms"\nseed = {seed}\n{extra}\n'
+
+
+def assert_survived(res: subprocess.CompletedProcess, report: dict) -> None:
+    assert res.returncode == 0 and report.get("passed"), res.stdout[-3000:] + res.stderr[-2000:]
+    assert report["finds"] == 1
+    d = report["decisions"]
+    assert d["accounted"] and d["in_tlog"] + d["lost"] == d["flown"] == report["steps"]
+    assert report["lost_decisions"] == d["lost"] and f"'lost': {d['lost']}" in res.stdout
+    m = report["moves"]
+    assert m["moves_executed_twice"] == 0 and m["unexpected_targets"] == 0
+    assert m["setpoint_changes"] >= m["commanded_targets"] > report["steps"] - 1  # the onboard view saw the moves
+    for name in ("pilot", "station", "monitor"):  # the faults were really there, on every link
+        assert sum(c["dropped"] for c in report["links"][name]["directions"].values()) > 0, name
+
+
+@pytest.mark.slow
+def test_a_mission_survives_loss_and_latency_on_every_link(tmp_path):
+    assert_survived(*mission(tmp_path, "lossy", lossy(1)))
+
+
+@pytest.mark.slow
+def test_a_mission_survives_every_fault_at_once(tmp_path):
+    res, report = mission(tmp_path, "every-fault", lossy(2, "duplicate = 1\nreorder = 1\ncorrupt = 0.1"))
+    assert_survived(res, report)
+    back = report["links"]["pilot"]["directions"]["back"]
+    assert back["duplicated"] > 0 and back["reordered"] > 0 and back["corrupted"] > 0
+
+
+@pytest.mark.slow
+def test_the_monitor_switches_the_gps_off_and_on(tmp_path):
+    res, report = mission(tmp_path, "gps", "[faults]\ngps_dropout = [2, 2]\n")
+    assert res.returncode == 0 and report["passed"], res.stdout[-3000:]
+    g = report["gps_dropout"]
+    assert g["done"] and g["takeoff_s"] + 2 <= g["off_at_s"] <= g["takeoff_s"] + 3
+    assert g["off_at_s"] + 2 <= g["on_at_s"] <= g["off_at_s"] + 3
+    assert "[PASS] gps dropout injected" in res.stdout
+
+
+def fly_signs() -> bool:
+    res = subprocess.run([*XDRONE, "fly", "--help"], capture_output=True, text=True, timeout=60)
+    return "--signing" in res.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not fly_signs(), reason="xdrone fly has no --signing yet (the lead adds it)")
+def test_a_signed_mission_through_lossy_links(tmp_path):
+    res, report = mission(tmp_path, "signed", lossy(3) + '[signing]\npassphrase = "mission-key"\n')
+    assert_survived(res, report)
+    for log in ("vehicle.log", "station.log"):  # nobody rejected anything: every link signed with the one key
+        text = (tmp_path / "out-signed" / log).read_text()
+        assert "rejecting" not in text, log
