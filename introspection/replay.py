@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from introspection.decision_guard import decode_decision
 from introspection.explainer import STEP_COLUMNS, Explainer, Explanation
 from protocol.actions import P_COLUMNS, Q_COLUMNS
 from protocol.decision import is_decision
@@ -101,7 +102,8 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
                 result.texts.append(whole)
         elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
             try:
-                result.explanations.append(explainer.explain_message(msg))
+                decision = decode_decision(msg)  # the live station's checks: the same decisions refused
+                result.explanations.append(explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent())))
             except ValueError as exc:
                 result.invalid_decisions.append(f"{msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")
     result.texts.extend(texts.flush())

@@ -23,10 +23,11 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from introspection.decision_guard import decode_decision
 from introspection.explainer import Explainer, Explanation
 from introspection.tlog import TlogWriter
 from protocol.decision import is_decision
-from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil
+from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil, recv_datagram
 from protocol.signing import REJECTED, rejection_kind
 from protocol.statustext import TextIds, statustext_messages
 
@@ -120,7 +121,8 @@ class Station:
             self.tlog.write(msg, getattr(msg, "_timestamp", None))
         if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
             try:
-                explanation = self.explainer.explain_message(msg)
+                decision = decode_decision(msg)  # the replay's checks too: the same decisions refused
+                explanation = self.explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent()))
             except ValueError as exc:
                 self.bad_decisions += 1
                 self.on_warning(f"ignored a bad decision from {msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")
@@ -147,18 +149,26 @@ class Station:
         ready += [c for c, eof in zip(self.conns, self._eof) if not eof and getattr(c, "fd", None) is None]
         handled = 0
         for conn in ready:
+            if isinstance(conn, mavutil.mavudp):  # whole datagrams: garbage cannot swallow the next one
+                for msg in recv_datagram(conn) or ():
+                    self._handle_safely(msg)
+                    handled += 1
+                continue
             while True:
                 msg = conn.recv_msg()
                 if msg is None:
                     if self._is_file(conn):
                         self._eof[self.conns.index(conn)] = True
                     break
-                try:
-                    self.handle(msg)
-                except Exception as exc:  # one odd message must not take the ground station down
-                    self.on_warning(f"error handling {msg.get_type()} from {msg.get_srcSystem()}: {exc!r}")
+                self._handle_safely(msg)
                 handled += 1
         return handled
+
+    def _handle_safely(self, msg: Any) -> None:
+        try:
+            self.handle(msg)
+        except Exception as exc:  # one odd message must not take the ground station down
+            self.on_warning(f"error handling {msg.get_type()} from {msg.get_srcSystem()}: {exc!r}")
 
     @staticmethod
     def _is_file(conn: Any) -> bool:

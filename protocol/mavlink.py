@@ -23,7 +23,7 @@ if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0" or mavutil.
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402  (the module set_dialect selected)
 
 __all__ = ["mavlink", "mavutil", "new_codec", "connect", "check_connection_string", "open_log",
-           "gcs_heartbeat", "send_heartbeat"]
+           "gcs_heartbeat", "send_heartbeat", "parse_datagram", "recv_datagram"]
 
 # Who is who on the network (docs/interfaces.md).
 VEHICLE_SYSID = 1
@@ -43,6 +43,48 @@ def new_codec(system: int = VEHICLE_SYSID, component: int = VEHICLE_COMPID) -> m
     codec = mavlink.MAVLink(None, srcSystem=system, srcComponent=component)
     codec.robust_parsing = True
     return codec
+
+
+MAGIC = (mavlink.PROTOCOL_MARKER_V1, mavlink.PROTOCOL_MARKER_V2)
+DATAGRAM_READS = 256
+"""Datagrams `recv_datagram` reads per call at most, so a flood cannot starve the caller."""
+
+
+def parse_datagram(codec: mavlink.MAVLink, data: bytes) -> list:
+    """Every message in one UDP datagram; a partial frame left by an earlier datagram is dropped as BAD_DATA
+    when this one begins with a magic byte.
+
+    pymavlink parses UDP as a byte stream, so a truncated or lying frame (a length byte that claims
+    more than it carries) swallowed the start of the next datagram: the fuzz campaign lost one valid
+    decision in three behind garbage. Senders put whole frames in a datagram; a bridge that splits
+    frames across datagrams loses a frame only when a continuation happens to begin with a magic byte.
+    """
+    out = []
+    pending = codec.buf_len()
+    if pending and data and data[0] in MAGIC:
+        out.append(mavlink.MAVLink_bad_data(bytes(codec.buf[codec.buf_index:]), "truncated frame"))
+        codec.buf, codec.buf_index = bytearray(), 0
+        codec.expected_length = mavlink.HEADER_LEN_V1 + 2
+        codec.total_receive_errors += 1
+    out += codec.parse_buffer(data) or []
+    return out
+
+
+def recv_datagram(conn) -> list | None:
+    """The messages of the UDP datagrams waiting on a mavutil UDP connection (mavudp), posted as recv_msg
+    posts them; None when none was waiting. See `parse_datagram`."""
+    got = None
+    for _ in range(DATAGRAM_READS):
+        data = conn.recv()
+        if not data:
+            break
+        if conn.first_byte:
+            conn.auto_mavlink_version(data)
+        got = got or []
+        for msg in parse_datagram(conn.mav, data):
+            conn.post_message(msg)
+            got.append(msg)
+    return got
 
 
 def check_connection_string(conn: str) -> str:
@@ -80,8 +122,23 @@ def send_heartbeat(mav) -> None:
     getattr(mav, "mav", mav).send(gcs_heartbeat())
 
 
+class TlogReader(mavutil.mavmmaplog):
+    """pymavlink's tlog reader, which asks for no more bytes than the shortest frame before a frame starts.
+
+    pymavlink reads a frame's first `expected_length` bytes, and leaves that at 12 (a MAVLink 2
+    header and CRC) after a MAVLink 2 frame: a MAVLink 1 frame shorter than 12 bytes (e.g.
+    MISSION_CLEAR_ALL) then took the first bytes of the next record's timestamp, and the next
+    message was lost as BAD_DATA. 8 bytes (the shortest MAVLink 1 frame) never reach past a frame.
+    """
+
+    def recv_msg(self):
+        if self.mav.buf_len() == 0:
+            self.mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        return super().recv_msg()
+
+
 def open_log(path: str | os.PathLike, source_system: int = STATION_SYSID, source_component: int = STATION_COMPID):
-    """pymavlink's tlog reader on a file, read-only, with robust parsing (mavmmaplog, as
+    """pymavlink's tlog reader on a file, read-only, with robust parsing (mavmmaplog as `TlogReader`, as
     mavlink_connection() picks for a .tlog; plain mavlogfile for an empty file, which mmap refuses).
 
     Opened directly rather than through mavlink_connection(), which guesses from the name: a
@@ -91,6 +148,6 @@ def open_log(path: str | os.PathLike, source_system: int = STATION_SYSID, source
     if os.path.getsize(path) == 0:
         return mavutil.mavlogfile(path, robust_parsing=True, source_system=source_system,
                                   source_component=source_component)
-    conn = mavutil.mavmmaplog(path)
+    conn = TlogReader(path)
     conn.mav.srcSystem, conn.mav.srcComponent = source_system, source_component
     return conn

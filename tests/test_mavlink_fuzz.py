@@ -1,88 +1,29 @@
-"""Bad input over real UDP: thousands of random and mutated packets, then the vehicle flies a mission."""
+"""Bad input over real UDP (the short fuzz campaign; bench/faults_fuzz.py runs 100 000 packets per target).
+
+The vehicle gets a few thousand datagrams of every kind `fuzz_packets` makes (random bytes,
+truncated and oversized frames, bad CRCs, every message id with wild fields, corrupt decisions),
+answers a control client between batches, then flies a mission. The ground station gets the
+same kinds and explains only the valid decisions among them; the corrupt ones are counted.
+"""
 
 from __future__ import annotations
 
 import math
-import os
-import random
 import socket
-import struct
 import time
 
 import pytest
 from pymavlink import mavwp
 
-from autopilot.mavlink.dialect import mavlink as M, new_codec
-from test_mavlink_support import MISSIONS, VehicleProcess, client, wait_msg
+from autopilot.mavlink.dialect import mavlink as M
+from fuzz_packets import KINDS, VALID_STEP0, FuzzGenerator
+from introspection.replay import replay_log
+from introspection.station import Station
+from introspection.tlog import TlogWriter
+from protocol.mavlink import STATION_SYSID, connect
+from test_mavlink_support import MISSIONS, VehicleProcess, client, free_udp_port, wait_msg
 
 pytestmark = pytest.mark.slow
-
-SPECIAL_FLOATS = (float("nan"), float("inf"), float("-inf"), 3.4e38, -3.4e38, 0.0, 1e-45)
-INT_RANGES = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535), "int16_t": (-32768, 32767),
-              "uint32_t": (0, 2**32 - 1), "int32_t": (-2**31, 2**31 - 1), "uint64_t": (0, 2**64 - 1),
-              "int64_t": (-2**63, 2**63 - 1)}
-TARGETED = [M.MAVLink_command_long_message, M.MAVLink_command_int_message, M.MAVLink_set_mode_message,
-            M.MAVLink_set_position_target_local_ned_message, M.MAVLink_set_position_target_global_int_message,
-            M.MAVLink_mission_count_message, M.MAVLink_mission_item_int_message, M.MAVLink_mission_item_message,
-            M.MAVLink_mission_request_int_message, M.MAVLink_mission_request_list_message,
-            M.MAVLink_mission_set_current_message, M.MAVLink_param_set_message, M.MAVLink_param_request_read_message,
-            M.MAVLink_request_data_stream_message, M.MAVLink_file_transfer_protocol_message,
-            M.MAVLink_timesync_message, M.MAVLink_heartbeat_message, M.MAVLink_mission_ack_message]
-
-
-def random_value(rng: random.Random, ftype: str):
-    if ftype in ("float", "double"):
-        return rng.choice(SPECIAL_FLOATS) if rng.random() < 0.3 else rng.uniform(-1e6, 1e6)
-    if ftype == "char":
-        return bytes(rng.randrange(256) for _ in range(rng.randrange(20)))
-    lo, hi = INT_RANGES[ftype]
-    return rng.choice((lo, hi, 0, 1)) if rng.random() < 0.3 else rng.randint(lo, hi)
-
-
-def random_message(rng: random.Random, cls):
-    """An instance of `cls` with random (often extreme) field values, addressed to the vehicle."""
-    values = []
-    for name, ftype, length in zip(cls.fieldnames, cls.fieldtypes, cls.array_lengths or [0] * len(cls.fieldnames)):
-        if name == "target_system":
-            values.append(1)
-        elif name == "target_component":
-            values.append(rng.choice((0, 1)))
-        elif length and ftype != "char":
-            values.append([random_value(rng, ftype) for _ in range(length)])
-        elif ftype == "char":
-            values.append(bytes(rng.randrange(32, 127) for _ in range(rng.randrange(1, length + 1 if length else 2))))
-        else:
-            values.append(random_value(rng, ftype))
-    return cls(*values)
-
-
-def fuzz_packets(rng: random.Random, n: int) -> list[bytes]:
-    """Random bytes, random messages of every type, targeted messages, mutated and truncated packets."""
-    enc = new_codec(250, 1)
-    classes = list(M.mavlink_map.values())
-    out = []
-    while len(out) < n:
-        kind = rng.random()
-        try:
-            if kind < 0.15:
-                out.append(os.urandom(rng.randrange(1, 300)))
-                continue
-            cls = rng.choice(TARGETED) if kind < 0.55 else rng.choice(classes)
-            buf = bytearray(random_message(rng, cls).pack(enc))
-        except Exception:
-            continue  # a value pymavlink itself cannot pack
-        r = rng.random()
-        if r < 0.2:
-            for _ in range(rng.randrange(1, 4)):  # flipped bytes: mostly bad CRCs
-                buf[rng.randrange(len(buf))] = rng.randrange(256)
-        elif r < 0.3:
-            buf = buf[: rng.randrange(1, len(buf))]  # truncated
-        elif r < 0.35:
-            buf[7:10] = struct.pack("<I", rng.randrange(20000, 2**24))[:3]  # unknown message id
-        elif r < 0.4:
-            buf = buf + buf  # two in one datagram
-        out.append(bytes(buf))
-    return out
 
 
 def upload_mission(conn, path, timeout=30.0) -> None:
@@ -108,19 +49,30 @@ def upload_mission(conn, path, timeout=30.0) -> None:
     raise AssertionError("mission upload did not complete")
 
 
+def alive(conn, timeout: float = 20.0) -> bool:
+    """The vehicle answers a PARAM_REQUEST_READ (asked again each second: the fuzz it forwards can fill our socket)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        conn.mav.param_request_read_send(1, 1, b"WPNAV_SPEED", -1)
+        if wait_msg(conn, "PARAM_VALUE", lambda m: m.param_id == "WPNAV_SPEED", 1.0) is not None:
+            return True
+    return False
+
+
 def test_fuzzed_vehicle_still_flies_a_mission():
-    rng = random.Random(1234)
+    gen = FuzzGenerator(seed=1234)
     veh = VehicleProcess(speedup="20")
     conn = None
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         port = veh.ports[0]
-        packets = fuzz_packets(rng, 6000)
-        for i, pkt in enumerate(packets):
+        control = client(port)
+        for i, (_kind, pkt) in enumerate(gen.packets(5000)):
             sock.sendto(pkt, ("127.0.0.1", port))
-            if i % 200 == 0:
-                time.sleep(0.01)  # let the vehicle read; a flood beyond the socket buffer is just dropped
-        time.sleep(1.0)
+            if i % 1000 == 999:  # a checkpoint: the vehicle is alive and has read what came before
+                assert alive(control), veh.output()
+        assert all(gen.counts[k] > 0 for k in KINDS) and len(gen.ids) >= 250, gen.counts
+        control.close()
         assert veh.proc.poll() is None, veh.output()
 
         conn = client(port)
@@ -164,4 +116,42 @@ def test_fuzzed_vehicle_still_flies_a_mission():
     out = veh.output()
     assert code == 0, out
     assert "Traceback" not in out and "could not be handled" not in out, out
-    assert "stopped after" in out
+    assert "stopped after" in out and " 0 handler errors" in out
+
+
+def drain(station: Station) -> None:
+    """Let the station read everything that has arrived (two empty polls in a row)."""
+    empty = 0
+    while empty < 2:
+        empty = empty + 1 if station.poll(0.01) == 0 else 0
+
+
+def test_fuzzed_station_explains_only_valid_decisions(tmp_path):
+    gen = FuzzGenerator(seed=99, target_system=STATION_SYSID)
+    port = free_udp_port()
+    conn = connect(f"udpin:127.0.0.1:{port}")
+    warnings: list[str] = []
+    steps: list[int] = []
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        with TlogWriter(tmp_path / "fuzz.tlog") as tlog:
+            station = Station([conn], tlog, on_explanation=lambda e: steps.append(e.decision.step),
+                              on_warning=warnings.append)
+            for i, (_kind, pkt) in enumerate(gen.packets(4000)):
+                sock.sendto(pkt, ("127.0.0.1", port))
+                if i % 50 == 49:
+                    drain(station)
+            drain(station)
+    finally:
+        sock.close()
+        conn.close()
+    valid, corrupt = gen.counts["decision"], gen.counts["corrupt_decision"]
+    assert valid > 200 and corrupt > 300
+    assert all(s >= VALID_STEP0 for s in steps) and len(set(steps)) == len(steps)  # never a corrupt one
+    # a decision right after a frame that claims more bytes than it has can be swallowed by it; the rest arrive
+    assert station.decisions >= 0.9 * valid and station.bad_decisions >= 0.9 * corrupt
+    assert station.bad_decisions <= corrupt
+    assert not [w for w in warnings if w.startswith("error handling")], warnings[:3]
+    replay = replay_log(tmp_path / "fuzz.tlog")  # the replay refuses the same decisions
+    assert [e.decision.step for e in replay.explanations] == steps
+    assert len(replay.invalid_decisions) == station.bad_decisions

@@ -24,6 +24,7 @@ import time
 from typing import Iterable
 
 from autopilot.mavlink.dialect import new_codec
+from protocol.mavlink import parse_datagram
 
 MAX_UDP_PEERS = 16
 """A ``udpin`` link remembers this many senders; the one heard from longest ago is dropped."""
@@ -54,8 +55,14 @@ class Peer:
             pass
 
     def parse(self, data: bytes) -> list:
-        """Parse received bytes into messages (bad CRCs and garbage come back as bad_data)."""
+        """Parse received bytes into messages (bad CRCs and garbage come back as bad_data).
+
+        On UDP each read is one datagram, which starts a new frame when it begins with a magic byte
+        (`protocol.mavlink.parse_datagram`): a truncated datagram cannot swallow the next one.
+        """
         try:
+            if self.link.datagrams:
+                return parse_datagram(self.parser, data)
             return self.parser.parse_buffer(data) or []
         except Exception:  # pymavlink raises on a few malformed headers even when robust
             self.parser = self.link.new_parser()
@@ -67,6 +74,9 @@ class Peer:
 
 class Link:
     """Base class: a named connection with peers and its own sequence-numbered encoder."""
+
+    datagrams = False
+    """True when each poll() result is one whole datagram (UDP), False for a byte stream."""
 
     def __init__(self, name: str, system: int = 1, component: int = 1) -> None:
         self.name = name
@@ -114,6 +124,8 @@ class Link:
 
 class UdpInLink(Link):
     """``udpin:host:port``: listens; every sender becomes a peer and gets all telemetry."""
+
+    datagrams = True
 
     def __init__(self, name: str, host: str, port: int, **kw) -> None:
         super().__init__(name, **kw)
@@ -165,6 +177,8 @@ class UdpInLink(Link):
 
 class UdpOutLink(Link):
     """``udpout:host:port``: sends to one address and reads what comes back."""
+
+    datagrams = True
 
     def __init__(self, name: str, host: str, port: int, **kw) -> None:
         super().__init__(name, **kw)

@@ -225,10 +225,13 @@ def run(args: argparse.Namespace) -> int:
     finally:
         endpoint.close()
     wall = time.monotonic() - wall0
+    stats = endpoint.stats
     rejected = f"; signing rejected {endpoint.signing.summary()}" if endpoint.signing.enabled else ""
     try:
         print(f"xdrone vehicle: stopped after {vehicle.time_s:.1f} s simulated in {wall:.1f} s "
-              f"({vehicle.time_s / max(wall, 1e-9):.1f}x real time){rejected}", flush=True)
+              f"({vehicle.time_s / max(wall, 1e-9):.1f}x real time); MAVLink {stats['received']} received, "
+              f"{stats['dropped']} dropped (unparsed or looped), {stats['handler_errors']} handler errors{rejected}",
+              flush=True)
     except (BrokenPipeError, OSError):  # whoever read our output has gone: nothing to tell
         pass
     return 0
