@@ -45,8 +45,9 @@ TARGETED = [M.MAVLink_command_long_message, M.MAVLink_command_int_message, M.MAV
             M.MAVLink_timesync_message, M.MAVLink_heartbeat_message, M.MAVLink_mission_ack_message,
             M.MAVLink_param_request_list_message, M.MAVLink_mission_clear_all_message,
             M.MAVLink_mission_request_message]
-NEVER_SENT = {M.MAVLINK_MSG_ID_SETUP_SIGNING}
-"""A random SETUP_SIGNING would turn signing on with a random key (accepted: no key yet, any link)."""
+NEVER_SENT = frozenset({M.MAVLINK_MSG_ID_SETUP_SIGNING})
+"""By default: a random SETUP_SIGNING would turn signing on with a random key (accepted: no key yet, any
+link); a signed vehicle's fuzz includes it (`exclude=frozenset()`): unsigned, it must be refused."""
 KINDS = ("random", "truncated", "oversized", "bad_crc", "wild", "targeted", "unknown_id", "mavlink1",
          "signed_junk", "corrupt_decision", "decision")
 WEIGHTS = (12, 8, 5, 10, 22, 12, 3, 4, 4, 12, 8)
@@ -84,12 +85,13 @@ def fields(cls) -> list[tuple[str, str, int]]:
 class FuzzGenerator:
     """Seeded fuzz datagrams; `counts` says how many of each kind were made, `ids` which message ids."""
 
-    def __init__(self, seed: int = 0, system: int = 250, target_system: int = 1) -> None:
+    def __init__(self, seed: int = 0, system: int = 250, target_system: int = 1,
+                 exclude: frozenset[int] | set[int] = NEVER_SENT) -> None:
         self.rng = random.Random(seed)
         self.enc = new_codec(system, 1)
         self.enc1 = new_codec(system, 2)
         self.target_system = target_system
-        self.classes = [M.mavlink_map[i] for i in sorted(M.mavlink_map) if i not in NEVER_SENT]
+        self.classes = [M.mavlink_map[i] for i in sorted(M.mavlink_map) if i not in exclude]
         self._next_class = 0
         self.counts = dict.fromkeys(KINDS, 0)
         self.ids: set[int] = set()
