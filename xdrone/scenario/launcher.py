@@ -19,6 +19,7 @@ from pathlib import Path
 from protocol.errors import XdroneError
 from xdrone.linkfaults.engine import Relay
 from xdrone.scenario.file import LINK_NAMES, Scenario
+from xdrone.scenario.memory import MemorySample, MemorySampler
 from xdrone.scenario.monitor import Monitor
 from xdrone.scenario.onboard import OnboardView
 from xdrone.scenario.processes import Child, free_udp_ports, stop_all, stop_signals
@@ -47,6 +48,8 @@ class ScenarioRun:
     """What the vehicle executed and routed (only with [faults]); closed, its records kept."""
     gps_dropout: dict | None = None
     """The injected GPS dropout's record (only with faults.gps_dropout)."""
+    memory: list[MemorySample] = field(default_factory=list)
+    """Resident memory of vehicle, station and pilot over time (only when asked for: memory_period_s)."""
 
 
 def vehicle_args(s: Scenario, links: list[str]) -> list[str]:
@@ -112,10 +115,14 @@ def wait_for_pilot(pilot: Child, others: list[Child], timeout_s: float) -> tuple
             return None, ""
 
 
-def run_scenario(s: Scenario, out: Path, console: bool = False, extra_links: list[str] | None = None) -> ScenarioRun:
-    """Start the three processes, fly the scenario, stop everything; return where the artefacts are."""
+def run_scenario(s: Scenario, out: Path, console: bool = False, extra_links: list[str] | None = None,
+                 memory_period_s: float | None = None) -> ScenarioRun:
+    """Start the three processes, fly the scenario, stop everything; return where the artefacts are.
+
+    With `memory_period_s`, the resident memory of each process is sampled that often (wall clock).
+    """
     with stop_signals():
-        return _run(s, out, console, extra_links)
+        return _run(s, out, console, extra_links, memory_period_s)
 
 
 def _start_relays(s: Scenario, vehicle_ports: dict[str, int]) -> dict[str, Relay]:
@@ -127,7 +134,8 @@ def _start_relays(s: Scenario, vehicle_ports: dict[str, int]) -> dict[str, Relay
     return relays
 
 
-def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -> ScenarioRun:
+def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None,
+         memory_period_s: float | None = None) -> ScenarioRun:
     out.mkdir(parents=True, exist_ok=True)
     faulted = s.faults is not None
     ports = free_udp_ports(len(LINK_NAMES) + (1 if faulted else 0))
@@ -136,7 +144,7 @@ def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -
     tlog, flight_log = out / "session.tlog", out / "flight.json"
     t0 = time.monotonic()
     children: list[Child] = []
-    monitor = onboard = None
+    monitor = onboard = memory = None
     relays: dict[str, Relay] = {}
     run = None
     try:
@@ -156,6 +164,10 @@ def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -
         monitor = Monitor(f"udpout:127.0.0.1:{client_ports['monitor']}", s.station.sysid, s.passphrase, s.gps_dropout)
         pilot = Child("pilot", pilot_args(s, f"udpout:127.0.0.1:{client_ports['pilot']}", flight_log), out / "pilot.log")
         children.append(pilot)
+        if memory_period_s:
+            mon = monitor
+            memory = MemorySampler(lambda: {c.name: c.proc.pid for c in children if c.proc.poll() is None},
+                                   lambda: mon.decision_time_s, memory_period_s)
         remaining = s.mission.timeout_s - (time.monotonic() - t0)
         code, failure = wait_for_pilot(pilot, [vehicle, station], max(remaining, 1.0))
         error = "" if code == 0 or failure else (pilot.last_error or "")
@@ -172,6 +184,7 @@ def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -
                            "monitor": vehicle_ports["monitor"]}, failure)
         return run
     finally:
+        samples = memory.close() if memory is not None else []
         stop_all(children)
         stats = {name: r.stop() for name, r in relays.items()}
         if onboard is not None:
@@ -179,6 +192,6 @@ def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None) -
         if monitor is not None:
             monitor.close()
         if run is not None:
-            run.relays, run.onboard = stats, onboard
+            run.relays, run.onboard, run.memory = stats, onboard, samples
             if monitor.dropout is not None:
                 run.gps_dropout = monitor.dropout.finish().as_dict()

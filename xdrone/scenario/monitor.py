@@ -9,6 +9,7 @@ from __future__ import annotations
 import threading
 import time
 
+from protocol.decision import is_decision
 from protocol.mavlink import (MONITOR_SYSID, STATION_COMPID, VEHICLE_COMPID, VEHICLE_SYSID, connect, mavlink,
                               send_heartbeat)
 from xdrone.scenario.gps_dropout import GpsDropout
@@ -27,6 +28,8 @@ class Monitor(threading.Thread):
         self.station_texts: list[str] = []
         self.steps_explained: set[int] = set()
         self.last_text_at = time.monotonic()
+        self.decision_time_s: float | None = None
+        """Simulated time of the last decision routed to this link (the pilot's clock, from its time_usec)."""
         self.dropout = GpsDropout(*gps_dropout) if gps_dropout else None
         self._halt = threading.Event()
         self.start()
@@ -49,6 +52,8 @@ class Monitor(threading.Thread):
                 continue
             if self.dropout is not None and msg.get_srcSystem() == VEHICLE_SYSID:
                 self.dropout.on_message(msg)
+            if is_decision(msg):
+                self.decision_time_s = msg.time_usec / 1e6
             if msg.get_type() != "STATUSTEXT" or (msg.get_srcSystem(), msg.get_srcComponent()) != self.station:
                 continue
             self.station_texts.append(msg.text)
