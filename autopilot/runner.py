@@ -11,6 +11,11 @@ links' sockets, so it still answers at once while it waits. A slow step never ma
 simulation jump: if the loop falls behind it simply runs late (no catching-up burst larger
 than ``MAX_LAG_S``).
 
+Lockstep with the agent (autopilot/mavlink/lockstep.py): once a client has granted simulated
+time, the loop runs only within its grants and holds in between, still servicing the endpoint
+(commands, parameters, heartbeats) in wall-clock time; ``lockstep_boot_s`` > 0 holds from boot
+until the first grant (``xdrone vehicle --lockstep``), so a seeded flight repeats exactly.
+
 Stopping: ``request_stop()`` (called by the SIGINT/SIGTERM handlers that ``install_signal_handlers``
 sets up, or by another thread) ends ``run()`` after the current step; the caller closes the
 endpoint.
@@ -34,7 +39,7 @@ class Runner:
     """Steps a vehicle in lockstep with its endpoint at a given speedup."""
 
     def __init__(self, vehicle, endpoint, speedup: float | None = 1.0, physics_dt: float | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, lockstep_boot_s: float = 0.0) -> None:
         if speedup is not None and not (speedup > 0):
             raise ValueError(f"speedup must be positive or max, got {speedup!r}")
         self.vehicle = vehicle
@@ -46,6 +51,11 @@ class Runner:
         self._stop = threading.Event()
         self.steps = 0
         self.wall_elapsed = 0.0
+        self.held_s = 0.0
+        """Wall-clock seconds spent holding for a lockstep client."""
+        self.lockstep = getattr(getattr(endpoint, "commands", None), "lockstep", None)
+        if self.lockstep is not None:
+            self.lockstep.hold_at_boot(lockstep_boot_s)
 
     def request_stop(self) -> None:
         """Ask run() to return after the current step (thread- and signal-safe)."""
@@ -70,7 +80,12 @@ class Runner:
         endpoint.service()
         n = 0
         stop = self._stop
+        lockstep = self.lockstep
         while not stop.is_set():
+            if lockstep is not None and lockstep.holding():
+                held = self._hold(lockstep)
+                wall0 += held  # no catching up on the time held
+                continue
             if batch is not None:
                 batch(batch_s)  # the Vehicle's fast path: `every` physics ticks
             else:
@@ -78,6 +93,8 @@ class Runner:
                     vehicle.step()
             n += every
             endpoint.service()
+            if lockstep is not None:
+                lockstep.after_batch()
             if until is not None and until():
                 break
             sim = vehicle.time_s
@@ -94,6 +111,27 @@ class Runner:
         endpoint.service()
         self.steps += n
         self.wall_elapsed += clock() - start
+
+    def _hold(self, lockstep) -> float:
+        """Hold simulated time while the lockstep client decides; returns the wall seconds held."""
+        endpoint, clock = self.endpoint, self.clock
+        start = clock()
+        while not self._stop.is_set() and lockstep.holding():
+            timeout = lockstep.poll_held()
+            if not lockstep.holding():
+                break
+            fds = endpoint.fds()
+            try:
+                if fds:
+                    select.select(fds, [], [], timeout)
+                else:
+                    time.sleep(timeout)
+            except (OSError, ValueError):  # a socket closed under us
+                time.sleep(0.001)
+            endpoint.service()  # packets, and the protocols' wall-clock timers
+        held = clock() - start
+        self.held_s += held
+        return held
 
     def _wait(self, target: float) -> None:
         """Sleep until wall time `target`, servicing the endpoint whenever a packet arrives."""

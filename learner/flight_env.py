@@ -1,10 +1,12 @@
 """The flight-backend environment: the grid task, flown through a MAVLink vehicle.
 
-Determinism: a seed fixes the start cell and the moves, but every move is flown, so the drone
-settles within the arrival tolerance of a cell centre, not on it, and where it settles depends on
-the pilot's timing. Observations match those of the same seed again except where a range change
-lies within a few centimetres of a 0.1 m rounding edge of the `history` observation; settling
-finer (`ArrivalSettings.tolerance_m`) makes that rarer, it cannot rule it out.
+Determinism: a seed fixes the start cell and the moves; every move is flown, so the drone settles
+within the arrival tolerance of a cell centre, not on it. With `lockstep` (the default) the pilot
+holds the vehicle's clock while it decides and the settle check runs in simulated time, so where
+the drone settles no longer depends on wall-clock timing: against a vehicle started with
+`xdrone vehicle --lockstep` the same seeds and actions give the same observations and rewards in
+every run. (Two episodes of one run start from different flown states, so a range change near a
+0.1 m rounding edge of the `history` observation can still differ between them.)
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ from learner.vehicle_link import VehicleLink
 
 def make_flight_env(connect: str = "udpout:127.0.0.1:14550", task: str = "episodic", obs_mode: str = "paper",
                     settings: FlightSettings | None = None, world: WorldConfig | None = None,
-                    max_episode_steps: int | None = None, wall_timeout_s: float = 30.0) -> MailboxSearchEnv:
+                    max_episode_steps: int | None = None, wall_timeout_s: float = 30.0,
+                    lockstep: bool = True) -> MailboxSearchEnv:
     """The mailbox search with every move flown by the vehicle at `connect` (a pymavlink string)."""
-    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s)
+    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s, lockstep=lockstep)
     backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)
     return MailboxSearchEnv(backend, task, obs_mode, max_episode_steps)

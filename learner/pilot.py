@@ -146,12 +146,14 @@ class FlightLog:
     refusals: list[str] = field(default_factory=list)
     found_steps: list[int] = field(default_factory=list)
     """Step number within its episode at which each find happened."""
+    lockstep: dict = field(default_factory=dict)
+    """How the clock was held: active, repeatable (held from the vehicle's boot, never lapsed), grants, resends, lapses."""
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
         return {"task": self.task, "obs_mode": self.obs_mode, "steps": [rec.as_dict() for rec in self.steps],
                 "episodes": self.episodes, "finds": self.finds, "refusals": list(self.refusals),
-                "found_steps": list(self.found_steps)}
+                "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep)}
 
     def save(self, path: Path) -> None:
         """Write the log as JSON."""
@@ -161,14 +163,15 @@ class FlightLog:
 
 def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, settings: FlightSettings | None = None,
         seed: int = 0, world: WorldConfig | None = None, on_step: Callable[[StepRecord], None] | None = None,
-        wall_timeout_s: float = 30.0, estimates: EstimateSource | None = None) -> FlightLog:
+        wall_timeout_s: float = 30.0, estimates: EstimateSource | None = None, lockstep: bool = True) -> FlightLog:
     """Connect, take off, and search until the goal is met; then land.
 
     With an `EstimateSource`, every decision carries the success estimates that need the model.
+    With `lockstep` the pilot holds the vehicle's clock while it decides (learner/lockstep_client.py).
     """
     check_task(task)
     check_mode(obs_mode)
-    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s)
+    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s, lockstep=lockstep)
     try:
         backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)
         env = MailboxSearchEnv(backend, task, obs_mode)
@@ -216,6 +219,9 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         log.refusals = list(backend.refusals)
         if goal.land:
             link.land()
+        ls = link.lockstep
+        log.lockstep = {"active": ls.active, "repeatable": ls.repeatable, "grants": ls.grants,
+                        "resends": ls.resends, "lapses": ls.lapses}
         return log
     finally:
         link.close()

@@ -4,24 +4,27 @@ It does what a companion computer does: heartbeats as a GCS, GUIDED, arm, takeof
 position targets in LOCAL_NED, and waits for arrival on the vehicle's own (simulation) clock,
 read from the time_boot_ms of its telemetry. Waiting for a silent peer is bounded by
 wall-clock time instead (design.md: "Two clocks").
+
+With ``lockstep`` (the default) it holds the vehicle's clock (learner/lockstep_client.py): the
+vehicle runs only within the pilot's grants, so a seeded flight repeats exactly; a vehicle
+that cannot (real ArduPilot) is flown free-running, and the pilot says so once.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
-from protocol.errors import XdroneError
+from learner.link_error import LinkError
+from learner.lockstep_client import LockstepClient
 from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink, send_heartbeat
 from protocol.mavlink import connect as open_connection
 
 COPTER_MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17}
 POSITION_ONLY = 0x0DF8
-
-
-class LinkError(XdroneError):
-    """The vehicle did not answer or refused something the pilot cannot do without."""
 
 
 @dataclass
@@ -64,6 +67,12 @@ class VehicleState:
     armed: bool = False
     target: tuple[float, float, float] | None = None
     target_time_s: float = -1.0
+    target_count: int = 0
+    """POSITION_TARGET_LOCAL_NED messages received (lockstep holds the time: a new echo has the old stamp)."""
+    pos_ms: int = -1
+    """time_boot_ms of the newest LOCAL_POSITION_NED (an older one, reordered on the way, is ignored)."""
+    range_ms: int = -1
+    """time_boot_ms of the newest DISTANCE_SENSOR."""
     texts: list[tuple[float, int, str]] = field(default_factory=list)
 
 
@@ -71,7 +80,8 @@ class VehicleLink:
     """A MAVLink connection to one vehicle, with the few high-level operations the pilot needs."""
 
     def __init__(self, connect: str, wall_timeout_s: float = 30.0, sysid: int = PILOT_SYSID,
-                 compid: int = PILOT_COMPID) -> None:
+                 compid: int = PILOT_COMPID, lockstep: bool = True,
+                 notice: Callable[[str], None] | None = None) -> None:
         try:
             self.mav = open_connection(connect, sysid, compid, autoreconnect=False)
         except Exception as exc:  # pymavlink raises socket errors, ValueError, ...
@@ -87,6 +97,9 @@ class VehicleLink:
         self.listeners: list = []
         self.last_resent = False
         """Whether the last command() needed more than one send (so an earlier one may have worked)."""
+        self.notice = notice or (lambda text: print(f"pilot: {text}", file=sys.stderr, flush=True))
+        self.lockstep_wanted = lockstep
+        self.lockstep = LockstepClient(self, self.notice)
 
     # -- receiving -----------------------------------------------------------------------------
     def _heartbeat(self) -> None:
@@ -109,8 +122,14 @@ class VehicleLink:
         if boot_ms is not None:
             s.time_s = max(s.time_s, boot_ms / 1000.0)
         if t == "LOCAL_POSITION_NED":
+            if boot_ms < s.pos_ms:
+                return msg  # older than what we have (a reordering link)
+            s.pos_ms = boot_ms
             s.north, s.east, s.down, s.vn, s.ve = msg.x, msg.y, msg.z, msg.vx, msg.vy
         elif t == "DISTANCE_SENSOR":
+            if boot_ms < s.range_ms:
+                return msg
+            s.range_ms = boot_ms
             s.range_m = msg.current_distance / 100.0
             raw = int(msg.id)
             if self._find_raw is not None and raw < self._find_raw:
@@ -124,6 +143,7 @@ class VehicleLink:
         elif t == "POSITION_TARGET_LOCAL_NED":
             s.target = (msg.x, msg.y, msg.z)
             s.target_time_s = s.time_s
+            s.target_count += 1
         elif t == "STATUSTEXT":
             s.texts.append((s.time_s, int(msg.severity), msg.text))
             del s.texts[:-50]
@@ -166,10 +186,45 @@ class VehicleLink:
                 self.target_system, self.target_component = msg.get_srcSystem(), msg.get_srcComponent()
                 self.state.mode = int(msg.custom_mode)
                 self.request_rates()
-                self.wait(lambda: not math.isnan(self.state.north) and self.state.range_time_s >= 0,
-                          what="position and mailbox range telemetry")
+                if self.lockstep_wanted:
+                    self.lockstep.start()
+                self.advance_until(lambda: not math.isnan(self.state.north) and self.state.range_time_s >= 0,
+                                   sim_timeout=None, what="position and mailbox range telemetry")
                 return
         raise LinkError(f"no vehicle heartbeat on {self.connect} within {self.wall_timeout_s:g} s")
+
+    @property
+    def in_lockstep(self) -> bool:
+        """True while the pilot holds the vehicle's clock."""
+        return self.lockstep.active
+
+    def advance_until(self, predicate, sim_timeout: float | None, what: str, step_s: float = 0.1) -> None:
+        """Let simulated time pass until `predicate()` (in lockstep: grants of `step_s`, checked on each snapshot).
+
+        `sim_timeout` None: free-running, only the wall-clock limits apply; in lockstep, 60 simulated seconds.
+        """
+        if not self.in_lockstep:
+            self.wait(predicate, sim_timeout=sim_timeout, what=what)
+            return
+        limit = 60.0 if sim_timeout is None else sim_timeout
+        start = self.lockstep.clock_ms
+        while not predicate():
+            if self.lockstep.clock_ms - start > limit * 1000.0:
+                raise LinkError(f"timed out after {limit:g} s (simulated) waiting for {what}")
+            self.lockstep.advance(step_s)
+
+    def sync_until(self, predicate, wall_timeout: float, what: str) -> None:
+        """Wait for a state a command set at once (mode, armed): in lockstep, fresh snapshots without advancing time."""
+        if not self.in_lockstep:
+            self.wait(predicate, wall_timeout=wall_timeout, what=what)
+            return
+        deadline = time.monotonic() + wall_timeout
+        while True:
+            self.lockstep.sync()
+            if predicate():
+                return
+            if time.monotonic() > deadline:
+                raise LinkError(f"the vehicle did not answer within {wall_timeout:g} s waiting for {what}")
 
     PILOT_RATES_HZ = {"LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0, "POSITION_TARGET_LOCAL_NED": 10.0}
 
@@ -216,8 +271,8 @@ class VehicleLink:
         mode = COPTER_MODES[name]
         res = self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
         if res != mavlink.MAV_RESULT_ACCEPTED:
-            raise LinkError(f"vehicle refused mode {name}: {self._last_text()}")
-        self.wait(lambda: self.state.mode == mode, wall_timeout=5.0, what=f"mode {name}")
+            raise LinkError(f"vehicle refused mode {name}: {self.last_text()}")
+        self.sync_until(lambda: self.state.mode == mode, wall_timeout=5.0, what=f"mode {name}")
 
     def arm(self, sim_timeout: float = 30.0) -> None:
         """Arm, retrying while pre-arm checks fail (GPS fix, estimator) until `sim_timeout`."""
@@ -225,26 +280,30 @@ class VehicleLink:
         while True:
             res = self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             if res == mavlink.MAV_RESULT_ACCEPTED:
-                self.wait(lambda: self.state.armed, wall_timeout=5.0, what="the armed flag")
+                self.sync_until(lambda: self.state.armed, wall_timeout=5.0, what="the armed flag")
                 return
             if self.state.time_s - start > sim_timeout:
-                raise LinkError(f"vehicle would not arm: {self._last_text()}")
+                raise LinkError(f"vehicle would not arm: {self.last_text()}")
             t0 = self.state.time_s
-            self.wait(lambda: self.state.time_s - t0 >= 0.5, what="time to pass before re-arming")
+            self.advance_until(lambda: self.state.time_s - t0 >= 0.5, sim_timeout=5.0,
+                               what="time to pass before re-arming", step_s=0.5)
 
     def takeoff(self, altitude_m: float) -> None:
         """Take off in GUIDED and wait until the search height is reached."""
         for attempt in range(3):
             n_texts = len(self.state.texts)
             res = self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_m)
+            if res != mavlink.MAV_RESULT_ACCEPTED and self.last_resent and self.in_lockstep:
+                self.lockstep.sync()  # the state of this instant, for _took_off
             if res == mavlink.MAV_RESULT_ACCEPTED or (self.last_resent and self._took_off(n_texts)):
                 break
             if attempt < 2 and not self.state.armed:
                 # Disarmed itself (idle on the ground) while the command was lost on the way: arm again.
                 self.arm()
                 continue
-            raise LinkError(f"vehicle refused takeoff: {self._last_text()}")
-        self.wait(lambda: -self.state.down >= 0.95 * altitude_m, sim_timeout=30.0, what=f"takeoff to {altitude_m:g} m")
+            raise LinkError(f"vehicle refused takeoff: {self.last_text()}")
+        self.advance_until(lambda: -self.state.down >= 0.95 * altitude_m, sim_timeout=30.0,
+                           what=f"takeoff to {altitude_m:g} m", step_s=0.5)
 
     def _took_off(self, n_texts: int) -> bool:
         """After a resent NAV_TAKEOFF: did an earlier send (its ACK lost) start the climb?"""
@@ -257,7 +316,7 @@ class VehicleLink:
     def land(self) -> None:
         """Switch to LAND and wait for the automatic disarm."""
         self.set_mode("LAND")
-        self.wait(lambda: not self.state.armed, sim_timeout=60.0, what="landing and disarm")
+        self.advance_until(lambda: not self.state.armed, sim_timeout=60.0, what="landing and disarm", step_s=1.0)
 
     def goto(self, north: float, east: float, down: float, arrival: ArrivalSettings) -> tuple[bool, str]:
         """Fly to a LOCAL_NED point; returns (accepted, reason) once settled or refused.
@@ -275,6 +334,8 @@ class VehicleLink:
                 mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
 
         verdict: list[str] = []
+        if self.in_lockstep:
+            return self._goto_lockstep(send, north, east, n_texts, arrival)
 
         def decided() -> bool:
             for _, _, text in s.texts[n_texts:]:
@@ -319,11 +380,37 @@ class VehicleLink:
         self.wait(lambda: s.range_time_s > t_arrived, wall_timeout=5.0, what="a mailbox range reading")
         return True, ""
 
-    def _last_text(self) -> str:
+    def _goto_lockstep(self, send, north: float, east: float, n_texts: int,
+                       arrival: ArrivalSettings) -> tuple[bool, str]:
+        """goto() holding the clock: the target, then one grant that flies the move (resent if the target was lost)."""
+        s = self.state
+        deadline = time.monotonic() + arrival.accept_timeout_s
+        while True:
+            send()  # applied before the grant that follows it: at the same simulated instant in every run
+            outcome = self.lockstep.fly_to(north, east, arrival.tolerance_m, arrival.max_speed_ms, arrival.settle_s,
+                                           arrival.timeout_s)
+            if outcome == "arrived":
+                return True, ""  # the grant's snapshot is the settled instant: position and range of it
+            refusal = next((text for _, _, text in s.texts[n_texts:] if text.startswith("Fence")), None)
+            if refusal is not None:
+                return False, refusal
+            if outcome == "timeout":
+                raise LinkError(f"timed out after {arrival.timeout_s:g} s (simulated) waiting for arrival at "
+                                f"({north:.1f}, {east:.1f})")
+            if time.monotonic() >= deadline:
+                raise LinkError(f"the vehicle did not take or refuse the target ({north:.1f}, {east:.1f}) "
+                                f"within {arrival.accept_timeout_s:g} s: {self.last_text()}")
+
+    def last_text(self) -> str:
+        """The vehicle's latest STATUSTEXT (the reason of a refusal)."""
         return self.state.texts[-1][2] if self.state.texts else "no reason given"
 
     def close(self) -> None:
-        """Close the connection."""
+        """Give the vehicle's clock back and close the connection."""
+        try:
+            self.lockstep.end()
+        except Exception:  # closing must not fail on a dead link
+            pass
         try:
             self.mav.close()
         except Exception:

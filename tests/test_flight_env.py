@@ -5,22 +5,22 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import learner  # noqa: F401  (registers xdrone/MailboxFlight-v0)
-from xdrone.scenario.processes import Child, free_udp_ports
+from lockstep_support import start_held_vehicle
+from xdrone.scenario.processes import end_process, free_udp_ports
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture
-def vehicle(tmp_path):
+def vehicle():
     (port,) = free_udp_ports(1)
-    child = Child("vehicle", ["vehicle", "--link", f"udpin:127.0.0.1:{port}", "--speedup", "max", "--respawn",
-                              "--mailboxes", "20.5,23.5;5.5,5.5", "--range-noise", "0", "--gps-noise", "0"], tmp_path / "vehicle.log",
-                  ready_marker="ready")
+    # held from boot for the pilot's lockstep (the environment's default), so the whole flight repeats exactly
+    proc = start_held_vehicle(port, "--respawn", "--mailboxes", "20.5,23.5;5.5,5.5", "--range-noise", "0",
+                              "--gps-noise", "0")
     try:
-        child.wait_ready(60)
         yield port
     finally:
-        child.stop()
+        end_process(proc, 10)
 
 
 def test_flight_env_passes_check_env_and_matches_the_grid_rewards(vehicle):
@@ -42,13 +42,16 @@ def test_flight_env_passes_check_env_and_matches_the_grid_rewards(vehicle):
     assert abs(env.backend.position[1] - 23.5) < 0.15
     # the observation after a move carries the size of the range change, as in the grid world
     assert env.builder.discrete.delta == -10
-    # Gymnasium's own checker, with every step it takes flown by the vehicle. Its determinism check
-    # compares observations whose range change has 0.1 m steps, while the pilot's timing (wall
-    # clock at --speedup max) moves the point where a move counts as settled: with the default
-    # 0.1 m tolerance a change near a rounding edge can round either way. Settling to 2 cm keeps
-    # the flown positions well inside one step of the observation.
+    # Gymnasium's own checker, with every step it takes flown by the vehicle. The pilot holds the
+    # vehicle's clock (lockstep) and the vehicle was held from boot, so this whole test repeats
+    # exactly, run after run: where each move settles no longer depends on wall-clock timing.
+    # Within one run, though, the checker's two resets to seed 123 start from different flown
+    # states, so their moves settle at different points within the arrival tolerance; its step
+    # check compares observations with 0.1 m steps of range change. Settling to 2 cm keeps those
+    # points within one step of each other (with the default 0.1 m this seed's change rounds apart).
     from learner.vehicle_link import ArrivalSettings
 
     env.backend.settings = FlightSettings(arrival=ArrivalSettings(tolerance_m=0.02, max_speed_ms=0.05, settle_s=0.5))
     check_env(env, skip_render_check=True)
+    assert env.backend.link.lockstep.repeatable
     env.backend.link.close()

@@ -7,6 +7,9 @@ in this state) or FAILED (tried and could not), with a STATUSTEXT saying why, se
 peer that asked, unless the Vehicle has already said it: a refused Vehicle command emits its
 reason through ``on_statustext`` itself (see autopilot/vehicle.py), so only refusals decided
 here (malformed parameters, unknown messages) get a STATUSTEXT from this module.
+
+MAV_CMD_USER_1 is the lockstep grant (autopilot/mavlink/lockstep.py): its COMMAND_ACK comes when
+the granted simulated time has been reached, not at once.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 from autopilot.mavlink.dialect import mavlink as M
+from autopilot.mavlink.lockstep import GRANT_CMD, Lockstep
 
 # the vehicle numbers its modes as ArduCopter's custom_mode does, and the dialect names those
 LOITER = M.COPTER_MODE_LOITER
@@ -71,6 +75,8 @@ class CommandHandler:
         self.ep = endpoint
         self.v = endpoint.vehicle
         self._after = None
+        self.lockstep = Lockstep(endpoint)
+        """Lockstep with the agent (MAV_CMD_USER_1 grants simulated time; the runner reads it)."""
         self._table = {
             M.MAV_CMD_COMPONENT_ARM_DISARM: self._arm_disarm,
             M.MAV_CMD_DO_SET_MODE: self._do_set_mode,
@@ -87,7 +93,9 @@ class CommandHandler:
             M.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_interval,
             M.MAV_CMD_REQUEST_MESSAGE: self._request_message,
             M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: self._capabilities,
+            GRANT_CMD: self._grant,
         }
+        self._msg = None
 
     # ------------------------------------------------------------ entry points
     def handle_long(self, peer, msg) -> None:
@@ -117,7 +125,10 @@ class CommandHandler:
             self._ack(peer, msg, cmd.command, M.MAV_RESULT_DENIED)
             return
         self._after = None
+        self._msg = msg
         out = handler(cmd, peer)
+        if out is None:
+            return  # answered later (a lockstep grant is acknowledged once its time is reached)
         result, reason = out if isinstance(out, tuple) else (out, None)
         if reason:
             sev = M.MAV_SEVERITY_WARNING if result != M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_INFO
@@ -223,6 +234,11 @@ class CommandHandler:
             return M.MAV_RESULT_FAILED
         self._after = lambda: self.ep.request_message(peer, msg_id)
         return M.MAV_RESULT_ACCEPTED
+
+    def _grant(self, cmd: Command, peer):
+        if cmd.is_int:
+            return M.MAV_RESULT_DENIED, "Lockstep: grant time with COMMAND_LONG"
+        return self.lockstep.handle(cmd.params, peer, self._msg)
 
     def _capabilities(self, cmd: Command, peer):
         if cmd.p(1) != 1.0:

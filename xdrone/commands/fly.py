@@ -28,6 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-estimates", action="store_true",
                    help="send decisions without the carried success estimates (the station then shows the paper's method)")
     p.add_argument("--wall-timeout", type=float, default=30.0, help="give up on a silent vehicle after this many seconds")
+    p.add_argument("--lockstep", action=argparse.BooleanOptionalAction, default=True,
+                   help="hold the vehicle's simulated time while the agent decides, so a seeded flight repeats "
+                        "exactly (default on; a vehicle that cannot, such as ArduPilot SITL, is flown free-running)")
 
 
 def parse_cell(text: str | None, cells: int = 40) -> tuple[int, int] | None:
@@ -78,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         source = EstimateSource.for_model(agent.model, agent.path.parent, agent.obs_mode,
                                           WorldConfig(respawn=agent.task == "non-episodic"), args.seed)
     log = fly(agent.model, args.connect, agent.task, agent.obs_mode, goal, settings, args.seed,
-              on_step=show, wall_timeout_s=args.wall_timeout, estimates=source)
+              on_step=show, wall_timeout_s=args.wall_timeout, estimates=source, lockstep=args.lockstep)
     print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves")
     if args.log:
         log.save(args.log)
