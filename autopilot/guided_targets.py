@@ -1,7 +1,9 @@
 """GUIDED commands: takeoff and position targets (local frames, global, DO_REPOSITION), fence-checked.
 
 Outside GUIDED a target is ignored silently, as ArduCopter does (ok False, Result.IGNORED); a
-target outside the fence is refused ("Fence: ..." WARNING) and the previous one is kept.
+target outside the fence is refused ("Fence: ..." WARNING) and the previous one is kept. So is
+one lower than GUID_ALT_MIN above home (ours: ArduCopter would fly into the ground; the fence
+attack, docs/faults/fence.md, found the drone on the ground after such targets).
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ class GuidedTargets:
 
     def __init__(self, state: FlightState, modes: ModeSwitch, fence: Fence, geo: LocalFrame,
                  home_alt_msl: float, texts: StatusTexts,
-                 takeoff_refusal: Callable[[], str | None] = lambda: None) -> None:
+                 takeoff_refusal: Callable[[], str | None] = lambda: None,
+                 alt_min: Callable[[], float] = lambda: 0.0) -> None:
         self.state = state
         self.modes = modes
         self.fence = fence
@@ -33,6 +36,7 @@ class GuidedTargets:
         self.home_alt_msl = home_alt_msl
         self.texts = texts
         self.takeoff_refusal = takeoff_refusal
+        self.alt_min = alt_min
 
     def _flying_or_taking_off(self) -> bool:
         st = self.state
@@ -80,6 +84,9 @@ class GuidedTargets:
         why = self.fence.check_target(n, e, d)
         if why:
             return self.texts.refuse(why, Result.DENIED)
+        floor = self.alt_min()
+        if -d < floor:
+            return self.texts.refuse(f"Guided: altitude {-d:.1f} m is below GUID_ALT_MIN {floor:g} m", Result.DENIED)
         if yaw is not None and finite(yaw):
             self.state.guided_yaw = float(yaw)
         mode.set_target(n, e, d)

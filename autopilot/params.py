@@ -70,6 +70,8 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
         _p("FS_EKF_ACTION", 1, 0, 3, "EKF failsafe (no position estimate, or its variances over FS_EKF_THRESH, for "
            "1 s): 0 report only, 1 land, 3 land even from STABILIZE", is_int=True, values=(0, 1, 3)),
         _p("FS_EKF_THRESH", 0.8, 0, 1, "EKF failsafe variance threshold (EKF_STATUS_REPORT ratios; 0 = off)"),
+        _p("GUID_ALT_MIN", 1.0, 0, 100, "GUIDED position targets lower than this above home are refused (a target in "
+           "the ground would fly the drone into it)", "m"),
         _p("TKOFF_WIND_MAX", 10, 0, 30, "Takeoff is refused when the measured wind (10 s mean) is above this "
            "(0 = no limit); the F450 holds about 12 m/s (docs/faults/weather.md)", "m/s"),
         # --- navigation speeds

@@ -46,7 +46,7 @@ Telemetry (from the ESTIMATE, as ArduPilot reports its EKF, unless named true_*)
     v.mode (custom_mode int), v.mode_name, v.armed, v.landed, v.landed_state (MAV_LANDED_STATE)
     v.position_target -> (n, e, d, yaw_rad) the active setpoint in GUIDED, else None
     v.mission_seq (current item), v.mission_count (items incl. home)
-    v.true_position_ned(), v.true_velocity_ned()  (truth, for tests/bench only)
+    v.true_position_ned(), v.true_velocity_ned(), v.true_inertial()  (truth, for tests/bench and SIM_STATE)
 
 Commands: each returns CommandResult(ok, reason, result) with result a Result (MAV_RESULT).
 A refusal's reason is ALREADY emitted through on_statustext (WARNING; PreArm texts CRITICAL) by the vehicle:
@@ -60,7 +60,8 @@ the endpoint only maps `result` into COMMAND_ACK and must not send the reason ag
     start_mission(first=None)   MISSION_START: switches to AUTO (from item `first`, default current/1)
     set_position_target_local(n, e, d, yaw=None)    absolute LOCAL_NED; GUIDED only (outside GUIDED
                                 it is ignored silently like ArduCopter: ok False, result Result.IGNORED);
-                                outside the fence: refused, "Fence: ..." WARNING, previous target kept
+                                outside the fence: refused, "Fence: ..." WARNING, previous target kept;
+                                lower than GUID_ALT_MIN: refused likewise ("Guided: altitude ...")
     local_target_from_frame(frame, x, y, z, yaw=None) -> (n, e, d, yaw)   MAV_FRAME 1/7/8/9 -> LOCAL_NED
                                 (ArduCopter semantics: 7 offsets from the current position, 8/9
                                 rotate by heading and offset; yaw relative for 8/9)
@@ -220,7 +221,7 @@ class Vehicle:
         self.safety = Safety(st, self.params, self.fence, self.failsafe, self.modes, self.arming, texts, sim,
                              self.estimator, self.battery_failsafe, self.wind, lambda: self.time_s)
         self.guided = GuidedTargets(st, self.modes, self.fence, sim.geo, c.home_alt, texts,
-                                    self.takeoff_refusal)
+                                    self.takeoff_refusal, lambda: self.params["GUID_ALT_MIN"])
         self.missions = MissionControl(st, self.mission, self.modes, self.fence, sim.geo, self.home, texts,
                                        self.on_mission_current, self.on_mission_item_reached)
         self.loop = FlightLoop(sim, st, self.estimator, self.controller, self.modes, self.safety, c.home_alt,
@@ -282,6 +283,7 @@ class Vehicle:
     reset_world = _forward("sim", SimAircraft.reset_world)
     true_position_ned = _forward("sim", SimAircraft.true_position_ned)
     true_velocity_ned = _forward("sim", SimAircraft.true_velocity_ned)
+    true_inertial = _forward("sim", SimAircraft.true_inertial)
 
     def land(self) -> CommandResult:
         """NAV_LAND: switch to LAND."""

@@ -39,4 +39,4 @@ class WindMonitor:
         mean = self.mean_mps
         if limit_mps <= 0 or mean is None or mean <= limit_mps:
             return None
-        return f"{what}: wind {mean:.1f} m/s is above TKOFF_WIND_MAX {limit_mps:g} m/s"
+        return f"{what}: wind {mean:.1f} m/s > TKOFF_WIND_MAX {limit_mps:g} m/s"  # within STATUSTEXT's 50

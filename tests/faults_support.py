@@ -16,6 +16,7 @@ from typing import Callable
 
 from pymavlink import mavutil
 
+from flightsim.geo import GeoOrigin
 from test_mavlink_support import VehicleProcess, client
 
 M = mavutil.mavlink
@@ -26,6 +27,14 @@ STREAMS_HZ = {
     M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5,
 }
 POSITION_ONLY = 0x0DF8
+FENCE_BOX = (0.0, 40.0, 0.0, 40.0, 30.0)
+"""The default fence (FENCE_N_MIN, _N_MAX, _E_MIN, _E_MAX, FENCE_ALT_MAX), metres from home."""
+
+
+def excursion(n: float, e: float, d: float, box: tuple[float, ...] = FENCE_BOX) -> float:
+    """How far (m) a point lies outside the fence box or above its ceiling (0 inside)."""
+    n_min, n_max, e_min, e_max, ceiling = box
+    return max(0.0, n_min - n, n - n_max, e_min - e, e - e_max, -d - ceiling)
 
 
 class Timeout(AssertionError):
@@ -44,6 +53,12 @@ class Autotest:
         self.last: dict[str, object] = {}
         self.sim_ms = 0
         self._hb = 0.0
+        self.geo: GeoOrigin | None = None
+        self.truth: tuple[float, float, float] | None = None
+        """The latest TRUE position (SIM_STATE), local NED from home, once `watch_truth` asked for it."""
+        self.truth_ms = 0
+        self.max_excursion = 0.0
+        """The largest true distance outside the fence box seen in SIM_STATE, m."""
         for msg_id, hz in STREAMS_HZ.items():
             self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
 
@@ -64,7 +79,20 @@ class Autotest:
             self.sim_ms = max(self.sim_ms, t)
         if kind == "STATUSTEXT":
             self.texts.append(msg.text)
+        elif kind == "SIM_STATE" and self.geo is not None:
+            self.truth = n, e, d = self.geo.to_ned(msg.lat_int * 1e-7, msg.lon_int * 1e-7, msg.alt)
+            self.truth_ms = self.sim_ms
+            self.max_excursion = max(self.max_excursion, excursion(n, e, d))
         return msg
+
+    def watch_truth(self, hz: float = 20.0) -> None:
+        """Stream SIM_STATE (the simulation's truth) and track the true fence excursion from now on."""
+        ack = self.command(M.MAV_CMD_GET_HOME_POSITION)
+        assert ack.result == M.MAV_RESULT_ACCEPTED
+        home = self.wait_message("HOME_POSITION")
+        self.geo = GeoOrigin(home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3)
+        self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_SIM_STATE, 1e6 / hz)
+        self.wait(lambda: self.truth is not None, "SIM_STATE")
 
     def wait(self, done: Callable[[], object], what: str, timeout: float | None = None):
         """Receive until done() is truthy (returns it); Timeout after `timeout` wall seconds."""
@@ -176,6 +204,40 @@ class Autotest:
         self.conn.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, POSITION_ONLY,
                                                          north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
         self.wait_message("LOCAL_POSITION_NED", lambda m: math.dist((m.x, m.y, m.z), (north, east, down)) < tolerance)
+
+    def send_target(self, north: float, east: float, down: float) -> None:
+        """One LOCAL_NED position target, not waited for."""
+        self.conn.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, POSITION_ONLY,
+                                                         north, east, down, 0, 0, 0, 0, 0, 0, 0, 0)
+
+    def move(self, origin: tuple[float, float, float], target: tuple[float, float, float], window_s: float = 4.0,
+             tolerance: float = 0.1) -> tuple[float, float, float]:
+        """A move from `origin` (the last target) to `target`, measured on the TRUE position over `window_s`.
+
+        Returns (settle time: the last simulated time the error exceeded `tolerance`, or window_s if it
+        never settled; overshoot past the target along the move; the error at the end), as
+        test_flight_support.fly_move measures in-process. Needs `watch_truth`.
+        """
+        self.send_target(*target)
+        t0 = self.sim_ms
+        axis = (target[0] - origin[0], target[1] - origin[1])
+        length = math.hypot(*axis) or 1.0
+        settle, over, err = 0.0, 0.0, float("inf")
+        last = self.truth_ms
+        end = time.monotonic() + self.wall_timeout
+        while self.truth_ms < t0 + window_s * 1000.0:
+            if time.monotonic() > end:
+                raise Timeout(f"no SIM_STATE for the move to {target}")
+            self._pump()
+            if self.truth_ms == last or self.truth is None:
+                continue
+            last = self.truth_ms
+            n, e, _ = self.truth
+            err = math.hypot(target[0] - n, target[1] - e)
+            if err > tolerance:
+                settle = (self.truth_ms - t0) / 1000.0
+            over = max(over, ((n - origin[0]) * axis[0] + (e - origin[1]) * axis[1]) / length - length)
+        return (window_s if err > tolerance else settle), over, err
 
     def close(self) -> None:
         """Close the client and end the vehicle by its handle."""

@@ -47,8 +47,11 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 4.0,
     M.MAVLINK_MSG_ID_DISTANCE_SENSOR: 10.0,
     M.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 2.0,
+    M.MAVLINK_MSG_ID_SIM_STATE: 0.0,
+    M.MAVLINK_MSG_ID_SIMSTATE: 0.0,
 }
-"""Simulated-time rates a link starts with (what the endpoint can generate)."""
+"""Simulated-time rates a link starts with (what the endpoint can generate; 0 = off until asked for:
+SIM_STATE and SIMSTATE carry the simulation's truth, for tests and benches)."""
 
 # REQUEST_DATA_STREAM groups, as ArduCopter assigns its messages to them.
 DATA_STREAM_GROUPS: dict[int, tuple[int, ...]] = {

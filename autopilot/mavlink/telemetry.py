@@ -65,6 +65,8 @@ class Telemetry:
             M.MAVLINK_MSG_ID_DISTANCE_SENSOR: self.distance_sensor,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
             M.MAVLINK_MSG_ID_EKF_STATUS_REPORT: self.ekf_status_report,
+            M.MAVLINK_MSG_ID_SIM_STATE: self.sim_state,
+            M.MAVLINK_MSG_ID_SIMSTATE: self.simstate,
         }
 
     def can_build(self, msg_id: int) -> bool:
@@ -199,6 +201,31 @@ class Telemetry:
         """EKF_STATUS_REPORT (ardupilotmega): the estimator's flags; DroneKit's ekf_ok and is_armable read them."""
         flags, vel, horiz, vert = self.v.telemetry.ekf_status
         return M.MAVLink_ekf_status_report_message(flags, vel, horiz, vert, 0.0, 0.0, 0.0)
+
+    def sim_state(self):
+        """SIM_STATE: the simulation's TRUTH (position, attitude, velocity), as ArduPilot's SITL sends it.
+
+        Off by default; a test or bench asks for it with SET_MESSAGE_INTERVAL to measure where the
+        vehicle really is (fence excursions, settle times), not where it thinks it is.
+        """
+        v = self.v
+        (r, p, y), (gp, gq, gr), (ax, ay, az) = v.true_inertial()
+        n, e, d = v.true_position_ned()
+        lat, lon, alt = v.geo.to_lla(n, e, d)
+        vn, ve, vd = v.true_velocity_ned()
+        cr, sr, cp, sp, cy, sy = (math.cos(r / 2), math.sin(r / 2), math.cos(p / 2), math.sin(p / 2),
+                                  math.cos(y / 2), math.sin(y / 2))
+        q = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+             cr * cp * sy - sr * sp * cy)
+        return M.MAVLink_sim_state_message(*q, r, p, y, ax, ay, az, gp, gq, gr, lat, lon, alt, 0.0, 0.0, vn, ve, vd,
+                                           _i32(lat * 1e7), _i32(lon * 1e7))
+
+    def simstate(self):
+        """SIMSTATE (ardupilotmega): the true attitude, accelerations, rates and position (degE7)."""
+        v = self.v
+        (r, p, y), (gp, gq, gr), (ax, ay, az) = v.true_inertial()
+        lat, lon, _ = v.geo.to_lla(*v.true_position_ned())
+        return M.MAVLink_simstate_message(r, p, y, ax, ay, az, gp, gq, gr, _i32(lat * 1e7), _i32(lon * 1e7))
 
     def autopilot_version(self):
         """AUTOPILOT_VERSION: capabilities and an ArduCopter-style version number."""

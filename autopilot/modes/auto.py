@@ -34,7 +34,7 @@ class Auto(Mode):
             first = mis.first_nav(max(mis.current, 1))
             if first is None or first.command != m.NAV_TAKEOFF:
                 return "Mode change failed: mission must start with a takeoff"
-            why = v.takeoff_refusal("Mode change failed")
+            why = v.takeoff_refusal("AUTO")
             if why:
                 return why
         self.complete = False

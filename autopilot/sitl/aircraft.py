@@ -185,6 +185,11 @@ class SimAircraft:
         """True velocity NED, m/s."""
         return self.model.velocity_ned()
 
+    def true_inertial(self) -> tuple[Vec3, Vec3, Vec3]:
+        """True (attitude rad, body rates rad/s, specific force m/s/s body axes): what SIM_STATE reports."""
+        m = self.model
+        return m.attitude(), m.body_rates(), m.specific_force_body()
+
     def reset_world(self, seed: int | None = None) -> None:
         """New episode of the search: fresh mailbox(es) away from the drone, find count back to 0."""
         n, e, _ = self.true_position_ned()
