@@ -169,7 +169,8 @@ def test_relay_forwards_both_ways_with_real_sockets():
         back = recv_all(client, 100, timeout=2.0)
         assert len(back) == relay.stats()["directions"]["back"]["out"] and all(b.startswith(b"ack") for b in back)
     finally:
-        relay.stop()
+        stats = relay.stop()
+        assert relay.stop() == stats  # a second stop is harmless
         server.close()
         client.close()
 

@@ -89,7 +89,9 @@ class Relay:
         return self
 
     def stop(self) -> dict:
-        """Stop (datagrams still queued are not delivered), close the sockets; return the stats."""
+        """Stop (datagrams still queued are not delivered), close the sockets; return the stats. Idempotent."""
+        if self._halt.is_set():
+            return self.stats()
         self._halt.set()
         os.write(self._wake_w, b"x")
         if self._thread.is_alive():
