@@ -248,10 +248,11 @@ def table(results: list[dict], n: int, seed: int) -> str:
         lines.append(f"| {label} | " + " | ".join(fn(r) for r in results) + " |")
 
     row("message ids sent", lambda r: str(r["ids"]))
-    row("packets/s (with checkpoints)", lambda r: f"{sum(r['counts'].values()) / r['wall']:.0f}")
+    row("packets/s sent (generating them and checkpoints included)",
+        lambda r: f"{sum(r['counts'].values()) / r['wall']:.0f}")
     row("checkpoints failed", lambda r: str(r["failed_checkpoints"]))
     row("crashes (exit, traceback, handler error)", lambda r: str(r["crashes"]))
-    row("vehicle: messages parsed / handler errors",
+    row("vehicle: messages read (BAD_DATA included) / handler errors",
         lambda r: f"{r['received']} / {r['handler_errors']}" if "received" in r else "")
     row("vehicle: refused by signing", lambda r: str(r["rejected"]) if r.get("rejected") is not None else "")
     row("vehicle: flight afterwards", lambda r: r.get("mission", ""))

@@ -52,13 +52,14 @@ REJECT_PREFIX = "Invalid signature"
 
 # One clock for the process: wall time at import, advanced by the monotonic clock (a wall-clock
 # step backwards, e.g. NTP, must not make our timestamps go backwards).
-_WALL0, _MONO0 = time.time(), time.monotonic()
+_OFFSET = max(time.time() - EPOCH_2015, 0.0) - time.monotonic()
+_monotonic = time.monotonic
 
 
 def signing_timestamp(unix_s: float | None = None) -> int:
     """Now (or `unix_s`) as a signing timestamp: 10 µs units since 2015-01-01, monotonic within the process."""
     if unix_s is None:
-        unix_s = _WALL0 + (time.monotonic() - _MONO0)
+        return int((_monotonic() + _OFFSET) * TICKS_PER_S)
     return int((max(unix_s, EPOCH_2015) - EPOCH_2015) * TICKS_PER_S)
 
 
@@ -86,8 +87,9 @@ class MonotonicSigning(mavlink.MAVLinkSigning):
         super().__init__()
 
     @property
-    def timestamp(self) -> int:  # read by pymavlink before every signed packet and every new stream
-        return max(self._stamp, signing_timestamp())
+    def timestamp(self) -> int:  # read by pymavlink twice per signed packet: kept cheap
+        now = int((_monotonic() + _OFFSET) * TICKS_PER_S)
+        return self._stamp if self._stamp > now else now
 
     @timestamp.setter
     def timestamp(self, value: int) -> None:

@@ -214,8 +214,10 @@ class FuzzGenerator:
             r = rng.random()
             buf = bytearray(self.frame(rng.random() < 0.5))
             if r < 0.4:
-                buf[1] = rng.randrange(buf[1] + 1, 256)  # claims more payload than it carries
-                return bytes(buf)
+                if buf[1] < 255:
+                    buf[1] = rng.randrange(buf[1] + 1, 256)  # claims more payload than it carries
+                    return bytes(buf)
+                return bytes(buf[: -rng.randrange(1, 20)])  # a full payload: carry less than it claims
             if r < 0.8:
                 return bytes(buf) + rng.randbytes(rng.randrange(1000, 9000))
             out = bytearray()
