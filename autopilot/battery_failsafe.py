@@ -3,7 +3,7 @@
 A level (low, then critical) is reached when the measured voltage stays below BATT_LOW_VOLT /
 BATT_CRT_VOLT for BATT_LOW_TIMER seconds, or at once when less than BATT_LOW_MAH / BATT_CRT_MAH is
 left of BATT_CAPACITY. Levels are checked only while armed, only ever rise, and are announced once:
-"Battery 1 is low 14.38V used 2810 mAh", as ArduCopter words it. As in ArduPilot, only a reboot
+"Battery 1 is low 14.58V used 2640 mAh", as ArduCopter words it. As in ArduPilot, only a reboot
 clears them (the pre-arm check "Battery failsafe" refuses to arm a vehicle that had one).
 Timed in SIMULATED seconds: the pack drains in simulated time.
 """
@@ -24,8 +24,10 @@ ACTION_RTL = 2
 class BatteryFailsafeConfig:
     """The BATT_* failsafe parameters."""
 
-    low_volt: float = 14.4
-    crt_volt: float = 14.0
+    low_volt: float = 14.6
+    """About 20 % left at hover current (autopilot/sitl/battery.py's curve, 12 A, 0.03 Ohm)."""
+    crt_volt: float = 14.2
+    """About 7 % left."""
     low_mah: float = 0.0
     crt_mah: float = 0.0
     timer_s: float = 10.0

@@ -105,8 +105,8 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
         _p("EK3_ACC_P_NSE", 0.5, 0.001, 10, "Estimator: accelerometer process noise", "m/s/s"),
         # --- battery (ArduCopter's monitor and failsafe; the voltages suit the simulated 4S pack)
         _p("BATT_CAPACITY", 3300, 100, 50000, "Battery capacity", "mAh"),
-        _p("BATT_LOW_VOLT", 14.4, 0, 60, "Low battery failsafe below this voltage for BATT_LOW_TIMER (0 = off)", "V"),
-        _p("BATT_CRT_VOLT", 14.0, 0, 60, "Critical battery failsafe below this voltage for BATT_LOW_TIMER (0 = off)",
+        _p("BATT_LOW_VOLT", 14.6, 0, 60, "Low battery failsafe below this voltage for BATT_LOW_TIMER (0 = off)", "V"),
+        _p("BATT_CRT_VOLT", 14.2, 0, 60, "Critical battery failsafe below this voltage for BATT_LOW_TIMER (0 = off)",
            "V"),
         _p("BATT_LOW_MAH", 0, 0, 50000, "Low battery failsafe when less than this is left (0 = off)", "mAh"),
         _p("BATT_CRT_MAH", 0, 0, 50000, "Critical battery failsafe when less than this is left (0 = off)", "mAh"),

@@ -38,17 +38,17 @@ def test_battery_two_stage_failsafe_rtl_then_land(flight):
     assert at.wait_message("BATTERY_STATUS").charge_state == M.MAV_BATTERY_CHARGE_STATE_OK
     at.takeoff(5.0)
     at.goto(30.0, 30.0, -5.0)  # move away from home
-    at.set_param("SIM_BATT_VOLTAGE", 14.6)  # a pack at ~12 %: below BATT_LOW_VOLT 14.4 under load
+    at.set_param("SIM_BATT_VOLTAGE", 14.8)  # a pack at ~12 %: below BATT_LOW_VOLT 14.6 under load
     low = at.wait_text("Battery 1 is low")
     assert BATTERY_TEXT.match(low), low
     status = at.wait_message("BATTERY_STATUS", lambda m: m.charge_state != M.MAV_BATTERY_CHARGE_STATE_OK)
     assert status.charge_state == M.MAV_BATTERY_CHARGE_STATE_LOW
-    assert status.voltages[0] < 14400 and status.current_consumed > 0
+    assert status.voltages[0] < 14600 and status.current_consumed > 0
     sys_status = at.wait_message("SYS_STATUS")
-    assert sys_status.voltage_battery < 14400
+    assert sys_status.voltage_battery < 14600
     assert not sys_status.onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_BATTERY
     at.wait_mode("RTL")
-    at.set_param("SIM_BATT_VOLTAGE", 13.9)  # critical on the way home
+    at.set_param("SIM_BATT_VOLTAGE", 14.2)  # critical (BATT_CRT_VOLT 14.2) on the way home
     crit = at.wait_text("Battery 1 is critical")
     assert BATTERY_TEXT.match(crit), crit
     at.wait_message("BATTERY_STATUS", lambda m: m.charge_state == M.MAV_BATTERY_CHARGE_STATE_CRITICAL)
@@ -161,13 +161,13 @@ def test_battery_failsafe_by_capacity_and_on_the_ground():
 
 def test_inverted_battery_thresholds_refuse_to_arm():
     v = ready()
-    v.params.set("BATT_CRT_VOLT", 14.5)
+    v.params.set("BATT_CRT_VOLT", 14.6)
     assert "PreArm: Battery 1 voltage failsafe critical >= low" in v.prearm_failures()
     assert not v.arm().ok
 
 
 def test_battery_failsafe_report_only_keeps_flying():
     v = airborne(3.0)
-    v.params.set_many({"BATT_FS_LOW_ACT": 0, "SIM_BATT_VOLTAGE": 14.6})
+    v.params.set_many({"BATT_FS_LOW_ACT": 0, "SIM_BATT_VOLTAGE": 14.8})
     v.run_for(15.0)
     assert v.battery_charge_state == 2 and v.mode_name == "GUIDED" and v.armed
