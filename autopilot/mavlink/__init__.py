@@ -11,5 +11,6 @@ It speaks MAVLink 2 through pymavlink's ardupilotmega dialect; one module per jo
 - ``missions``: the mission protocol state machine
 - ``params``: the parameter protocol
 - ``statustext``: ArduPilot-style chunking of long STATUSTEXT
+- ``signing``: MAVLink 2 signing on every link (the key, SETUP_SIGNING, rejections counted by kind)
 - ``endpoint``: ties all of the above to a Vehicle
 """
