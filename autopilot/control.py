@@ -278,6 +278,8 @@ class Controller:
     def __init__(self, gains: Gains) -> None:
         self.gains = gains
         self.path = Path()
+        self._amax_for = math.nan
+        self._amax_val = 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -286,9 +288,6 @@ class Controller:
         self.i_z = 0.0
         self.path.target = None
         self._active = False
-        self.vel_cmd = (0.0, 0.0, 0.0)
-        self.accel_cmd = (0.0, 0.0, 0.0)
-        self.att_cmd = (0.0, 0.0, 0.0)
         self.throttle = 0.0
 
     @property
@@ -308,9 +307,9 @@ class Controller:
         if not self._active:
             path.reset(pos)
             self._active = True
-        speed_xy = g.speed_xy if sp.speed_xy is None else min(sp.speed_xy, g.speed_xy)
         climb = sp.climb_rate
         if climb is not None:
+            speed_xy = g.speed_xy if sp.speed_xy is None else min(sp.speed_xy, g.speed_xy)
             # vertical velocity mode (landing): the path only runs horizontally
             path.p[2], path.v[2], path.a[2], path.j[2] = pos[2], 0.0, 0.0, 0.0
             tgt = (sp.north, sp.east, pos[2])
@@ -318,26 +317,31 @@ class Controller:
                 path.set_target(tgt, g, speed_xy)
             else:
                 path.target = tgt
+            path.advance(dt, g, speed_xy)
         else:
             tgt = (sp.north, sp.east, sp.down)
             if path.target != tgt:
-                path.set_target(tgt, g, speed_xy)
-        path.advance(dt, g, speed_xy)
+                path.set_target(tgt, g, g.speed_xy if sp.speed_xy is None else min(sp.speed_xy, g.speed_xy))
+            if not path.reached:  # at rest on the target the reference stays where it is
+                path.advance(dt, g, g.speed_xy if sp.speed_xy is None else min(sp.speed_xy, g.speed_xy))
         roll, pitch, yaw = att
+        pp, pv, pa, pj = path.p, path.v, path.a, path.j
+        jn, je = pj[0], pj[1]
+        pos_xy_p, vel_xy_p, vel_xy_i = g.pos_xy_p, g.vel_xy_p, g.vel_xy_i
         # --- horizontal: path + position/velocity feedback -> acceleration
         lead = g.lead_s
-        vn_c = path.v[0] + g.pos_xy_p * (path.p[0] - pos[0])
-        ve_c = path.v[1] + g.pos_xy_p * (path.p[1] - pos[1])
+        vn_c = pv[0] + pos_xy_p * (pp[0] - pos[0])
+        ve_c = pv[1] + pos_xy_p * (pp[1] - pos[1])
         evn, eve = vn_c - vel[0], ve_c - vel[1]
         ilim = 4.0  # m/s/s: enough to hold against a 20 m/s wind
-        i_n = self.i_n + g.vel_xy_i * evn * dt
-        i_e = self.i_e + g.vel_xy_i * eve * dt
-        # inline clamps: this runs at 60 Hz and a function call per clamp is measurable
+        i_n = self.i_n + vel_xy_i * evn * dt
+        i_e = self.i_e + vel_xy_i * eve * dt
+        # inline clamps: this runs at the control rate and a function call per clamp is measurable
         self.i_n = i_n = -ilim if i_n < -ilim else ilim if i_n > ilim else i_n
         self.i_e = i_e = -ilim if i_e < -ilim else ilim if i_e > ilim else i_e
-        an = path.a[0] + path.j[0] * lead + g.vel_xy_p * evn + i_n
-        ae = path.a[1] + path.j[1] * lead + g.vel_xy_p * eve + i_e
-        amax = G * math.tan(g.angle_max)
+        an = pa[0] + jn * lead + vel_xy_p * evn + i_n
+        ae = pa[1] + je * lead + vel_xy_p * eve + i_e
+        amax = self._amax(g.angle_max)
         a = math.hypot(an, ae)
         if a > amax:
             an, ae = an * amax / a, ae * amax / a
@@ -348,13 +352,13 @@ class Controller:
         pitch_c = -math.atan2(a_fwd, G)
         roll_c = math.atan2(a_right * math.cos(pitch_c), G)
         # lean-rate feedforward from the path's jerk (small-angle: d(lean)/dt = jerk / g)
-        jf = path.j[0] * cy + path.j[1] * sy
-        jr = -path.j[0] * sy + path.j[1] * cy
+        jf = jn * cy + je * sy
+        jr = -jn * sy + je * cy
         q_ff, p_ff = -jf / G, jr / G
         # --- vertical: path + feedback -> acceleration -> throttle
         if climb is None:
-            vd_c = path.v[2] + g.pos_z_p * (path.p[2] - pos[2])
-            ad_ff = path.a[2]
+            vd_c = pv[2] + g.pos_z_p * (pp[2] - pos[2])
+            ad_ff = pa[2]
         else:
             vd_c = climb
             ad_ff = 0.0
@@ -367,20 +371,25 @@ class Controller:
         tilt = math.cos(roll) * math.cos(pitch)
         thr = g.hover_throttle * (1.0 - ad / G) / (tilt if tilt > 0.5 else 0.5)
         thr = 0.05 if thr < 0.05 else 0.95 if thr > 0.95 else thr
+        self.throttle = thr
+        if sp.on_ground:
+            self.i_n = self.i_e = 0.0
+            return 0.0, 0.0, 0.0, thr
         # --- attitude -> body-rate requests (the F450's sticks), within the rate limit of its loop
         k = 1.0 / g.stick_rate_gain
+        ang_rp_p = g.ang_rp_p
         yaw_err = (sp.yaw - yaw + math.pi) % (2.0 * math.pi) - math.pi
-        roll_s = (p_ff + g.ang_rp_p * (roll_c - roll)) * k
-        pitch_s = (q_ff + g.ang_rp_p * (pitch_c - pitch)) * k
+        roll_s = (p_ff + ang_rp_p * (roll_c - roll)) * k
+        pitch_s = (q_ff + ang_rp_p * (pitch_c - pitch)) * k
         yaw_s = g.ang_yaw_p * yaw_err * k
         roll_s = -1.0 if roll_s < -1.0 else 1.0 if roll_s > 1.0 else roll_s
         pitch_s = -1.0 if pitch_s < -1.0 else 1.0 if pitch_s > 1.0 else pitch_s
         yaw_s = -1.0 if yaw_s < -1.0 else 1.0 if yaw_s > 1.0 else yaw_s
-        if sp.on_ground:
-            self.i_n = self.i_e = 0.0
-            roll_s = pitch_s = yaw_s = 0.0
-        self.vel_cmd = (vn_c, ve_c, vd_c)
-        self.accel_cmd = (an, ae, ad)
-        self.att_cmd = (roll_c, pitch_c, sp.yaw)
-        self.throttle = thr
         return roll_s, pitch_s, yaw_s, thr
+
+    def _amax(self, angle_max: float) -> float:
+        """The largest horizontal acceleration the lean limit allows (tan computed again only when it changes)."""
+        if angle_max != self._amax_for:
+            self._amax_for = angle_max
+            self._amax_val = G * math.tan(angle_max)
+        return self._amax_val

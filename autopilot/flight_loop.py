@@ -1,5 +1,5 @@
 """The tick scheduler: physics every tick, the sensor -> estimator -> mode -> controller loop at the control rate,
-range, find, fence and failsafe checks at SLOW_RATE_HZ (ArduCopter's scheduler table, in three rows)."""
+range, find, fence, failsafe and auto-disarm checks at SLOW_RATE_HZ (ArduCopter's scheduler table, in three rows)."""
 
 from __future__ import annotations
 
@@ -39,6 +39,7 @@ class FlightLoop:
         self.ctrl_div = control_ticks(physics_rate_hz, control_rate_hz)
         self.ctrl_dt = self.ctrl_div * self.dt
         self.slow_div = max(1, int(round(control_rate_hz / SLOW_RATE_HZ)))
+        self.slow_dt = self.slow_div * self.ctrl_dt
         self._slow_count = 0
         self.tick = 0
 
@@ -100,12 +101,13 @@ class FlightLoop:
         # takeoff detection: airborne once clearly above the ground with the motors driving
         if st.landed and st.armed and -st.est_pos[2] > TAKEOFF_DETECT_M and not sp.idle:
             st.landed = False
-        self.safety.auto_disarm(dt)
 
     def _slow_step(self) -> None:
-        """Work at SLOW_RATE_HZ: range and find, landing after a forced disarm, fence and failsafe."""
+        """Work at SLOW_RATE_HZ: range and find, landing after a forced disarm, fence, failsafe, auto-disarm."""
         st = self.state
         self.aircraft.sense_mailbox()
         if not st.armed and not st.landed and self.aircraft.on_ground():
             st.landed = True  # disarmed in the air (forced): down once the gear carries it
         self.safety.check()
+        # ArduCopter checks auto-disarm at 10 Hz too (its scheduler's arm_motors_check); seconds count as well
+        self.safety.auto_disarm(self.slow_dt)

@@ -1,9 +1,9 @@
 """The lockstep loop: physics steps, then the MAVLink endpoint, paced to a speedup.
 
 Simulation time only advances in the Vehicle's physics ticks; the endpoint is serviced
-between batches of ``service_every`` ticks (about 60 Hz of simulated time at 240 Hz physics,
-the vehicle's control rate), so a command is seen within one control period of simulated
-time whatever the speedup, and every message carries simulation time.
+between batches of ``service_every`` ticks, one control period of the vehicle (60 Hz of
+simulated time by default), so a command is seen by the next control step whatever the
+speedup (it could not act sooner), and every message carries simulation time.
 
 ``speedup``: 1 = real time, N = N times real time, ``None`` = as fast as the CPU allows
 (``--speedup max``). When ahead of the wall clock the loop waits in ``select()`` on the
@@ -30,7 +30,7 @@ import time
 from typing import Callable
 
 SERVICE_HZ_SIM = 60.0
-"""How often (simulated) the endpoint is serviced."""
+"""How often (simulated) the endpoint is serviced when the vehicle does not say its control period."""
 MAX_LAG_S = 0.25
 """The pacing target never lags the wall clock by more than this (no long catch-up bursts)."""
 
@@ -47,7 +47,8 @@ class Runner:
         self.speedup = speedup
         self.clock = clock
         self.dt = dt = physics_dt or getattr(vehicle, "dt", None) or 1.0 / 240.0
-        self.service_every = max(1, int(round(1.0 / (SERVICE_HZ_SIM * dt))))
+        period = getattr(vehicle, "ctrl_dt", None) or 1.0 / SERVICE_HZ_SIM
+        self.service_every = max(1, int(round(period / dt)))
         self._stop = threading.Event()
         self.steps = 0
         self.wall_elapsed = 0.0

@@ -3,12 +3,14 @@
 Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--no-mavlink]
 
 The whole vehicle is JSBSim at 240 Hz + sensors + estimator + controller + modes, flying 1 m
-GUIDED moves at the default (maximum) speed, at `--speedup max`; with the MAVLink endpoint
-(when autopilot/mavlink is importable) streaming its default telemetry to a UDP client. The
-bare loop is the same F450 model with only `run()` calls. The two are measured in alternating
-rounds of the same run, so a busy machine slows both alike. Prints figures; not a pass/fail
-test. Targets (issue 3): whole vehicle >= 100x real time and >= 0.4 of the bare loop; a 1 m
-move settles within 0.1 m in <= 1.5 s with <= 0.1 m overshoot.
+GUIDED moves at the default (maximum) speed, at `--speedup max`, stepped as the runner steps it
+(one control period, then the endpoint); with the MAVLink endpoint streaming its default
+telemetry to a UDP client. The bare loop is the same F450 model with only `run()` calls. The two
+are measured in alternating rounds of the same run, so a busy machine slows both alike; the
+ratio is given on the wall clock and on this thread's CPU time (the fairer one when other
+processes share the cores: it leaves out the time the scheduler gave them). Prints figures; not
+a pass/fail test. Targets (issues 3 and 10): whole vehicle >= 100x real time and >= 0.7 of the
+bare loop; a 1 m move settles within 0.1 m in <= 1.5 s with <= 0.1 m overshoot.
 """
 
 from __future__ import annotations
@@ -77,39 +79,40 @@ class Telemetry:
 
 
 def run_vehicle(v: Vehicle, seconds: float, tel: Telemetry | None) -> None:
-    """Advance like the runner at --speedup max: physics in 1/60 s batches, endpoint serviced between."""
+    """Advance like the runner at --speedup max: physics a control period at a time, endpoint serviced between."""
     if tel is None:
         v.run_for(seconds)
         return
     ep = tel.endpoint
-    n = int(round(seconds * 60.0))
+    period = v.ctrl_dt
+    n = int(round(seconds / period))
     for i in range(n):
-        v.run_for(1.0 / 60.0)
+        v.run_for(period)
         ep.service()
         if i % 30 == 0:
             tel.drain()
             v.gcs_heartbeat()
 
 
-def timed_moves(v: Vehicle, moves: int, per_move: float, tel: Telemetry | None) -> tuple[float, float]:
-    """Fly `moves` 1 m moves; returns (simulated seconds, wall seconds)."""
-    sim0, t0 = v.time_s, time.perf_counter()
+def timed_moves(v: Vehicle, moves: int, per_move: float, tel: Telemetry | None) -> tuple[float, float, float]:
+    """Fly `moves` 1 m moves; returns (simulated seconds, wall seconds, CPU seconds)."""
+    sim0, t0, c0 = v.time_s, time.perf_counter(), time.thread_time()
     for i in range(moves):
         dn, de = MOVES[i % 4]
         sp = v.sp
         v.set_position_target_local(sp.north + dn, sp.east + de, sp.down)
         run_vehicle(v, per_move, tel)
-    return v.time_s - sim0, time.perf_counter() - t0
+    return v.time_s - sim0, time.perf_counter() - t0, time.thread_time() - c0
 
 
-def bare_loop(m: F450, seconds: float) -> tuple[float, float]:
-    """The reference: only run() calls; returns (simulated seconds, wall seconds)."""
+def bare_loop(m: F450, seconds: float) -> tuple[float, float, float]:
+    """The reference: only run() calls; returns (simulated seconds, wall seconds, CPU seconds)."""
     run = m.run
     n = int(round(seconds * m.config.rate_hz))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for _ in range(n):
         run()
-    return n * m.dt, time.perf_counter() - t0
+    return n * m.dt, time.perf_counter() - t0, time.thread_time() - c0
 
 
 def measure_move(v: Vehicle, dn: float, de: float, seconds: float = 3.0) -> tuple[float, float]:
@@ -145,12 +148,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"(MAVLink endpoint not available: {exc}; measuring without telemetry)")
     bare = F450()
     bare.set_sticks(0.0, 0.0, 0.0, 0.415)
-    vs = vw = bs = bw = 0.0
+    vs = vw = vc = bs = bw = bc = 0.0
     for _ in range(args.rounds):
-        s, w = bare_loop(bare, args.moves * args.per_move)
-        bs, bw = bs + s, bw + w
-        s, w = timed_moves(v, args.moves, args.per_move, tel)
-        vs, vw = vs + s, vw + w
+        s, w, c = bare_loop(bare, args.moves * args.per_move)
+        bs, bw, bc = bs + s, bw + w, bc + c
+        s, w, c = timed_moves(v, args.moves, args.per_move, tel)
+        vs, vw, vc = vs + s, vw + w, vc + c
     rtf_bare, rtf_vehicle = bs / bw, vs / vw
     settles, overs = [], []
     for dn, de in MOVES * 2:
@@ -159,8 +162,9 @@ def main(argv: list[str] | None = None) -> int:
         overs.append(o)
     what = "whole vehicle + MAVLink telemetry" if tel else "whole vehicle (no MAVLink)"
     print(f"bare JSBSim F450 loop (run() only) : {rtf_bare:7.0f} x real time")
-    print(f"{what:35s}: {rtf_vehicle:7.0f} x real time   (target >= 100)")
-    print(f"ratio vehicle / bare               : {rtf_vehicle / rtf_bare:7.2f}       (target >= 0.4)")
+    print(f"{what:35s}: {rtf_vehicle:7.0f} x real time   (target >= 100; control {1 / v.ctrl_dt:.0f} Hz)")
+    print(f"ratio vehicle / bare               : {rtf_vehicle / rtf_bare:7.2f}       (target >= 0.7)")
+    print(f"ratio on CPU time                  : {(vs / vc) / (bs / bc):7.2f}")
     print(f"1 m move settle to 0.1 m           : mean {statistics.mean(settles):.2f} s, "
           f"worst {max(settles):.2f} s   (target <= 1.5 s)")
     print(f"1 m move overshoot                 : mean {statistics.mean(overs):.3f} m, "

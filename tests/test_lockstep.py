@@ -108,7 +108,8 @@ def test_the_vehicle_holds_from_boot_and_runs_exactly_to_each_grant(held):
     ack, pos = c.grant(Grant(500))
     assert ack.result == M.MAV_RESULT_ACCEPTED and not ack.progress & LAPSED
     reached = ack.result_param2
-    assert 500 <= reached < 517  # the first 1/60 s batch at or after T
+    batch_ms = v.vehicle.ctrl_dt * 1000.0  # the runner steps one control period at a time
+    assert 500 <= reached < 500 + batch_ms  # the first batch at or after T
     assert pos.time_boot_ms == reached  # the snapshot of that instant came before the answer
     # nothing runs while the client decides
     c.recv("HEARTBEAT")
@@ -120,7 +121,7 @@ def test_the_vehicle_holds_from_boot_and_runs_exactly_to_each_grant(held):
     sync, pos = c.grant(Grant(reached))
     assert sync.result_param2 == reached and pos.time_boot_ms == reached
     later, _ = c.grant(Grant(2_000))
-    assert 2_000 <= later.result_param2 < 2_017
+    assert 2_000 <= later.result_param2 < 2_000 + batch_ms
 
 
 def test_an_old_grant_arriving_late_is_not_run_again(held):
@@ -156,7 +157,7 @@ def test_a_move_grant_ends_on_arrival_or_at_once_when_the_target_is_not_the_poin
     t = c.grant(Grant(t + 8_000))[0].result_param2
     # the point is not the vehicle's target: the grant ends after one control step
     off, _ = c.grant(Grant(t + 15_000, 0.1, 0.2, 21.5, 20.5, 0.3))
-    assert off.progress & OFF_TARGET and off.result_param2 - t < 40
+    assert off.progress & OFF_TARGET and off.result_param2 - t < 2.5 * v.vehicle.ctrl_dt * 1000.0
     t = off.result_param2
     c.mav.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0x0DF8, 21.5, 20.5, -5.0,
                                                  0, 0, 0, 0, 0, 0, 0, 0)
@@ -228,7 +229,8 @@ def test_the_pilot_holds_a_vehicle_that_ran_free_and_says_the_flight_will_not_re
         assert len(notices) == 1 and "ran free before" in notices[0]
         t = link.lockstep.clock_ms
         link.lockstep.advance(0.25)
-        assert 250 <= link.lockstep.clock_ms - t < 267 and v.vehicle.time_boot_ms == link.lockstep.clock_ms
+        assert 250 <= link.lockstep.clock_ms - t < 250 + v.vehicle.ctrl_dt * 1000.0
+        assert v.vehicle.time_boot_ms == link.lockstep.clock_ms
     finally:
         link.close()
         v.close()

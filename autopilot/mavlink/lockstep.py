@@ -11,7 +11,7 @@ simulated time, so where a move counts as flown is repeatable; the point must be
 GUIDED target, or the grant ends after one control step (the pilot then learns in one round
 trip that its target was refused or lost).
 
-The vehicle stops at the first physics batch (1/60 s) at or after T, sends the client
+The vehicle stops at the first physics batch (one control period) at or after T, sends the client
 HEARTBEAT, LOCAL_POSITION_NED, DISTANCE_SENSOR and (in GUIDED) POSITION_TARGET_LOCAL_NED for
 that instant, then COMMAND_ACK ACCEPTED with ``result_param2`` = the time_boot_ms reached and
 ``progress`` = 1 if it stopped early on arrival (+ 2 if lockstep had lapsed since the client's
