@@ -73,7 +73,7 @@ def default_specs(square_size: float = 40.0) -> list[ParamSpec]:
         _p("GUID_ALT_MIN", 1.0, 0, 100, "GUIDED position targets lower than this above home are refused (a target in "
            "the ground would fly the drone into it)", "m"),
         _p("TKOFF_WIND_MAX", 10, 0, 30, "Takeoff is refused when the measured wind (10 s mean) is above this "
-           "(0 = no limit); the F450 holds about 12 m/s (docs/faults/weather.md)", "m/s"),
+           "(0 = no limit); above it the F450's takeoff lean nears ANGLE_MAX (docs/faults/weather.md)", "m/s"),
         # --- navigation speeds
         _p("WPNAV_SPEED", 500, 20, 2000, "Maximum horizontal speed in GUIDED/AUTO", "cm/s"),
         _p("WPNAV_SPEED_UP", 250, 10, 1000, "Maximum climb rate", "cm/s"),

@@ -2,9 +2,10 @@
 
 The F450 holds its position in far stronger steady wind than it can take off in: lifting off, it
 is blown downwind before its integrators have caught up, and the lean it then needs to recover
-grows quickly (docs/faults/weather.md: with 3 m/s gusts it reaches 18 degrees at 10 m/s, 27 at
-12 m/s, and one takeoff in eight at 16 m/s turned over). So a takeoff is refused, with a reason,
-above TKOFF_WIND_MAX rather than tried.
+grows quickly (docs/faults/weather.md, 16 takeoffs each with 3 m/s gusts: at most 25 degrees at
+10 m/s, 29 at 12, the 30 degree ANGLE_MAX at 14, and at 16 m/s one turned over). So a takeoff is
+refused, with a reason, above TKOFF_WIND_MAX (10 m/s: the strongest wind measured whose worst
+takeoff keeps 5 degrees in hand) rather than tried.
 
 The wind is the simulated aircraft's (hal.Aircraft.wind_ne: what a wind vane on the vehicle reads,
 as ArduPilot's SITL wind vane backend reads the simulator's wind), averaged over MEAN_TAU_S of
