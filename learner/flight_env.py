@@ -20,8 +20,8 @@ from learner.vehicle_link import VehicleLink
 def make_flight_env(connect: str = "udpout:127.0.0.1:14550", task: str = "episodic", obs_mode: str = "paper",
                     settings: FlightSettings | None = None, world: WorldConfig | None = None,
                     max_episode_steps: int | None = None, wall_timeout_s: float = 30.0,
-                    lockstep: bool = True) -> MailboxSearchEnv:
+                    lockstep: bool = True, signing_key: bytes | None = None) -> MailboxSearchEnv:
     """The mailbox search with every move flown by the vehicle at `connect` (a pymavlink string)."""
-    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s, lockstep=lockstep)
+    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s, lockstep=lockstep, signing_key=signing_key)
     backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)
     return MailboxSearchEnv(backend, task, obs_mode, max_episode_steps)

@@ -163,15 +163,17 @@ class FlightLog:
 
 def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, settings: FlightSettings | None = None,
         seed: int = 0, world: WorldConfig | None = None, on_step: Callable[[StepRecord], None] | None = None,
-        wall_timeout_s: float = 30.0, estimates: EstimateSource | None = None, lockstep: bool = True) -> FlightLog:
+        wall_timeout_s: float = 30.0, estimates: EstimateSource | None = None, lockstep: bool = True,
+        signing_key: bytes | None = None) -> FlightLog:
     """Connect, take off, and search until the goal is met; then land.
 
     With an `EstimateSource`, every decision carries the success estimates that need the model.
-    With `lockstep` the pilot holds the vehicle's clock while it decides (learner/lockstep_client.py).
+    With `lockstep` the pilot holds the vehicle's clock while it decides (learner/lockstep_client.py);
+    with `signing_key` every message is signed and only signed ones are taken (MAVLink 2 signing).
     """
     check_task(task)
     check_mode(obs_mode)
-    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s, lockstep=lockstep)
+    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s, lockstep=lockstep, signing_key=signing_key)
     try:
         backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)
         env = MailboxSearchEnv(backend, task, obs_mode)

@@ -22,6 +22,7 @@ from learner.link_error import LinkError
 from learner.lockstep_client import LockstepClient
 from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink, send_heartbeat
 from protocol.mavlink import connect as open_connection
+from protocol.signing import apply_signing
 
 COPTER_MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17}
 POSITION_ONLY = 0x0DF8
@@ -81,11 +82,13 @@ class VehicleLink:
 
     def __init__(self, connect: str, wall_timeout_s: float = 30.0, sysid: int = PILOT_SYSID,
                  compid: int = PILOT_COMPID, lockstep: bool = True,
-                 notice: Callable[[str], None] | None = None) -> None:
+                 notice: Callable[[str], None] | None = None, signing_key: bytes | None = None) -> None:
         try:
             self.mav = open_connection(connect, sysid, compid, autoreconnect=False)
         except Exception as exc:  # pymavlink raises socket errors, ValueError, ...
             raise LinkError(f"cannot open MAVLink connection {connect!r}: {exc}") from None
+        # MAVLink 2 signing (protocol/signing.py): sign everything, accept only what is signed with the key
+        apply_signing(self.mav, signing_key)
         self.connect = connect
         self.wall_timeout_s = wall_timeout_s
         self.state = VehicleState()

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from protocol.errors import XdroneError
+from protocol.signing import add_signing_argument, signing_key
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -31,6 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lockstep", action=argparse.BooleanOptionalAction, default=True,
                    help="hold the vehicle's simulated time while the agent decides, so a seeded flight repeats "
                         "exactly (default on; a vehicle that cannot, such as ArduPilot SITL, is flown free-running)")
+    add_signing_argument(p)
 
 
 def parse_cell(text: str | None, cells: int = 40) -> tuple[int, int] | None:
@@ -63,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     if not (0 < args.tolerance < 0.5):
         raise XdroneError(f"--tolerance must be in (0, 0.5) m, got {args.tolerance}")
     start = parse_cell(args.start)
+    key = signing_key(args)
     agent = load_agent(args.model, args.task)
     settings = FlightSettings(args.altitude, ArrivalSettings(args.tolerance, args.settle, timeout_s=args.move_timeout), start)
     goal = FlightGoal(args.episodes, args.steps, args.finds, land=not args.no_land)
@@ -81,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
         source = EstimateSource.for_model(agent.model, agent.path.parent, agent.obs_mode,
                                           WorldConfig(respawn=agent.task == "non-episodic"), args.seed)
     log = fly(agent.model, args.connect, agent.task, agent.obs_mode, goal, settings, args.seed,
-              on_step=show, wall_timeout_s=args.wall_timeout, estimates=source, lockstep=args.lockstep)
+              on_step=show, wall_timeout_s=args.wall_timeout, estimates=source, lockstep=args.lockstep,
+              signing_key=key)
     print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves")
     if args.log:
         log.save(args.log)
