@@ -47,6 +47,7 @@ import torch
 
 from learner.batched_estimates import BatchedEstimates
 from learner.batched_nets import Adam, Stack, backward, clip_per_agent
+from learner.batched_replay import StackedReplay
 from learner.batched_support import check_supported as _check_supported
 from learner.batched_support import mlp_shapes as _mlp_shapes
 from learner.dqn_config import PROBE_INTERVAL, DQNSettings, learning_starts_for
@@ -181,7 +182,8 @@ class BatchedDQN:
         self.target.flat[:] = self.params.flat
         group = m0.policy.optimizer.param_groups[0]
         self.adam = Adam(self.params.flat, group["betas"], group["eps"])
-        self.estimates = BatchedEstimates(self.agents, self.learning_starts)
+        self.estimates = BatchedEstimates(self.agents, self.learning_starts,
+                                          -(-self.total // self.train_freq) * self.train_freq)
         self.n_updates = 0
         self._ar = np.arange(n)[:, None]
         self._rows = np.arange(self.batch_size)[None, :]
@@ -193,17 +195,17 @@ class BatchedDQN:
         inds = np.empty((len(self.agents), self.batch_size), dtype=np.int64)
         for k, a in enumerate(self.agents):
             inds[k] = a.rng.randint(0, upper, size=self.batch_size)
-            # SB3 then draws the env index (one env: always 0); drawn too so the streams stay SB3's.
-            a.rng.randint(0, high=1, size=self.batch_size)
+            # SB3 then draws the env index with randint(0, high=1): with one env a range of one
+            # value, for which numpy's legacy generator returns the low end without drawing, so
+            # the stream stays SB3's without the call (tests/test_batched_trainer.py checks it).
         return inds
 
     def gradient_step(self, inds: np.ndarray, lr: float) -> None:
         """One DQN update of every agent on its own replay rows `inds` (A, batch)."""
         ar, rows = self._ar, self._rows
-        obs, nxt = self.buf["obs"][ar, inds], self.buf["next"][ar, inds]
-        act, rew = self.buf["act"][ar, inds], self.buf["rew"][ar, inds]
+        obs, nxt, act, rew, done, timeout = self.buf.sample(ar, inds)
         # SB3 samples dones * (1 - timeouts): a time-limit truncation still bootstraps.
-        done = self.buf["done"][ar, inds] * (1 - self.buf["timeout"][ar, inds])
+        done = done * (1 - timeout)
         # TD target, as SB3: r + (1 - done) * gamma * max_a Q_target(s', a).
         next_q = self.target.forward(nxt).max(axis=2)
         target = rew + (1 - done) * np.float32(self.gamma) * next_q
@@ -235,20 +237,18 @@ class BatchedDQN:
         run = -(-self.total // self.train_freq) * self.train_freq
         cap = min(self.buffer_size, run)
         # One replay buffer per agent, stacked, with SB3's fields (dones and timeouts kept apart).
-        self.buf = {"obs": np.zeros((n, cap, d), dtype=np.float32), "next": np.zeros((n, cap, d), dtype=np.float32),
-                    "act": np.zeros((n, cap), dtype=np.int64), "rew": np.zeros((n, cap), dtype=np.float32),
-                    "done": np.zeros((n, cap), dtype=np.float32), "timeout": np.zeros((n, cap), dtype=np.float32)}
+        self.buf = StackedReplay(n, cap, d)
         pos, full = 0, False
         probe_obs = np.stack([a.probe_obs for a in agents])
         episodic = np.array([a.job.task == "episodic" for a in agents])
         start = self.learning_starts
-        models = [a.model for a in agents]
         # SB3's _setup_learn resets the VecEnv with the seed (train_agent had reset it already).
         obs = np.stack([a.env.reset(seed=a.job.seed)[0] for a in agents])
         actions = np.zeros(n, dtype=np.int64)
         step = {"rew": np.zeros(n, dtype=np.float32), "done": np.zeros(n, dtype=np.float32),
                 "timeout": np.zeros(n, dtype=np.float32), "next": np.empty_like(obs)}
-        infos: list = [None] * n
+        found = np.zeros(n, dtype=bool)
+        q_obs = None
         exploration = 0.0  # DQN.__init__'s value, used if learning starts at step 0
         progress_remaining = 1.0
         t = 0
@@ -258,14 +258,18 @@ class BatchedDQN:
                     for k, a in enumerate(agents):
                         actions[k] = a.model.action_space.sample()
                 else:
-                    greedy = self.params.forward(obs[:, None, :])[:, 0, :].argmax(axis=1)
+                    # Also the Q-values the training-estimates log takes its extremes from (the same
+                    # network and observation; the stacked pass gives the recorder's bits exactly).
+                    q_obs = self.params.forward(obs[:, None, :])[:, 0, :]
+                    greedy = q_obs.argmax(axis=1)
                     for k, a in enumerate(agents):
                         # DQN.predict: one uniform draw from the (per-agent) global stream per step.
                         actions[k] = a.model.action_space.sample() if a.rng.rand() < exploration else greedy[k]
                 new_obs = np.empty_like(obs)
-                ended = [False] * n
+                ended = np.zeros(n, dtype=bool)
                 for k, a in enumerate(agents):
-                    o, r, terminated, truncated, infos[k] = a.env.step(actions[k])
+                    o, r, terminated, truncated, info = a.env.step(actions[k])
+                    found[k] = info["found"]
                     step["rew"][k] = r
                     # As DummyVecEnv and SB3's buffer: done = terminated or truncated, and a
                     # timeout flag for a truncation that did not also terminate.
@@ -290,7 +294,7 @@ class BatchedDQN:
                         q = self.params.forward(probe_obs)
                         for k in sorted(due):
                             self._log(agents[k], t, q[k])
-                if self.estimates.on_step(t, models, obs, actions, infos, ended):
+                if self.estimates.on_step(t, obs, actions, found, ended, q_obs):
                     self.estimates.train(cap if full else pos, self.params, self.buf)
                 if progress is not None and t % 500 == 0:
                     progress(500 * n)

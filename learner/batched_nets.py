@@ -94,20 +94,31 @@ class Adam:
         self.beta1, self.beta2 = (float(b) for b in betas)
         self.eps = float(eps)
         self.steps = 0
+        self._tmp = np.zeros_like(like)
+        self._denom = np.zeros_like(like)
 
     def step(self, params: np.ndarray, grad: np.ndarray, lr: float) -> None:
         """One update of `params` in place; elementwise, so every agent's update is its own."""
         self.steps += 1
         t, b1, b2 = self.steps, self.beta1, self.beta2
         m, v = self.exp_avg, self.exp_avg_sq
-        m += (grad - m) * np.float32(1 - b1)           # exp_avg.lerp_(grad, 1 - beta1)
+        # torch's operations in torch's order, into preallocated buffers (the same roundings: each
+        # elementwise IEEE operation is exact-rounded whatever array it writes to).
+        tmp, denom = self._tmp, self._denom
+        np.subtract(grad, m, out=tmp)                   # exp_avg.lerp_(grad, 1 - beta1)
+        tmp *= np.float32(1 - b1)
+        m += tmp
         v *= np.float32(b2)                             # exp_avg_sq.mul_(beta2).addcmul_(g, g, 1 - beta2)
-        v += np.float32(1 - b2) * grad * grad
+        np.multiply(np.float32(1 - b2), grad, out=tmp)
+        tmp *= grad
+        v += tmp
         step_size = lr / (1 - b1 ** t)
-        denom = np.sqrt(v)
+        np.sqrt(v, out=denom)
         denom /= np.float32(math.sqrt(1 - b2 ** t))
         denom += np.float32(self.eps)
-        params -= np.float32(step_size) * (m / denom)  # param.addcdiv_(m, denom, -step_size)
+        np.divide(m, denom, out=tmp)                    # param.addcdiv_(m, denom, -step_size)
+        tmp *= np.float32(step_size)
+        params -= tmp
 
 
 def clip_per_agent(grad: np.ndarray, max_norm: float) -> None:

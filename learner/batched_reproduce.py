@@ -17,7 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Sequence
 
 from learner.batched_dqn import JobLike
-from learner.reproduce import _init_worker, _report  # the workers report progress as run_all's do
+from learner.reproduce import _init_worker, _report, one_blas_thread  # the workers report progress as run_all's do
 
 
 def chunks(jobs: Sequence[JobLike], n: int) -> list[list[JobLike]]:
@@ -59,7 +59,7 @@ def run_all_batched(jobs: Sequence[JobLike], n_jobs: int = 2, eval_episodes: int
     columns = (TextColumn("[bold]training (batched)"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
                TimeElapsedColumn(), TimeRemainingColumn())
     parts = chunks(jobs, n_jobs)
-    with Progress(*columns, disable=not show_progress, transient=False) as bar, \
+    with Progress(*columns, disable=not show_progress, transient=False) as bar, one_blas_thread(), \
             ProcessPoolExecutor(max_workers=len(parts), mp_context=ctx, initializer=_init_worker,
                                 initargs=(queue,)) as pool:
         task_id = bar.add_task("train", total=total)

@@ -8,6 +8,7 @@ import numpy as np
 
 from learner.grid_env import make_grid_env
 from learner.policy import q_values
+from learner.rollouts import Drones, move, observe
 from learner.search_env import EPISODE_LIMIT
 
 EVAL_SEED = 1_000_000
@@ -37,26 +38,32 @@ def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = E
     """Run `episodes` greedy episodes side by side (one batched Q-network call per step).
 
     An episode ends at the first find or after `limit` steps; in the non-episodic task this
-    measures the search for one mailbox from a fresh start.
+    measures the search for one mailbox from a fresh start. Each episode starts as the
+    environment seeded with `seed + i` starts; the moves are then made for all episodes at once
+    by `learner.rollouts` (the same task, step for step: `tests/test_rollouts.py`), with the
+    model's own (torch) Q-values on the same batch of still-searching episodes each step.
     """
-    envs = [make_grid_env(task, obs_mode, max_episode_steps=limit) for _ in range(episodes)]
-    obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)])
-    optimal = np.array([_manhattan(e) for e in envs], dtype=float)
+    # A seeded reset re-seeds the whole environment, so one env reset with each seed gives the starts.
+    env = make_grid_env(task, obs_mode, max_episode_steps=limit)
+    config = env.backend.config
+    cells, boxes, optimal = [], [], []
+    for i in range(episodes):
+        env.reset(seed=seed + i)
+        cells.append(env.backend.cell)
+        boxes.append(tuple(env.backend.world.mailbox))
+        optimal.append(_manhattan(env))
+    optimal = np.array(optimal, dtype=float)
+    cur = Drones.start(np.array(cells), np.array(boxes, dtype=float), config)
     steps = np.full(episodes, -1)
-    active = np.ones(episodes, dtype=bool)
+    rows = np.arange(episodes)
     for t in range(1, limit + 1):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
+        if rows.size == 0:
             break
-        actions = q_values(model, obs[idx]).argmax(axis=1)
-        for i, a in zip(idx, actions):
-            o, _, _, _, info = envs[i].step(int(a))
-            obs[i] = o
-            if info["found"]:
-                steps[i] = t
-                active[i] = False
-            elif t >= limit:
-                active[i] = False
+        actions = q_values(model, observe(cur, obs_mode, config)).argmax(axis=1)
+        found = move(cur, actions, config, obs_mode)
+        steps[rows[found]] = t
+        keep = np.flatnonzero(~found)
+        rows, cur = rows[keep], cur.take(keep)
     ok = steps > 0
     if ok.any():
         mean_steps, mean_opt = float(steps[ok].mean()), float(optimal[ok].mean())

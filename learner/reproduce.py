@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import json
 import multiprocessing as mp
+import os
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,6 +59,25 @@ def _init_worker(queue) -> None:
 def _report(n: int) -> None:
     if _progress_queue is not None:
         _progress_queue.put(n)
+
+
+@contextmanager
+def one_blas_thread():
+    """Worker processes started inside this block use one BLAS thread (unless the user chose a number).
+
+    Each worker's matrices are small (a few hundred rows), and the workers already fill the cores:
+    OpenBLAS's own threads only fight the other workers for them. On this 2-core machine, with two
+    workers, that made the fidelity audit's numpy passes 4 to 50 times slower (the more so the
+    busier the machine); one thread gives the same numbers (`tests/test_batched_trainer.py`).
+    """
+    old = os.environ.get("OPENBLAS_NUM_THREADS")
+    if old is None:
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("OPENBLAS_NUM_THREADS", None)
 
 
 def run_job(job: Job, eval_episodes: int = 200) -> dict:
@@ -162,7 +183,7 @@ def run_all(jobs: list[Job], n_jobs: int = 2, eval_episodes: int = 200, show_pro
     results: list[dict] = []
     columns = (TextColumn("[bold]training"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
                TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, disable=not show_progress, transient=False) as bar, \
+    with Progress(*columns, disable=not show_progress, transient=False) as bar, one_blas_thread(), \
             ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(queue,)) as pool:
         task_id = bar.add_task("train", total=total)
         futures = [pool.submit(run_job, j, eval_episodes) for j in jobs]

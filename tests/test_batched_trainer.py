@@ -16,6 +16,7 @@ import torch
 from stable_baselines3 import DQN
 
 from learner.batched_dqn import AgentJob, BatchedDQN, group_jobs, learning_starts_for, train_agents_batched
+from learner.batched_replay import StackedReplay
 from learner.dqn_config import PAPER, DQNSettings
 from learner.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
@@ -135,11 +136,15 @@ def test_gradient_steps_match_sb3_train_on_the_same_replay_data(tmp_path):
     b = BatchedDQN([AgentJob("non-episodic", "history", seed, tmp_path / "b", n,
                              DQNSettings(learning_starts=n, total_timesteps=n, extra={"max_grad_norm": 0.5}))])
     rb = model.replay_buffer
-    b.buf = {"obs": rb.observations[:n, 0][None].copy(), "next": rb.next_observations[:n, 0][None].copy(),
-             "act": rb.actions[:n, 0, 0][None].astype(np.int64), "rew": rb.rewards[:n, 0][None].copy(),
-             "done": rb.dones[:n, 0][None].copy(), "timeout": rb.timeouts[:n, 0][None].copy()}
+    b.buf = StackedReplay(1, n, rb.observations.shape[-1])
+    for name, values in (("obs", rb.observations[:n, 0]), ("next", rb.next_observations[:n, 0]),
+                         ("act", rb.actions[:n, 0, 0]), ("rew", rb.rewards[:n, 0]), ("done", rb.dones[:n, 0]),
+                         ("timeout", rb.timeouts[:n, 0])):
+        b.buf[name][0] = values
     state = np.random.get_state()
-    b.agents[0].rng.set_state(state)  # the stream SB3's buffer samples from
+    # The stream SB3's buffer samples from (its second, env-index draw included: ours skips that
+    # draw, which takes nothing from the stream, so the 30 batches must still be SB3's).
+    b.agents[0].rng.set_state(state)
     before = b.params.flat.copy()
     for _ in range(30):
         b.gradient_step(b._sample(n), 1e-3)
@@ -179,6 +184,73 @@ def test_an_agent_trained_alone_equals_the_same_agent_in_a_batch(tmp_path):
     alone = train_agents_batched([AgentJob("non-episodic", "history", 3, tmp_path / "alone", 1500)])[0]
     assert alone.qlog_path.read_bytes() == batch[1].qlog_path.read_bytes()
     assert _same_model(alone.model_path, batch[1].model_path)
+
+
+def test_logged_estimates_equal_the_per_step_recorder(tmp_path, monkeypatch):
+    """The step log's tables are the recorder's own: a per-step recorder fed beside it agrees exactly."""
+    from learner.batched_estimates import BatchedEstimates
+    from learner.observation import distance_bins
+    from learner.training_estimates import TrainingEstimatesRecorder
+
+    shadows: dict[int, list] = {}
+    original = BatchedEstimates.on_step
+
+    def on_step(self, t, obs, actions, found, ended, q):
+        recs = shadows.get(id(self))
+        if recs is None:  # one per agent, built as train_agent builds its recorder
+            recs = shadows[id(self)] = []
+            for rec0 in self.recorders:
+                rec = TrainingEstimatesRecorder(rec0.task, rec0.mode, rec0.cells, rec0.bins, self.learning_starts, 0)
+                rec.init_callback(rec0.model)
+                rec.on_training_start({}, {})
+                rec._train_success_net = lambda: None  # the success net is compared elsewhere
+                recs.append(rec)
+        for k, rec in enumerate(recs):
+            m = rec.model
+            m.num_timesteps, m._last_obs = t, obs[k:k + 1]
+            rec.locals = {"actions": actions[k:k + 1], "infos": [{"found": bool(found[k])}], "dones": [bool(ended[k])]}
+            rec.on_step()
+        return original(self, t, obs, actions, found, ended, q)
+
+    monkeypatch.setattr(BatchedEstimates, "on_step", on_step)
+    # Short runs with a small horizon's worth of episodes, finds and open visits at the end; one
+    # agent of each task and mode, and a buffer that wraps.
+    settings = DQNSettings(extra={"buffer_size": 700})
+    jobs = [AgentJob("episodic", "history", 1, tmp_path / "ep", 1500, settings),
+            AgentJob("non-episodic", "history", 2, tmp_path / "ne", 1500, settings)]
+    train_agents_batched(jobs)
+    (recs,) = shadows.values()
+    for job, rec in zip(jobs, recs):
+        saved, ref = np.load(job.out / "estimators.npz"), rec.arrays()
+        for name in ("keys", "q_extremes", "visits", "successes", "global_q", "base_rate"):
+            assert np.array_equal(saved[name], ref[name], equal_nan=True), (job.task, name)
+        assert ref["visits"].sum() > 1000 and np.isfinite(ref["q_extremes"]).any()
+
+
+@pytest.mark.parametrize("p_find, p_end", [(0.01, 0.005), (0.002, 0.0), (0.0, 0.02)])
+def test_visit_outcomes_are_the_recorders_horizon_rule(p_find, p_end):
+    """Per step, settled and success from the log equal what the recorder's own queue decides."""
+    from learner.batched_estimates import visit_outcomes
+    from learner.training_estimates import TrainingEstimatesRecorder
+
+    rng = np.random.default_rng(3)
+    total = 5000
+    finds, ends = rng.random(total) < p_find, rng.random(total) < p_end
+    rec = TrainingEstimatesRecorder("episodic", "paper", 40, 57, 0, 0)
+    for i in range(total):  # _on_step's bookkeeping, one key per step
+        t = i + 1
+        rec.pending.append((t, (t,), 0))
+        if finds[i]:
+            rec._settle(success=True, now=t)
+        elif ends[i]:
+            rec._settle(success=False, now=t)
+        else:
+            rec._expire(t)
+    settled, success = visit_outcomes(finds, ends)
+    want_settled = np.array([(i + 1,) in rec.visits for i in range(total)])
+    want_success = np.array([rec.succ.get((i + 1,), np.zeros(4))[0] > 0 for i in range(total)])
+    assert np.array_equal(settled, want_settled) and np.array_equal(success, want_success)
+    assert (~settled).sum() > 0 and (success.sum() > 0 or p_find == 0)
 
 
 def test_saved_agent_is_a_normal_sb3_model_the_project_reads(tmp_path):
