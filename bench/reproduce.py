@@ -62,12 +62,12 @@ def batched_training(seeds: list[int], steps: int, obs: str, jobs: int) -> float
     from concurrent.futures import ProcessPoolExecutor
 
     from learner.batched_reproduce import chunks
-    from learner.reproduce import plan
+    from learner.reproduce import one_blas_thread, plan
 
     with tempfile.TemporaryDirectory() as tmp:
         parts = chunks(plan(Path(tmp), seeds, [obs], steps if steps != 35_000 else None), jobs)
         t0 = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=len(parts), mp_context=mp.get_context("spawn")) as pool:
+        with one_blas_thread(), ProcessPoolExecutor(max_workers=len(parts), mp_context=mp.get_context("spawn")) as pool:
             assert sum(pool.map(_train_chunk, parts)) == 2 * len(seeds)
         return time.perf_counter() - t0
 
