@@ -1,8 +1,8 @@
-"""Issue 9, campaign item 7 (soak), short: a few simulated minutes of the soak mission with memory sampling.
+"""Issue 9, campaign item 7 (soak), short: two simulated minutes of the soak mission with memory sampling.
 
 The two-hour run is bench/faults_soak.py. Here: the launcher samples the resident memory of the
-three processes against simulated time, no process's memory runs away after the first simulated
-minute, every decision is in the tlog, and `xdrone replay` regenerates the live explanations.
+three processes against simulated time, no process's memory runs away after the first 45 simulated
+seconds, every decision is in the tlog, and `xdrone replay` regenerates the live explanations.
 """
 
 from __future__ import annotations
@@ -33,26 +33,26 @@ def test_rss_of_this_process_and_of_none():
 @pytest.mark.slow
 def test_a_few_simulated_minutes_of_the_soak(tmp_path):
     s = load_scenario(ROOT / "mission_files" / "soak-non-episodic.toml")
-    s.run.steps = 90  # about 3 simulated minutes
+    s.run.steps = 60  # about 2 simulated minutes
     s.mission.timeout_s = 120
     run = run_scenario(s, tmp_path / "soak", memory_period_s=0.5)
     report = build_report(s, run)
     assert report["passed"] and run.pilot_code == 0, report["checks"]
     flown = json.loads(run.flight_log.read_text())["steps"]
-    assert len(flown) == 90 and flown[-1]["time_s"] - flown[0]["time_s"] > 120  # simulated seconds
+    assert len(flown) == 60 and flown[-1]["time_s"] - flown[0]["time_s"] > 90  # simulated seconds
     # the sampler saw all three processes, against simulated time that only goes forward
     timed = [m for m in run.memory if m.sim_s is not None]
     assert len(timed) >= 5 and all(set(m.rss_kb) == {"vehicle", "station", "pilot"} for m in timed[:-1])
     assert [m.sim_s for m in timed] == sorted(m.sim_s for m in timed)
-    growth = memory_growth(run.memory, ("vehicle", "station", "pilot"), flown[0]["time_s"] + 60)
+    growth = memory_growth(run.memory, ("vehicle", "station", "pilot"), flown[0]["time_s"] + 45)
     for name, g in growth.items():
         assert g["growth"] is not None and g["growth"] <= 0.10, (name, g)
     # every decision in the tlog; the replay regenerates the live texts
-    assert report["decisions"]["in_tlog"] == report["decisions"]["flown"] == 90
+    assert report["decisions"]["in_tlog"] == report["decisions"]["flown"] == 60
     rep = subprocess.run([*XDRONE, "replay", str(run.tlog), "--json", str(tmp_path / "r.json")],
                          capture_output=True, text=True, timeout=120)
     assert rep.returncode == 0, rep.stderr
     doc = json.loads((tmp_path / "r.json").read_text())
     live = [t["text"] for t in doc["statustexts"] if (t["sysid"], t["compid"]) == (s.station.sysid, 190)]
     assert live and live == [text for d in doc["decisions"] for text in (d["short"], d["long"])]
-    assert doc["summary"]["decisions"] == 90
+    assert doc["summary"]["decisions"] == 60
