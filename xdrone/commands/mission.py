@@ -43,8 +43,9 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
                          scenario.mailbox_list(), flown) if run.tlog.exists() else None
     report["artefacts"]["figure"] = str(fig) if fig else None
     path = write_report(report, out / "report.json")
+    lost = f", {report['lost_decisions']} decisions lost on the links" if scenario.faults is not None else ""
     print(f"{report['steps']} steps, {report['finds']} finds, {report['refused_moves']} refused moves, "
-          f"{report['explanations']} explanations, {report['wall_time_s']:.1f} s")
+          f"{report['explanations']} explanations{lost}, {report['wall_time_s']:.1f} s")
     for c in report["checks"]:
         print(f"  [{'PASS' if c['passed'] else 'FAIL'}] {c['name']}: expected {c['expected']}, got {c['actual']}")
     if report["child_failure"]:
