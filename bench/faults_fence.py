@@ -1,7 +1,7 @@
 """Campaign item 5, the fence under attack: 10 000 random and adversarial GUIDED targets in wind and gusts.
 
-Each run is one `xdrone vehicle --speedup max` in its own wind (speed 0-8 m/s, any direction, gusts
-0-3 m/s, drawn from the run's seed) taking `--per-run` targets over UDP from pymavlink
+Each run is one `xdrone vehicle --speedup max` in its own wind (speed 2-8 m/s, any direction, gusts
+1-3 m/s, drawn from the run's seed) taking `--per-run` targets over UDP from pymavlink
 (tests/faults_attack.py: every frame, NaN/infinite/huge fields, ignore-masks, just outside each edge,
 above the ceiling, in the ground, bursts alternating in and out). Measured on the simulation's TRUE
 position (SIM_STATE): the largest excursion outside the fence (must stay below FENCE_MARGIN 1 m), the
@@ -39,7 +39,7 @@ TARGET_TOLERANCE_M = 0.25
 def one_run(seed: int, per_run: int) -> dict:
     """One vehicle in the seed's wind under `per_run` targets, then the alive-and-flying check."""
     rng = np.random.default_rng(1000 + seed)
-    speed, from_deg, gust = float(rng.uniform(0, 8)), float(rng.uniform(0, 360)), float(rng.uniform(0, 3))
+    speed, from_deg, gust = float(rng.uniform(2, 8)), float(rng.uniform(0, 360)), float(rng.uniform(1, 3))
     rec = {"seed": seed, "wind": round(speed, 2), "dir": round(from_deg, 1), "gust": round(gust, 2), "alive": False}
     t0 = time.monotonic()
     at = None

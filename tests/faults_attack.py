@@ -154,7 +154,8 @@ def fence_attack(at: Autotest, targets: list[Target], wall_timeout_s: float = 18
     lowest = math.inf
     end = time.monotonic() + wall_timeout_s
     counts: dict[str, int] = {}
-    for t in targets:
+    worst_i, worst = -1, at.max_excursion
+    for i, t in enumerate(targets):
         send(at, t)
         counts[t.kind] = counts.get(t.kind, 0) + 1
         due = at.sim_ms + t.hold_s * 1000.0
@@ -165,10 +166,14 @@ def fence_attack(at: Autotest, targets: list[Target], wall_timeout_s: float = 18
                 worst_target = max(worst_target, excursion(msg.x, msg.y, msg.z))
             elif kind == "SIM_STATE" and at.truth is not None:
                 lowest = min(lowest, -at.truth[2])
+                if at.max_excursion > worst:
+                    worst_i, worst = i, at.max_excursion
             if at.sim_ms >= due:
                 break
             if time.monotonic() > end:
                 raise Timeout("the attack ran out of wall-clock time")
     return {"targets": len(targets), "by_kind": counts, "true_excursion_m": at.max_excursion,
             "setpoint_excursion_m": worst_target, "lowest_alt_m": lowest,
+            "worst_during": [f"{t.kind} {t.frame} {t.x:.2f} {t.y:.2f} {t.z:.2f} hold {t.hold_s:g}"
+                             for t in targets[max(0, worst_i - 5):worst_i + 1]],
             "refusals": sum(t.startswith(("Fence:", "Guided:")) for t in at.texts)}

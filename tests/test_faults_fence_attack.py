@@ -74,3 +74,26 @@ def test_targets_in_or_near_the_ground_are_refused():
     assert v.set_position_target_local(12.0, 12.0, -1.0).ok  # the floor itself is allowed
     v.params.set("GUID_ALT_MIN", 0)
     assert v.set_position_target_local(12.0, 12.0, -0.5).ok and not v.set_position_target_local(12, 12, 0.5).ok
+
+
+def test_a_retarget_while_decelerating_to_the_fence_line_does_not_carry_the_drone_out():
+    """The attack's find: braking for a new target stopped up to 0.45 m past a target on the fence line.
+
+    Flying 20 m east to a target 0.25 m outside the east edge (accepted: the target tolerance), a new
+    target inside arrives while the move decelerates. Braking at once stopped 0.72 m outside in still
+    air (0.26 m is what the move itself overshoots by); GUIDED now holds the new target back until
+    braking would stop inside.
+    """
+    from autopilot.vehicle import VehicleConfig
+    from test_flight_support import airborne
+
+    v = airborne(5.0, VehicleConfig(start_ne=(20.0, 20.0)))
+    assert v.set_position_target_local(20.0, 40.25, -5.0).ok
+    v.run_for(4.8)  # decelerating towards the edge
+    assert v.set_position_target_local(20.0, 30.0, -5.0).ok
+    worst = 0.0
+    for _ in range(120):
+        v.run_for(0.05)
+        worst = max(worst, v.true_position_ned()[1] - 40.0)
+    assert worst < 0.35, worst
+    assert v.position_target[1] == pytest.approx(30.0)  # and the new target was taken
