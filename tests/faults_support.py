@@ -3,7 +3,9 @@
 Written after ArduPilot's autotest (Tools/autotest/vehicle_test_suite.py): a real vehicle process on a
 real UDP port, a pymavlink client that sets parameters with PARAM_SET, changes modes, arms, takes
 off, and waits for modes, texts and messages. Every wait has a wall-clock timeout; simulated delays
-(`delay_sim`) read the vehicle's own clock from the messages' time_boot_ms. The client asks for its
+(`delay_sim`) read the vehicle's own clock from the messages' time_boot_ms (and GPS_RAW_INT's
+time_usec). That clock lags the vehicle's by up to a few tenths of a simulated second when a text
+arrives: texts go ahead of telemetry, which a paced link thins out. The client asks for its
 streams with SET_MESSAGE_INTERVAL, so they come in simulated time (a fast HEARTBEAT shows a mode change
 within a tenth of a simulated second at any speedup).
 """
@@ -75,6 +77,8 @@ class Autotest:
         kind = msg.get_type()
         self.last[kind] = msg
         t = getattr(msg, "time_boot_ms", None)
+        if t is None and kind in ("GPS_RAW_INT",):
+            t = msg.time_usec // 1000  # the vehicle's boot time too
         if t is not None:
             self.sim_ms = max(self.sim_ms, t)
         if kind == "STATUSTEXT":

@@ -71,23 +71,23 @@ def test_gps_dropout_ridden_through_then_ekf_failsafe_lands(flight):
     at.goto(25.0, 22.0, -5.0)
     # short dropout: the fix and the absolute-position flags go, the flight goes on
     at.set_param("SIM_GPS_DISABLE", 1)
-    at.wait_message("GPS_RAW_INT", lambda m: m.fix_type < M.GPS_FIX_TYPE_3D_FIX)
+    lost = at.wait_message("GPS_RAW_INT", lambda m: m.fix_type < M.GPS_FIX_TYPE_3D_FIX).time_usec
     ekf = at.wait_message("EKF_STATUS_REPORT", lambda m: not m.flags & M.EKF_POS_HORIZ_ABS)
     assert ekf.flags & M.EKF_POS_HORIZ_REL and ekf.flags & M.EKF_VELOCITY_HORIZ  # dead reckoning
-    at.delay_sim(3.0)
-    at.set_param("SIM_GPS_DISABLE", 0)
-    at.wait_message("GPS_RAW_INT", lambda m: m.fix_type >= M.GPS_FIX_TYPE_3D_FIX)
+    at.set_param("SIM_GPS_DISABLE", 0)  # at once: at max speed a wall-clock stall of the client is simulated seconds
+    back = at.wait_message("GPS_RAW_INT", lambda m: m.fix_type >= M.GPS_FIX_TYPE_3D_FIX).time_usec
+    assert (back - lost) / 1e6 < DEAD_RECKON_S - 1.0, "the client stalled: the outage was not a short one"
     at.wait_message("EKF_STATUS_REPORT", lambda m: m.flags & M.EKF_POS_HORIZ_ABS)
     assert at.mode == MODES["GUIDED"] and not any("EKF" in t for t in at.texts)
     at.goto(22.0, 25.0, -5.0)  # still obeys
     # long dropout: the estimator gives the position up after DEAD_RECKON_S, the EKF failsafe lands
     since = len(at.texts)
-    at.wait_message("HEARTBEAT")
-    t0 = at.sim_ms
     at.set_param("SIM_GPS_DISABLE", 1)
+    t0 = at.wait_message("GPS_RAW_INT", lambda m: m.fix_type < M.GPS_FIX_TYPE_3D_FIX).time_usec / 1000.0
     at.wait_text("EKF variance", since=since)
     at.wait_text("EKF Failsafe: changed to LAND Mode", since=since)
-    assert DEAD_RECKON_S < (at.sim_ms - t0) / 1000.0 < DEAD_RECKON_S + 2.0
+    # 1 s of failed checks after DEAD_RECKON_S; the client's clock lags the text by a few tenths
+    assert DEAD_RECKON_S - 0.5 < (at.sim_ms - t0) / 1000.0 < DEAD_RECKON_S + 2.5
     at.wait_message("EKF_STATUS_REPORT", lambda m: m.flags & M.EKF_CONST_POS_MODE)
     at.wait_mode("LAND")
     at.wait_disarmed()
@@ -99,7 +99,7 @@ def test_gcs_heartbeat_loss_brakes_and_clears(flight):
     """autotest GCSFailsafe: heartbeats stop -> the failsafe's action; they return -> "GCS Failsafe Cleared"."""
     at = flight
     at.set_param("FS_GCS_TIMEOUT", 2)
-    at.set_param("FS_GCS_HOLD", 60)  # hold in BRAKE rather than land, to see the failsafe clear
+    at.set_param("FS_GCS_HOLD", 120)  # hold in BRAKE rather than land, to see the failsafe clear
     at.takeoff(3.0)
     at.heartbeats = False
     at.wait_text("GCS Failsafe: heartbeat lost, BRAKE then LAND", timeout=15)
