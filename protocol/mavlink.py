@@ -22,6 +22,13 @@ if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0" or mavutil.
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402  (the module set_dialect selected)
 
+# pymavlink's connections keep the last message of every *instance* of an instanced message type
+# (33 of them; DEBUG_FLOAT_ARRAY's instance is array_id, our decision's step): the station kept one
+# message per decision (the soak: +3.6 KiB a decision) and any sender could grow it at will (the
+# fuzz: +14 MiB in 20 000 packets). Nothing of ours reads the instances: keep the latest of a type.
+for _cls in mavlink.mavlink_map.values():
+    _cls.instance_field = None
+
 __all__ = ["mavlink", "mavutil", "new_codec", "connect", "check_connection_string", "open_log",
            "gcs_heartbeat", "send_heartbeat", "parse_datagram", "recv_datagram"]
 
@@ -82,7 +89,8 @@ def recv_datagram(conn) -> list | None:
             conn.auto_mavlink_version(data)
         got = got or []
         for msg in parse_datagram(conn.mav, data):
-            conn.post_message(msg)
+            if msg.get_msgId() >= 0:  # not BAD_DATA or an unknown id: each of those would be kept by type
+                conn.post_message(msg)
             got.append(msg)
     return got
 

@@ -121,3 +121,35 @@ def test_the_generator_is_seeded():
     a = [buf for _kind, buf in FuzzGenerator(seed=11).packets(300)]
     b = [buf for _kind, buf in FuzzGenerator(seed=11).packets(300)]
     assert a == b and a != [buf for _kind, buf in FuzzGenerator(seed=12).packets(300)]
+
+
+def test_the_station_does_not_keep_a_message_per_decision_or_unknown_id():
+    """pymavlink kept the last message of every instance (a decision's array_id is its step) and of every
+    unknown id: memory any sender could grow at will (the soak's +3.6 KiB a decision)."""
+    import socket
+
+    from protocol.mavlink import connect
+    from xdrone.scenario.processes import free_udp_port
+
+    port = free_udp_port()
+    conn = connect(f"udpin:127.0.0.1:{port}")
+    gen = FuzzGenerator(seed=8)
+    station = Station([conn], None, on_warning=lambda text: None)
+    codec = new_codec(253, 191)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        for step in range(600):
+            sock.sendto(bytes(gen.valid_decision(step).encode().pack(codec)), ("127.0.0.1", port))
+            unknown = bytearray(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(codec))
+            unknown[7:10] = (30000 + step).to_bytes(3, "little")
+            sock.sendto(bytes(unknown), ("127.0.0.1", port))
+            if step % 50 == 49:
+                while station.poll(0.01):
+                    pass
+        while station.poll(0.05):
+            pass
+    try:
+        assert station.decisions >= 550
+        kept = sum(len(state.messages) for state in conn.sysid_state.values())
+        assert kept < 10, kept
+    finally:
+        conn.close()
