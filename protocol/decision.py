@@ -9,6 +9,7 @@ the wire, which is why their explanations are identical.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -110,7 +111,7 @@ class Estimates:
         ro = flags & F_ROLLOUT
         return cls(
             rollout_success=tuple(float(v) for v in data[I_RO_SUCCESS]) if ro else None,
-            rollout_steps=tuple(math.nan if v < 0 else float(v) for v in data[I_RO_STEPS]) if ro else None,
+            rollout_steps=tuple(math.nan if v == NO_STEPS else float(v) for v in data[I_RO_STEPS]) if ro else None,
             rollout_spread=tuple(float(v) for v in data[I_RO_SPREAD]) if ro else None,
             rollout_candidates=_as_int(data[I_RO_CANDIDATES], "rollout candidates") if ro else 0,
             q_bounds=(float(data[I_Q_LO]), float(data[I_Q_HI])) if flags & F_BOUNDS else None,
@@ -118,6 +119,40 @@ class Estimates:
             memory=tuple(float(v) for v in data[I_MEMORY]) if flags & F_MEMORY else None,
             learned=tuple(float(v) for v in data[I_LEARNED]) if flags & F_LEARNED else None,
         )
+
+
+AT_LEAST_ZERO = ((I_EPISODE, "episode"), (I_X, "x cell"), (I_Y, "y cell"), (I_DIST, "distance bin"),
+                 (I_FOUND, "mailboxes found"), (I_RANGE, "range"))
+FINITE = ((I_NORTH, "north"), (I_EAST, "east"), (I_RANGE, "range"))
+
+
+def check_ranges(data: Sequence[float]) -> None:
+    """ValueError naming the field when the 58 floats break a range of docs/interfaces.md (the fuzz campaign's finds)."""
+    if len(data) != N_FLOATS:
+        raise ValueError(f"a decision has {N_FLOATS} floats, got {len(data)}")
+    for i, what in FINITE:
+        if not math.isfinite(data[i]):
+            raise ValueError(f"decision {what} must be a finite number, got {data[i]!r}")
+    for i, what in AT_LEAST_ZERO:
+        if not data[i] >= 0:  # False for NaN too
+            raise ValueError(f"decision {what} must be >= 0, got {data[i]!r}")
+    if not -10 <= data[I_CHANGE] <= 10:
+        raise ValueError(f"decision last distance change must lie in -10..10, got {data[I_CHANGE]!r}")
+    if not -1 <= data[I_PREV] < N_ACTIONS:
+        raise ValueError(f"decision previous action must be -1..{N_ACTIONS - 1}, got {data[I_PREV]!r}")
+    if data[I_VERSION] < 2 or not math.isfinite(data[I_FLAGS]):
+        return  # version 1 carries nothing further; bad flags are the decoder's to report
+    if not data[I_MOVES] >= 0:
+        raise ValueError(f"decision moves flown must be >= 0, got {data[I_MOVES]!r}")
+    flags = int(data[I_FLAGS])
+    if flags & F_ROLLOUT:
+        steps = data[I_RO_STEPS]
+        if not all(v == NO_STEPS or (math.isfinite(v) and v >= 0) for v in steps):
+            raise ValueError(f"decision expected steps must be >= 0 or {NO_STEPS:g} (none), got {list(steps)!r}")
+        if not data[I_RO_CANDIDATES] >= 0:
+            raise ValueError(f"decision rollout candidates must be >= 0, got {data[I_RO_CANDIDATES]!r}")
+    if flags & F_BOUNDS and not data[I_VISITS] >= 0:
+        raise ValueError(f"decision training visits must be >= 0, got {data[I_VISITS]!r}")
 
 
 def _choices(names: tuple[str, ...]) -> str:
@@ -239,6 +274,7 @@ class Decision:
         version = _as_int(data[I_VERSION], "version")
         if version not in READ_VERSIONS:
             raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {READ_VERSIONS})")
+        check_ranges(data)
         v2 = version >= 2
         return cls(
             step=_as_int(data[I_STEP], "step"),

@@ -1,7 +1,7 @@
 """What the fuzz campaign found, each with a test that fails without its fix (docs/faults/fuzz.md).
 
 1. Corrupt decisions the decoder accepted (NaN position, negative cells, a previous action of 7 ...)
-   were explained: `introspection.decision_guard` refuses them for the station and the replay.
+   were explained: `protocol.decision.check_ranges` refuses them in the decoder itself.
 2. pymavlink parses UDP as a byte stream: a truncated datagram swallowed the next one (one valid
    decision in three lost behind garbage): `protocol.mavlink.parse_datagram`.
 3. pymavlink's tlog reader lost the record after a short MAVLink 1 frame: `protocol.mavlink.TlogReader`.
@@ -15,7 +15,7 @@ import struct
 import pytest
 
 from fuzz_packets import CORRUPTIONS, FuzzGenerator
-from introspection.decision_guard import check_floats, decode_decision
+from introspection.decision_guard import decode_decision
 from introspection.replay import iter_log
 from introspection.station import Station
 from protocol.decision import I_EAST, I_NORTH, I_PREV, I_RANGE, I_RO_STEPS, I_X, Decision
@@ -43,12 +43,11 @@ def test_every_corruption_of_the_interface_is_refused_and_valid_decisions_pass()
 
 @pytest.mark.parametrize("index, value", [(I_NORTH, math.nan), (I_EAST, math.inf), (I_RANGE, -1.0), (I_X, -3.0),
                                           (I_PREV, 7.0)])
-def test_the_decoder_alone_accepts_what_the_guard_refuses(index, value):
+def test_the_decoder_itself_refuses_what_the_interface_forbids(index, value):
     data = Decision(step=1, action=0, q=(1.0, 2.0, 3.0, 4.0), r_max=100.0, x_cell=2, y_cell=2).to_floats()
     data[index] = value
-    Decision.from_floats(data)  # what the station explained before the guard (move the guard's rules here)
-    with pytest.raises(ValueError):
-        check_floats(data)
+    with pytest.raises(ValueError):  # the station explained these before the fuzz campaign
+        Decision.from_floats(data)
 
 
 def test_expected_steps_below_minus_one_are_refused():
@@ -57,9 +56,9 @@ def test_expected_steps_below_minus_one_are_refused():
     while not d.estimates.flags & 1:
         d = gen.valid_decision(1)
     data = d.to_floats()
-    data[I_RO_STEPS.start] = -2.0  # the decoder reads any negative as "none"; the interface says -1
+    data[I_RO_STEPS.start] = -2.0  # the decoder read any negative as "none"; the interface says -1
     with pytest.raises(ValueError, match="expected steps"):
-        check_floats(data)
+        Decision.from_floats(data)
 
 
 def test_the_station_counts_a_corrupt_decision_instead_of_explaining_it():
