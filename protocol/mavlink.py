@@ -95,6 +95,22 @@ def recv_datagram(conn) -> list | None:
     return got
 
 
+LISTENING: tuple[str, ...] = ("udpin", "udp", "tcpin")
+
+
+def listens_beyond_machine(name: str) -> bool:
+    """True for a link that accepts peers from other machines (a listening link on a non-loopback address)."""
+    scheme, sep, rest = name.partition(":")
+    if scheme in LISTENING and sep:
+        host = rest.rpartition(":")[0]
+    elif sep and rest.isdigit():  # bare HOST:PORT is a udp input, as in mavutil
+        host = scheme
+    else:
+        return False  # outgoing links and serial devices reach only the peer they name
+    host = host.strip("[]").lower()
+    return not (host == "localhost" or host.startswith("127.") or host == "::1")
+
+
 def check_connection_string(conn: str) -> str:
     """Accept pymavlink connection strings (udpin:/udpout:/tcp:/... or a file/device path); ValueError otherwise."""
     conn = conn.strip()

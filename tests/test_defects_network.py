@@ -45,3 +45,26 @@ def test_loopback_link_says_nothing():
     res = run_vehicle(f"udpin:127.0.0.1:{free_udp_port()}")
     assert res.returncode == 0, res.stderr
     assert WARNING not in res.stderr and "ready on udpin:127.0.0.1" in res.stdout
+
+
+STATION_WARNING = "xdrone station: warning: open to the network without MAVLink signing"
+
+
+def run_station(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*XDRONE, "station", "--no-console", "--duration", "0.3", *args],
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_the_station_listens_on_this_machine_only_by_default():
+    from xdrone.commands.station import DEFAULT_CONNECT
+
+    assert DEFAULT_CONNECT.startswith("udpin:127.0.0.1:") and not listens_beyond_machine(DEFAULT_CONNECT)
+
+
+def test_a_station_open_to_the_network_without_signing_says_so_once(tmp_path):
+    res = run_station("--connect", f"udpin:0.0.0.0:{free_udp_port('0.0.0.0')}", "--tlog", str(tmp_path / "a.tlog"))
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.count(STATION_WARNING) == 1
+    res = run_station("--connect", f"udpin:127.0.0.1:{free_udp_port()}", "--tlog", str(tmp_path / "b.tlog"))
+    assert res.returncode == 0, res.stderr
+    assert STATION_WARNING not in res.stderr

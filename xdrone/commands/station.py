@@ -11,6 +11,9 @@ from pathlib import Path
 from protocol.errors import XdroneError
 from protocol.signing import REJECTED, add_signing_argument, apply_signing, signing_key
 
+DEFAULT_CONNECT = "udpin:127.0.0.1:14550"
+"""This machine only, as the vehicle: listening beyond it is the operator's explicit choice."""
+
 
 def default_tlog() -> Path:
     """runs/station-<UTC time>/session.tlog"""
@@ -26,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--connect", action="append", metavar="CONN",
                         help="pymavlink connection string (udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
-                             "or a file); repeat to serve several links (default udpin:0.0.0.0:14550)")
+                             "or a file); repeat to serve several links (default udpin:127.0.0.1:14550, this machine only)")
     parser.add_argument("--tlog", type=Path, help="telemetry log to write (default runs/station-<time>/session.tlog)")
     parser.add_argument("--no-console", action="store_true",
                         help="headless: print one line per explanation instead of the terminal view "
@@ -46,9 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the ground station until stopped (Ctrl-C, SIGTERM, --duration, --max-decisions, --idle-timeout)."""
     from introspection.tlog import TlogWriter
-    from protocol.mavlink import check_connection_string, connect, mavutil
+    from protocol.mavlink import check_connection_string, connect, listens_beyond_machine, mavutil
 
-    conns_spec = args.connect or ["udpin:0.0.0.0:14550"]
+    conns_spec = args.connect or [DEFAULT_CONNECT]
     for spec in conns_spec:
         try:
             check_connection_string(spec)
@@ -65,6 +68,11 @@ def run(args: argparse.Namespace) -> int:
     if not (1 <= args.sysid <= 255 and 1 <= args.compid <= 255):
         raise XdroneError("--sysid and --compid must lie in 1..255")
     key = signing_key(args)
+    exposed = [spec for spec in conns_spec if listens_beyond_machine(spec)]
+    if exposed and key is None:
+        # Anyone who can reach the port can feed the operator decisions to explain.
+        print(f"xdrone station: warning: open to the network without MAVLink signing on {', '.join(exposed)}: "
+              "any machine that reaches it can send decisions to explain; use --signing", file=sys.stderr)
 
     conns = []
     try:

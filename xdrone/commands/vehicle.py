@@ -14,24 +14,11 @@ import sys
 import time
 
 from protocol.errors import XdroneError
+from protocol.mavlink import listens_beyond_machine  # noqa: F401  (re-exported: tests and the station use it)
 from protocol.signing import add_signing_argument, signing_key
 
 DEFAULT_LINKS = ("udpin:127.0.0.1:14550", "udpin:127.0.0.1:14540")
 """This machine only: listening beyond it is the operator's explicit choice (a --link on another address)."""
-LISTENING = ("udpin", "udp", "tcpin")
-
-
-def listens_beyond_machine(name: str) -> bool:
-    """True for a link that accepts peers from other machines (a listening link on a non-loopback address)."""
-    scheme, sep, rest = name.partition(":")
-    if scheme in LISTENING and sep:
-        host = rest.rpartition(":")[0]
-    elif sep and rest.isdigit():  # bare HOST:PORT is a udp input, as in mavutil
-        host = scheme
-    else:
-        return False  # outgoing links and serial devices reach only the peer they name
-    host = host.strip("[]").lower()
-    return not (host == "localhost" or host.startswith("127.") or host == "::1")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
