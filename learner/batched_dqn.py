@@ -185,6 +185,11 @@ class BatchedDQN:
         self.estimates = BatchedEstimates(self.agents, self.learning_starts,
                                           -(-self.total // self.train_freq) * self.train_freq)
         self.n_updates = 0
+        from learner.tensorboard_log import BatchedBoard
+
+        self.board = BatchedBoard([getattr(a.job, "tensorboard", None) for a in self.agents],
+                                  [a.job.task == "episodic" for a in self.agents])
+        self.last_loss: np.ndarray | None = None
         self._ar = np.arange(n)[:, None]
         self._rows = np.arange(self.batch_size)[None, :]
 
@@ -212,6 +217,10 @@ class BatchedDQN:
         inputs: list[np.ndarray] = []
         q = self.params.forward(obs, inputs)
         diff = q[ar, rows, act] - target
+        if self.board.active:  # train/loss for TensorBoard; only computed when someone reads it
+            from learner.tensorboard_log import huber_per_agent
+
+            self.last_loss = huber_per_agent(diff)
         # d/dq of smooth_l1_loss (beta 1, mean over the batch): the clipped difference / batch.
         g = np.zeros_like(q)
         g[ar, rows, act] = np.clip(diff, -1.0, 1.0) * np.float32(1.0 / self.batch_size)
@@ -310,11 +319,15 @@ class BatchedDQN:
                 if t % self.target_update == 0:
                     self._update_target()
                 exploration = self.exploration_schedule(progress_remaining)
+                if self.board.active:
+                    self.board.step(t, step["rew"], ended, found, exploration, self.last_loss,
+                                    self.lr_schedule(progress_remaining))
             if t > start:
                 lr = self.lr_schedule(progress_remaining)
                 steps = self.gradient_steps if self.gradient_steps >= 0 else self.train_freq
                 for _ in range(steps):
                     self.gradient_step(self._sample(cap if full else pos), lr)
+        self.board.close()
         return [self._save(a, k, obs[k], t, exploration, progress_remaining) for k, a in enumerate(agents)]
 
     def _log(self, agent: _Agent, t: int, q: np.ndarray) -> None:

@@ -32,19 +32,19 @@ def chunks(jobs: Sequence[JobLike], n: int) -> list[list[JobLike]]:
     return [c for c in out if c]
 
 
-def finish_job(job: JobLike, model_path, rows: list, eval_episodes: int = 200) -> dict:
+def finish_job(job: JobLike, model_path, rows: list, eval_episodes: int = 200, finds: bool = False) -> dict:
     """What `run_job` does after training (`learner.reproduce.finish_job`, the one implementation)."""
     from learner.reproduce import finish_job as finish
 
-    return finish(job, model_path, rows, eval_episodes)
+    return finish(job, model_path, rows, eval_episodes, finds)
 
 
-def run_chunk(jobs: list[JobLike], eval_episodes: int = 200) -> list[dict]:
+def run_chunk(jobs: list[JobLike], eval_episodes: int = 200, finds: bool = False) -> list[dict]:
     """Train a chunk of jobs batched, then evaluate each agent (runs in a worker process)."""
     from learner.batched_dqn import train_agents_batched
 
     trained = train_agents_batched(jobs, progress=_report)
-    return [finish_job(job, res.model_path, res.rows, eval_episodes) for job, res in zip(jobs, trained)]
+    return [finish_job(job, res.model_path, res.rows, eval_episodes, finds) for job, res in zip(jobs, trained)]
 
 
 def run_all_batched(jobs: Sequence[JobLike], n_jobs: int = 2, eval_episodes: int = 200,

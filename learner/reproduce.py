@@ -46,6 +46,8 @@ class Job:
     settings: DQNSettings = field(default_factory=lambda: PAPER)
     reward: str | None = None
     """A `learner.rewards.REWARDS` name (default: the task's paper reward)."""
+    tensorboard: Path | None = None
+    """The agent's TensorBoard run folder (`learner.tensorboard_log`), or None for no curves."""
 
 
 _progress_queue = None
@@ -80,18 +82,21 @@ def one_blas_thread():
             os.environ.pop("OPENBLAS_NUM_THREADS", None)
 
 
-def run_job(job: Job, eval_episodes: int = 200) -> dict:
+def run_job(job: Job, eval_episodes: int = 200, finds: bool = False) -> dict:
     """Train, log, evaluate one agent (runs in a worker process)."""
     # Imported here: the parent process only schedules and never needs torch.
     from learner.train import train_agent
 
     res = train_agent(job.task, job.obs_mode, job.seed, job.out, job.settings, job.steps, progress=_report,
-                      reward=job.reward)
-    return finish_job(job, res.model_path, res.rows, eval_episodes)
+                      reward=job.reward, tensorboard=job.tensorboard)
+    return finish_job(job, res.model_path, res.rows, eval_episodes, finds)
 
 
-def finish_job(job, model_path: Path, rows: list, eval_episodes: int = 200) -> dict:
-    """After training (either trainer): evaluation, problog.csv, the fidelity audit; the agent's result dict."""
+def finish_job(job, model_path: Path, rows: list, eval_episodes: int = 200, finds: bool = False) -> dict:
+    """After training (either trainer): evaluation, problog.csv, the fidelity audit; the agent's result dict.
+
+    `finds`: also the non-episodic agent's finds per 1000 steps (learner.finds, 20 mailbox seeds);
+    they are measured anyway when the job has a TensorBoard run."""
     from stable_baselines3 import DQN
 
     from learner.evaluate import evaluate
@@ -100,9 +105,19 @@ def finish_job(job, model_path: Path, rows: list, eval_episodes: int = 200) -> d
     ev = evaluate(model, job.task, job.obs_mode, episodes=eval_episodes)
     probs = probe_probabilities(rows, getattr(job, "reward", None) or job.task)
     write_problog(job.out / "problog.csv", rows, probs)
-    return {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
-            "eval": ev.as_dict(), "final": {p: dict(zip(ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v},
-            "fidelity": audit(model, job)}
+    out = {"task": job.task, "obs_mode": job.obs_mode, "seed": job.seed, "out": str(job.out),
+           "eval": ev.as_dict(), "final": {p: dict(zip(ACTIONS, map(float, v[-1][1]))) for p, v in probs.items() if v},
+           "fidelity": audit(model, job)}
+    board = getattr(job, "tensorboard", None)
+    if job.task == "non-episodic" and (finds or board is not None):
+        from learner.finds import finds_per_1000, summarise as finds_summary
+
+        out["finds"] = finds_summary(finds_per_1000(model, job.obs_mode))
+    if board is not None:
+        from learner.tensorboard_log import write_results
+
+        write_results(Path(board), int(model.num_timesteps), probs, out["eval"], out.get("finds"))
+    return out
 
 
 FIDELITY_STATES = 100

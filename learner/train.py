@@ -32,8 +32,10 @@ class TrainResult:
 
 def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSettings = PAPER,
                 steps: int | None = None, progress: Callable[[int], None] | None = None,
-                threads: int = 1, reward: str | None = None) -> TrainResult:
-    """Train one agent (the paper's settings and reward unless given); save the model, the probe log and the settings."""
+                threads: int = 1, reward: str | None = None, tensorboard: Path | None = None) -> TrainResult:
+    """Train one agent (the paper's settings and reward unless given); save the model, the probe log and the settings.
+
+    `tensorboard`: a run folder for SB3's scalars and our finds rate (`learner.tensorboard_log`)."""
     check_task(task)
     check_mode(obs_mode)
     # One thread per agent: the 64x64 network is far too small to gain from intra-op threads,
@@ -56,7 +58,13 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     # The success estimators that need the training (docs: README, method section); it draws from
     # its own random streams, so the agent trained is the same with or without it.
     recorder = TrainingEstimatesRecorder(task, obs_mode, cfg.cells, distance_bins(cfg), learning_starts, seed)
-    model.learn(total_timesteps=total, callback=CallbackList([cb, recorder]))
+    callbacks = [cb, recorder]
+    if tensorboard is not None:
+        from learner.tensorboard_log import sb3_callback, sb3_logger
+
+        model.set_logger(sb3_logger(Path(tensorboard)))
+        callbacks.append(sb3_callback(task == "episodic"))
+    model.learn(total_timesteps=total, callback=CallbackList(callbacks))
     model_path = out / "model.zip"
     model.save(model_path)
     recorder.save(out)

@@ -29,6 +29,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-episodes", type=int, default=200,
                    help="greedy episodes flown on the grid by each trained agent to measure its success rate (default 200)")
     p.add_argument("--tasks", default="episodic,non-episodic", help=argparse.SUPPRESS)
+    p.add_argument("--tensorboard", type=Path, default=None, metavar="DIR",
+                   help="write every agent's training curves to DIR/<task>-<obs>-seed<N> (tensorboard --logdir DIR)")
+    p.add_argument("--cluster", choices=("local", "ray"), default="local",
+                   help="local: worker processes on this machine (default); ray: one Ray task per task and "
+                        "observation mode (ray.init() here, or the cluster at --address / RAY_ADDRESS)")
+    p.add_argument("--address", default=None, help="the Ray cluster to join (with --cluster ray; default RAY_ADDRESS "
+                                                   "or a Ray started on this machine)")
     p.add_argument("--trainer", choices=("batched", "sb3"), default="batched",
                    help="batched: a task's agents trained together in stacked networks with SB3's DQN semantics "
                         "(default; docs/batched-trainer.md); sb3: Stable-Baselines3's own DQN, one agent at a time")
@@ -57,13 +64,33 @@ def run(args: argparse.Namespace) -> int:
     for folder in (args.out, *args.out.parents):
         if folder.exists() and not folder.is_dir():
             raise XdroneError(f"--out {args.out}: {folder} is a file; give a folder for the results")
-    reproduce(args.out, args.seeds, modes, args.steps, args.jobs, args.eval_episodes, tasks, trainer=args.trainer)
+    if args.tensorboard is not None:
+        from learner.tensorboard_log import check_available
+        from xdrone.commands.train import check_tensorboard_dir
+
+        check_tensorboard_dir(args.tensorboard)
+        try:
+            check_available()
+        except ValueError as exc:
+            raise XdroneError(str(exc)) from None
+    if args.address is not None and args.cluster != "ray":
+        raise XdroneError("--address needs --cluster ray")
+    if args.cluster == "ray":
+        from learner.sweep_ray import check_ray
+
+        try:
+            check_ray()
+        except ValueError as exc:
+            raise XdroneError(str(exc)) from None
+    reproduce(args.out, args.seeds, modes, args.steps, args.jobs, args.eval_episodes, tasks, trainer=args.trainer,
+              tensorboard=args.tensorboard, cluster=args.cluster, address=args.address)
     return 0
 
 
 def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, jobs: int,
               eval_episodes: int = 200, tasks: list[str] | None = None, quiet: bool = False,
-              trainer: str = "batched") -> dict:
+              trainer: str = "batched", tensorboard: Path | None = None, cluster: str = "local",
+              address: str | None = None) -> dict:
     """Run the whole protocol and write its artefacts under `out`; return the summary."""
     from learner.figures import probability_figure
     from learner.reproduce import FIGURES, explanation_lines, plan, run_all, summarise, write_results
@@ -72,12 +99,23 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     job_list = plan(out, seeds, modes, steps, tuple(tasks or TASKS))
-    if trainer == "batched":
-        from learner.batched_reproduce import run_all_batched as run_all
-    results = run_all(job_list, n_jobs=jobs, eval_episodes=eval_episodes, show_progress=not quiet)
+    if tensorboard is not None:
+        from dataclasses import replace
+
+        from learner.tensorboard_log import run_name
+
+        job_list = [replace(j, tensorboard=tensorboard / run_name(j.task, j.obs_mode, j.seed)) for j in job_list]
+    if cluster == "ray":
+        from learner.sweep_ray import run_on_ray
+
+        results = run_on_ray(job_list, trainer, eval_episodes, address, show_progress=not quiet)
+    else:
+        if trainer == "batched":
+            from learner.batched_reproduce import run_all_batched as run_all
+        results = run_all(job_list, n_jobs=jobs, eval_episodes=eval_episodes, show_progress=not quiet)
     summary = summarise(results, modes)
     summary["protocol"] = {"seeds": seeds, "steps": steps or 35_000, "obs_modes": modes, "jobs": jobs,
-                           "eval_episodes": eval_episodes, "trainer": trainer, "wall_time_s": None}
+                           "eval_episodes": eval_episodes, "trainer": trainer, "cluster": cluster, "wall_time_s": None}
     figures = []
     for mode in modes:
         for task, probe in FIGURES:

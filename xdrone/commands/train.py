@@ -24,6 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "exploration_final_eps, gamma, tau, target_update_interval, batch_size, buffer_size, "
                         "train_freq, gradient_steps, max_grad_norm, learning_starts (absolute), "
                         "net_arch (e.g. 128,128) (default: the paper's, SB3's defaults)")
+    p.add_argument("--tensorboard", type=Path, default=None, metavar="DIR",
+                   help="write training curves (SB3's scalars, probe probabilities, evaluation) to DIR/<task>-<obs>-seed<N>")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/train/<task>-<obs>-seed<N>)")
     p.add_argument("--eval-episodes", type=int, default=200,
                    help="greedy episodes flown on the grid after training to measure the success rate (default 200)")
@@ -43,6 +45,13 @@ def check_out(out: Path, force: bool) -> None:
     if present and not force:
         raise XdroneError(f"--out {out} already holds a training run ({', '.join(present)}); "
                           "use --force to overwrite it or choose another folder")
+
+
+def check_tensorboard_dir(folder: Path) -> None:
+    """Refuse a file where the TensorBoard folder is expected."""
+    for f in (folder, *folder.parents):
+        if f.exists() and not f.is_dir():
+            raise XdroneError(f"--tensorboard {folder}: {f} is a file; give a folder for the runs")
 
 
 def dqn_settings(lr: float | None, pairs: list[str]):
@@ -107,7 +116,17 @@ def run(args: argparse.Namespace) -> int:
     check_out(out, args.force)
     from learner.reproduce import Job, run_all
 
-    job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward)
+    board = None
+    if args.tensorboard is not None:
+        from learner.tensorboard_log import check_available, run_name
+
+        check_tensorboard_dir(args.tensorboard)
+        try:
+            check_available()
+        except ValueError as exc:
+            raise XdroneError(str(exc)) from None
+        board = args.tensorboard / run_name(args.task, args.obs, args.seed)
+    job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward, board)
     results = run_all([job], n_jobs=1, eval_episodes=args.eval_episodes)
     record_command(out / "train.json", args, settings)
     ev = results[0]["eval"]
