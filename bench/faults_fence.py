@@ -1,7 +1,7 @@
 """Campaign item 5, the fence under attack: 10 000 random and adversarial GUIDED targets in wind and gusts.
 
-Each run is one `xdrone vehicle --speedup max` in its own wind (speed 2-8 m/s, any direction, gusts
-1-3 m/s, drawn from the run's seed) taking `--per-run` targets over UDP from pymavlink
+Each run is one `xdrone vehicle --speedup max` in its own wind (speeds evenly 2-8 m/s, gusts 1-3 m/s,
+the last run 8 m/s with 3 m/s gusts, the direction drawn from the run's seed) taking `--per-run` targets over UDP from pymavlink
 (tests/faults_attack.py: every frame, NaN/infinite/huge fields, ignore-masks, just outside each edge,
 above the ceiling, in the ground, bursts alternating in and out). Measured on the simulation's TRUE
 position (SIM_STATE): the largest excursion outside the fence (must stay below FENCE_MARGIN 1 m), the
@@ -36,10 +36,18 @@ FENCE_MARGIN_M = 1.0
 TARGET_TOLERANCE_M = 0.25
 
 
-def one_run(seed: int, per_run: int) -> dict:
+def wind_of(seed: int, runs: int) -> tuple[float, float, float]:
+    """Run `seed`'s wind: speeds evenly from 2 to 8 m/s, gusts cycled through 1-3 m/s, the last run 8 and 3,
+    the direction drawn from the seed."""
+    frac = seed / max(runs - 1, 1)
+    speed = 2.0 + 6.0 * frac
+    gust = 3.0 if seed == runs - 1 else 1.0 + 2.0 * ((seed * 3) % runs) / max(runs - 1, 1)
+    return speed, float(np.random.default_rng(1000 + seed).uniform(0, 360)), gust
+
+
+def one_run(seed: int, per_run: int, runs: int) -> dict:
     """One vehicle in the seed's wind under `per_run` targets, then the alive-and-flying check."""
-    rng = np.random.default_rng(1000 + seed)
-    speed, from_deg, gust = float(rng.uniform(2, 8)), float(rng.uniform(0, 360)), float(rng.uniform(1, 3))
+    speed, from_deg, gust = wind_of(seed, runs)
     rec = {"seed": seed, "wind": round(speed, 2), "dir": round(from_deg, 1), "gust": round(gust, 2), "alive": False}
     t0 = time.monotonic()
     at = None
@@ -108,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     runs = []
     for seed in range(args.runs):
-        rec = one_run(seed, args.per_run)
+        rec = one_run(seed, args.per_run, args.runs)
         print(f"run {seed}: wind {rec['wind']:.1f} m/s from {rec['dir']:.0f} gust {rec['gust']:.1f}: "
               f"true excursion {rec.get('true_excursion_m', math.nan):.3f} m, setpoint "
               f"{rec.get('setpoint_excursion_m', math.nan):.3f} m, lowest {rec.get('lowest_alt_m', math.nan):.2f} m, "
