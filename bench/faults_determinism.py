@@ -151,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     first: dict[str, str] = {}
     same = {"flight": 0, "decided": 0, "tlog": 0, "gym": 0, "observed": 0}
     counts = {"check_env": 0, "repeatable": 0, "errors": 0, "tlog_complete": 0}
-    wall = []
+    wall: list[float] = []
+    holds: list[float] = []
     for i in range(args.runs):
         t0 = time.monotonic()
         parts = []
@@ -167,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
                     first.setdefault(key, d)
                     same[key] += d == first[key]
                 counts["repeatable"] += bool(m["lockstep"].get("repeatable"))
+                holds.append(m["lockstep"].get("longest_hold_s", 0.0))
                 counts["tlog_complete"] += len(m["tlog"]) == len(m["flight"])
                 parts.append(f"flight {digest(m['flight'])} tlog {digest(m['tlog'])} ({len(m['tlog'])} decisions)")
         if not args.skip_gym:
@@ -187,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| pilot's whole flight log (also the flown positions, ranges, times: floats) | {same['flight']} of {n} |")
         print(f"| station tlog's decisions | {same['tlog']} of {n} (complete in {counts['tlog_complete']}) |")
         print(f"| pilot held the clock from boot, no lapse | {counts['repeatable']} of {n} |")
+        if holds:
+            print(f"| longest hold between two grants (wall clock; the pilot's heartbeat thread keeps it) | "
+                  f"{max(holds):.2f} s |")
     if not args.skip_gym:
         print(f"| Gymnasium observations, rewards, infos ({args.gym_steps}-step seeded episode) | {same['observed']} of {n} |")
         print(f"| the same and the flown positions and times (floats) | {same['gym']} of {n} |")

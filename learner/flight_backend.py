@@ -81,6 +81,10 @@ class FlightBackend:
         """The mailbox range from DISTANCE_SENSOR."""
         return self.link.state.range_m
 
+    def close(self) -> None:
+        """Give the vehicle's clock back and close the link (the vehicle runs free, hovering where it is)."""
+        self.link.close()
+
     def move(self, action: int) -> MoveResult:
         """Fly one cell; a fence refusal is the paper's attempt to leave the square."""
         before, finds = self.range, self.link.state.finds

@@ -54,6 +54,10 @@ class LockstepClient:
         self.resends = 0
         self.rtt_s: float | None = None
         """Smoothed round trip of grants answered at once (no simulated time to run)."""
+        self.longest_hold_s = 0.0
+        """The longest wall-clock time the pilot kept the vehicle held (from an answer to the next grant):
+        the margin to the vehicle's silence timeout."""
+        self._answered_at: float | None = None
 
     @property
     def repeatable(self) -> bool:
@@ -156,6 +160,8 @@ class LockstepClient:
                     link.mav.mav.command_long_send(link.target_system, link.target_component, GRANT_CMD, 0, *params)
                     if not sends:
                         first_sent = now
+                        if self._answered_at is not None:
+                            self.longest_hold_s = max(self.longest_hold_s, now - self._answered_at)
                     sends += 1
                     resend_at, ack_at = now + (RESEND_S if seen else self._resend_s()), None
                 if now - heard > GIVE_UP_S:
@@ -165,6 +171,7 @@ class LockstepClient:
         finally:
             link.listeners.remove(on_ack)
         self.resends += sends - 1
+        self._answered_at = time.monotonic()
         if ack.result == mavlink.MAV_RESULT_ACCEPTED:
             self.grants += 1
             self.clock_ms = ack.result_param2

@@ -147,7 +147,8 @@ class FlightLog:
     found_steps: list[int] = field(default_factory=list)
     """Step number within its episode at which each find happened."""
     lockstep: dict = field(default_factory=dict)
-    """How the clock was held: active, repeatable (held from the vehicle's boot, never lapsed), grants, resends, lapses."""
+    """How the clock was held: active, repeatable (held from the vehicle's boot, never lapsed), grants, resends, lapses,
+    the longest wall-clock hold between two grants."""
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
@@ -223,7 +224,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
             link.land()
         ls = link.lockstep
         log.lockstep = {"active": ls.active, "repeatable": ls.repeatable, "grants": ls.grants,
-                        "resends": ls.resends, "lapses": ls.lapses}
+                        "resends": ls.resends, "lapses": ls.lapses, "longest_hold_s": round(ls.longest_hold_s, 3)}
         return log
     finally:
         link.close()

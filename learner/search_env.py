@@ -109,6 +109,12 @@ class MailboxSearchEnv(gym.Env):
         # that equal seeds and actions give equal infos.
         return {"distance_bin": self.builder.discrete.d, "steps": self.steps, "finds": self.finds}
 
+    def close(self) -> None:
+        """Let the backend go (the flight backend gives the vehicle's clock back and closes its link)."""
+        close = getattr(self.backend, "close", None)
+        if close is not None:
+            close()
+
     def render(self) -> str | None:
         """ANSI: one line with the cell, the range and the finds."""
         if self.render_mode == "ansi":

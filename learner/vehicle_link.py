@@ -18,9 +18,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+from learner.heartbeats import Heartbeats
 from learner.link_error import LinkError
 from learner.lockstep_client import LockstepClient
-from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink, send_heartbeat
+from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink
 from protocol.mavlink import connect as open_connection
 from protocol.signing import apply_signing
 
@@ -89,12 +90,13 @@ class VehicleLink:
             raise LinkError(f"cannot open MAVLink connection {connect!r}: {exc}") from None
         # MAVLink 2 signing (protocol/signing.py): sign everything, accept only what is signed with the key
         apply_signing(self.mav, signing_key)
+        self._beats = Heartbeats(self.mav)
+        self._beats.start()
         self.connect = connect
         self.wall_timeout_s = wall_timeout_s
         self.state = VehicleState()
         self.target_system = VEHICLE_SYSID
         self.target_component = VEHICLE_COMPID
-        self._last_hb = 0.0
         self._find_base = 0
         self._find_raw = None
         self.listeners: list = []
@@ -105,15 +107,8 @@ class VehicleLink:
         self.lockstep = LockstepClient(self, self.notice)
 
     # -- receiving -----------------------------------------------------------------------------
-    def _heartbeat(self) -> None:
-        now = time.monotonic()
-        if now - self._last_hb >= 1.0:
-            self._last_hb = now
-            send_heartbeat(self.mav)
-
     def pump(self, wall_timeout: float = 0.05):
-        """Receive one message (or time out), keep the state current, send our heartbeat."""
-        self._heartbeat()
+        """Receive one message (or time out) and keep the state current (our heartbeat has its own thread)."""
         msg = self.mav.recv_match(blocking=True, timeout=wall_timeout)
         if msg is None:
             return None
@@ -182,7 +177,6 @@ class VehicleLink:
         """Wait for the vehicle's heartbeat and take its system and component id."""
         deadline = time.monotonic() + self.wall_timeout_s
         while time.monotonic() < deadline:
-            self._heartbeat()
             msg = self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
             if msg is not None and msg.type != mavlink.MAV_TYPE_GCS \
                     and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
@@ -410,6 +404,7 @@ class VehicleLink:
 
     def close(self) -> None:
         """Give the vehicle's clock back and close the connection."""
+        self._beats.stop()
         try:
             self.lockstep.end()
         except Exception:  # closing must not fail on a dead link

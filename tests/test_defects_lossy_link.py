@@ -1,7 +1,8 @@
 """Issue 9, defect 8: the pilot flies through a slow or lossy link (a UDP relay adding latency or dropping packets).
 
 Every wait for the vehicle's answer counts wall-clock time, and a resent command recognises its own earlier
-success (a resent NAV_TAKEOFF answered "already flying").
+success (a resent NAV_TAKEOFF answered "already flying"). The pilot holds the vehicle's clock (lockstep, its
+default) through the same relay: lost grants and lost answers are sent again.
 """
 
 from __future__ import annotations
@@ -89,8 +90,10 @@ def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, latency_s, loss):
                               "--start", "20,20", "--steps", "4", "--no-estimates", "--log", str(log)],
                              capture_output=True, text=True, timeout=240)
         assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-        steps = json.loads(log.read_text())["steps"]
+        flown = json.loads(log.read_text())
+        steps = flown["steps"]
         assert 1 <= len(steps) <= 4
+        assert flown["lockstep"]["active"]  # the grants of simulated time survived the loss too (resent, idempotent)
         if loss:
             assert relay.dropped > 0
     finally:

@@ -234,3 +234,18 @@ def test_the_pilot_holds_a_vehicle_that_ran_free_and_says_the_flight_will_not_re
     finally:
         link.close()
         v.close()
+
+
+def test_a_pilot_thinking_longer_than_the_silence_timeout_keeps_the_clock():
+    v = HeldVehicle(silence_s=1.5)  # more than the heartbeat's 1 s period
+    link = VehicleLink(f"udpout:127.0.0.1:{v.port}", notice=lambda text: None)
+    try:
+        link.wait_heartbeat()
+        t = link.lockstep.clock_ms
+        time.sleep(3.0)  # the pilot computes a decision: its heartbeat thread keeps talking meanwhile
+        assert v.vehicle.time_boot_ms == t and v.lockstep.active
+        link.lockstep.advance(0.1)
+        assert link.lockstep.repeatable and v.lockstep.stats["lapses"] == 0
+    finally:
+        link.close()
+        v.close()
