@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass
 
 G = 9.80665
+PI, TWO_PI = math.pi, 2.0 * math.pi
+cos, sin, atan2, hypot = math.cos, math.sin, math.atan2, math.hypot  # bound once: the control step calls them often
 IDLE_THROTTLE = 0.08  # spins the props well below the ~0.41 hover point
 
 
@@ -61,6 +63,21 @@ class Gains:
         self.accel_xy = p("WPNAV_ACCEL") / 100.0
         self.jerk_xy = p("PSC_JERK_XY")
         self.angle_max = math.radians(p("ANGLE_MAX") / 100.0)
+
+    def __setattr__(self, name: str, value) -> None:
+        object.__setattr__(self, name, value)
+        if name != "_loop":
+            object.__setattr__(self, "_loop", None)  # a gain changed: the step's constants are computed again
+
+    def loop(self) -> tuple:
+        """What one control step reads, in one tuple: computed again only after a gain changed."""
+        loop = self.__dict__.get("_loop")
+        if loop is None:
+            loop = (self.pos_xy_p, self.vel_xy_p, self.vel_xy_i, self.pos_z_p, self.vel_z_p, self.vel_z_i,
+                    self.ang_rp_p, self.ang_yaw_p, self.hover_throttle, self.lead_s, G * math.tan(self.angle_max),
+                    1.0 / self.stick_rate_gain, -self.speed_up - 0.5, self.speed_dn + 0.5)
+            object.__setattr__(self, "_loop", loop)
+        return loop
 
 
 @dataclass
@@ -278,8 +295,6 @@ class Controller:
     def __init__(self, gains: Gains) -> None:
         self.gains = gains
         self.path = Path()
-        self._amax_for = math.nan
-        self._amax_val = 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -327,9 +342,9 @@ class Controller:
         roll, pitch, yaw = att
         pp, pv, pa, pj = path.p, path.v, path.a, path.j
         jn, je = pj[0], pj[1]
-        pos_xy_p, vel_xy_p, vel_xy_i = g.pos_xy_p, g.vel_xy_p, g.vel_xy_i
+        (pos_xy_p, vel_xy_p, vel_xy_i, pos_z_p, vel_z_p, vel_z_i, ang_rp_p, ang_yaw_p, hover, lead, amax, k,
+         lo, hi) = g.loop()
         # --- horizontal: path + position/velocity feedback -> acceleration
-        lead = g.lead_s
         vn_c = pv[0] + pos_xy_p * (pp[0] - pos[0])
         ve_c = pv[1] + pos_xy_p * (pp[1] - pos[1])
         evn, eve = vn_c - vel[0], ve_c - vel[1]
@@ -341,55 +356,45 @@ class Controller:
         self.i_e = i_e = -ilim if i_e < -ilim else ilim if i_e > ilim else i_e
         an = pa[0] + jn * lead + vel_xy_p * evn + i_n
         ae = pa[1] + je * lead + vel_xy_p * eve + i_e
-        amax = self._amax(g.angle_max)
-        a = math.hypot(an, ae)
+        a = hypot(an, ae)
         if a > amax:
             an, ae = an * amax / a, ae * amax / a
         # --- acceleration -> lean angles (rotate into the heading frame)
-        cy, sy = math.cos(yaw), math.sin(yaw)
+        cy, sy = cos(yaw), sin(yaw)
         a_fwd = an * cy + ae * sy
         a_right = -an * sy + ae * cy
-        pitch_c = -math.atan2(a_fwd, G)
-        roll_c = math.atan2(a_right * math.cos(pitch_c), G)
+        pitch_c = -atan2(a_fwd, G)
+        roll_c = atan2(a_right * cos(pitch_c), G)
         # lean-rate feedforward from the path's jerk (small-angle: d(lean)/dt = jerk / g)
         jf = jn * cy + je * sy
         jr = -jn * sy + je * cy
         q_ff, p_ff = -jf / G, jr / G
         # --- vertical: path + feedback -> acceleration -> throttle
         if climb is None:
-            vd_c = pv[2] + g.pos_z_p * (pp[2] - pos[2])
+            vd_c = pv[2] + pos_z_p * (pp[2] - pos[2])
             ad_ff = pa[2]
         else:
             vd_c = climb
             ad_ff = 0.0
-        lo, hi = -g.speed_up - 0.5, g.speed_dn + 0.5
         vd_c = lo if vd_c < lo else hi if vd_c > hi else vd_c
         evd = vd_c - vel[2]
-        i_z = self.i_z + g.vel_z_i * evd * dt
+        i_z = self.i_z + vel_z_i * evd * dt
         self.i_z = i_z = -3.0 if i_z < -3.0 else 3.0 if i_z > 3.0 else i_z
-        ad = ad_ff + g.vel_z_p * evd + i_z  # desired downward acceleration
-        tilt = math.cos(roll) * math.cos(pitch)
-        thr = g.hover_throttle * (1.0 - ad / G) / (tilt if tilt > 0.5 else 0.5)
+        ad = ad_ff + vel_z_p * evd + i_z  # desired downward acceleration
+        tilt = cos(roll) * cos(pitch)
+        thr = hover * (1.0 - ad / G) / (tilt if tilt > 0.5 else 0.5)
         thr = 0.05 if thr < 0.05 else 0.95 if thr > 0.95 else thr
         self.throttle = thr
         if sp.on_ground:
             self.i_n = self.i_e = 0.0
             return 0.0, 0.0, 0.0, thr
         # --- attitude -> body-rate requests (the F450's sticks), within the rate limit of its loop
-        k = 1.0 / g.stick_rate_gain
-        ang_rp_p = g.ang_rp_p
-        yaw_err = (sp.yaw - yaw + math.pi) % (2.0 * math.pi) - math.pi
+        yaw_err = (sp.yaw - yaw + PI) % TWO_PI - PI
         roll_s = (p_ff + ang_rp_p * (roll_c - roll)) * k
         pitch_s = (q_ff + ang_rp_p * (pitch_c - pitch)) * k
-        yaw_s = g.ang_yaw_p * yaw_err * k
+        yaw_s = ang_yaw_p * yaw_err * k
         roll_s = -1.0 if roll_s < -1.0 else 1.0 if roll_s > 1.0 else roll_s
         pitch_s = -1.0 if pitch_s < -1.0 else 1.0 if pitch_s > 1.0 else pitch_s
         yaw_s = -1.0 if yaw_s < -1.0 else 1.0 if yaw_s > 1.0 else yaw_s
         return roll_s, pitch_s, yaw_s, thr
 
-    def _amax(self, angle_max: float) -> float:
-        """The largest horizontal acceleration the lean limit allows (tan computed again only when it changes)."""
-        if angle_max != self._amax_for:
-            self._amax_for = angle_max
-            self._amax_val = G * math.tan(angle_max)
-        return self._amax_val
