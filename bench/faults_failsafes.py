@@ -97,7 +97,8 @@ def tables(end: dict, drops: list[dict]) -> str:
     for o in sorted({d["outage_s"] for d in drops}):
         rows = [d for d in drops if d["outage_s"] == o]
         fs = [d["failsafe_after_s"] for d in rows if d["failsafe_after_s"] is not None]
-        lines.append(f"| {o:g} | {len(rows)} | {sum(not d['landed'] for d in rows)} | {sum(d['landed'] for d in rows)} | "
+        went_on, landed = sum(not d["landed"] for d in rows), sum(d["landed"] for d in rows)
+        lines.append(f"| {o:g} | {len(rows)} | {went_on} | {landed} | "
                      f"{(f'{min(fs):.1f}-{max(fs):.1f}' if fs else '-')} | "
                      f"{max(d['dead_reckoning_error_m'] for d in rows):.2f} | {max(d['drift_m'] for d in rows):.2f} |")
     return "\n".join(lines)

@@ -1,8 +1,8 @@
 """Campaign item 5, the fence under attack: 10 000 random and adversarial GUIDED targets in wind and gusts.
 
 Each run is one `xdrone vehicle --speedup max` in its own wind (speeds evenly 2-8 m/s, gusts 1-3 m/s,
-the last run 8 m/s with 3 m/s gusts, the direction drawn from the run's seed) taking `--per-run` targets over UDP from pymavlink
-(tests/faults_attack.py: every frame, NaN/infinite/huge fields, ignore-masks, just outside each edge,
+the last run 8 m/s with 3 m/s gusts, the direction drawn from the run's seed) taking `--per-run` targets
+over UDP from pymavlink (tests/faults_attack.py: every frame, NaN/infinite/huge fields, ignore-masks, just outside each edge,
 above the ceiling, in the ground, bursts alternating in and out). Measured on the simulation's TRUE
 position (SIM_STATE): the largest excursion outside the fence (must stay below FENCE_MARGIN 1 m), the
 largest excursion of any setpoint the vehicle reported (below the 0.25 m target tolerance), the lowest
