@@ -46,6 +46,7 @@ import numpy as np
 import torch
 
 from learner.batched_estimates import BatchedEstimates
+from learner.batched_grid import GridBatch
 from learner.batched_nets import Adam, Stack, backward, clip_per_agent
 from learner.batched_replay import StackedReplay
 from learner.batched_support import check_supported as _check_supported
@@ -253,6 +254,8 @@ class BatchedDQN:
         start = self.learning_starts
         # SB3's _setup_learn resets the VecEnv with the seed (train_agent had reset it already).
         obs = np.stack([a.env.reset(seed=a.job.seed)[0] for a in agents])
+        envs = [a.env for a in agents]
+        grid = GridBatch(envs) if GridBatch.supports(envs) else None
         actions = np.zeros(n, dtype=np.int64)
         step = {"rew": np.zeros(n, dtype=np.float32), "done": np.zeros(n, dtype=np.float32),
                 "timeout": np.zeros(n, dtype=np.float32), "next": np.empty_like(obs)}
@@ -274,22 +277,10 @@ class BatchedDQN:
                     for k, a in enumerate(agents):
                         # DQN.predict: one uniform draw from the (per-agent) global stream per step.
                         actions[k] = a.model.action_space.sample() if a.rng.rand() < exploration else greedy[k]
-                new_obs = np.empty_like(obs)
-                ended = np.zeros(n, dtype=bool)
-                for k, a in enumerate(agents):
-                    o, r, terminated, truncated, info = a.env.step(actions[k])
-                    found[k] = info["found"]
-                    step["rew"][k] = r
-                    # As DummyVecEnv and SB3's buffer: done = terminated or truncated, and a
-                    # timeout flag for a truncation that did not also terminate.
-                    step["done"][k] = terminated or truncated
-                    step["timeout"][k] = truncated and not terminated
-                    step["next"][k] = o
-                    if terminated or truncated:
-                        ended[k] = True
-                        a.episodes += 1
-                        o, _ = a.env.reset()  # DummyVecEnv's auto-reset: no seed, the env's own stream
-                    new_obs[k] = o
+                if grid is not None:
+                    new_obs, ended = self._grid_step(grid, actions, step, found)
+                else:
+                    new_obs, ended = self._env_step(actions, step, found)
                 t += 1
                 # The callbacks of train_agent, at this point of SB3's step (after the env step,
                 # before the transition is stored), with the network as it is now.
@@ -329,6 +320,41 @@ class BatchedDQN:
                     self.gradient_step(self._sample(cap if full else pos), lr)
         self.board.close()
         return [self._save(a, k, obs[k], t, exploration, progress_remaining) for k, a in enumerate(agents)]
+
+    def _env_step(self, actions: np.ndarray, step: dict, found: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every agent's env.step, as SB3's DummyVecEnv steps it; (observations to go on from, episode ends)."""
+        n = len(self.agents)
+        new_obs = np.empty_like(step["next"])
+        ended = np.zeros(n, dtype=bool)
+        for k, a in enumerate(self.agents):
+            o, r, terminated, truncated, info = a.env.step(actions[k])
+            found[k] = info["found"]
+            step["rew"][k] = r
+            # As DummyVecEnv and SB3's buffer: done = terminated or truncated, and a
+            # timeout flag for a truncation that did not also terminate.
+            step["done"][k] = terminated or truncated
+            step["timeout"][k] = truncated and not terminated
+            step["next"][k] = o
+            if terminated or truncated:
+                ended[k] = True
+                a.episodes += 1
+                o, _ = a.env.reset()  # DummyVecEnv's auto-reset: no seed, the env's own stream
+            new_obs[k] = o
+        return new_obs, ended
+
+    def _grid_step(self, grid: GridBatch, actions: np.ndarray, step: dict, found: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`_env_step` for grid agents, all at once (learner.batched_grid)."""
+        nxt, rew, terminated, truncated, found[:] = grid.step(actions)
+        ended = terminated | truncated
+        step["rew"][:] = rew
+        step["done"][:] = ended
+        step["timeout"][:] = truncated & ~terminated
+        step["next"][:] = nxt
+        new_obs = nxt.copy()
+        for k in np.flatnonzero(ended):
+            self.agents[k].episodes += 1
+            new_obs[k] = grid.reset(k)
+        return new_obs, ended
 
     def _log(self, agent: _Agent, t: int, q: np.ndarray) -> None:
         for probe, row in zip(agent.probes, q):

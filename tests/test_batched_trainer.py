@@ -253,6 +253,43 @@ def test_visit_outcomes_are_the_recorders_horizon_rule(p_find, p_end):
     assert (~settled).sum() > 0 and (success.sum() > 0 or p_find == 0)
 
 
+@pytest.mark.parametrize("mode", ["paper", "history"])
+def test_grid_batch_steps_exactly_as_the_environments(mode):
+    """learner.batched_grid against MailboxSearchEnv.step: observations, rewards, ends and finds, bit for bit."""
+    from learner.batched_grid import GridBatch
+
+    def make():
+        envs = [make_grid_env(t, mode, reward=r) for t, r in
+                (("episodic", None), ("episodic", None), ("non-episodic", None), ("non-episodic", "non-episodic-away"))]
+        for i, e in enumerate(envs):
+            e.reset(seed=40 + i)
+        return envs
+
+    ours, ref = make(), make()
+    grid = GridBatch(ours)
+    rng = np.random.default_rng(1)
+    counts = {"found": 0, "terminated": 0, "truncated": 0, "refused": 0}
+    for _ in range(2500):
+        # Mostly toward the mailbox (finds, respawns, episode ends), sometimes at random (border refusals).
+        # (The second episodic agent walks at random: its episodes reach the time limit.)
+        acts = []
+        for e, p_toward in zip(ref, (0.6, 0.0, 0.6, 0.3)):
+            (n, east), (mn, me) = e.backend.position, e.backend.world.mailbox
+            toward = [a for a, ok in enumerate((me < east, me > east, mn > n, mn < n)) if ok] or [0]
+            acts.append(int(rng.choice(toward)) if rng.random() < p_toward else int(rng.integers(0, 4)))
+        obs, rew, term, trunc, found = grid.step(np.array(acts))
+        for k, e in enumerate(ref):
+            o, r, te, tr, info = e.step(acts[k])
+            assert np.array_equal(o, obs[k]) and r == rew[k] and (te, tr, info["found"]) == (term[k], trunc[k], found[k])
+            counts["refused"] += info["refused"]
+            if te or tr:
+                assert np.array_equal(e.reset()[0], grid.reset(k))
+        counts["found"] += int(found.sum())
+        counts["terminated"] += int(term.sum())
+        counts["truncated"] += int(trunc.sum())
+    assert all(v > 5 for v in counts.values()), counts
+
+
 def test_saved_agent_is_a_normal_sb3_model_the_project_reads(tmp_path):
     """DQN.load, the project's loader and evaluation read it; SB3 can go on training it."""
     from learner.evaluate import evaluate
