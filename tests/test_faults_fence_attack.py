@@ -97,3 +97,15 @@ def test_a_retarget_while_decelerating_to_the_fence_line_does_not_carry_the_dron
         worst = max(worst, v.true_position_ned()[1] - 40.0)
     assert worst < 0.35, worst
     assert v.position_target[1] == pytest.approx(30.0)  # and the new target was taken
+
+
+def test_a_vehicle_at_rest_outside_a_shrunk_fence_still_takes_targets():
+    """The hold-back applies only while moving: at rest with the fence moved under it, a target is taken."""
+    from test_flight_support import airborne
+
+    v = airborne(5.0)
+    v.params.set_many({"FENCE_ACTION": 0, "FENCE_E_MIN": 2.0})  # report only; the vehicle is now 2 m outside
+    v.run_for(2.0)
+    assert v.set_position_target_local(3.0, 3.0, -5.0).ok
+    v.run_for(0.1)
+    assert v.position_target[:2] == pytest.approx((3.0, 3.0))

@@ -11,9 +11,13 @@ wins. A target that arrives when the stop is inside (always at rest) is taken at
 
 from __future__ import annotations
 
+import math
+
 from autopilot.modes.base import Mode, Takeoff
 
 Vec3 = tuple[float, float, float]
+MOVING_MPS = 0.2
+"""Only a vehicle faster than this is held back: one at rest outside (a fence moved under it) takes the target."""
 
 
 class Guided(Mode):
@@ -48,8 +52,11 @@ class Guided(Mode):
         self.target = target
 
     def _stop_outside(self) -> bool:
-        """True when braking now would bring the vehicle to rest outside the fence (beyond its target tolerance)."""
-        return self.ctx.fence.check_target(*self.ctx.stopping_point()) is not None
+        """True when, moving, braking now would bring the vehicle to rest outside the fence (beyond its tolerance)."""
+        v = self.ctx
+        if math.hypot(v.velocity[0], v.velocity[1]) < MOVING_MPS and abs(v.velocity[2]) < MOVING_MPS:
+            return False
+        return v.fence.check_target(*v.stopping_point()) is not None
 
     @property
     def taking_off(self) -> bool:
