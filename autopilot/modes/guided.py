@@ -6,7 +6,8 @@ while decelerating towards a target on the fence line, it stopped up to 0.45 m b
 0.7 m outside the fence before any wind (the fence attack found it, docs/faults/fence.md). So a target
 that arrives while braking now would stop outside the fence is held back ("pending") while the current
 move decelerates as planned, and taken as soon as braking would stop inside; the latest pending target
-wins. A target that arrives when the stop is inside (always at rest) is taken at once, as ArduCopter does.
+wins. A target that arrives when the stop is inside, or at rest (slower than MOVING_MPS), is taken at
+once, as ArduCopter does.
 """
 
 from __future__ import annotations
