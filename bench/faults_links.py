@@ -156,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--losses", default="0,5,10,20,30", help="loss rates in percent (default 0,5,10,20,30)")
     ap.add_argument("--out", type=Path, default=None, help="output folder (default runs/bench-faults-links-<time>)")
     ap.add_argument("--no-figure", action="store_true", help="do not write the figure and the docs table")
+    ap.add_argument("--no-direct", action="store_true", help="skip the flights without relays (no extra wall time)")
     args = ap.parse_args(argv)
     losses = [float(v) for v in args.losses.split(",") if v.strip()]
     out = args.out or ROOT / "runs" / f"bench-faults-links-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -163,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     t0 = time.monotonic()
     for seed in range(1, args.seeds + 1):
-        for loss in [None, *losses]:
+        for loss in ([] if args.no_direct else [None]) + losses:
             name = "direct" if loss is None else f"loss{loss:g}"
             row = fly(seed, loss, out / f"seed{seed}-{name}")
             rows.append(row)
