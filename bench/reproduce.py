@@ -119,6 +119,9 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--trainer", choices=("batched", "sb3"), default="batched")
     ap.add_argument("--also-sb3", action="store_true", help="also time xdrone reproduce with the SB3 trainer")
+    ap.add_argument("--bracket", action="store_true",
+                    help="time xdrone reproduce again after plain SB3 and report the ratio to the mean of both runs "
+                         "(a shared machine's load drifts over the minutes plain SB3 takes)")
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     agents = 2 * len(seeds)
@@ -138,7 +141,13 @@ def main() -> None:
     t_plain = plain(seeds, args.steps, args.obs)
     print(f"plain SB3, one process: {t_plain:7.1f} s  ({agents * args.steps / t_plain:,.0f} steps/s, training only)")
     target = "xdrone reproduce <= 60 s and at least 8x" if args.trainer == "batched" else "at least 2.5x"
-    print(f"speed-up: {t_plain / t_ours:.2f}x   (targets: {target})")
+    print(f"speed-up: {t_plain / t_ours:.2f}x   (targets: {target})", flush=True)
+    if args.bracket:
+        t_again, _ = ours(seeds, args.steps, args.obs, args.jobs, args.trainer)
+        mean = (t_ours + t_again) / 2
+        print(f"{how}, again after plain SB3: {t_again:7.1f} s")
+        print(f"speed-up against the mean of both runs ({mean:.1f} s): {t_plain / mean:.2f}x "
+              f"(range {t_plain / max(t_ours, t_again):.2f}x-{t_plain / min(t_ours, t_again):.2f}x)")
     if t_train is not None:
         print(f"training alone: {t_plain / t_train:.2f}x")
 
