@@ -1,7 +1,7 @@
 """Campaign item 8, determinism with the agent in the loop: repeated seeded flights, identical or not.
 
 Each run starts its own processes at --speedup max, with the default sensor noise:
-- a *mission*: a vehicle held from boot (bench/lockstep_vehicle.py: `xdrone vehicle` with the
+- a *mission*: a vehicle held from boot (`xdrone vehicle --lockstep`: the
   runner's boot hold), `xdrone station` on a second link writing its tlog, and `xdrone fly`
   (the shipped episodic-history model, lockstep on, the carried estimates on) for --steps steps;
   compared: the pilot's flight log (every decision with its Q-values, observation and estimates,

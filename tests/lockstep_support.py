@@ -9,8 +9,8 @@ from pathlib import Path
 from xdrone.scenario.processes import end_process
 
 ROOT = Path(__file__).resolve().parents[1]
-HELD_VEHICLE = [sys.executable, str(ROOT / "bench" / "lockstep_vehicle.py")]
-"""`xdrone vehicle` with the runner's boot hold (what `xdrone vehicle --lockstep` will be)."""
+HELD_VEHICLE = [sys.executable, "-m", "xdrone.cli", "vehicle", "--lockstep"]
+"""`xdrone vehicle` with the runner's boot hold."""
 
 
 def start_held_vehicle(port: int, *options: str) -> subprocess.Popen:

@@ -1,6 +1,6 @@
 """Lockstep with the agent, end to end: repeated seeded flights of the Gymnasium flight environment are identical.
 
-Each run starts its own vehicle held from boot (bench/lockstep_vehicle.py, `xdrone vehicle` with the
+Each run starts its own vehicle held from boot (`xdrone vehicle --lockstep`, the
 runner's boot hold), at --speedup max with the default sensor noise, and flies a seeded episode
 through `xdrone/MailboxFlight-v0`. Every observation, reward and info, and the flown positions and
 times themselves (floats, compared exactly), must repeat. The full campaign (50 runs, with the

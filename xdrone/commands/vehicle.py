@@ -17,6 +17,9 @@ from protocol.errors import XdroneError
 from protocol.mavlink import listens_beyond_machine  # noqa: F401  (re-exported: tests and the station use it)
 from protocol.signing import add_signing_argument, signing_key
 
+LOCKSTEP_BOOT_S = 120.0
+"""With --lockstep, wall-clock seconds the vehicle waits at boot for the first grant (a pilot loads its model meanwhile)."""
+
 DEFAULT_LINKS = ("udpin:127.0.0.1:14550", "udpin:127.0.0.1:14540")
 """This machine only: listening beyond it is the operator's explicit choice (a --link on another address)."""
 
@@ -55,6 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after this many simulated seconds (default: run until stopped)")
     parser.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="hold simulated time at boot until a pilot grants it (MAV_CMD_USER_1, docs/interfaces.md), "
+                             f"at most {LOCKSTEP_BOOT_S:g} wall-clock s: a seeded flight then repeats exactly")
     add_signing_argument(parser)
 
 
@@ -197,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     if exposed and key is None:
         print(f"xdrone vehicle: warning: open to the network without MAVLink signing on {', '.join(exposed)}: "
               "anyone who can reach this machine can arm and fly the vehicle", file=sys.stderr, flush=True)
-    runner = Runner(vehicle, endpoint, speedup)
+    runner = Runner(vehicle, endpoint, speedup, lockstep_boot_s=LOCKSTEP_BOOT_S if args.lockstep else 0.0)
     install_signal_handlers(runner)
     speed = "max" if speedup is None else f"{speedup:g}x"
     signed = ", MAVLink 2 signing" if key is not None else ""
