@@ -30,6 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-episodes", type=int, default=200,
                    help="greedy episodes flown on the grid after training to measure the success rate (default 200)")
     p.add_argument("--force", action="store_true", help="overwrite the model and logs already in --out")
+    p.add_argument("--trainer", choices=("sb3", "batched"), default="sb3",
+                   help="sb3 = Stable-Baselines3's own DQN (default); batched = the reproduction's batched trainer "
+                        "(the same DQN semantics, several times faster; docs/batched-trainer.md)")
 
 
 RESULTS = ("model.zip", "qlog.csv", "problog.csv", "train.json")
@@ -82,6 +85,8 @@ def training_command(args: argparse.Namespace, settings) -> str:
         argv += ["--steps", str(args.steps)]
     if args.reward is not None:
         argv += ["--reward", args.reward]
+    if args.trainer != "sb3":
+        argv += ["--trainer", args.trainer]
     return shlex.join(argv + option_args(settings))
 
 
@@ -127,7 +132,12 @@ def run(args: argparse.Namespace) -> int:
             raise XdroneError(str(exc)) from None
         board = args.tensorboard / run_name(args.task, args.obs, args.seed)
     job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward, board)
-    results = run_all([job], n_jobs=1, eval_episodes=args.eval_episodes)
+    if args.trainer == "batched":
+        from learner.batched_reproduce import run_all_batched
+
+        results = run_all_batched([job], n_jobs=1, eval_episodes=args.eval_episodes)
+    else:
+        results = run_all([job], n_jobs=1, eval_episodes=args.eval_episodes)
     record_command(out / "train.json", args, settings)
     ev = results[0]["eval"]
     ratio = "n/a (no episode succeeded)" if ev["mean_ratio"] is None else f"{ev['mean_ratio']:.2f}"
