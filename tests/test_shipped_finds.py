@@ -1,4 +1,4 @@
-"""The shipped non-episodic agent keeps finding: issue 10 item 3's goal, measured on the grid."""
+"""The shipped agents' goals of issue 10 (items 3 and 4), measured on the grid (slow: about 10 s)."""
 
 from __future__ import annotations
 
@@ -8,20 +8,36 @@ from pathlib import Path
 import pytest
 from stable_baselines3 import DQN
 
+from learner.evaluate import evaluate
 from learner.finds import finds_per_1000
 
 pytestmark = pytest.mark.slow
-SHIPPED = Path(__file__).resolve().parents[1] / "mission_files" / "models" / "non-episodic-history"
+MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 item 3 is open: the shipped non-episodic agent (the paper's reward, "
-                   "35 000 steps) finds 0.2 per 1000 steps; the best variant trained so far 27.6 on average, "
-                   "min 3 (mission_files/models/README.md). Strict: this turns into a failure, and the marker "
-                   "must go, once a model that meets the goal is shipped.")
 def test_shipped_non_episodic_model_finds_25_per_1000_steps_on_average_and_10_on_every_seed():
-    meta = json.loads((SHIPPED / "train.json").read_text())
+    meta = json.loads((MODELS / "non-episodic-history" / "train.json").read_text())
     assert meta["task"] == "non-episodic"
-    model = DQN.load(SHIPPED / "model.zip", device="cpu")
+    model = DQN.load(MODELS / "non-episodic-history" / "model.zip", device="cpu")
+    # Mailbox seeds 0-19 are the test set: the model was chosen among its training seeds on 100-119.
     finds = finds_per_1000(model, meta["obs_mode"], seeds=range(20), steps=1000)
     assert sum(finds) / len(finds) >= 25, finds
     assert min(finds) >= 10, finds
+
+
+def shipped_episodic_evaluation():
+    meta = json.loads((MODELS / "episodic-history" / "train.json").read_text())
+    assert meta["task"] == "episodic"
+    model = DQN.load(MODELS / "episodic-history" / "model.zip", device="cpu")
+    return evaluate(model, "episodic", meta["obs_mode"], episodes=1000)
+
+
+def test_shipped_episodic_model_succeeds_in_99_percent_of_1000_episodes():
+    assert shipped_episodic_evaluation().success_rate >= 0.99
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 item 4 is open: the shipped episodic agent flies 1.17x the optimal "
+                   "path over 1000 episodes; 16 more agents (35 000 and 100 000 steps, lr 1e-3 and 3e-4) gave "
+                   "1.17-1.20 (mission_files/models/README.md). Strict: remove the marker once a model meets it.")
+def test_shipped_episodic_model_flies_at_most_1_15_times_the_optimal_path():
+    assert shipped_episodic_evaluation().mean_ratio <= 1.15

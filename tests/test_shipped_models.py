@@ -1,4 +1,4 @@
-"""The shipped models are remade exactly by the train command written beside them."""
+"""A shipped model is remade exactly by the train command written beside it (mission_files/models/README.md)."""
 
 from __future__ import annotations
 
@@ -13,13 +13,36 @@ pytestmark = pytest.mark.slow
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 
-def test_the_documented_train_command_remakes_a_shipped_model_byte_for_byte(tmp_path):
-    shipped = MODELS / "non-episodic-history"
+def train_command(meta: dict, out: Path) -> list[str]:
+    """The `xdrone train` arguments that made a model, from its train.json."""
+    args = ["train", "--task", meta["task"], "--obs", meta["obs_mode"], "--seed", str(meta["seed"]), "--out", str(out)]
+    if meta.get("total_timesteps", 35_000) != 35_000:
+        args += ["--steps", str(meta["total_timesteps"])]
+    if meta.get("reward") not in (None, meta["task"]):
+        args += ["--reward", meta["reward"]]
+    if meta["settings"]["learning_rate"] != 1e-3:
+        args += ["--lr", f"{meta['settings']['learning_rate']:g}"]
+    if meta.get("trainer") == "batched":
+        args += ["--trainer", "batched"]
+    return args
+
+
+def test_every_shipped_model_has_its_command_in_the_readme():
+    readme = (MODELS / "README.md").read_text()
+    for folder in sorted(p for p in MODELS.iterdir() if (p / "train.json").exists()):
+        meta = json.loads((folder / "train.json").read_text())
+        command = " ".join(["xdrone", *train_command(meta, Path("mission_files/models") / folder.name)])
+        assert command in readme, command
+
+
+# The episodic one: the cheapest to remake (35 000 steps); the non-episodic model (200 000 steps,
+# the batched trainer) was remade by its command once and matched byte for byte (README.md there).
+@pytest.mark.parametrize("name", ["episodic-history"])
+def test_the_documented_train_command_remakes_a_shipped_model_byte_for_byte(tmp_path, name):
+    shipped = MODELS / name
     meta = json.loads((shipped / "train.json").read_text())
-    assert f"--seed {meta['seed']}" in (MODELS / "README.md").read_text()
-    res = subprocess.run([sys.executable, "-m", "xdrone.cli", "train", "--task", meta["task"], "--obs", meta["obs_mode"],
-                          "--seed", str(meta["seed"]), "--out", str(tmp_path / "m")],
-                         capture_output=True, text=True, timeout=400)
+    res = subprocess.run([sys.executable, "-m", "xdrone.cli", *train_command(meta, tmp_path / "m")],
+                         capture_output=True, text=True, timeout=500)
     assert res.returncode == 0, res.stderr[-2000:]
     from learner.train import cpu_model
 
