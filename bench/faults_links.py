@@ -88,8 +88,8 @@ def summarise(rows: list[dict], losses: list[float]) -> list[dict]:
                     "lost_pct_mean": statistics.fmean(lost_pct) if lost_pct else 0.0,
                     "lost_pct_min": min(lost_pct, default=0.0), "lost_pct_max": max(lost_pct, default=0.0),
                     "lost": sum(r["lost"] for r in rs), "flown": sum(r["flown"] for r in rs),
-                    "extra_s_mean": statistics.fmean(extra) if extra else 0.0,
-                    "extra_s_min": min(extra, default=0.0), "extra_s_max": max(extra, default=0.0),
+                    "extra_s_mean": statistics.fmean(extra) if extra else None,
+                    "extra_s_min": min(extra, default=None), "extra_s_max": max(extra, default=None),
                     "wall_s_mean": statistics.fmean(r["wall_s"] for r in rs)})
     return out
 
@@ -100,7 +100,7 @@ def table(summary: list[dict]) -> str:
              "moves executed twice | extra wall time per mission (mean, min-max) |", "|---|---|---|---|---|---|"]
     for s in summary:
         name = "direct (no relay)" if s["loss"] is None else f"{s['loss']:g} % loss, 100 +- 20 ms"
-        extra = "-" if s["loss"] is None else f"{s['extra_s_mean']:+.1f} s ({s['extra_s_min']:+.1f} to {s['extra_s_max']:+.1f})"
+        extra = "-" if s["loss"] is None or s["extra_s_mean"] is None else f"{s['extra_s_mean']:+.1f} s ({s['extra_s_min']:+.1f} to {s['extra_s_max']:+.1f})"
         lost = f"{s['lost']}/{s['flown']} = {s['lost_pct_mean']:.0f} % ({s['lost_pct_min']:.0f}-{s['lost_pct_max']:.0f} %)"
         lines.append(f"| {name} | {s['completed']}/{s['missions']} | {s['found']}/{s['missions']} | {lost} | "
                      f"{s['twice']} | {extra} |")
@@ -122,6 +122,8 @@ def figure(summary: list[dict], path: Path) -> None:
     axes[0].set_ylabel("missions completed (%)")
     for ax, key, label, colour in ((axes[1], "lost_pct", "decisions lost (% per mission)", "tab:red"),
                                    (axes[2], "extra_s", "extra wall time vs direct (s)", "tab:blue")):
+        if any(s[f"{key}_mean"] is None for s in rows):
+            continue
         mean = [s[f"{key}_mean"] for s in rows]
         lo = [s[f"{key}_mean"] - s[f"{key}_min"] for s in rows]
         hi = [s[f"{key}_max"] - s[f"{key}_mean"] for s in rows]
