@@ -186,6 +186,10 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         while True:
             s = link.state
             readings.append((s.north, s.east, s.range_m))
+            # The posterior costs cells x readings per decision: a search that never finds would
+            # grow it without bound (the soak, docs/faults/soak.md); the last horizon's readings
+            # already pin the mailbox down.
+            del readings[:-EPISODE_LIMIT]
             carried = None
             if estimates is not None:
                 left = EPISODE_LIMIT - episode_step if task == "episodic" else EPISODE_LIMIT  # non-episodic: next find within 150
