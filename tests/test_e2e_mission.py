@@ -123,10 +123,12 @@ def test_the_demo_flies_both_missions(tmp_path):
     assert episodic["finds"] == 1
     # every flown decision carried the pilot's estimates, so the station showed the default method
     assert episodic["replay"]["methods"] == ["rollout"] and non_episodic["replay"]["methods"] == ["rollout"]
-    # The non-episodic run flies all its steps and every decision is explained; how many mailboxes
-    # the paper-reward agent finds in 100 steps is its typical figure (usually none), not a pass mark.
+    # The non-episodic run flies all its steps on a layout drawn for this run (and says which), and
+    # every decision is explained; its min_finds = 1 holds on every layout (measured on 200).
     assert non_episodic["steps"] == 100 and non_episodic["explanations"] >= 100
-    assert non_episodic["finds"] == len(non_episodic["found_steps"])
+    assert non_episodic["finds"] == len(non_episodic["found_steps"]) >= 1
+    assert len(non_episodic["drawn"]) == 1 and non_episodic["drawn"][0].startswith("world.mailbox_seed = ")
+    assert "drawn at random: world.mailbox_seed = " in res.stdout
     for name in ("demo-episodic", "demo-non-episodic"):
         assert (out / name / "session.tlog").stat().st_size > 0
         assert (out / name / "path.png").exists()

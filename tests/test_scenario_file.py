@@ -133,3 +133,37 @@ def test_bad_faults_and_signing_name_the_field(folder, edit, message):
     with pytest.raises(ScenarioError) as err:
         load_scenario(path)
     assert message in str(err.value) and str(path) in str(err.value)
+
+
+def test_a_random_mailbox_seed_is_drawn_per_load_and_recorded(tmp_path):
+    from xdrone.scenario.file import load_scenario
+
+    p = tmp_path / "m.toml"
+    model = tmp_path / "model.zip"
+    import shutil
+    from pathlib import Path
+
+    shutil.copy(Path(__file__).resolve().parents[1] / "mission_files/models/non-episodic-history/model.zip", model)
+    p.write_text('[mission]\ntask = "non-episodic"\nmodel = "model.zip"\n[world]\nmailbox_seed = "random"\n'
+                 '[run]\nsteps = 10\n')
+    seeds = set()
+    for _ in range(5):
+        s = load_scenario(p)
+        assert isinstance(s.world.mailbox_seed, int) and s.drawn == [f"world.mailbox_seed = {s.world.mailbox_seed}"]
+        seeds.add(s.world.mailbox_seed)
+    assert len(seeds) > 1  # five draws from a million are not all equal
+
+
+@pytest.mark.parametrize("value", ['"sometimes"', "-3"])
+def test_a_bad_mailbox_seed_names_the_field(tmp_path, value):
+    from xdrone.scenario.file import ScenarioError, load_scenario
+
+    import shutil
+    from pathlib import Path
+
+    shutil.copy(Path(__file__).resolve().parents[1] / "mission_files/models/episodic-history/model.zip",
+                tmp_path / "model.zip")
+    p = tmp_path / "m.toml"
+    p.write_text(f'[mission]\nmodel = "model.zip"\n[world]\nmailbox_seed = {value}\n')
+    with pytest.raises(ScenarioError, match="world.mailbox_seed"):
+        load_scenario(p)

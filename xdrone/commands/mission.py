@@ -32,7 +32,8 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
     from xdrone.scenario.launcher import run_scenario
     from xdrone.scenario.report import build_report, write_report
 
-    print(f"mission {scenario.mission.name}: {scenario.mission.task} search with {scenario.model_path}", flush=True)
+    drawn = f" (drawn at random: {', '.join(scenario.drawn)})" if scenario.drawn else ""
+    print(f"mission {scenario.mission.name}: {scenario.mission.task} search with {scenario.model_path}{drawn}", flush=True)
     run = run_scenario(scenario, out, console=console, extra_links=extra_links)
     report = build_report(scenario, run)
     import json
@@ -42,6 +43,7 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
                          f"{scenario.mission.name}: {report['steps']} steps, {report['finds']} finds",
                          scenario.mailbox_list(), flown) if run.tlog.exists() else None
     report["artefacts"]["figure"] = str(fig) if fig else None
+    report["drawn"] = list(scenario.drawn)
     path = write_report(report, out / "report.json")
     lost = f", {report['lost_decisions']} decisions lost on the links" if scenario.faults is not None else ""
     print(f"{report['steps']} steps, {report['finds']} finds, {report['refused_moves']} refused moves, "

@@ -28,6 +28,7 @@ Without a [faults] or [signing] table the mission runs as before: no relay, no s
 from __future__ import annotations
 
 import math
+import secrets
 import tomllib
 import typing
 from dataclasses import dataclass, field, fields
@@ -83,7 +84,8 @@ class WorldTable:
 
     size: float = 40.0
     mailboxes: str | list = "random"
-    mailbox_seed: int = 0
+    mailbox_seed: int | str = 0
+    """The seed of the random mailboxes, or "random": a fresh one for every run, printed and reported."""
 
 
 @dataclass
@@ -177,6 +179,8 @@ class Scenario:
     faults: FaultsTable | None = None
     signing: SigningTable | None = None
     path: Path = Path("mission.toml")
+    drawn: list[str] = field(default_factory=list)
+    """Values drawn at random when the file was loaded ("world.mailbox_seed = 815"), to print and report."""
 
     @property
     def model_path(self) -> Path:
@@ -309,6 +313,14 @@ def validate(s: Scenario) -> Scenario:
     w = s.world
     if not 4 <= w.size <= 1000:
         _fail(f, "world.size", f"must be between 4 and 1000 m, got {w.size}")
+    if isinstance(w.mailbox_seed, str):
+        if w.mailbox_seed != "random":
+            _fail(f, "world.mailbox_seed", f"must be a whole number >= 0 or 'random', got {w.mailbox_seed!r}")
+        # Typical, not chosen: a demo flies whatever layout this draws, and says which.
+        w.mailbox_seed = secrets.randbelow(1_000_000)
+        s.drawn.append(f"world.mailbox_seed = {w.mailbox_seed}")
+    elif w.mailbox_seed < 0:
+        _fail(f, "world.mailbox_seed", f"must be a whole number >= 0 or 'random', got {w.mailbox_seed}")
     if isinstance(w.mailboxes, str):
         if w.mailboxes != "random":
             _fail(f, "world.mailboxes", f"must be 'random' or a list of [north, east], got {w.mailboxes!r}")
@@ -397,7 +409,7 @@ def _validate_signing(f: Path, t: SigningTable) -> None:
         _fail(f, "signing.passphrase", f"is refused: {exc}")
 
 
-TABLES = {f.name: f.type for f in fields(Scenario) if f.name != "path"}
+TABLES = {f.name: f.type for f in fields(Scenario) if f.name not in ("path", "drawn")}
 
 
 def load_scenario(path: str | Path) -> Scenario:
