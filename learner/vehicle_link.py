@@ -48,8 +48,10 @@ class ArrivalSettings:
 ACK_TIMEOUT_S = 1.5
 """Wall-clock seconds to wait for one COMMAND_ACK before resending: a protocol answer, so wall
 time (at --speedup max three simulated seconds pass in milliseconds)."""
-COMMAND_ATTEMPTS = 5
-"""Sends of one command before giving up (a lossy link loses the command or its answer)."""
+COMMAND_ATTEMPTS = 10
+"""Sends of one command before giving up (a lossy link loses the command or its answer). At 20 %
+loss each way a round trip fails 36 % of the time: 5 sends lost a mission's command in 1 of 20
+(bench/faults_links.py); 10 fail once in 27 000 commands."""
 
 
 @dataclass
