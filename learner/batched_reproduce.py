@@ -13,11 +13,10 @@ trains its chunk as one batch per compatible group, then evaluates and audits ea
 from __future__ import annotations
 
 import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor
 from typing import Sequence
 
 from learner.batched_dqn import JobLike
-from learner.reproduce import _init_worker, _report, one_blas_thread  # the workers report progress as run_all's do
+from learner.reproduce import _init_worker, _report, one_blas_thread, worker_pool  # progress as run_all's
 
 
 def chunks(jobs: Sequence[JobLike], n: int) -> list[list[JobLike]]:
@@ -60,8 +59,7 @@ def run_all_batched(jobs: Sequence[JobLike], n_jobs: int = 2, eval_episodes: int
                TimeElapsedColumn(), TimeRemainingColumn())
     parts = chunks(jobs, n_jobs)
     with Progress(*columns, disable=not show_progress, transient=False) as bar, one_blas_thread(), \
-            ProcessPoolExecutor(max_workers=len(parts), mp_context=ctx, initializer=_init_worker,
-                                initargs=(queue,)) as pool:
+            worker_pool(len(parts), ctx, _init_worker, (queue,)) as pool:
         task_id = bar.add_task("train", total=total)
         pending = {pool.submit(run_chunk, part, eval_episodes) for part in parts}
         while pending:

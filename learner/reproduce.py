@@ -82,6 +82,23 @@ def one_blas_thread():
             os.environ.pop("OPENBLAS_NUM_THREADS", None)
 
 
+@contextmanager
+def worker_pool(n_workers: int, ctx, initializer=None, initargs: tuple = ()):
+    """A spawn process pool that, once every result is in, does not wait for its workers to exit.
+
+    A worker that has returned its last result still takes about 1.5 s to tear torch and its
+    arrays down; nothing waits for that now (the interpreter joins them at exit). On an error the
+    pool is shut down as usual, pending work cancelled.
+    """
+    pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=initializer, initargs=initargs)
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=False)
+
+
 def run_job(job: Job, eval_episodes: int = 200, finds: bool = False) -> dict:
     """Train, log, evaluate one agent (runs in a worker process)."""
     # Imported here: the parent process only schedules and never needs torch.
@@ -199,7 +216,7 @@ def run_all(jobs: list[Job], n_jobs: int = 2, eval_episodes: int = 200, show_pro
     columns = (TextColumn("[bold]training"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
                TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, disable=not show_progress, transient=False) as bar, one_blas_thread(), \
-            ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(queue,)) as pool:
+            worker_pool(n_jobs, ctx, _init_worker, (queue,)) as pool:
         task_id = bar.add_task("train", total=total)
         futures = [pool.submit(run_job, j, eval_episodes) for j in jobs]
         pending = set(futures)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import csv
 import json
 import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -34,14 +34,13 @@ def _worker_init() -> None:
 def run_local(jobs: list, trainer: str, eval_episodes: int, n_jobs: int, show_progress: bool = True) -> list[dict]:
     """The units of `jobs` on `n_jobs` local worker processes (our pool); result dicts with their outs."""
     from learner.batched_reproduce import run_chunk
-    from learner.reproduce import one_blas_thread, run_job
+    from learner.reproduce import one_blas_thread, run_job, worker_pool
     from learner.sweep_ray import _bar, units
 
     parts = units(jobs, trainer)
     results: list[dict] = []
     with _bar(len(jobs), show_progress, "sweep") as advance, one_blas_thread(), \
-            ProcessPoolExecutor(max_workers=max(1, min(n_jobs, len(parts))), mp_context=mp.get_context("spawn"),
-                                initializer=_worker_init) as pool:
+            worker_pool(max(1, min(n_jobs, len(parts))), mp.get_context("spawn"), _worker_init) as pool:
         futures = {}
         for part in parts:
             chunk = [jobs[i] for i in part]

@@ -124,13 +124,29 @@ def test_sweep_cli_errors_are_one_line_and_exit_2(tmp_path):
     bad.write_text('[sweep]\ntasks = ["episodic"]\n[[sweep.settings]]\nname = "x"\nbatch_size = 0\n')
     good = tmp_path / "good.toml"
     good.write_text('[sweep]\ntasks = ["episodic"]\nsteps = 100\n')
+    # (A missing file, --address without --cluster ray: the same one-line path, checked in-process below.)
     for args, block, message in (([str(bad)], False, "[[sweep.settings]] 'x' batch_size=0"),
-                                 ([str(tmp_path / "none.toml")], False, "does not exist"),
                                  ([str(good), "--cluster", "ray"], True, "pip install -e .[ray]"),
-                                 ([str(good), "--address", "10.0.0.1:6379"], False, "--address needs --cluster ray"),
                                  (["reproduce", "--cluster", "ray"], True, "pip install -e .[ray]")):
         argv = args if args[0] == "reproduce" else ["sweep", *args]
         res = _cli(*argv, block_ray=block)
         lines = [line for line in res.stderr.splitlines() if line.strip()]
         assert res.returncode == 2 and len(lines) == 1 and message in lines[0], res.stderr
         assert "Traceback" not in res.stderr
+
+
+def test_sweep_command_refuses_a_missing_file_and_a_lone_address(tmp_path):
+    import argparse
+
+    from protocol.errors import XdroneError
+    from xdrone.commands import sweep as cmd
+
+    parser = argparse.ArgumentParser()
+    cmd.add_arguments(parser)
+    good = tmp_path / "good.toml"
+    good.write_text('[sweep]\ntasks = ["episodic"]\nsteps = 100\n')
+    for argv, message in (([str(tmp_path / "none.toml")], "does not exist"),
+                          ([str(good), "--address", "10.0.0.1:6379"], "--address needs --cluster ray"),
+                          ([str(good), "--jobs", "0"], "--jobs must be at least 1")):
+        with pytest.raises(XdroneError, match=message.replace(".", r"\.")):
+            cmd.run(parser.parse_args(argv))

@@ -87,12 +87,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _import_figures() -> None:
+    import introspection.fidelity_figures  # noqa: F401
+    import learner.figures  # noqa: F401
+
+
 def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, jobs: int,
               eval_episodes: int = 200, tasks: list[str] | None = None, quiet: bool = False,
               trainer: str = "batched", tensorboard: Path | None = None, cluster: str = "local",
               address: str | None = None) -> dict:
     """Run the whole protocol and write its artefacts under `out`; return the summary."""
-    from learner.figures import probability_figure
+    import threading
+
     from learner.reproduce import FIGURES, explanation_lines, plan, run_all, summarise, write_results
     from protocol.tasks import TASKS
 
@@ -105,6 +111,9 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
         from learner.tensorboard_log import run_name
 
         job_list = [replace(j, tensorboard=tensorboard / run_name(j.task, j.obs_mode, j.seed)) for j in job_list]
+    # The figures' imports (matplotlib, about 0.7 s) while the workers train, not after them.
+    preload = threading.Thread(target=_import_figures, daemon=True)
+    preload.start()
     if cluster == "ray":
         from learner.sweep_ray import run_on_ray
 
@@ -114,6 +123,8 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
             from learner.batched_reproduce import run_all_batched as run_all
         results = run_all(job_list, n_jobs=jobs, eval_episodes=eval_episodes, show_progress=not quiet)
     summary = summarise(results, modes)
+    preload.join()
+    from learner.figures import probability_figure
     summary["protocol"] = {"seeds": seeds, "steps": steps or 35_000, "obs_modes": modes, "jobs": jobs,
                            "eval_episodes": eval_episodes, "trainer": trainer, "cluster": cluster, "wall_time_s": None}
     figures = []
