@@ -35,7 +35,7 @@ def test_a_few_simulated_minutes_of_the_soak(tmp_path):
     s = load_scenario(ROOT / "mission_files" / "soak-non-episodic.toml")
     s.run.steps = 60  # about 2 simulated minutes
     s.mission.timeout_s = 120
-    run = run_scenario(s, tmp_path / "soak", memory_period_s=0.5)
+    run = run_scenario(s, tmp_path / "soak", memory_period_s=0.1)  # the flight may take only seconds
     report = build_report(s, run)
     assert report["passed"] and run.pilot_code == 0, report["checks"]
     flown = json.loads(run.flight_log.read_text())["steps"]
