@@ -37,7 +37,7 @@ class ArrivalSettings:
     settle_s: float = 0.3
     max_speed_ms: float = 0.2
     timeout_s: float = 15.0
-    accept_timeout_s: float = 5.0
+    accept_timeout_s: float = 15.0
     """Wall-clock seconds to wait for the vehicle to take or refuse a new target (a protocol
     answer, not flight: at high speedups telemetry is capped in wall-clock time)."""
     resend_s: float = 1.0
@@ -48,10 +48,10 @@ class ArrivalSettings:
 ACK_TIMEOUT_S = 1.5
 """Wall-clock seconds to wait for one COMMAND_ACK before resending: a protocol answer, so wall
 time (at --speedup max three simulated seconds pass in milliseconds)."""
-COMMAND_ATTEMPTS = 10
-"""Sends of one command before giving up (a lossy link loses the command or its answer). At 20 %
-loss each way a round trip fails 36 % of the time: 5 sends lost a mission's command in 1 of 20
-(bench/faults_links.py); 10 fail once in 27 000 commands."""
+COMMAND_ATTEMPTS = 12
+"""Sends of one command before giving up (a lossy link loses the command or its answer). At 30 %
+loss each way a round trip fails 51 % of the time: 5 sends lost a mission's command in 4 of 20
+(bench/faults_links.py); 12 fail once in 3 000 commands (20/20 missions at 20 % and at 30 %)."""
 
 
 @dataclass
@@ -144,7 +144,8 @@ class VehicleLink:
             s.target = (msg.x, msg.y, msg.z)
             s.target_time_s = s.time_s
             s.target_count += 1
-        elif t == "STATUSTEXT":
+        elif t == "STATUSTEXT" and msg.get_srcComponent() == self.target_component:
+            # The station speaks as another component of system 1: its explanations are not the vehicle's reasons.
             s.texts.append((s.time_s, int(msg.severity), msg.text))
             del s.texts[:-50]
         for fn in self.listeners:
