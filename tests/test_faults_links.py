@@ -142,11 +142,8 @@ def assert_survived(res: subprocess.CompletedProcess, report: dict) -> None:
         assert sum(c["dropped"] for c in report["links"][name]["directions"].values()) > 0, name
 
 
-@pytest.mark.slow
-def test_a_mission_survives_loss_and_latency_on_every_link(tmp_path):
-    assert_survived(*mission(tmp_path, "lossy", lossy(1)))
-
-
+# Two seeded missions at 20 % / 100 ms in the suite (each about 25 s): this one with duplicates, reordering and
+# corruption too, the signed one below with loss and latency alone. bench/faults_links.py flies 20 seeds per loss.
 @pytest.mark.slow
 def test_a_mission_survives_every_fault_at_once(tmp_path):
     res, report = mission(tmp_path, "every-fault", lossy(2, "duplicate = 1\nreorder = 1\ncorrupt = 0.1"))
@@ -165,16 +162,13 @@ def test_the_monitor_switches_the_gps_off_and_on(tmp_path):
     assert "[PASS] gps dropout injected" in res.stdout
 
 
-def fly_signs() -> bool:
-    res = subprocess.run([*XDRONE, "fly", "--help"], capture_output=True, text=True, timeout=60)
-    return "--signing" in res.stdout
-
-
 @pytest.mark.slow
-@pytest.mark.skipif(not fly_signs(), reason="xdrone fly has no --signing yet (the lead adds it)")
 def test_a_signed_mission_through_lossy_links(tmp_path):
     res, report = mission(tmp_path, "signed", lossy(3) + '[signing]\npassphrase = "mission-key"\n')
     assert_survived(res, report)
     for log in ("vehicle.log", "station.log"):  # nobody rejected anything: every link signed with the one key
         text = (tmp_path / "out-signed" / log).read_text()
         assert "rejecting" not in text, log
+    vehicle = (tmp_path / "out-signed" / "vehicle.log").read_text()
+    # the vehicle signed, and counted no unsigned message: the monitor and the onboard view signed too
+    assert "MAVLink 2 signing" in vehicle and "signing rejected 0 unsigned, 0 bad signature, 0 replayed" in vehicle
