@@ -146,10 +146,13 @@ def assert_survived(res: subprocess.CompletedProcess, report: dict) -> None:
 # corruption too, the signed one below with loss and latency alone. bench/faults_links.py flies 20 seeds per loss.
 @pytest.mark.slow
 def test_a_mission_survives_every_fault_at_once(tmp_path):
-    res, report = mission(tmp_path, "every-fault", lossy(2, "duplicate = 1\nreorder = 1\ncorrupt = 0.1"))
+    # 1 % corruption, not 0.1 %: in lockstep the pilot's link carries about 2000 datagrams a way, so
+    # 0.1 % expected two hits and sometimes drew none (a test of nothing).
+    res, report = mission(tmp_path, "every-fault", lossy(2, "duplicate = 1\nreorder = 1\ncorrupt = 1"))
     assert_survived(res, report)
-    back = report["links"]["pilot"]["directions"]["back"]
-    assert back["duplicated"] > 0 and back["reordered"] > 0 and back["corrupted"] > 0
+    dirs = report["links"]["pilot"]["directions"].values()
+    for kind in ("duplicated", "reordered", "corrupted"):
+        assert sum(d[kind] for d in dirs) > 0, kind
 
 
 @pytest.mark.slow
