@@ -29,6 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from doc_table import write_between_markers  # noqa: E402  (bench/ is the script's folder)
 from xdrone.scenario.file import FaultsTable, load_scenario  # noqa: E402
 from xdrone.scenario.launcher import run_scenario  # noqa: E402
 from xdrone.scenario.report import build_report, write_report  # noqa: E402
@@ -36,7 +37,6 @@ from xdrone.scenario.report import build_report, write_report  # noqa: E402
 BASE = ROOT / "mission_files" / "faults-lossy.toml"
 FIGURE = ROOT / "docs" / "figures" / "faults-links.png"
 DOC = ROOT / "docs" / "faults" / "links.md"
-MARK_BEGIN, MARK_END = "<!-- bench:faults_links -->", "<!-- /bench:faults_links -->"
 
 
 def layout(seed: int) -> tuple[list[int], list[float]]:
@@ -141,14 +141,8 @@ def figure(summary: list[dict], path: Path) -> None:
 
 
 def write_doc_table(text: str, meta: str) -> None:
-    """Put the table between the markers of docs/faults/links.md (the file keeps its own prose)."""
-    if not DOC.exists():
-        return
-    doc = DOC.read_text()
-    if MARK_BEGIN in doc and MARK_END in doc:
-        head, rest = doc.split(MARK_BEGIN, 1)
-        _, tail = rest.split(MARK_END, 1)
-        DOC.write_text(f"{head}{MARK_BEGIN}\n{meta}\n\n{text}\n{MARK_END}{tail}")
+    """Put the table between the markers of docs/faults/links.md."""
+    write_between_markers(DOC, "faults_links", text, meta)
 
 
 def main(argv: list[str] | None = None) -> int:

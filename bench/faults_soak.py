@@ -33,6 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from doc_table import write_between_markers  # noqa: E402  (bench/ is the script's folder)
 from xdrone.scenario.file import load_scenario  # noqa: E402
 from xdrone.scenario.launcher import run_scenario  # noqa: E402
 from xdrone.scenario.memory import memory_growth  # noqa: E402
@@ -41,7 +42,6 @@ from xdrone.scenario.report import build_report, write_report  # noqa: E402
 MISSION = ROOT / "mission_files" / "soak-non-episodic.toml"
 FIGURE = ROOT / "docs" / "figures" / "faults-soak.png"
 DOC = ROOT / "docs" / "faults" / "soak.md"
-MARK_BEGIN, MARK_END = "<!-- bench:faults_soak -->", "<!-- /bench:faults_soak -->"
 SIM_S_PER_MOVE = 1.87
 """Simulated seconds one move takes in lockstep (measured: 560 s for 300 moves)."""
 WARMUP_S = 600.0
@@ -145,13 +145,7 @@ def figure(r: dict, path: Path, warmup_s: float = WARMUP_S) -> None:
 
 def write_doc_table(text: str, meta: str) -> None:
     """Put the table between the markers of docs/faults/soak.md."""
-    if not DOC.exists():
-        return
-    doc = DOC.read_text()
-    if MARK_BEGIN in doc and MARK_END in doc:
-        head, rest = doc.split(MARK_BEGIN, 1)
-        _, tail = rest.split(MARK_END, 1)
-        DOC.write_text(f"{head}{MARK_BEGIN}\n{meta}\n\n{text}\n{MARK_END}{tail}")
+    write_between_markers(DOC, "faults_soak", text, meta)
 
 
 def main(argv: list[str] | None = None) -> int:
