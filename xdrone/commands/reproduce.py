@@ -61,18 +61,13 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"--jobs must be at least 1, got {args.jobs}")
     if args.eval_episodes < 1:
         raise XdroneError(f"--eval-episodes must be at least 1, got {args.eval_episodes}")
-    for folder in (args.out, *args.out.parents):
-        if folder.exists() and not folder.is_dir():
-            raise XdroneError(f"--out {args.out}: {folder} is a file; give a folder for the results")
-    if args.tensorboard is not None:
-        from learner.tensorboard_log import check_available
-        from xdrone.commands.train import check_tensorboard_dir
+    from xdrone.folder_options import check_folder
 
-        check_tensorboard_dir(args.tensorboard)
-        try:
-            check_available()
-        except ValueError as exc:
-            raise XdroneError(str(exc)) from None
+    check_folder(args.out, "--out", "the results")
+    if args.tensorboard is not None:
+        from xdrone.folder_options import check_tensorboard
+
+        check_tensorboard(args.tensorboard)
     if args.address is not None and args.cluster != "ray":
         raise XdroneError("--address needs --cluster ray")
     if args.cluster == "ray":

@@ -41,18 +41,13 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise XdroneError(str(exc)) from None
     out = args.out or Path("runs/sweep") / args.file.stem
-    for folder in (out, *out.parents):
-        if folder.exists() and not folder.is_dir():
-            raise XdroneError(f"--out {out}: {folder} is a file; give a folder for the sweep")
-    if args.tensorboard is not None:
-        from learner.tensorboard_log import check_available
-        from xdrone.commands.train import check_tensorboard_dir
+    from xdrone.folder_options import check_folder
 
-        check_tensorboard_dir(args.tensorboard)
-        try:
-            check_available()
-        except ValueError as exc:
-            raise XdroneError(str(exc)) from None
+    check_folder(out, "--out", "the sweep")
+    if args.tensorboard is not None:
+        from xdrone.folder_options import check_tensorboard
+
+        check_tensorboard(args.tensorboard)
     from learner.sweep import run_sweep
 
     doc = run_sweep(cfg, out, args.cluster, args.address, args.jobs, args.tensorboard)

@@ -41,20 +41,13 @@ RESULTS = ("model.zip", "qlog.csv", "problog.csv", "train.json")
 
 def check_out(out: Path, force: bool) -> None:
     """Refuse a file where a folder is expected, and a folder with results in it unless `force`."""
-    for folder in (out, *out.parents):
-        if folder.exists() and not folder.is_dir():
-            raise XdroneError(f"--out {out}: {folder} is a file; give a folder for the model and its logs")
+    from xdrone.folder_options import check_folder
+
+    check_folder(out, "--out", "the model and its logs")
     present = [name for name in RESULTS if (out / name).exists()]
     if present and not force:
         raise XdroneError(f"--out {out} already holds a training run ({', '.join(present)}); "
                           "use --force to overwrite it or choose another folder")
-
-
-def check_tensorboard_dir(folder: Path) -> None:
-    """Refuse a file where the TensorBoard folder is expected."""
-    for f in (folder, *folder.parents):
-        if f.exists() and not f.is_dir():
-            raise XdroneError(f"--tensorboard {folder}: {f} is a file; give a folder for the runs")
 
 
 def dqn_settings(lr: float | None, pairs: list[str]):
@@ -123,13 +116,10 @@ def run(args: argparse.Namespace) -> int:
 
     board = None
     if args.tensorboard is not None:
-        from learner.tensorboard_log import check_available, run_name
+        from learner.tensorboard_log import run_name
+        from xdrone.folder_options import check_tensorboard
 
-        check_tensorboard_dir(args.tensorboard)
-        try:
-            check_available()
-        except ValueError as exc:
-            raise XdroneError(str(exc)) from None
+        check_tensorboard(args.tensorboard)
         board = args.tensorboard / run_name(args.task, args.obs, args.seed)
     job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward, board)
     if args.trainer == "batched":
