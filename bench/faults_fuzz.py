@@ -40,6 +40,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(1, str(ROOT / "tests"))  # the fuzz generator is a test helper, not product code
 
 from fuzz_packets import KINDS, NEVER_SENT, VALID_STEP0, FuzzGenerator  # noqa: E402
+from test_mavlink_support import vehicle_alive, wait_msg  # noqa: E402
 from introspection.replay import iter_log, replay_log  # noqa: E402
 from protocol.decision import Decision, is_decision  # noqa: E402
 from protocol.mavlink import STATION_SYSID, mavlink as M, mavutil  # noqa: E402
@@ -86,28 +87,6 @@ def control_client(port: int, system: int, key: bytes | None):
     apply_signing(conn, key)
     conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
     return conn
-
-
-def wait_msg(conn, kind, cond=lambda m: True, timeout: float = 5.0):
-    """The next `kind` message satisfying `cond` (wall-clock timeout), sending heartbeats meanwhile."""
-    end, last_hb = time.monotonic() + timeout, 0.0
-    while time.monotonic() < end:
-        if time.monotonic() - last_hb > 0.5:
-            last_hb = time.monotonic()
-            conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        msg = conn.recv_match(type=kind, blocking=True, timeout=0.1)
-        if msg is not None and cond(msg):
-            return msg
-    return None
-
-
-def vehicle_alive(conn, timeout: float = 30.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        conn.mav.param_request_read_send(1, 1, b"WPNAV_SPEED", -1)
-        if wait_msg(conn, "PARAM_VALUE", lambda m: m.param_id == "WPNAV_SPEED", 1.0) is not None:
-            return True
-    return False
 
 
 def command(conn, cmd: int, *params: float, tries: int = 20) -> int | None:
@@ -177,7 +156,7 @@ def run_vehicle(n: int, seed: int, every: int, signed: bool) -> dict:
     conn = control_client(port, 255, key)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        wall, failed = blast(sock, port, gen, n, every, lambda: vehicle_alive(conn))
+        wall, failed = blast(sock, port, gen, n, every, lambda: vehicle_alive(conn, 30.0))
         mission = fly_after(conn) if proc.proc.poll() is None else "vehicle gone"
     finally:
         sock.close()

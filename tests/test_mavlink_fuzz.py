@@ -21,7 +21,7 @@ from introspection.replay import replay_log
 from introspection.station import Station
 from introspection.tlog import TlogWriter
 from protocol.mavlink import STATION_SYSID, connect
-from test_mavlink_support import MISSIONS, VehicleProcess, client, free_udp_port, wait_msg
+from test_mavlink_support import MISSIONS, VehicleProcess, client, free_udp_port, vehicle_alive, wait_msg
 
 pytestmark = pytest.mark.slow
 
@@ -49,16 +49,6 @@ def upload_mission(conn, path, timeout=30.0) -> None:
     raise AssertionError("mission upload did not complete")
 
 
-def alive(conn, timeout: float = 20.0) -> bool:
-    """The vehicle answers a PARAM_REQUEST_READ (asked again each second: the fuzz it forwards can fill our socket)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        conn.mav.param_request_read_send(1, 1, b"WPNAV_SPEED", -1)
-        if wait_msg(conn, "PARAM_VALUE", lambda m: m.param_id == "WPNAV_SPEED", 1.0) is not None:
-            return True
-    return False
-
-
 def test_fuzzed_vehicle_still_flies_a_mission():
     gen = FuzzGenerator(seed=1234)
     veh = VehicleProcess(speedup="20")
@@ -70,7 +60,7 @@ def test_fuzzed_vehicle_still_flies_a_mission():
         for i, (_kind, pkt) in enumerate(gen.packets(5000)):
             sock.sendto(pkt, ("127.0.0.1", port))
             if i % 1000 == 999:  # a checkpoint: the vehicle is alive and has read what came before
-                assert alive(control), veh.output()
+                assert vehicle_alive(control), veh.output()
         assert all(gen.counts[k] > 0 for k in KINDS) and len(gen.ids) >= 250, gen.counts
         control.close()
         assert veh.proc.poll() is None, veh.output()

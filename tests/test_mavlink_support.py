@@ -204,3 +204,13 @@ def wait_msg(conn, kind: str, cond=lambda m: True, timeout: float = 10.0, heartb
         if msg is not None and cond(msg):
             return msg
     return None
+
+
+def vehicle_alive(conn, timeout: float = 20.0) -> bool:
+    """The vehicle answers a PARAM_REQUEST_READ (asked again each second: the fuzz it forwards can fill our socket)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        conn.mav.param_request_read_send(1, 1, b"WPNAV_SPEED", -1)
+        if wait_msg(conn, "PARAM_VALUE", lambda m: m.param_id == "WPNAV_SPEED", 1.0) is not None:
+            return True
+    return False
