@@ -16,10 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from introspection.decision_guard import decode_decision
 from introspection.explainer import STEP_COLUMNS, Explainer, Explanation
 from protocol.actions import P_COLUMNS, Q_COLUMNS
-from protocol.decision import is_decision
+from protocol.decision import Decision, is_decision
 from protocol.mavlink import STATION_COMPID, open_log
 from protocol.statustext import Reassembler, StatusText
 
@@ -102,7 +101,7 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
                 result.texts.append(whole)
         elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
             try:
-                decision = decode_decision(msg)  # the live station's checks: the same decisions refused
+                decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
                 result.explanations.append(explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent())))
             except ValueError as exc:
                 result.invalid_decisions.append(f"{msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")

@@ -23,10 +23,9 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from introspection.decision_guard import decode_decision
 from introspection.explainer import Explainer, Explanation
 from introspection.tlog import TlogWriter
-from protocol.decision import is_decision
+from protocol.decision import Decision, is_decision
 from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil, recv_datagram
 from protocol.signing import REJECTED, rejection_kind
 from protocol.statustext import TextIds, statustext_messages
@@ -121,7 +120,7 @@ class Station:
             self.tlog.write(msg, getattr(msg, "_timestamp", None))
         if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
             try:
-                decision = decode_decision(msg)  # the replay's checks too: the same decisions refused
+                decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
                 explanation = self.explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent()))
             except ValueError as exc:
                 self.bad_decisions += 1

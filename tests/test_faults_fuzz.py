@@ -15,7 +15,7 @@ import struct
 import pytest
 
 from fuzz_packets import CORRUPTIONS, FuzzGenerator
-from introspection.decision_guard import decode_decision
+
 from introspection.replay import iter_log
 from introspection.station import Station
 from protocol.decision import I_EAST, I_NORTH, I_PREV, I_RANGE, I_RO_STEPS, I_X, Decision
@@ -31,14 +31,14 @@ def decision_message(data: list[float]):
 def test_every_corruption_of_the_interface_is_refused_and_valid_decisions_pass():
     gen = FuzzGenerator(seed=3)
     for _ in range(300):
-        decode_decision(decision_message(gen.valid_decision(5).to_floats()))  # no ValueError
+        Decision.from_message(decision_message(gen.valid_decision(5).to_floats()))  # no ValueError
     for where, values in CORRUPTIONS:
         for value in values:
             data = gen.valid_decision(5).to_floats()
             index = where.start if isinstance(where, slice) else where
             data[index] = value
             with pytest.raises(ValueError):
-                decode_decision(decision_message(data))
+                Decision.from_message(decision_message(data))
 
 
 @pytest.mark.parametrize("index, value", [(I_NORTH, math.nan), (I_EAST, math.inf), (I_RANGE, -1.0), (I_X, -3.0),
