@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import select
 import signal
-import threading
 import time
 from typing import Callable
 
@@ -49,7 +48,9 @@ class Runner:
         self.dt = dt = physics_dt or getattr(vehicle, "dt", None) or 1.0 / 240.0
         period = getattr(vehicle, "ctrl_dt", None) or 1.0 / SERVICE_HZ_SIM
         self.service_every = max(1, int(round(period / dt)))
-        self._stop = threading.Event()
+        # Why a plain flag, not threading.Event: the signal handler sets it, and Event.set takes a lock that a
+        # second signal arriving inside the first handler (a launcher's threads each send PDEATHSIG) deadlocks on.
+        self._stop = False
         self.steps = 0
         self.wall_elapsed = 0.0
         self.held_s = 0.0
@@ -60,12 +61,12 @@ class Runner:
 
     def request_stop(self) -> None:
         """Ask run() to return after the current step (thread- and signal-safe)."""
-        self._stop.set()
+        self._stop = True
 
     @property
     def stopping(self) -> bool:
         """True once a stop was requested."""
-        return self._stop.is_set()
+        return self._stop
 
     def run(self, sim_seconds: float | None = None, until: Callable[[], bool] | None = None) -> None:
         """Run until stopped, for `sim_seconds` of simulated time, or until `until()` is true."""
@@ -80,9 +81,8 @@ class Runner:
         end_sim = None if sim_seconds is None else sim0 + sim_seconds - 1e-9
         endpoint.service()
         n = 0
-        stop = self._stop
         lockstep = self.lockstep
-        while not stop.is_set():
+        while not self._stop:
             if lockstep is not None and lockstep.holding():
                 held = self._hold(lockstep)
                 wall0 += held  # no catching up on the time held
@@ -117,7 +117,7 @@ class Runner:
         """Hold simulated time while the lockstep client decides; returns the wall seconds held."""
         endpoint, clock = self.endpoint, self.clock
         start = clock()
-        while not self._stop.is_set() and lockstep.holding():
+        while not self._stop and lockstep.holding():
             timeout = lockstep.poll_held()
             if not lockstep.holding():
                 break
@@ -137,7 +137,7 @@ class Runner:
     def _wait(self, target: float) -> None:
         """Sleep until wall time `target`, servicing the endpoint whenever a packet arrives."""
         endpoint, clock = self.endpoint, self.clock
-        while not self._stop.is_set():
+        while not self._stop:
             remaining = target - clock()
             if remaining <= 0:
                 return

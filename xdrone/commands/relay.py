@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -56,14 +55,19 @@ def run(args: argparse.Namespace) -> int:
     to = parse_endpoint(args.to, "udpout:", "--to")
     if args.duration is not None and not args.duration > 0:
         raise XdroneError(f"--duration must be a positive number of seconds, got {args.duration:g}")
-    stop = threading.Event()
-    old = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)}
+    stop = {"flag": False}  # not threading.Event: its set() takes a lock a nested signal would deadlock on
+
+    def request_stop(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
+        stop["flag"] = True
+
+    old = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)}
     relay = Relay(listen, to, faults).start()
     try:
         print(f"xdrone relay: ready, udpin:{relay.listen[0]}:{relay.port} <-> {args.to} ({faults.describe()})",
               flush=True)
         deadline = None if args.duration is None else time.monotonic() + args.duration
-        while not stop.wait(0.2):
+        while not stop["flag"]:
+            time.sleep(0.2)
             if deadline is not None and time.monotonic() >= deadline:
                 break
     finally:
