@@ -6,6 +6,8 @@ Each run starts its own processes at --speedup max, with the default sensor nois
   (the shipped episodic-history model, lockstep on, the carried estimates on) for --steps steps;
   compared: the pilot's flight log (every decision with its Q-values, observation and estimates,
   every reward, the flown positions, ranges and times) and the decisions in the station's tlog;
+- an `xdrone mission` run: the same three processes started by the mission launcher from a mission file
+  (missions hold the vehicle from boot too); compared as above;
 - a *Gymnasium* run: a held vehicle flown through `xdrone/MailboxFlight-v0` (a seeded episode of
   seeded random actions, then Gymnasium's `check_env`); compared: every observation, reward and
   info, the flown positions and times; counted: check_env passes.
@@ -14,6 +16,7 @@ A run counts as identical when all it shows equals the first run's, exactly (flo
     .venv/bin/python bench/faults_determinism.py                 # 50 runs of each (~25 min on 2 cores)
     .venv/bin/python bench/faults_determinism.py --runs 5
     .venv/bin/python bench/faults_determinism.py --runs 10 --no-lockstep   # the baseline: free-running pilot
+    .venv/bin/python bench/faults_determinism.py --runs 20 --skip-mission --skip-gym   # `xdrone mission` only
 
 Prints one line per run and the table of docs/faults/determinism.md; the last line is the summary.
 """
@@ -95,6 +98,37 @@ def mission_run(steps: int, seed: int, lockstep: bool, work: Path) -> dict:
             "tlog": tlog_decisions(tlog)}
 
 
+MISSION_FILE = """
+[mission]
+name = "determinism"
+task = "episodic"
+seed = {seed}
+model = "{model}"
+speedup = "max"
+timeout_s = 300
+[world]
+mailbox_seed = 3
+[run]
+steps = {steps}
+"""
+
+
+def xmission_run(steps: int, seed: int, work: Path) -> dict:
+    """One `xdrone mission` (the launcher starts vehicle, station and pilot); what it shows."""
+    path = work / "m.toml"
+    path.write_text(MISSION_FILE.format(seed=seed, model=MODEL, steps=steps))
+    out = work / "out"
+    run = subprocess.run([*XDRONE, "mission", str(path), "--out", str(out)], capture_output=True, text=True,
+                         timeout=600)
+    flight = out / "flight.json"
+    if not flight.exists():
+        return {"error": (run.stderr or run.stdout).strip().splitlines()[-1:]}
+    log = json.loads(flight.read_text())
+    decided = [(r["action"], r["q"], r["reward"], r["refused"], r["found"]) for r in log["steps"]]
+    return {"flight": log["steps"], "decided": decided, "lockstep": log.get("lockstep", {}),
+            "tlog": tlog_decisions(out / "session.tlog")}
+
+
 def gym_run(seed: int, steps: int, lockstep: bool) -> dict:
     """One held vehicle flown through the Gymnasium environment; what it shows, and whether check_env passed."""
     import gymnasium as gym
@@ -146,11 +180,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-lockstep", action="store_true", help="the baseline: pilot free-running, vehicle not held")
     ap.add_argument("--skip-gym", action="store_true")
     ap.add_argument("--skip-mission", action="store_true")
+    ap.add_argument("--skip-xmission", action="store_true", help="skip the runs through `xdrone mission`")
     args = ap.parse_args(argv)
     lockstep = not args.no_lockstep
     first: dict[str, str] = {}
-    same = {"flight": 0, "decided": 0, "tlog": 0, "gym": 0, "observed": 0}
-    counts = {"check_env": 0, "repeatable": 0, "errors": 0, "tlog_complete": 0}
+    same = {"flight": 0, "decided": 0, "tlog": 0, "gym": 0, "observed": 0, "xflight": 0, "xtlog": 0}
+    counts = {"check_env": 0, "repeatable": 0, "errors": 0, "tlog_complete": 0, "xrepeatable": 0,
+              "xtlog_complete": 0}
+    xmission = lockstep and not args.skip_xmission  # the launcher always holds: no free-running baseline
     wall: list[float] = []
     holds: list[float] = []
     for i in range(args.runs):
@@ -171,6 +208,20 @@ def main(argv: list[str] | None = None) -> int:
                 holds.append(m["lockstep"].get("longest_hold_s", 0.0))
                 counts["tlog_complete"] += len(m["tlog"]) == len(m["flight"])
                 parts.append(f"flight {digest(m['flight'])} tlog {digest(m['tlog'])} ({len(m['tlog'])} decisions)")
+        if xmission:
+            with tempfile.TemporaryDirectory() as tmp:
+                m = xmission_run(args.steps, args.seed, Path(tmp))
+            if "error" in m:
+                counts["errors"] += 1
+                parts.append(f"xdrone mission ERROR {m['error']}")
+            else:
+                for key, value in (("xflight", m["flight"]), ("xtlog", m["tlog"])):
+                    d = digest(value)
+                    first.setdefault(key, d)
+                    same[key] += d == first[key]
+                counts["xrepeatable"] += bool(m["lockstep"].get("repeatable"))
+                counts["xtlog_complete"] += len(m["tlog"]) == len(m["flight"])
+                parts.append(f"xdrone mission {digest(m['flight'])} tlog {digest(m['tlog'])}")
         if not args.skip_gym:
             g = gym_run(args.seed + 7, args.gym_steps, lockstep)
             for key, value in (("gym", g["shown"]), ("observed", g["observed"])):
@@ -192,13 +243,19 @@ def main(argv: list[str] | None = None) -> int:
         if holds:
             print(f"| longest hold between two grants (wall clock; the pilot's heartbeat thread keeps it) | "
                   f"{max(holds):.2f} s |")
+    if xmission:
+        print(f"| `xdrone mission`: the pilot's whole flight log | {same['xflight']} of {n} |")
+        print(f"| `xdrone mission`: station tlog's decisions | {same['xtlog']} of {n} "
+              f"(complete in {counts['xtlog_complete']}) |")
+        print(f"| `xdrone mission`: held from boot, no lapse | {counts['xrepeatable']} of {n} |")
     if not args.skip_gym:
         print(f"| Gymnasium observations, rewards, infos ({args.gym_steps}-step seeded episode) | {same['observed']} of {n} |")
         print(f"| the same and the flown positions and times (floats) | {same['gym']} of {n} |")
         print(f"| `check_env` passed | {counts['check_env']} of {n} |")
     print(f"\nmedian wall time per run {sorted(wall)[len(wall) // 2]:.1f} s; errors {counts['errors']}")
-    ran = [k for k in same if not ((k in ("gym", "observed") and args.skip_gym)
-                                   or (k not in ("gym", "observed") and args.skip_mission))]
+    kind = {"gym": "gym", "observed": "gym", "xflight": "x", "xtlog": "x"}
+    skipped = {"gym": args.skip_gym, "x": not xmission, "m": args.skip_mission}
+    ran = [k for k in same if not skipped[kind.get(k, "m")]]
     ok = all(same[k] == n for k in ran) and counts["check_env"] == (0 if args.skip_gym else n)
     print(f"determinism ({mode}): " + ", ".join(f"{k} {same[k]}/{n}" for k in ran)
           + f", check_env {counts['check_env']}/{n}")

@@ -46,6 +46,8 @@ min_explanations = 5
     last = flight["steps"][-1]
     assert last["found"] and abs(last["north"] - 16.5) < 0.2 and abs(last["east"] - 14.5) < 0.2
     assert last["reward"] == pytest.approx(100.9)
+    # a mission holds the vehicle's clock from boot (xdrone vehicle --lockstep), so a seeded mission repeats
+    assert flight["lockstep"]["active"] and flight["lockstep"]["repeatable"]
     # every decision was explained live, and the replay regenerates exactly the live texts
     assert report["explanations"] == report["steps"] == len(flight["steps"])
     assert report["replay"]["live_match"] is True

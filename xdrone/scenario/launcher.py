@@ -54,7 +54,7 @@ class ScenarioRun:
 
 def vehicle_args(s: Scenario, links: list[str]) -> list[str]:
     """`xdrone vehicle` arguments for a scenario."""
-    args = ["vehicle", "--speedup", s.speedup_arg, "--respawn",
+    args = ["vehicle", "--speedup", s.speedup_arg, "--respawn", "--lockstep",
             "--home", f"{s.home.lat},{s.home.lon},{s.home.alt}", "--square", f"{s.world.size:g}",
             "--mailbox-seed", str(s.world.mailbox_seed)]
     for link in links:
