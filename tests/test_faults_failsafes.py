@@ -82,12 +82,27 @@ def test_gps_dropout_ridden_through_then_ekf_failsafe_lands(flight):
     at.goto(22.0, 25.0, -5.0)  # still obeys
     # long dropout: the estimator gives the position up after DEAD_RECKON_S, the EKF failsafe lands
     since = len(at.texts)
+    fixes = [at.sim_ms]  # times (ms) of samples that still had the fix: the loss came after the last one
+
+    def lost_fix(m) -> bool:
+        if m.fix_type >= M.GPS_FIX_TYPE_3D_FIX:
+            fixes.append(m.time_usec / 1000.0)
+            return False
+        return True
+
     at.set_param("SIM_GPS_DISABLE", 1)
-    t0 = at.wait_message("GPS_RAW_INT", lambda m: m.fix_type < M.GPS_FIX_TYPE_3D_FIX).time_usec / 1000.0
+    t0 = at.wait_message("GPS_RAW_INT", lost_fix).time_usec / 1000.0
     at.wait_text("EKF variance", since=since)
     at.wait_text("EKF Failsafe: changed to LAND Mode", since=since)
-    # 1 s of failed checks after DEAD_RECKON_S; the client's clock lags the text by a few tenths
-    assert DEAD_RECKON_S - 0.5 < (at.sim_ms - t0) / 1000.0 < DEAD_RECKON_S + 2.5
+    seen = at.sim_ms  # the client's clock when the text came: at or before the text's instant
+    after = at.wait_message("GPS_RAW_INT", lambda m: m.time_usec / 1000.0 > seen).time_usec / 1000.0
+    # 1 s of failed checks after DEAD_RECKON_S. At --speedup max the client sees telemetry paced in wall-clock
+    # time, so its samples are simulated tenths (or more) apart: the loss lies between the last fix and t0, and
+    # the text between `seen` and `after`; the bounds widen by exactly those gaps.
+    measured = (seen - t0) / 1000.0
+    slack = (t0 - fixes[-1] + after - seen) / 1000.0
+    print(f"EKF failsafe {measured:.2f}-{measured + slack:.2f} s after the fix was lost")
+    assert DEAD_RECKON_S - 0.5 < measured + slack and measured < DEAD_RECKON_S + 2.5, (measured, slack)
     at.wait_message("EKF_STATUS_REPORT", lambda m: m.flags & M.EKF_CONST_POS_MODE)
     at.wait_mode("LAND")
     at.wait_disarmed()
