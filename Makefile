@@ -3,6 +3,9 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# Two test processes (pytest-xdist): the suite is mostly waits on child processes, so 2 workers on 2 cores
+# take 8.5 min where one takes 12.4 (2026-12-21); every test picks its own ports and writes to its own tmp_path.
+WORKERS ?= 2
 
 .PHONY: demo test test-quick install clean
 
@@ -20,10 +23,10 @@ demo: $(STAMP)
 	$(VENV)/bin/xdrone demo
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(WORKERS)
 
 test-quick: $(STAMP)
-	$(PY) -m pytest -m "not slow"
+	$(PY) -m pytest -n $(WORKERS) -m "not slow"
 
 clean:
 	rm -rf $(VENV) runs
