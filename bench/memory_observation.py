@@ -1,0 +1,175 @@
+"""Experiment (issue 10 items 3 and 4): does more memory in the observation fix the typical seed?
+
+Two measurements on the grid backend, greedy agents, SB3's DQN (the project's policy and settings):
+- `--agents`: agents trained on the `history` observation stacked over the last K steps
+  (Gymnasium's `FrameStackObservation`; K = 1 is the shipped observation), for training seeds
+  0..N-1: non-episodic finds per 1000 steps over mailbox seeds 0-19 (`non-episodic-away`,
+  200 000 steps, lr 3e-4: the shipped model's recipe), episodic success and steps / optimal
+  over 1000 episodes (35 000 steps, the paper's settings).
+- `--bound`: what the range sensor allows at all: a Bayes policy (the posterior over mailbox
+  cells from every reading since the start, `learner.rollouts.mailbox_posterior`, one-step
+  lookahead on the expected Manhattan distance) on exact ranges and on ranges rounded to 1 m.
+
+It is an experiment, not a product path: the stacked observation is not an observation mode of
+the project (the decision message, the station and the flight backend know `paper` and `history`).
+
+    .venv/bin/python bench/memory_observation.py --bound
+    .venv/bin/python bench/memory_observation.py --agents --k 2 --seeds 4 --jobs 2   # ~15 min on 2 cores
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+EVAL_SEED = 10_000
+"""First seed of the 1000 episodic evaluation episodes (the shipped figures use learner.evaluate's)."""
+LIMIT = 100
+
+
+def make(task: str, k: int, reward: str | None = None, limit: int | None = None):
+    """The grid env with the `history` observation, stacked over the last k steps when k > 1."""
+    from gymnasium.wrappers import FrameStackObservation
+
+    from learner.grid_env import make_grid_env
+
+    env = make_grid_env(task, "history", reward=reward, max_episode_steps=limit)
+    return FrameStackObservation(env, k) if k > 1 else env
+
+
+def finds(model, k: int, seeds=range(20), steps: int = 1000) -> list[int]:
+    """Mailboxes found by the greedy agent in `steps` non-episodic steps, per mailbox seed."""
+    out = []
+    for s in seeds:
+        env = make("non-episodic", k)
+        obs, _ = env.reset(seed=s)
+        for _ in range(steps):
+            action, _ = model.predict(obs, deterministic=True)
+            obs, *_ = env.step(int(action))
+        out.append(int(env.unwrapped.finds))
+    return out
+
+
+def _optimal(backend) -> int:
+    n, e = backend.cell
+    mn, me = (int(v // backend.config.cell) for v in backend.world.mailbox)
+    return abs(n - mn) + abs(e - me)
+
+
+def episodic(act, k: int, episodes: int = 1000) -> tuple[float, float]:
+    """(success, mean steps / optimal over successes) of `act(env, obs)` over seeded episodes."""
+    ok, ratios = 0, []
+    for i in range(episodes):
+        env = make("episodic", k, limit=LIMIT)
+        obs, _ = env.reset(seed=EVAL_SEED + i)
+        opt = _optimal(env.unwrapped.backend)
+        for t in range(1, LIMIT + 1):
+            obs, _, term, trunc, _ = env.step(act(env, obs))
+            if term:
+                ok += 1
+                ratios.append(t / max(opt, 1))
+                break
+            if trunc:
+                break
+    return ok / episodes, float(np.mean(ratios)) if ratios else float("nan")
+
+
+def train_one(task: str, k: int, seed: int) -> dict:
+    """Train one stacked-observation agent with the shipped recipe of its task and evaluate it."""
+    import torch
+    from stable_baselines3 import DQN
+
+    from learner.dqn_config import PAPER, learning_starts_for
+    from learner.policy import DQNMlpPolicy
+
+    torch.set_num_threads(1)
+    steps, lr, reward = (200_000, 3e-4, "non-episodic-away") if task == "non-episodic" else (35_000, None, None)
+    env = make(task, k, reward=reward)
+    env.reset(seed=seed)
+    kw = PAPER.dqn_kwargs() | {"learning_starts": learning_starts_for(PAPER, steps)}
+    if lr is not None:
+        kw["learning_rate"] = lr
+    model = DQN(DQNMlpPolicy, env, seed=seed, verbose=0, device="cpu", **kw)
+    model.learn(total_timesteps=steps)
+    res = {"task": task, "k": k, "seed": seed, "steps": steps}
+    if task == "non-episodic":
+        f = finds(model, k)
+        return res | {"finds": f, "mean": float(np.mean(f)), "min": int(min(f))}
+    success, ratio = episodic(lambda env, obs: int(model.predict(obs, deterministic=True)[0]), k)
+    return res | {"success": success, "ratio": ratio}
+
+
+def bayes_action(env, rounded: bool, history: list) -> int:
+    """One-step lookahead on the expected Manhattan distance under the posterior of the readings so far."""
+    from learner.rollouts import cell_centres, mailbox_posterior
+    from protocol.actions import N_ACTIONS
+
+    b = env.unwrapped.backend
+    cfg = b.config
+    reading = round(b.range) if rounded else b.range
+    if not history or history[-1][:2] != tuple(b.position):
+        history.append((*b.position, reading))
+    w = mailbox_posterior(np.array(history), cfg, 0.29 if rounded else 1e-3)  # 0.29 m: a 1 m rounding's sd
+    cand = cell_centres(cfg)
+    pos = np.array(b.position)
+    best, best_cost = 0, np.inf
+    for a in range(N_ACTIONS):
+        trial = copy.deepcopy(b)  # where `a` leads: a dry run on a copy of the grid world
+        trial.move(a)
+        nxt = np.array(trial.position)
+        if np.allclose(nxt, pos):
+            continue  # into the border
+        cost = float((w * (np.abs(cand[:, 0] - nxt[0]) + np.abs(cand[:, 1] - nxt[1]))).sum())
+        if cost < best_cost:
+            best, best_cost = a, cost
+    return best
+
+
+def bound(episodes: int) -> None:
+    """Print the Bayes policy's success and path ratio on exact and on rounded ranges."""
+    for rounded in (False, True):
+        state = {"env": None, "history": []}
+
+        def act(env, obs, rounded=rounded, state=state):
+            if state["env"] is not env:  # a new episode
+                state["env"], state["history"] = env, []
+            return bayes_action(env, rounded, state["history"])
+
+        success, ratio = episodic(act, 1, episodes)
+        kind = "ranges rounded to 1 m" if rounded else "exact ranges"
+        print(f"Bayes one-step policy, every reading since the start, {kind}: success {success:.3f}, "
+              f"steps / optimal {ratio:.3f} over {episodes} episodes", flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the chosen measurements and print one JSON line per agent."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bound", action="store_true", help="the Bayes policy's figures")
+    ap.add_argument("--agents", action="store_true", help="train and evaluate stacked-observation agents")
+    ap.add_argument("--k", type=int, default=2, help="steps of history stacked (1 = the shipped observation)")
+    ap.add_argument("--seeds", type=int, default=4, help="training seeds 0..N-1 per task")
+    ap.add_argument("--tasks", default="episodic,non-episodic")
+    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--jobs", type=int, default=2)
+    args = ap.parse_args(argv)
+    if args.bound:
+        bound(args.episodes)
+    if args.agents:
+        jobs = [(t, args.k, s) for t in args.tasks.split(",") for s in range(args.seeds)]
+        with ProcessPoolExecutor(args.jobs) as pool:
+            for res in pool.map(train_one, *zip(*jobs)):
+                print(json.dumps(res), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
