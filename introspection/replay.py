@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from introspection.explainer import STEP_COLUMNS, Explainer, Explanation
+from introspection.once import SeenDecisions
 from protocol.actions import P_COLUMNS, Q_COLUMNS
 from protocol.decision import Decision, is_decision
 from protocol.mavlink import STATION_COMPID, open_log
@@ -37,6 +38,8 @@ class ReplayResult:
     explanations: list[Explanation] = field(default_factory=list)
     invalid_decisions: list[str] = field(default_factory=list)
     texts: list[StatusText] = field(default_factory=list)
+    duplicate_decisions: int = 0
+    """Repeats of a decision already explained (a duplicating link): recorded, explained once."""
 
     @property
     def bad_bytes(self) -> int:
@@ -88,6 +91,7 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
     result = ReplayResult(path, size=os.path.getsize(path))
     explainer = explainer or Explainer()
     texts = Reassembler()
+    seen = SeenDecisions()
     for msg in iter_log(path):
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
@@ -99,13 +103,14 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
             whole = texts.add(msg)
             if whole is not None:
                 result.texts.append(whole)
-        elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
+        elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg) and seen.first_time(msg):  # as live: once each
             try:
                 decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
                 result.explanations.append(explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent())))
             except ValueError as exc:
                 result.invalid_decisions.append(f"{msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")
     result.texts.extend(texts.flush())
+    result.duplicate_decisions = seen.repeats
     return result
 
 
@@ -134,6 +139,7 @@ def summary(result: ReplayResult) -> dict[str, Any]:
         "log": str(result.path), "bytes": result.size, "messages": result.messages,
         "bad_bytes": result.bad_bytes, "bad_packets": result.bad_packets,
         "decisions": len(result.explanations), "invalid_decisions": len(result.invalid_decisions),
+        "duplicate_decisions": result.duplicate_decisions,
         "statustexts": len(result.texts), "live_station_texts": len(result.station_texts()),
         "chosen_not_best": sum(e.chosen_not_best for e in result.explanations),
         "methods": sorted({e.method for e in result.explanations}),

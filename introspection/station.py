@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from introspection.explainer import Explainer, Explanation
+from introspection.once import SeenDecisions
 from introspection.tlog import TlogWriter
 from protocol.decision import Decision, is_decision
 from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil, recv_datagram
@@ -63,6 +64,8 @@ class Station:
         self.text_ids = TextIds()
         self.decisions = 0
         self.bad_decisions = 0
+        self.seen = SeenDecisions()
+        """Decisions already explained; `seen.repeats` counts the duplicates ignored."""
         self.messages = 0
         self.bad_bytes = 0
         self.rejected = dict.fromkeys(REJECTED, 0)
@@ -118,7 +121,7 @@ class Station:
         self.last_message_time = time.monotonic()
         if self.tlog is not None:
             self.tlog.write(msg, getattr(msg, "_timestamp", None))
-        if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
+        if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg) and self.seen.first_time(msg):
             try:
                 decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
                 explanation = self.explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent()))

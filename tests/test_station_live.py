@@ -285,3 +285,27 @@ def test_a_failing_handler_does_not_stop_the_station(tmp_path):
         conn.close()
     assert station.decisions == 3 and len(pilot.whole) == 6
     assert warnings and "view bug" in warnings[0]
+
+
+def test_a_duplicated_decision_datagram_is_explained_once(station_thread):
+    """A link that duplicates (xdrone relay --duplicate) delivers a decision twice: one explanation, in the replay too."""
+    station, pilot, tlog = station_thread
+    pilot.wait_for_station()
+    ds = list(decisions(3, seed=11))
+    ds[0].send(pilot.conn)
+    ds[0].send(pilot.conn)  # the same bytes again, as a duplicating link delivers them
+    pilot.explain(ds[1:])
+    pilot.pump(0.3)  # anything a second explanation of ds[0] would have sent
+    assert len(pilot.whole) == 2 * len(ds) and pilot.whole[0].startswith(f"#{ds[0].step} ")
+    assert [t.split(" ")[0] for t in pilot.whole[0::2]] == [f"#{d.step}" for d in ds]
+    assert station.decisions == len(ds) and station.seen.repeats == 1
+    # the same payload at another time is another decision (a repeated state), not a repeat
+    other = Decision.from_floats(ds[2].to_floats(), ds[2].time_usec + 1)
+    start = len(pilot.whole)
+    other.send(pilot.conn)
+    pilot.wait_texts(start + 2)
+    assert station.decisions == len(ds) + 1 and station.seen.repeats == 1
+    station.tlog.flush()
+    result = replay_log(tlog)
+    assert len(result.explanations) == len(ds) + 1 and result.duplicate_decisions == 1
+    assert result.live_match()

@@ -101,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
         if key is not None:
             rejected = "; signing rejected " + ", ".join(f"{station.rejected[k]} {k}" for k in REJECTED)
         print(f"station: {reason}; explained {station.decisions} decisions "
-              f"({station.bad_decisions} bad) from {station.messages} messages{rejected}", file=sys.stderr)
+              f"({station.bad_decisions} bad, {station.seen.repeats} duplicates ignored) from {station.messages} messages"
+              f"{rejected}", file=sys.stderr)
         print(f"station: tlog {tlog_path}", flush=True)
         return 0
     finally:
