@@ -149,12 +149,14 @@ class FlightLog:
     lockstep: dict = field(default_factory=dict)
     """How the clock was held: active, repeatable (held from the vehicle's boot, never lapsed), grants, resends, lapses,
     the longest wall-clock hold between two grants."""
+    error: str = ""
+    """Why the flight ended early ("" when it reached its goal): a partial log keeps the steps flown until then."""
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
         return {"task": self.task, "obs_mode": self.obs_mode, "steps": [rec.as_dict() for rec in self.steps],
                 "episodes": self.episodes, "finds": self.finds, "refusals": list(self.refusals),
-                "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep)}
+                "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep), "error": self.error}
 
     def save(self, path: Path) -> None:
         """Write the log as JSON."""
@@ -165,9 +167,10 @@ class FlightLog:
 def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, settings: FlightSettings | None = None,
         seed: int = 0, world: WorldConfig | None = None, on_step: Callable[[StepRecord], None] | None = None,
         wall_timeout_s: float = 30.0, estimates: EstimateSource | None = None, lockstep: bool = True,
-        signing_key: bytes | None = None) -> FlightLog:
+        signing_key: bytes | None = None, log: FlightLog | None = None) -> FlightLog:
     """Connect, take off, and search until the goal is met; then land.
 
+    `log`: a FlightLog to fill in (the caller's, so that the steps flown survive an error).
     With an `EstimateSource`, every decision carries the success estimates that need the model.
     With `lockstep` the pilot holds the vehicle's clock while it decides (learner/lockstep_client.py);
     with `signing_key` every message is signed and only signed ones are taken (MAVLink 2 signing).
@@ -178,7 +181,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
     try:
         backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)
         env = MailboxSearchEnv(backend, task, obs_mode)
-        log = FlightLog(task, obs_mode)
+        log = log if log is not None else FlightLog(task, obs_mode)
         obs, _ = env.reset(seed=seed)
         step = episode_step = 0
         failures = MoveFailures()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from protocol.errors import XdroneError
@@ -83,9 +84,19 @@ def run(args: argparse.Namespace) -> int:
 
         source = EstimateSource.for_model(agent.model, agent.path.parent, agent.obs_mode,
                                           WorldConfig(respawn=agent.task == "non-episodic"), args.seed)
-    log = fly(agent.model, args.connect, agent.task, agent.obs_mode, goal, settings, args.seed,
-              on_step=show, wall_timeout_s=args.wall_timeout, estimates=source, lockstep=args.lockstep,
-              signing_key=key)
+    from learner.pilot import FlightLog
+
+    log = FlightLog(agent.task, agent.obs_mode)
+    try:
+        fly(agent.model, args.connect, agent.task, agent.obs_mode, goal, settings, args.seed,
+            on_step=show, wall_timeout_s=args.wall_timeout, estimates=source, lockstep=args.lockstep,
+            signing_key=key, log=log)
+    except BaseException as exc:  # a lost link, a refusal, Ctrl-C: the steps flown so far are not thrown away
+        if args.log:
+            log.error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            log.save(args.log)
+            print(f"partial log ({len(log.steps)} steps): {args.log}", file=sys.stderr, flush=True)
+        raise
     print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves")
     if args.log:
         log.save(args.log)
