@@ -28,6 +28,8 @@ import signal
 import time
 from typing import Callable
 
+from protocol.stop_flag import StopFlag
+
 SERVICE_HZ_SIM = 60.0
 """How often (simulated) the endpoint is serviced when the vehicle does not say its control period."""
 MAX_LAG_S = 0.25
@@ -48,9 +50,7 @@ class Runner:
         self.dt = dt = physics_dt or getattr(vehicle, "dt", None) or 1.0 / 240.0
         period = getattr(vehicle, "ctrl_dt", None) or 1.0 / SERVICE_HZ_SIM
         self.service_every = max(1, int(round(period / dt)))
-        # Why a plain flag, not threading.Event: the signal handler sets it, and Event.set takes a lock that a
-        # second signal arriving inside the first handler (a launcher's threads each send PDEATHSIG) deadlocks on.
-        self._stop = False
+        self.stop_flag = StopFlag()  # set from a signal handler: no lock (protocol/stop_flag.py)
         self.steps = 0
         self.wall_elapsed = 0.0
         self.held_s = 0.0
@@ -61,12 +61,12 @@ class Runner:
 
     def request_stop(self) -> None:
         """Ask run() to return after the current step (thread- and signal-safe)."""
-        self._stop = True
+        self.stop_flag.set()
 
     @property
     def stopping(self) -> bool:
         """True once a stop was requested."""
-        return self._stop
+        return self.stop_flag.requested
 
     def run(self, sim_seconds: float | None = None, until: Callable[[], bool] | None = None) -> None:
         """Run until stopped, for `sim_seconds` of simulated time, or until `until()` is true."""
@@ -82,7 +82,7 @@ class Runner:
         endpoint.service()
         n = 0
         lockstep = self.lockstep
-        while not self._stop:
+        while not self.stop_flag.requested:
             if lockstep is not None and lockstep.holding():
                 held = self._hold(lockstep)
                 wall0 += held  # no catching up on the time held
@@ -117,7 +117,7 @@ class Runner:
         """Hold simulated time while the lockstep client decides; returns the wall seconds held."""
         endpoint, clock = self.endpoint, self.clock
         start = clock()
-        while not self._stop and lockstep.holding():
+        while not self.stop_flag.requested and lockstep.holding():
             timeout = lockstep.poll_held()
             if not lockstep.holding():
                 break
@@ -137,7 +137,7 @@ class Runner:
     def _wait(self, target: float) -> None:
         """Sleep until wall time `target`, servicing the endpoint whenever a packet arrives."""
         endpoint, clock = self.endpoint, self.clock
-        while not self._stop:
+        while not self.stop_flag.requested:
             remaining = target - clock()
             if remaining <= 0:
                 return
@@ -156,14 +156,7 @@ class Runner:
 
 def install_signal_handlers(runner: Runner) -> None:
     """SIGINT (Ctrl-C) and SIGTERM stop the runner cleanly instead of raising mid-step."""
-    def _handler(signum, frame):  # noqa: ARG001 - signal handler signature
-        runner.request_stop()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        try:
-            signal.signal(sig, _handler)
-        except ValueError:  # not the main thread: the caller stops us itself
-            pass
+    runner.stop_flag.on_signals(signal.SIGINT, signal.SIGTERM)
 
 
 def parse_speedup(text: str) -> float | None:

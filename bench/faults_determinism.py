@@ -92,10 +92,23 @@ def mission_run(steps: int, seed: int, lockstep: bool, work: Path) -> dict:
     finally:
         end_process(station, 10)
         end_process(vehicle, 10)
+    return shown(flight, tlog)
+
+
+def shown(flight: Path, tlog: Path) -> dict:
+    """What a mission shows: the pilot's flight log, its decisions and lockstep record, the tlog's decisions."""
     log = json.loads(flight.read_text())
     decided = [(r["action"], r["q"], r["reward"], r["refused"], r["found"]) for r in log["steps"]]
     return {"flight": log["steps"], "decided": decided, "lockstep": log.get("lockstep", {}),
             "tlog": tlog_decisions(tlog)}
+
+
+def tally(first: dict[str, str], same: dict[str, int], shown_by_key: dict) -> None:
+    """Count, per key, whether this run showed what the first run did."""
+    for key, value in shown_by_key.items():
+        d = digest(value)
+        first.setdefault(key, d)
+        same[key] += d == first[key]
 
 
 MISSION_FILE = """
@@ -123,10 +136,7 @@ def xmission_run(steps: int, seed: int, work: Path) -> dict:
     flight = out / "flight.json"
     if not flight.exists():
         return {"error": (run.stderr or run.stdout).strip().splitlines()[-1:]}
-    log = json.loads(flight.read_text())
-    decided = [(r["action"], r["q"], r["reward"], r["refused"], r["found"]) for r in log["steps"]]
-    return {"flight": log["steps"], "decided": decided, "lockstep": log.get("lockstep", {}),
-            "tlog": tlog_decisions(out / "session.tlog")}
+    return shown(flight, out / "session.tlog")
 
 
 def gym_run(seed: int, steps: int, lockstep: bool) -> dict:
@@ -200,10 +210,7 @@ def main(argv: list[str] | None = None) -> int:
                 counts["errors"] += 1
                 parts.append(f"mission ERROR {m['error']}")
             else:
-                for key, value in (("flight", m["flight"]), ("decided", m["decided"]), ("tlog", m["tlog"])):
-                    d = digest(value)
-                    first.setdefault(key, d)
-                    same[key] += d == first[key]
+                tally(first, same, {"flight": m["flight"], "decided": m["decided"], "tlog": m["tlog"]})
                 counts["repeatable"] += bool(m["lockstep"].get("repeatable"))
                 holds.append(m["lockstep"].get("longest_hold_s", 0.0))
                 counts["tlog_complete"] += len(m["tlog"]) == len(m["flight"])
@@ -215,18 +222,13 @@ def main(argv: list[str] | None = None) -> int:
                 counts["errors"] += 1
                 parts.append(f"xdrone mission ERROR {m['error']}")
             else:
-                for key, value in (("xflight", m["flight"]), ("xtlog", m["tlog"])):
-                    d = digest(value)
-                    first.setdefault(key, d)
-                    same[key] += d == first[key]
+                tally(first, same, {"xflight": m["flight"], "xtlog": m["tlog"]})
                 counts["xrepeatable"] += bool(m["lockstep"].get("repeatable"))
                 counts["xtlog_complete"] += len(m["tlog"]) == len(m["flight"])
                 parts.append(f"xdrone mission {digest(m['flight'])} tlog {digest(m['tlog'])}")
         if not args.skip_gym:
             g = gym_run(args.seed + 7, args.gym_steps, lockstep)
-            for key, value in (("gym", g["shown"]), ("observed", g["observed"])):
-                first.setdefault(key, digest(value))
-                same[key] += digest(value) == first[key]
+            tally(first, same, {"gym": g["shown"], "observed": g["observed"]})
             d = digest(g["shown"])
             counts["check_env"] += g["check_env"]
             parts.append(f"gym {d} check_env {'pass' if g['check_env'] else 'FAIL'}")

@@ -49,8 +49,8 @@ def make(task: str, k: int, reward: str | None = None, limit: int | None = None)
 def finds(model, k: int, seeds=range(20), steps: int = 1000) -> list[int]:
     """Mailboxes found by the greedy agent in `steps` non-episodic steps, per mailbox seed."""
     out = []
+    env = make("non-episodic", k)
     for s in seeds:
-        env = make("non-episodic", k)
         obs, _ = env.reset(seed=s)
         for _ in range(steps):
             action, _ = model.predict(obs, deterministic=True)
@@ -59,21 +59,17 @@ def finds(model, k: int, seeds=range(20), steps: int = 1000) -> list[int]:
     return out
 
 
-def _optimal(backend) -> int:
-    n, e = backend.cell
-    mn, me = (int(v // backend.config.cell) for v in backend.world.mailbox)
-    return abs(n - mn) + abs(e - me)
-
-
 def episodic(act, k: int, episodes: int = 1000) -> tuple[float, float]:
-    """(success, mean steps / optimal over successes) of `act(env, obs)` over seeded episodes."""
+    """(success, mean steps / optimal over successes) of `act(env, obs, t)` (t: step in the episode) over seeded episodes."""
+    from learner.evaluate import optimal_steps
+
     ok, ratios = 0, []
+    env = make("episodic", k, limit=LIMIT)
     for i in range(episodes):
-        env = make("episodic", k, limit=LIMIT)
-        obs, _ = env.reset(seed=EVAL_SEED + i)
-        opt = _optimal(env.unwrapped.backend)
+        obs, _ = env.reset(seed=EVAL_SEED + i)  # a seeded reset re-seeds the whole env (and clears the frames)
+        opt = optimal_steps(env.unwrapped)
         for t in range(1, LIMIT + 1):
-            obs, _, term, trunc, _ = env.step(act(env, obs))
+            obs, _, term, trunc, _ = env.step(act(env, obs, t))
             if term:
                 ok += 1
                 ratios.append(t / max(opt, 1))
@@ -104,7 +100,7 @@ def train_one(task: str, k: int, seed: int) -> dict:
     if task == "non-episodic":
         f = finds(model, k)
         return res | {"finds": f, "mean": float(np.mean(f)), "min": int(min(f))}
-    success, ratio = episodic(lambda env, obs: int(model.predict(obs, deterministic=True)[0]), k)
+    success, ratio = episodic(lambda env, obs, t: int(model.predict(obs, deterministic=True)[0]), k)
     return res | {"success": success, "ratio": ratio}
 
 
@@ -137,12 +133,12 @@ def bayes_action(env, rounded: bool, history: list) -> int:
 def bound(episodes: int) -> None:
     """Print the Bayes policy's success and path ratio on exact and on rounded ranges."""
     for rounded in (False, True):
-        state = {"env": None, "history": []}
+        history: list = []
 
-        def act(env, obs, rounded=rounded, state=state):
-            if state["env"] is not env:  # a new episode
-                state["env"], state["history"] = env, []
-            return bayes_action(env, rounded, state["history"])
+        def act(env, obs, t, rounded=rounded, history=history):
+            if t == 1:  # a new episode: no readings yet
+                history.clear()
+            return bayes_action(env, rounded, history)
 
         success, ratio = episodic(act, 1, episodes)
         kind = "ranges rounded to 1 m" if rounded else "exact ranges"

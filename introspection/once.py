@@ -7,7 +7,6 @@ per-state history that normalises the probabilities. The message is still record
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
 RECENT = 256
@@ -20,20 +19,17 @@ class SeenDecisions:
     def __init__(self, recent: int = RECENT) -> None:
         self.recent = recent
         self.repeats = 0
-        self._order: dict[tuple[int, int], deque] = {}
-        self._keys: dict[tuple[int, int], set] = {}
+        self._recent: dict[tuple[int, int], dict[tuple, None]] = {}
+        """Per source, the recent keys in arrival order (a dict keeps insertion order: an ordered set)."""
 
     def first_time(self, msg: Any) -> bool:
         """True the first time this decision message is seen; a repeat is counted and gives False."""
-        source = (msg.get_srcSystem(), msg.get_srcComponent())
+        keys = self._recent.setdefault((msg.get_srcSystem(), msg.get_srcComponent()), {})
         key = (int(msg.time_usec), int(msg.array_id), tuple(msg.data))
-        keys = self._keys.setdefault(source, set())
         if key in keys:
             self.repeats += 1
             return False
-        order = self._order.setdefault(source, deque())
-        order.append(key)
-        keys.add(key)
-        if len(order) > self.recent:
-            keys.discard(order.popleft())
+        keys[key] = None
+        if len(keys) > self.recent:
+            del keys[next(iter(keys))]  # the oldest
         return True

@@ -51,7 +51,7 @@ def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = E
         env.reset(seed=seed + i)
         cells.append(env.backend.cell)
         boxes.append(tuple(env.backend.world.mailbox))
-        optimal.append(_manhattan(env))
+        optimal.append(optimal_steps(env))
     optimal = np.array(optimal, dtype=float)
     cur = Drones.start(np.array(cells), np.array(boxes, dtype=float), config)
     steps = np.full(episodes, -1)
@@ -73,7 +73,8 @@ def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = E
     return EvalResult(episodes, float(ok.mean()), mean_steps, mean_opt, ratio)
 
 
-def _manhattan(env) -> int:
+def optimal_steps(env) -> int:
+    """Moves on the shortest (Manhattan) path from the drone's cell to the mailbox's: the optimal path."""
     cfg = env.backend.config
     n, e = env.backend.cell
     mn, me = (int(v // cfg.cell) for v in env.backend.world.mailbox)

@@ -9,7 +9,7 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
-from learner.evaluate import EVAL_SEED, _manhattan, evaluate
+from learner.evaluate import EVAL_SEED, evaluate, optimal_steps
 from learner.grid_env import make_grid_env
 from learner.policy import q_values
 
@@ -20,7 +20,7 @@ def _stepped(model, task: str, mode: str, episodes: int, seed: int, limit: int =
     """The evaluation as it was written first: one Gymnasium environment per episode, stepped one by one."""
     envs = [make_grid_env(task, mode, max_episode_steps=limit) for _ in range(episodes)]
     obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)])
-    optimal = np.array([_manhattan(e) for e in envs], dtype=float)
+    optimal = np.array([optimal_steps(e) for e in envs], dtype=float)
     steps = np.full(episodes, -1)
     active = np.ones(episodes, dtype=bool)
     for t in range(1, limit + 1):

@@ -48,6 +48,7 @@ def print_counts(stats: dict, stream=sys.stdout) -> None:
 def run(args: argparse.Namespace) -> int:
     """Relay until SIGINT, SIGTERM or --duration; print the counts (and write --stats)."""
     from protocol.errors import XdroneError
+    from protocol.stop_flag import StopFlag, restore_handlers
     from xdrone.linkfaults.engine import Relay, parse_endpoint
 
     faults = faults_from_args(args)
@@ -55,25 +56,20 @@ def run(args: argparse.Namespace) -> int:
     to = parse_endpoint(args.to, "udpout:", "--to")
     if args.duration is not None and not args.duration > 0:
         raise XdroneError(f"--duration must be a positive number of seconds, got {args.duration:g}")
-    stop = {"flag": False}  # not threading.Event: its set() takes a lock a nested signal would deadlock on
-
-    def request_stop(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
-        stop["flag"] = True
-
-    old = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)}
+    stop = StopFlag()
+    old = stop.on_signals(signal.SIGTERM, signal.SIGHUP, signal.SIGINT)
     relay = Relay(listen, to, faults).start()
     try:
         print(f"xdrone relay: ready, udpin:{relay.listen[0]}:{relay.port} <-> {args.to} ({faults.describe()})",
               flush=True)
         deadline = None if args.duration is None else time.monotonic() + args.duration
-        while not stop["flag"]:
+        while not stop.requested:
             time.sleep(0.2)
             if deadline is not None and time.monotonic() >= deadline:
                 break
     finally:
         stats = relay.stop()
-        for sig, h in old.items():
-            signal.signal(sig, h)
+        restore_handlers(old)
     print_counts(stats)
     if args.stats is not None:
         args.stats.parent.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from protocol.errors import XdroneError
+from protocol.stop_flag import StopFlag
 from protocol.signing import REJECTED, add_signing_argument, apply_signing, signing_key
 
 DEFAULT_CONNECT = "udpin:127.0.0.1:14550"
@@ -88,15 +89,11 @@ def run(args: argparse.Namespace) -> int:
             tlog = TlogWriter(tlog_path)
         except OSError as exc:
             raise XdroneError(f"cannot write the tlog {tlog_path}: {exc.strerror or exc}") from None
-        stop = {"flag": False}
-
-        def request_stop(signum, frame):  # SIGTERM from a mission runner: close the log cleanly
-            stop["flag"] = True
-
-        signal.signal(signal.SIGTERM, request_stop)
+        stop = StopFlag()
+        stop.on_signals(signal.SIGTERM)  # SIGTERM from a mission runner: close the log cleanly
         print(f"station: listening on {', '.join(conns_spec)}; recording {tlog_path}", file=sys.stderr, flush=True)
         with tlog:
-            reason, station = _serve(args, conns, tlog, lambda: stop["flag"])
+            reason, station = _serve(args, conns, tlog, lambda: stop.requested)
         rejected = ""
         if key is not None:
             rejected = "; signing rejected " + ", ".join(f"{station.rejected[k]} {k}" for k in REJECTED)
