@@ -25,6 +25,18 @@ class LoadedAgent:
     path: Path
 
 
+def _interrupted(exc: BaseException | None) -> bool:
+    """True when `exc` is a Ctrl-C that a library wrapped: Python 3.11 reraises one that hits a class's
+    `__set_name__` (torch's lazy imports inside DQN.load) as RuntimeError, which read as a damaged model."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def load_agent(path: str | Path, task: str | None = None) -> LoadedAgent:
     """Load a SB3 DQN zip; the task comes from its train.json (or `task`), the mode from its input size."""
     p = Path(path)
@@ -41,6 +53,8 @@ def load_agent(path: str | Path, task: str | None = None) -> LoadedAgent:
     try:
         model = DQN.load(p, device="cpu")
     except Exception as exc:  # SB3 raises many kinds for a damaged archive
+        if _interrupted(exc):
+            raise KeyboardInterrupt from None
         raise XdroneError(f"model file {p} could not be loaded: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
     shape = getattr(model.observation_space, "shape", None)
     modes = {observation_space(mode, WorldConfig()).shape: mode for mode in OBS_MODES}

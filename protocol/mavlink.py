@@ -12,9 +12,18 @@ from __future__ import annotations
 
 import os
 
+import signal  # noqa: E402
+
 os.environ.setdefault("MAVLINK20", "1")
 
-from pymavlink import mavutil  # noqa: E402  (must follow the environment set-up above)
+# Why the mask: pymavlink's mavextra imports numpy under a bare `except:`, which swallows a Ctrl-C that
+# lands during that import (a launcher stopping its children as they start); that child then ran on until
+# SIGTERM. Blocked, the SIGINT waits and is delivered as the import ends, where it interrupts as usual.
+_masked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+try:
+    from pymavlink import mavutil  # noqa: E402  (must follow the environment set-up above)
+finally:
+    signal.pthread_sigmask(signal.SIG_SETMASK, _masked)
 
 if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0" or mavutil.current_dialect != "ardupilotmega":
     os.environ["MAVLINK20"] = "1"

@@ -15,9 +15,13 @@ class StopFlag:
 
     def __init__(self) -> None:
         self.requested = False
+        self.signum: int | None = None
+        """The first signal that requested the stop (None when set by a call)."""
 
-    def set(self, *_: Any) -> None:
-        """Request the stop (also usable as a signal handler)."""
+    def set(self, *args: Any) -> None:
+        """Request the stop (also usable as a signal handler: then it records the signal)."""
+        if self.signum is None and args and isinstance(args[0], int):
+            self.signum = args[0]
         self.requested = True
 
     def on_signals(self, *signals: int) -> dict[int, Any]:

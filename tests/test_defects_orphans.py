@@ -118,6 +118,31 @@ def test_signal_to_the_launcher_ends_every_child(tmp_path, sig):
         assert "Traceback" not in text
         if sig != signal.SIGINT:
             assert code == 128 + sig and f"stopped by {sig.name}" in text
+        else:
+            assert code == 130 and "interrupted" in text
+    finally:
+        _cleanup(proc, kids)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
+def test_a_burst_of_stop_signals_still_ends_every_child_cleanly(tmp_path, sig):
+    """A user hammering Ctrl-C, or a supervisor resending SIGTERM: the second signal must not cut the cleanup short."""
+    proc, kids = start_mission(tmp_path)
+    try:
+        sent, deadline = 0, time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:  # all through the cleanup, not only before it
+            try:
+                proc.send_signal(sig)
+            except ProcessLookupError:
+                break
+            sent += 1
+            time.sleep(0.002)
+        code = proc.wait(5)
+        left = wait_gone(kids, 15)
+        assert not left, f"children left running after {sent} x {sig.name}: {left}"
+        text = (tmp_path / "launcher.log").read_text()
+        assert "Traceback" not in text, text[-3000:]
+        assert code == (130 if sig == signal.SIGINT else 128 + sig), text[-2000:]
     finally:
         _cleanup(proc, kids)
 

@@ -82,21 +82,45 @@ def _die_with_parent() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `xdrone` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    _die_with_parent()
-    parser = build_parser(argv)
-    args = parser.parse_args(argv)
-    if not getattr(args, "_run", None):
-        parser.print_help()
-        return 2
+    command = "xdrone"
     try:
+        _die_with_parent()
+        parser = build_parser(argv)  # imports the command's modules: a Ctrl-C may land here too
+        args = parser.parse_args(argv)
+        # A launcher's child starts with SIGINT blocked (processes.Child): a Ctrl-C that came during the
+        # imports above is delivered here, inside the handler below, instead of where a bare `except:` hides it.
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        if not getattr(args, "_run", None):
+            parser.print_help()
+            return 2
+        command = f"xdrone {args.command}"
         return int(args._run(args) or 0)
     except XdroneError as exc:
-        print(f"xdrone {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print(f"xdrone {args.command}: interrupted", file=sys.stderr)
+        print(f"{command}: interrupted", file=sys.stderr)
         return 130
 
 
+def _exit_at_once_on_stop_signals() -> None:
+    """After the command is done, a further Ctrl-C, SIGTERM or SIGHUP ends the process at once with 128 + the
+    signal, instead of a traceback from the interpreter's teardown (a user hammering Ctrl-C)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda signum, _frame: os._exit(128 + signum))
+
+
+def entry() -> None:
+    """The `xdrone` console script: run the command, then exit with its code."""
+    code = main()
+    _exit_at_once_on_stop_signals()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

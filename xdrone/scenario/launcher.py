@@ -22,7 +22,7 @@ from xdrone.scenario.file import LINK_NAMES, Scenario
 from xdrone.scenario.memory import MemorySample, MemorySampler
 from xdrone.scenario.monitor import Monitor
 from xdrone.scenario.onboard import OnboardView
-from xdrone.scenario.processes import Child, free_udp_ports, stop_all, stop_signals
+from xdrone.scenario.processes import Child, check_stopped, free_udp_ports, stop_all, stop_signals
 
 READY_TIMEOUT_S = 60.0
 """Wall-clock seconds for the vehicle to load JSBSim and open its links."""
@@ -103,6 +103,7 @@ def wait_for_pilot(pilot: Child, others: list[Child], timeout_s: float) -> tuple
     """Wait (wall clock) for the pilot to end; stop early when another child dies. (code, failure)."""
     deadline = time.monotonic() + timeout_s
     while True:
+        check_stopped()
         code = pilot.wait(0.1)
         if code is not None:
             return code, ""

@@ -14,6 +14,7 @@ from protocol.mavlink import (MONITOR_SYSID, STATION_COMPID, VEHICLE_COMPID, VEH
                               send_heartbeat)
 from xdrone.scenario.gps_dropout import GpsDropout
 from xdrone.scenario.link_signing import sign_connection
+from xdrone.scenario.processes import check_stopped
 
 
 class Monitor(threading.Thread):
@@ -71,6 +72,7 @@ class Monitor(threading.Thread):
         """
         deadline = time.monotonic() + timeout
         while step not in self.steps_explained:
+            check_stopped()
             now = time.monotonic()
             if now > deadline or (quiet_s is not None and now - self.last_text_at > quiet_s):
                 return False

@@ -15,12 +15,13 @@ from pathlib import Path
 from typing import IO
 
 from protocol.errors import XdroneError
+from protocol.stop_flag import StopFlag, restore_handlers
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]
 PARENT_ENV = "XDRONE_PARENT_PID"
 """Set in every child's environment: the child asks the kernel to end it when this parent dies."""
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-"""Signals that stop a launcher cleanly (SIGINT already raises KeyboardInterrupt)."""
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""Signals that stop a launcher cleanly: Ctrl-C, a service manager's stop, a closed terminal."""
 
 
 class Stopped(XdroneError):
@@ -31,26 +32,45 @@ class Stopped(XdroneError):
         self.exit_code = 128 + signum
 
 
+_active: StopFlag | None = None
+"""The stop flag of the running `stop_signals` block (signals are per process, so one at a time)."""
+
+
 @contextmanager
 def stop_signals() -> Iterator[None]:
-    """Within the block SIGTERM and SIGHUP raise Stopped (once), so `finally` blocks end the children."""
+    """Within the block Ctrl-C, SIGTERM and SIGHUP only set a flag; the launcher's waits raise at safe points.
+
+    Why not raise from the handler: an exception raised there lands anywhere in the main thread, and one
+    that lands inside `Popen.wait` between its lock's acquire and its `try` leaks the lock, after which
+    `poll()` answers None for good and every later wait for a child runs to its timeout (bpo-29988).
+    """
+    global _active
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    raised = False
-
-    def handler(signum: int, frame) -> None:  # noqa: ARG001 - signal handler signature
-        nonlocal raised
-        if not raised:  # a second signal must not interrupt the cleanup the first one started
-            raised = True
-            raise Stopped(signum)
-
-    old = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    flag = StopFlag()
+    old = flag.on_signals(*STOP_SIGNALS)
+    _active = flag
     try:
         yield
     finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
+        restore_handlers(old)
+        _active = None
+    _raise_if_requested(flag)  # a signal after the last safe point still ends the run as a stopped one
+
+
+def _raise_if_requested(flag: StopFlag) -> None:
+    if not flag.requested:
+        return
+    if flag.signum in (None, signal.SIGINT):
+        raise KeyboardInterrupt
+    raise Stopped(flag.signum)
+
+
+def check_stopped() -> None:
+    """Raise KeyboardInterrupt (Ctrl-C) or Stopped (SIGTERM, SIGHUP) if a stop signal came; a safe point."""
+    if _active is not None:
+        _raise_if_requested(_active)
 
 
 def free_udp_ports(n: int, host: str = "127.0.0.1") -> list[int]:
@@ -102,9 +122,16 @@ class Child:
         self.ready = threading.Event()
         self._marker = ready_marker
         env = dict(os.environ, PYTHONUNBUFFERED="1", **{PARENT_ENV: str(os.getpid())})
-        self.proc = subprocess.Popen([*XDRONE, *args], stdin=subprocess.DEVNULL,
-                                     stdout=None if passthrough else subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True, env=env)
+        # The child inherits this thread's signal mask: it starts with SIGINT blocked, so a stop that comes
+        # while it is still importing waits for `xdrone.cli.main` to unblock it (a library's bare `except:`
+        # swallowed such a Ctrl-C, and the child ran on until SIGTERM).
+        masked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self.proc = subprocess.Popen([*XDRONE, *args], stdin=subprocess.DEVNULL,
+                                         stdout=None if passthrough else subprocess.PIPE,
+                                         stderr=subprocess.PIPE, text=True, env=env)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, masked)
         self.last_error = ""
         self._threads = []
         if self.proc.stdout is not None:
@@ -130,6 +157,7 @@ class Child:
         """Wait for the ready line; fail with the child's own last error when it died."""
         deadline = time.monotonic() + timeout
         while not self.ready.wait(0.05):
+            check_stopped()
             if self.proc.poll() is not None:
                 raise XdroneError(f"{self.name} exited with code {self.proc.returncode}: {self.last_error or 'no message'}")
             if time.monotonic() > deadline:
@@ -153,10 +181,9 @@ class Child:
 
 def stop_all(children: Sequence[Child], timeout: float = 10.0) -> None:
     """End every child at once (SIGINT, then SIGTERM, then SIGKILL), immune to further stop signals meanwhile."""
-    sigs = (signal.SIGINT, *STOP_SIGNALS)
     main = threading.current_thread() is threading.main_thread()
-    # Why: a second Ctrl-C or SIGTERM during the cleanup would abandon the children still running.
-    old = {sig: signal.signal(sig, signal.SIG_IGN) for sig in sigs} if main else {}
+    # Why: outside `stop_signals`, a second Ctrl-C or SIGTERM during the cleanup would abandon the children still running.
+    old = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS} if main else {}
     try:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [c for c in children if c.proc.poll() is None]
