@@ -32,6 +32,7 @@ import numpy as np
 from learner.batched_nets import Adam, Stack, backward
 from learner.batched_replay import StackedReplay
 from learner.observation import distance_bins
+from protocol.state import key_width
 from learner.training_estimates import (HORIZON, LEARNED_BATCH, LEARNED_LR, LEARNED_TARGET_EVERY,
                                         TrainingEstimatesRecorder, state_keys)
 
@@ -77,7 +78,7 @@ class BatchedEstimates:
         self.learning_starts = learning_starts
         self.train_freq = self.recorders[0].train_freq
         rec0 = self.recorders[0]
-        self.width = 3 if rec0.mode == "paper" else 5
+        self.width = key_width(rec0.mode)
         d = int(np.prod(agents[0].model.observation_space.shape))
         # The step log: one column per step (t = column + 1).
         self.keys = np.zeros((n, total, self.width), dtype=np.int16)

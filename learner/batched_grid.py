@@ -23,9 +23,9 @@ import math
 import numpy as np
 
 from flightsim.grid import GridWorld
-from learner.observation import distance_bins
-from protocol.actions import MOVES, N_ACTIONS
-from protocol.state import CHANGE_STEPS
+from learner.observation import change_steps, distance_bins, encode_values
+from protocol.actions import MOVES
+from protocol.state import history_steps
 
 
 
@@ -37,7 +37,9 @@ class GridBatch:
         e0 = envs[0]
         cfg = e0.backend.config
         self.cfg = cfg
-        self.history = e0.obs_mode == "history"
+        self.mode = e0.obs_mode
+        self.history = history_steps(e0.obs_mode)
+        """(range change, previous action) pairs the observation holds (0, 1 or 2)."""
         # Plain Python lists and ints: the step works per agent in Python floats.
         self.episodic = [e.task == "episodic" for e in envs]
         self.limit = [e.limit if e.limit is not None else -1 for e in envs]
@@ -46,6 +48,8 @@ class GridBatch:
         self.spec = [e.rewards for e in envs]
         self.cell: list[tuple[int, int]] = [(0, 0)] * len(envs)
         self.steps = [0] * len(envs)
+        self.memory: list[tuple[tuple[int, int], ...]] = [()] * len(envs)
+        """Per agent, the (change, action) pairs its observation holds, the latest first."""
         for k in range(len(envs)):
             self._read(k)
 
@@ -60,6 +64,7 @@ class GridBatch:
         e = self.envs[k]
         self.cell[k] = (int(e.backend.cell[0]), int(e.backend.cell[1]))
         self.steps[k] = int(e.steps)
+        self.memory[k] = e.builder.discrete.memory(self.mode)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every agent's move: (next observations, rewards, terminated, truncated, found), as env.step returns them."""
@@ -110,13 +115,10 @@ class GridBatch:
             x = min(max(math.floor(north / c), 0), n_cells - 1)
             y = min(max(math.floor(east / c), 0), n_cells - 1)
             d = min(max(int(round(now / 1.0)), 0), bins)
-            row = [x / last, y / last, d / max(bins, 1)]
             if history:
-                delta = int(max(-CHANGE_STEPS, min(CHANGE_STEPS, round(change * CHANGE_STEPS))))
-                onehot = [0.0] * N_ACTIONS
-                onehot[a] = 1.0
-                row += [delta / CHANGE_STEPS, *onehot]
-            rows.append(row)
+                # ObservationBuilder.step: this step's (change, action) first, then what is kept of the steps before.
+                self.memory[k] = ((change_steps(change), a), *self.memory[k])[:history]
+            rows.append(encode_values(x, y, d, self.memory[k], last, bins))
             terminated[k] = self.episodic[k] and hit
             truncated[k] = at_limit and not terminated[k]
             found[k] = hit

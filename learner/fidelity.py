@@ -27,8 +27,8 @@ from learner.rollout_estimate import RolloutSettings
 from learner.rollouts import observe, q_forward
 from learner.truth import States, off_policy, on_policy, outcomes
 from protocol.actions import ACTIONS
-from protocol.decision import Decision
-from protocol.state import OBS_MODES
+from protocol.decision import Decision, state_fields
+from protocol.state import OBS_MODES, Discrete
 from protocol.tasks import TASKS
 
 RANDOM_REPEATS = 16
@@ -66,12 +66,9 @@ def decisions_of(states: States, q: np.ndarray, task: str, mode: str, config: Wo
     keys_all = obs_keys(obs, mode, config)
     out = []
     for i in range(len(states)):
-        keys = keys_all[i]
+        state = Discrete(*(int(v) for v in keys_all[i]))  # (x, y, d) and what the mode remembers, as the agent saw them
         dec = Decision(step=int(states.step[i]), action=int(q[i].argmax()), q=tuple(map(float, q[i])), r_max=r_max,
-                       task=TASKS.index(task), sigma=sigma, obs_mode=OBS_MODES.index(mode), x_cell=int(keys[0]),
-                       y_cell=int(keys[1]), distance_bin=int(keys[2]),
-                       last_change=int(d.delta[i]) if mode == "history" else 0,
-                       prev_action=int(d.prev[i]) if mode == "history" else -1,
+                       task=TASKS.index(task), sigma=sigma, obs_mode=OBS_MODES.index(mode), **state_fields(state),
                        north=float((d.cell[i, 0] + 0.5) * config.cell), east=float((d.cell[i, 1] + 0.5) * config.cell),
                        range_m=float(d.seen_range[i]), estimates=carried[i])
         out.append(Decision.from_floats(dec.to_floats()))

@@ -9,6 +9,11 @@ Modes:
   the direction to the mailbox, not only its sign. The paper's observation does
   not say in which direction the mailbox lies, so an agent on it cannot do much better than a
   random walk; one step of history lets it follow the range gradient.
+- `history2`: `history` plus the range change and the previous action of the step before
+  (13 floats: x, y, d, change, one-hot(previous action), change before, one-hot(action before);
+  0 and all zeros before the second move). A memoryless policy over `history` can be caught
+  in a short loop on some mailbox layouts; the second step lets it tell more of them apart
+  (mission_files/models/README.md, "More memory, measured").
 
 Each component is divided by its range so the network sees values in [0, 1] (the sign in
 [-1, 1]); the discrete values themselves are kept in `ObservationBuilder.discrete` for logs and
@@ -24,10 +29,10 @@ from gymnasium import spaces
 
 from flightsim.world import WorldConfig
 from protocol.actions import N_ACTIONS
-from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode
+from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode, history_steps
 
-__all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "change_steps", "distance_bins", "discretise",
-           "observation_space", "encode", "ObservationBuilder"]
+__all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "history_steps", "change_steps",
+           "distance_bins", "discretise", "observation_space", "encode", "encode_values", "ObservationBuilder"]
 
 
 def change_steps(change_m: float) -> int:
@@ -50,23 +55,30 @@ def discretise(config: WorldConfig, north: float, east: float, range_m: float, d
 
 
 def observation_space(mode: str, config: WorldConfig) -> spaces.Box:
-    """The Box of one observation mode."""
-    if check_mode(mode) == "paper":
-        return spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
-    low = np.array([0, 0, 0, -1, 0, 0, 0, 0], dtype=np.float32)
-    return spaces.Box(low, np.ones(8, dtype=np.float32), dtype=np.float32)
+    """The Box of one observation mode: 3 floats in [0, 1], then per remembered step a change in [-1, 1] and a one-hot."""
+    low = [0.0, 0.0, 0.0] + [-1.0, *[0.0] * N_ACTIONS] * history_steps(mode)
+    return spaces.Box(np.array(low, dtype=np.float32), np.ones(len(low), dtype=np.float32), dtype=np.float32)
+
+
+def encode_values(x: int, y: int, d: int, memory, last: int, bins: int) -> list[float]:
+    """The network input as Python floats: the cell and range bin scaled to [0, 1], then for each (change in
+    decimetres, previous action) of `memory` (the latest first) the change / CHANGE_STEPS and the action's one-hot
+    (all zeros for -1). `last` is the largest cell index, `bins` the largest range bin. The one arithmetic of every
+    observation: `encode` and the batched trainer's grid step (`learner.batched_grid`) both call it."""
+    row = [x / last, y / last, d / max(bins, 1)]
+    for delta, prev in memory:
+        onehot = [0.0] * N_ACTIONS
+        if prev >= 0:
+            onehot[prev] = 1.0
+        row.append(delta / CHANGE_STEPS)
+        row += onehot
+    return row
 
 
 def encode(mode: str, s: Discrete, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """The network input for a discrete state."""
-    last = max(config.cells - 1, 1)
-    base = [s.x / last, s.y / last, s.d / max(distance_bins(config, distance_bin), 1)]
-    if mode == "paper":
-        return np.array(base, dtype=np.float32)
-    onehot = [0.0] * N_ACTIONS
-    if s.prev_action >= 0:
-        onehot[s.prev_action] = 1.0
-    return np.array(base + [s.delta / CHANGE_STEPS] + onehot, dtype=np.float32)
+    return np.array(encode_values(s.x, s.y, s.d, s.memory(mode), max(config.cells - 1, 1),
+                                  distance_bins(config, distance_bin)), dtype=np.float32)
 
 
 class ObservationBuilder:
@@ -85,10 +97,12 @@ class ObservationBuilder:
         return self.observation()
 
     def step(self, action: int, north: float, east: float, range_m: float, change_m: float) -> np.ndarray:
-        """Observation after `action`; `change_m` is the change of the searched mailbox's range."""
+        """Observation after `action`; `change_m` is the change of the searched mailbox's range.
+
+        The builder remembers what the mode observes of the steps before (history2: the previous step's change
+        and action)."""
         x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
-        delta = 0 if self.mode == "paper" else change_steps(change_m)
-        self.discrete = Discrete(x, y, d, delta, action if self.mode == "history" else -1)
+        self.discrete = self.discrete.after(self.mode, x, y, d, change_steps(change_m), action)
         return self.observation()
 
     def observation(self) -> np.ndarray:

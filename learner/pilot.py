@@ -24,7 +24,7 @@ from learner.rollouts import Drones
 from learner.search_env import EPISODE_LIMIT, MailboxSearchEnv
 from learner.vehicle_link import VehicleLink, VehicleState
 from protocol.actions import MOVES
-from protocol.decision import Decision, Estimates
+from protocol.decision import Decision, Estimates, state_fields
 from protocol.state import OBS_MODES, check_mode
 from protocol.tasks import TASKS, check_task
 
@@ -48,11 +48,9 @@ def make_decision(env: MailboxSearchEnv, q: np.ndarray, vehicle: VehicleState, s
                   found: int, estimates: Estimates | None = None, sigma: float = 0.0, moves: int = 0,
                   moves_failed: int = 0) -> Decision:
     """The greedy decision at the environment's current observation, with the vehicle's position and time."""
-    d = env.builder.discrete
     return Decision(step=step, action=int(q.argmax()), q=tuple(float(v) for v in q), r_max=env.r_max,
                     task=TASKS.index(env.task), sigma=sigma, episode=episode, obs_mode=OBS_MODES.index(env.obs_mode),
-                    x_cell=d.x, y_cell=d.y, distance_bin=d.d, last_change=d.delta, prev_action=d.prev_action,
-                    north=vehicle.north, east=vehicle.east, range_m=vehicle.range_m, found=found,
+                    **state_fields(env.builder.discrete), north=vehicle.north, east=vehicle.east, range_m=vehicle.range_m, found=found,
                     time_usec=int(vehicle.time_s * 1e6), estimates=estimates or Estimates(), moves=moves,
                     moves_failed=moves_failed)
 
@@ -91,9 +89,7 @@ class MoveFailures:
 def flight_estimates(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndarray, readings: list,
                      steps_left: int, sigma: float) -> Estimates:
     """The carried estimates at the current state of a flight (readings since the episode began or the last find)."""
-    d = env.builder.discrete
-    drones = Drones(np.array([[d.x, d.y]]), np.zeros((1, 2)), np.array([d.prev_action]), np.array([d.delta]),
-                    np.array([readings[-1][2]]))
+    drones = Drones.at(env.builder.discrete, readings[-1][2])
     return source.compute(obs[None], drones, [np.array(readings)], np.array([steps_left]), sigma=sigma,
                           range_sigma=RANGE_SIGMA_M)[0]
 

@@ -15,13 +15,13 @@ in range. Range noise: the agent sees the range plus a Gaussian error of `range_
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from flightsim.grid import MOVES
 from flightsim.world import WorldConfig
-from learner.observation import CHANGE_STEPS, N_ACTIONS, check_mode, distance_bins
+from learner.observation import CHANGE_STEPS, N_ACTIONS, Discrete, distance_bins, history_steps
 
 _MOVES = np.array(MOVES, dtype=np.int64)
 
@@ -53,6 +53,24 @@ class Drones:
     """Last range change in decimetres as the agent saw it."""
     seen_range: np.ndarray
     """The range the agent last read (metres, with its noise)."""
+    prev_before: np.ndarray | None = None
+    """history2: the action of the step before (-1 before the second move); None: all -1."""
+    delta_before: np.ndarray | None = None
+    """history2: the range change of the step before, decimetres; None: all 0."""
+
+    def __post_init__(self) -> None:
+        n = len(self.prev)
+        if self.prev_before is None:
+            self.prev_before = np.full(n, -1, dtype=np.int64)
+        if self.delta_before is None:
+            self.delta_before = np.zeros(n, dtype=np.int64)
+
+    @classmethod
+    def at(cls, state: Discrete, seen_range: float) -> Drones:
+        """One drone in a discrete state (its cell and what it remembers), with the range it read; no mailbox."""
+        return cls(np.array([[state.x, state.y]]), np.zeros((1, 2)), np.array([state.prev_action]),
+                   np.array([state.delta]), np.array([seen_range]), np.array([state.prev_action_before]),
+                   np.array([state.delta_before]))
 
     @classmethod
     def start(cls, cell: np.ndarray, mailbox: np.ndarray, config: WorldConfig,
@@ -67,8 +85,11 @@ class Drones:
 
     def take(self, idx: np.ndarray) -> Drones:
         """The rows `idx` as a new batch (copies)."""
-        return Drones(self.cell[idx].copy(), self.mailbox[idx].copy(), self.prev[idx].copy(),
-                      self.delta[idx].copy(), self.seen_range[idx].copy())
+        return Drones(*(getattr(self, name)[idx].copy() for name in FIELDS))
+
+    def memory(self, mode: str) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The (range change, previous action) columns `mode` observes, the latest first (as `Discrete.memory`)."""
+        return [(self.delta, self.prev), (self.delta_before, self.prev_before)][:history_steps(mode)]
 
     def true_range(self, config: WorldConfig) -> np.ndarray:
         """Horizontal distance from each drone's cell centre to its mailbox."""
@@ -83,17 +104,21 @@ class Drones:
         return r
 
 
+FIELDS = tuple(f.name for f in fields(Drones))
+"""The per-row arrays of a batch, in constructor order."""
+
+
 def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """The network inputs of a batch, as `learner.observation.encode` builds them one by one."""
     last = max(config.cells - 1, 1)
     bins = distance_bins(config, distance_bin)
     dist = np.clip(np.round(d.seen_range / distance_bin), 0, bins)
     cols = [d.cell[:, 0] / last, d.cell[:, 1] / last, dist / max(bins, 1)]
-    if check_mode(mode) == "history":
-        cols.append(d.delta / CHANGE_STEPS)
-        onehot = np.zeros((len(d.prev), N_ACTIONS))
-        has = d.prev >= 0
-        onehot[np.flatnonzero(has), d.prev[has]] = 1.0
+    for delta, prev in d.memory(mode):
+        cols.append(delta / CHANGE_STEPS)
+        onehot = np.zeros((len(prev), N_ACTIONS))
+        has = prev >= 0
+        onehot[np.flatnonzero(has), prev[has]] = 1.0
         cols.extend(onehot.T)
     return np.stack(cols, axis=1).astype(np.float32)
 
@@ -113,7 +138,10 @@ def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: 
     after = d.read_range(config, range_noise, rng)
     # The env's rule: after a find the change is to the mailbox searched for, brought to about zero.
     change = np.where(found, -before_seen, after - before_seen)
-    if mode == "history":
+    steps = history_steps(mode)
+    if steps >= 2:
+        d.delta_before, d.prev_before = d.delta, d.prev
+    if steps >= 1:
         d.delta = np.clip(np.round(change * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS).astype(np.int64)
         d.prev = actions.copy()
     d.seen_range = after
@@ -223,5 +251,5 @@ def standard_error(p: np.ndarray, n_eff: float) -> np.ndarray:
     return np.sqrt(np.clip(p * (1 - p), 0, None) / max(n_eff, 1.0))
 
 
-__all__ = ["Drones", "Outcomes", "action_outcomes", "cell_centres", "effective_size", "greedy_layers", "mailbox_posterior",
+__all__ = ["FIELDS", "Drones", "Outcomes", "action_outcomes", "cell_centres", "effective_size", "greedy_layers", "mailbox_posterior",
            "move", "observe", "posterior_sample", "q_forward", "rollout", "standard_error"]

@@ -2,7 +2,7 @@
 
     [sweep]
     tasks = ["episodic", "non-episodic"]   # default both
-    obs = ["paper", "history"]             # default ["paper"]
+    obs = ["paper", "history"]             # default ["paper"]; also "history2"
     seeds = [0, 1, 2]                      # default [0, 1, 2, 3, 4]
     steps = 35000                          # per agent; default the paper's 35 000
     eval_episodes = 200                    # default 200

@@ -28,7 +28,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from learner.policy import _forward
 from learner.rewards import REWARDS
 from protocol.actions import N_ACTIONS
-from protocol.state import CHANGE_STEPS
+from protocol.state import CHANGE_STEPS, history_steps, key_width
 
 ESTIMATORS_FILE = "estimators.npz"
 HORIZON = 150
@@ -38,15 +38,20 @@ LEARNED_TARGET_EVERY = 1000
 LEARNED_BATCH = 32
 
 
+def _memory_columns(mode: str) -> range:
+    """Where each remembered (change, one-hot of the action) block starts in an encoded observation."""
+    return range(3, 3 + (1 + N_ACTIONS) * history_steps(mode), 1 + N_ACTIONS)
+
+
 def state_keys(obs: np.ndarray, mode: str, cells: int, bins: int) -> np.ndarray:
-    """The discrete state keys (x, y, d[, delta, prev]) of encoded observations, one row each."""
+    """The discrete state keys (x, y, d[, delta, prev[, delta before, prev before]]) of encoded observations."""
     obs = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)
     last = max(cells - 1, 1)
     cols = [np.rint(obs[:, 0] * last), np.rint(obs[:, 1] * last), np.rint(obs[:, 2] * max(bins, 1))]
-    if mode == "history":
-        onehot = obs[:, 4:4 + N_ACTIONS]
+    for c in _memory_columns(mode):
+        onehot = obs[:, c + 1:c + 1 + N_ACTIONS]
         prev = np.where(onehot.max(axis=1) > 0.5, onehot.argmax(axis=1), -1)
-        cols += [np.rint(obs[:, 3] * CHANGE_STEPS), prev]
+        cols += [np.rint(obs[:, c] * CHANGE_STEPS), prev]
     return np.stack(cols, axis=1).astype(np.int64)
 
 
@@ -56,12 +61,11 @@ def state_key(obs: np.ndarray, mode: str, cells: int, bins: int) -> tuple[int, .
     v = obs.reshape(-1).tolist()
     last = max(cells - 1, 1)
     key = (round(v[0] * last), round(v[1] * last), round(v[2] * max(bins, 1)))
-    if mode != "history":
-        return key
-    onehot = v[4:4 + N_ACTIONS]
-    top = max(onehot)
-    prev = onehot.index(top) if top > 0.5 else -1
-    return key + (round(v[3] * CHANGE_STEPS), prev)
+    for c in _memory_columns(mode):
+        onehot = v[c + 1:c + 1 + N_ACTIONS]
+        top = max(onehot)
+        key += (round(v[c] * CHANGE_STEPS), onehot.index(top) if top > 0.5 else -1)
+    return key
 
 
 class _SuccessNet(torch.nn.Module):
@@ -199,7 +203,7 @@ class TrainingEstimatesRecorder(BaseCallback):
         """Everything recorded, as the arrays of `estimators.npz`."""
         # Visits still open when training stops have no outcome yet: they are left out.
         keys = sorted(set(self.q_ext) | set(self.visits))
-        width = 3 if self.mode == "paper" else 5
+        width = key_width(self.mode)
         k = np.array(keys, dtype=np.int16).reshape(-1, width)
         qext = np.array([self.q_ext.get(key, [np.nan, np.nan]) for key in keys], dtype=np.float32).reshape(-1, 2)
         vis = np.array([self.visits.get(key, np.zeros(N_ACTIONS)) for key in keys], dtype=np.int32).reshape(-1, N_ACTIONS)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flightsim.world import WorldConfig
-from learner.rollouts import Drones, action_outcomes, move, observe, q_forward
+from learner.rollouts import FIELDS, Drones, action_outcomes, move, observe, q_forward
 from learner.search_env import EPISODE_LIMIT
 
 SUCCESS_HORIZON = EPISODE_LIMIT
@@ -97,11 +97,7 @@ def on_policy(layers: list, task: str, mode: str, config: WorldConfig, n: int, r
             seg[rows] = t + 1
     pick = (rng.random(n) * end).astype(np.int64)
     rows = np.arange(n)
-    state = Drones(np.stack([snaps[t].cell[i] for i, t in enumerate(pick)]),
-                   np.stack([snaps[t].mailbox[i] for i, t in enumerate(pick)]),
-                   np.array([snaps[t].prev[i] for i, t in enumerate(pick)]),
-                   np.array([snaps[t].delta[i] for i, t in enumerate(pick)]),
-                   np.array([snaps[t].seen_range[i] for i, t in enumerate(pick)]))
+    state = Drones(*(np.stack([getattr(snaps[t], name)[i] for i, t in enumerate(pick)]) for name in FIELDS))
     start = np.array([segs[t][i] for i, t in enumerate(pick)])
     history = [reads[start[i]:pick[i] + 1, i].copy() for i in rows]
     left = EPISODE_LIMIT - pick if episodic else np.full(n, SUCCESS_HORIZON)
@@ -120,7 +116,7 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
         sub = d.take(rows)
         found = move(sub, rng.integers(0, 4, size=len(rows)), config, mode, 0.0, range_noise, rng)
         # A random move onto the mailbox would end the search: such a state is drawn again from scratch.
-        for name in ("cell", "mailbox", "prev", "delta", "seen_range"):
+        for name in FIELDS:
             getattr(d, name)[rows] = getattr(sub, name)
         for j, i in enumerate(rows):
             reads[i].append((*_centres(d.cell[i], config), d.seen_range[i]))
@@ -128,7 +124,7 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
             redo = rows[found]
             c2, b2 = _starts(len(redo), config, rng)
             fresh = Drones.start(c2, b2, config, range_noise, rng)
-            for name in ("cell", "mailbox", "prev", "delta", "seen_range"):
+            for name in FIELDS:
                 getattr(d, name)[redo] = getattr(fresh, name)
             for j, i in enumerate(redo):
                 reads[i] = [(*_centres(d.cell[i], config), d.seen_range[i])]

@@ -20,9 +20,10 @@ from protocol.tasks import TASKS
 
 DECISION_NAME = "xrl"
 """DEBUG_FLOAT_ARRAY.name of a decision."""
-LAYOUT_VERSION = 2
-"""Version 2 adds the carried success estimates (data[21:48]); version 1 logs still decode, without them."""
-READ_VERSIONS = (1, 2)
+LAYOUT_VERSION = 3
+"""Version 2 adds the carried success estimates (data[21:48]), version 3 the history2 state's step before
+(data[48:50]); version 1 and 2 logs still decode, without them."""
+READ_VERSIONS = (1, 2, 3)
 N_FLOATS = 58
 
 # Indices into DEBUG_FLOAT_ARRAY.data, as in docs/interfaces.md.
@@ -35,6 +36,8 @@ I_RO_SUCCESS, I_RO_STEPS, I_RO_SPREAD = slice(21, 25), slice(25, 29), slice(29, 
 I_RO_CANDIDATES, I_Q_LO, I_Q_HI, I_VISITS = 33, 34, 35, 36
 I_MEMORY, I_LEARNED = slice(37, 41), slice(41, 45)
 I_FLAGS, I_MOVES, I_MOVES_FAILED = 45, 46, 47
+# Version 3: the step before of the history2 observation (0 and -1 otherwise).
+I_CHANGE_BEFORE, I_PREV_BEFORE = 48, 49
 F_ROLLOUT, F_BOUNDS, F_MEMORY, F_LEARNED = 1, 2, 4, 8
 NO_STEPS = -1.0
 """Wire value of "no simulated find" in the expected-steps fields."""
@@ -136,10 +139,9 @@ def check_ranges(data: Sequence[float]) -> None:
     for i, what in AT_LEAST_ZERO:
         if not data[i] >= 0:  # False for NaN too
             raise ValueError(f"decision {what} must be >= 0, got {data[i]!r}")
-    if not -10 <= data[I_CHANGE] <= 10:
-        raise ValueError(f"decision last distance change must lie in -10..10, got {data[I_CHANGE]!r}")
-    if not -1 <= data[I_PREV] < N_ACTIONS:
-        raise ValueError(f"decision previous action must be -1..{N_ACTIONS - 1}, got {data[I_PREV]!r}")
+    _check_memory(data, I_CHANGE, I_PREV, "")
+    if data[I_VERSION] >= 3:
+        _check_memory(data, I_CHANGE_BEFORE, I_PREV_BEFORE, " before")
     if data[I_VERSION] < 2 or not math.isfinite(data[I_FLAGS]):
         return  # version 1 carries nothing further; bad flags are the decoder's to report
     if not data[I_MOVES] >= 0:
@@ -153,6 +155,21 @@ def check_ranges(data: Sequence[float]) -> None:
             raise ValueError(f"decision rollout candidates must be >= 0, got {data[I_RO_CANDIDATES]!r}")
     if flags & F_BOUNDS and not data[I_VISITS] >= 0:
         raise ValueError(f"decision training visits must be >= 0, got {data[I_VISITS]!r}")
+
+
+def _check_memory(data: Sequence[float], i_change: int, i_prev: int, before: str) -> None:
+    """One remembered step: a range change in -10..10 dm and an action index or -1."""
+    if not -10 <= data[i_change] <= 10:
+        raise ValueError(f"decision last distance change{before} must lie in -10..10, got {data[i_change]!r}")
+    if not -1 <= data[i_prev] < N_ACTIONS:
+        raise ValueError(f"decision previous action{before} must be -1..{N_ACTIONS - 1}, got {data[i_prev]!r}")
+
+
+def state_fields(state: Discrete) -> dict[str, int]:
+    """A discrete state as the keyword arguments of `Decision` (x_cell ... prev_action_before)."""
+    return {"x_cell": state.x, "y_cell": state.y, "distance_bin": state.d, "last_change": state.delta,
+            "prev_action": state.prev_action, "last_change_before": state.delta_before,
+            "prev_action_before": state.prev_action_before}
 
 
 def _choices(names: tuple[str, ...]) -> str:
@@ -187,6 +204,10 @@ class Decision:
     range_m: float = 0.0
     found: int = 0
     time_usec: int = 0
+    last_change_before: int = 0
+    """history2: the range change of the step before (decimetres; version 3, data[48])."""
+    prev_action_before: int = -1
+    """history2: the action of the step before (-1 for none; version 3, data[49])."""
     estimates: Estimates = field(default_factory=Estimates)
     moves: int = 0
     """Moves flown so far in this flight (the pilot's count behind sigma)."""
@@ -210,6 +231,9 @@ class Decision:
             raise ValueError(f"decision observation mode must be {_choices(OBS_MODES)}, got {self.obs_mode!r}")
         if self.version not in READ_VERSIONS:
             raise ValueError(f"unsupported decision layout version {self.version} (this build reads {READ_VERSIONS})")
+        if self.version < 3 and (OBS_MODES[self.obs_mode] == "history2" or self.last_change_before
+                                 or self.prev_action_before != -1):
+            raise ValueError(f"decision layout version {self.version} has no history2 state (version 3 has)")
         if not 0 <= self.moves_failed <= self.moves:
             raise ValueError(f"decision failed moves must lie in 0..moves, got {self.moves_failed} of {self.moves}")
         if self.step < 0:
@@ -217,12 +241,14 @@ class Decision:
 
     @property
     def state(self) -> Discrete:
-        """The discrete state the agent decided in."""
-        return Discrete(self.x_cell, self.y_cell, self.distance_bin, self.last_change, self.prev_action)
+        """The discrete state the agent decided in (with the step before, in history2 mode)."""
+        return Discrete(self.x_cell, self.y_cell, self.distance_bin, self.last_change, self.prev_action,
+                        self.last_change_before, self.prev_action_before)
 
     @property
     def state_key(self) -> tuple[int, ...]:
-        """Key of the per-state normalisation: (x, y, distance) in paper mode, plus (change, prev) in history mode."""
+        """Key of the per-state normalisation: (x, y, distance) in paper mode, plus (change, prev) per step the
+        mode remembers (one in history mode, two in history2)."""
         return self.state.key(OBS_MODES[self.obs_mode])
 
     @property
@@ -249,6 +275,8 @@ class Decision:
         if self.version >= 2:
             self.estimates.write(data)
             data[I_MOVES], data[I_MOVES_FAILED] = float(self.moves), float(self.moves_failed)
+        if self.version >= 3:
+            data[I_CHANGE_BEFORE], data[I_PREV_BEFORE] = float(self.last_change_before), float(self.prev_action_before)
         return data
 
     def encode(self, mav: Any = None) -> Any:
@@ -275,7 +303,7 @@ class Decision:
         if version not in READ_VERSIONS:
             raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {READ_VERSIONS})")
         check_ranges(data)
-        v2 = version >= 2
+        v2, v3 = version >= 2, version >= 3
         return cls(
             step=_as_int(data[I_STEP], "step"),
             action=_as_int(data[I_ACTION], "action"),
@@ -298,6 +326,8 @@ class Decision:
             estimates=Estimates.read(data) if v2 else Estimates(),
             moves=_as_int(data[I_MOVES], "moves flown") if v2 else 0,
             moves_failed=_as_int(data[I_MOVES_FAILED], "failed moves") if v2 else 0,
+            last_change_before=_as_int(data[I_CHANGE_BEFORE], "last distance change before") if v3 else 0,
+            prev_action_before=_as_int(data[I_PREV_BEFORE], "previous action before") if v3 else -1,
             version=version,
         )
 

@@ -8,8 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-OBS_MODES: tuple[str, ...] = ("paper", "history")
-"""Observation modes by index (DEBUG_FLOAT_ARRAY data[11]: 0 = paper, 1 = history)."""
+OBS_MODES: tuple[str, ...] = ("paper", "history", "history2")
+"""Observation modes by index (DEBUG_FLOAT_ARRAY data[11]: 0 = paper, 1 = history, 2 = history2)."""
+
+HISTORY_STEPS: dict[str, int] = {"paper": 0, "history": 1, "history2": 2}
+"""Steps of (range change, previous action) each mode remembers."""
 
 CHANGE_STEPS = 10
 """Range changes are counted in 0.1 m steps (decimetres): -10..10 for a 1 m move."""
@@ -22,6 +25,11 @@ def check_mode(mode: str) -> str:
     return mode
 
 
+def history_steps(mode: str) -> int:
+    """How many steps of (range change, previous action) a mode's observation holds: 0, 1 or 2."""
+    return HISTORY_STEPS[check_mode(mode)]
+
+
 @dataclass(frozen=True)
 class Discrete:
     """The discrete state of one step (what the tracker keys on)."""
@@ -32,7 +40,28 @@ class Discrete:
     delta: int = 0
     """Last range change in decimetres (-CHANGE_STEPS..CHANGE_STEPS); 0 in paper mode."""
     prev_action: int = -1
+    delta_before: int = 0
+    """history2: the range change of the step before (decimetres); 0 before the second move and in other modes."""
+    prev_action_before: int = -1
+    """history2: the action of the step before; -1 before the second move and in other modes."""
 
     def key(self, mode: str) -> tuple[int, ...]:
-        """The hashable state used for the per-state normalisation: (x, y, d), plus (delta, prev) in history mode."""
-        return (self.x, self.y, self.d) if mode == "paper" else (self.x, self.y, self.d, self.delta, self.prev_action)
+        """The hashable state used for the per-state normalisation: (x, y, d), plus (delta, prev) per remembered step."""
+        return (self.x, self.y, self.d) + tuple(v for pair in self.memory(mode) for v in pair)
+
+    def memory(self, mode: str) -> tuple[tuple[int, int], ...]:
+        """The (range change, previous action) pairs `mode` observes, the latest first."""
+        return ((self.delta, self.prev_action), (self.delta_before, self.prev_action_before))[:history_steps(mode)]
+
+    def seen_in(self, mode: str) -> Discrete:
+        """This state as `mode` observes it: what the mode does not remember at its default (0, -1)."""
+        return Discrete(self.x, self.y, self.d, *(v for pair in self.memory(mode) for v in pair))
+
+    def after(self, mode: str, x: int, y: int, d: int, delta: int, action: int) -> Discrete:
+        """The state after a move: the new cell, range bin, change and action, and what `mode` remembers of this one."""
+        return Discrete(x, y, d, delta, action, self.delta, self.prev_action).seen_in(mode)
+
+
+def key_width(mode: str) -> int:
+    """Length of a mode's state key: 3 + 2 per remembered step."""
+    return 3 + 2 * history_steps(mode)

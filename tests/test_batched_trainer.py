@@ -253,7 +253,7 @@ def test_visit_outcomes_are_the_recorders_horizon_rule(p_find, p_end):
     assert (~settled).sum() > 0 and (success.sum() > 0 or p_find == 0)
 
 
-@pytest.mark.parametrize("mode", ["paper", "history"])
+@pytest.mark.parametrize("mode", ["paper", "history", "history2"])
 def test_grid_batch_steps_exactly_as_the_environments(mode):
     """learner.batched_grid against MailboxSearchEnv.step: observations, rewards, ends and finds, bit for bit."""
     from learner.batched_grid import GridBatch

@@ -36,10 +36,12 @@ def test_round_trip_through_mavlink2_bytes():
 def test_layout_indices_follow_the_interface_document():
     data = DECISION.to_floats()
     assert len(data) == N_FLOATS == 58
-    assert data[:7] == [2.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
+    assert data[:7] == [3.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
     assert data[7:11] == [1.5, -2.25, 3.125, 0.5]
     assert data[11:21] == [1.0, 38.0, 2.0, 17.0, -1.0, 1.0, 38.5, 2.5, 17.25, 4.0]
-    assert all(v == 0.0 for v in data[21:])
+    # No estimates carried; 48, 49: the step before of a history2 state (none: 0, -1).
+    assert all(v == 0.0 for v in data[21:48]) and data[48:50] == [0.0, -1.0]
+    assert all(v == 0.0 for v in data[50:])
 
 
 def test_state_key_paper_and_history_mode():
@@ -61,7 +63,9 @@ def test_other_messages_are_not_decisions():
 
 
 @pytest.mark.parametrize("index, value, match", [
-    (0, 3.0, "layout version"),
+    (0, 4.0, "layout version"),
+    (48, 11.0, "change before"),
+    (49, 4.0, "previous action before"),
     (45, 16.0, "flags"),
     (6, 4.0, "unknown action"),
     (6, 0.5, "whole number"),

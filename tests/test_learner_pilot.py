@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flightsim.grid import GridWorld
 from flightsim.world import WorldConfig
@@ -12,23 +13,28 @@ from learner.search_env import MailboxSearchEnv
 from learner.vehicle_link import VehicleState
 from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS
 from protocol.decision import Decision
+from protocol.state import OBS_MODES
 
 
-def test_decision_from_observation_q_values_and_vehicle_state():
-    env = MailboxSearchEnv(GridWorld(WorldConfig(respawn=True)), "non-episodic", "history")
+@pytest.mark.parametrize("mode", ["history", "history2"])
+def test_decision_from_observation_q_values_and_vehicle_state(mode):
+    env = MailboxSearchEnv(GridWorld(WorldConfig(respawn=True)), "non-episodic", mode)
     env.reset(seed=3)
+    env.step(1)
     env.step(2)
     q = np.array([1.0, 3.0, 2.0, -1.0], dtype=np.float32)
     vehicle = VehicleState(time_s=12.5, north=20.4, east=7.6, range_m=9.25)
     d = make_decision(env, q, vehicle, step=7, episode=2, found=1)
     s = env.builder.discrete
     assert (d.action, d.q, d.step, d.episode, d.found) == (1, (1.0, 3.0, 2.0, -1.0), 7, 2, 1)
-    assert (d.task_name, d.obs_mode, d.r_max) == ("non-episodic", 1, env.r_max)
-    assert d.state == s and d.state_key == s.key("history")
+    assert (d.task_name, d.obs_mode, d.r_max) == ("non-episodic", OBS_MODES.index(mode), env.r_max)
+    assert d.state == s and d.state_key == s.key(mode)
+    # history2: the decision carries the step before (the first move, right)
+    assert (d.prev_action, d.prev_action_before) == ((2, 1) if mode == "history2" else (2, -1))
     assert (d.north, d.east, d.range_m, d.time_usec) == (20.4, 7.6, 9.25, 12_500_000)
     # what goes on the wire decodes to the same decision (floats as float32)
     wire = Decision.from_floats(d.to_floats(), d.time_usec)
-    assert wire.state_key == d.state_key and wire.action == d.action
+    assert wire.state_key == d.state_key and wire.action == d.action and wire.state == s
 
 
 def test_step_record_is_the_decision_plus_what_the_move_did():

@@ -37,13 +37,18 @@ def test_recording_does_not_change_the_agent(task: str) -> None:
     assert rec.updates > 0
 
 
-def test_state_keys_invert_the_encoding() -> None:
-    """Every component of the discrete state comes back from the network input."""
-    cfg = make_grid_env("episodic", "history").backend.config
-    states = [Discrete(0, 39, 12, -10, -1), Discrete(17, 3, 56, 7, 2), Discrete(39, 0, 0, 0, 3)]
-    obs = np.stack([encode("history", s, cfg) for s in states])
-    keys = state_keys(obs, "history", cfg.cells, distance_bins(cfg))
-    assert [tuple(k) for k in keys] == [s.key("history") for s in states]
+@pytest.mark.parametrize("mode", ["history", "history2"])
+def test_state_keys_invert_the_encoding(mode: str) -> None:
+    """Every component of the discrete state comes back from the network input (per row and one by one)."""
+    from learner.training_estimates import state_key
+
+    cfg = make_grid_env("episodic", mode).backend.config
+    states = [Discrete(0, 39, 12, -10, -1, 4, 1), Discrete(17, 3, 56, 7, 2, -10, 3), Discrete(39, 0, 0, 0, 3),
+              Discrete(5, 6, 7, 1, 0, 10, 0)]
+    obs = np.stack([encode(mode, s, cfg) for s in states])
+    keys = state_keys(obs, mode, cfg.cells, distance_bins(cfg))
+    assert [tuple(k) for k in keys] == [s.key(mode) for s in states]
+    assert [state_key(o, mode, cfg.cells, distance_bins(cfg)) for o in obs] == [s.key(mode) for s in states]
     pobs = np.stack([encode("paper", s, cfg) for s in states])
     assert [tuple(k) for k in state_keys(pobs, "paper", cfg.cells, distance_bins(cfg))] == [s.key("paper") for s in states]
 

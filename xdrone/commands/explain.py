@@ -16,23 +16,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--distance", type=float, required=True, help="range to the mailbox in metres")
     p.add_argument("--task", default=None, help="episodic or non-episodic (default: from the model's train.json)")
     p.add_argument("--delta", default="0", metavar="DM",
-                   help=f"history mode: last range change in decimetres, a whole number in "
+                   help=f"history and history2 modes: last range change in decimetres, a whole number in "
                         f"-{CHANGE_STEPS}..{CHANGE_STEPS} (default 0)")
-    p.add_argument("--prev", default=None, help="history mode: previous action name")
+    p.add_argument("--prev", default=None, help="history and history2 modes: previous action name")
+    p.add_argument("--delta-before", default="0", metavar="DM",
+                   help="history2 mode: the range change of the step before --delta, decimetres (default 0)")
+    p.add_argument("--prev-before", default=None,
+                   help="history2 mode: the action before --prev (default none: the state after the first move)")
     p.add_argument("--step", type=int, default=0, help="episodic: steps already taken in the episode (default 0)")
     from xdrone.method_option import add_method_argument
 
     add_method_argument(p)
 
 
-def parse_delta(text: str) -> int:
+def parse_delta(text: str, option: str = "--delta") -> int:
     """The --delta value: a whole number of decimetres in -CHANGE_STEPS..CHANGE_STEPS; XdroneError otherwise."""
     try:
         value = int(str(text).strip())
     except ValueError:
         value = None
     if value is None or not -CHANGE_STEPS <= value <= CHANGE_STEPS:
-        raise XdroneError(f"--delta is the last range change in decimetres, a whole number in "
+        raise XdroneError(f"{option} is a range change in decimetres, a whole number in "
                           f"-{CHANGE_STEPS}..{CHANGE_STEPS} (a 1 m move changes the range by at most 1 m); "
                           f"got {text!r}")
     return value
@@ -58,15 +62,17 @@ def run(args: argparse.Namespace) -> int:
     if not (np.isfinite(args.distance) and 0 <= args.distance <= cfg.max_range):
         raise XdroneError(f"--distance must be in [0, {cfg.max_range:.1f}] m, got {args.distance}")
     delta = parse_delta(args.delta)
+    delta_before = parse_delta(args.delta_before, "--delta-before")
     try:
         prev = -1 if args.prev is None else action_index(args.prev)
+        prev_before = -1 if args.prev_before is None else action_index(args.prev_before)
     except ValueError as exc:
         raise XdroneError(str(exc)) from None
     if not 0 <= args.step < 150:
         raise XdroneError(f"--step must lie in 0..149 (the episodic limit is 150 steps), got {args.step}")
     agent = load_agent(args.model, args.task)
     x, y, d = discretise(cfg, cfg.cell_centre(args.x), cfg.cell_centre(args.y), args.distance)
-    state = Discrete(x, y, d, delta, prev)
+    state = Discrete(x, y, d, delta, prev, delta_before, prev_before).seen_in(agent.obs_mode)
     obs = encode(agent.obs_mode, state, cfg)
     q = q_values(agent.model, obs[None])[0]
     chosen = int(q.argmax())
@@ -83,8 +89,9 @@ def run(args: argparse.Namespace) -> int:
         sentence = honest_choice(e.estimate, chosen) if e.method != "paper" else e.long.rstrip(".")
         why_not = lambda i: e.why_not(i)[1]  # noqa: E731
     print(f"state: x={x} y={y} distance={d} m ({agent.obs_mode} observation, {agent.task} task)")
-    if agent.obs_mode == "history":
-        print(f"       last range change {delta:+d} dm, previous action {ACTIONS[prev] if prev >= 0 else 'none'}")
+    for (change, action), when in zip(state.memory(agent.obs_mode), ("", " before")):
+        print(f"       last range change{when} {change:+d} dm, previous action{when} "
+              f"{ACTIONS[action] if action >= 0 else 'none'}")
     for i, a in enumerate(ACTIONS):
         mark = "  <- chosen" if i == chosen else ""
         more = f"   about {steps[i]:.0f} steps" if steps[i] == steps[i] else ""
@@ -106,19 +113,17 @@ def method_explanation(agent, args: argparse.Namespace, cfg, state, obs, q):
     from learner.decision_estimates import EstimateSource
     from learner.rewards import max_reward
     from learner.rollouts import Drones
-    from protocol.decision import Decision
+    from protocol.decision import Decision, state_fields
     from protocol.state import OBS_MODES
     from protocol.tasks import TASKS
 
     world = type(cfg)(respawn=agent.task == "non-episodic")
     source = EstimateSource.for_model(agent.model, agent.path.parent, agent.obs_mode, world)
     north, east = cfg.cell_centre(state.x), cfg.cell_centre(state.y)
-    drones = Drones(np.array([[state.x, state.y]]), np.zeros((1, 2)), np.array([state.prev_action]),
-                    np.array([state.delta]), np.array([args.distance]))
+    drones = Drones.at(state, args.distance)
     left = 150 - args.step if agent.task == "episodic" else 150
     carried = source.compute(obs[None], drones, [np.array([[north, east, args.distance]])], np.array([left]))[0]
     decision = Decision(step=args.step, action=int(q.argmax()), q=tuple(map(float, q)), r_max=max_reward(agent.task),
-                        task=TASKS.index(agent.task), obs_mode=OBS_MODES.index(agent.obs_mode), x_cell=state.x,
-                        y_cell=state.y, distance_bin=state.d, last_change=state.delta, prev_action=state.prev_action,
+                        task=TASKS.index(agent.task), obs_mode=OBS_MODES.index(agent.obs_mode), **state_fields(state),
                         north=north, east=east, range_m=args.distance, estimates=carried)
     return Explainer(method=args.method).explain(Decision.from_floats(decision.to_floats()))
