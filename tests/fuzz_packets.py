@@ -25,8 +25,8 @@ import random
 import struct
 from collections.abc import Iterator
 
-from protocol.decision import (I_ACTION, I_CHANGE, I_DIST, I_EPISODE, I_FLAGS, I_FOUND, I_MEMORY, I_MOVES,
-                               I_MOVES_FAILED, I_NORTH, I_OBS_MODE, I_PREV, I_Q, I_Q_HI, I_Q_LO, I_R_MAX, I_RANGE,
+from protocol.decision import (I_ACTION, I_CHANGE, I_CHANGE_BEFORE, I_DIST, I_EPISODE, I_FLAGS, I_FOUND, I_MEMORY, I_MOVES,
+                               I_MOVES_FAILED, I_NORTH, I_OBS_MODE, I_PREV, I_PREV_BEFORE, I_Q, I_Q_HI, I_Q_LO, I_R_MAX, I_RANGE,
                                I_RO_CANDIDATES, I_RO_SPREAD, I_RO_STEPS, I_RO_SUCCESS, I_SIGMA, I_STEP, I_TASK,
                                I_VERSION, I_VISITS, I_X, I_Y, I_EAST, I_LEARNED, Decision, Estimates)
 from protocol.mavlink import mavlink as M, new_codec
@@ -56,13 +56,14 @@ VALID_STEP0 = 1_000_000
 
 # (index or slice, bad values): each makes a decision invalid by docs/interfaces.md
 CORRUPTIONS: list[tuple[object, tuple[float, ...]]] = [
-    (I_VERSION, (0.0, 3.0, 2.5, NAN, INF, -1.0)), (I_TASK, (2.0, -1.0, 0.5, NAN)),
+    (I_VERSION, (0.0, 4.0, 2.5, NAN, INF, -1.0)), (I_TASK, (2.0, -1.0, 0.5, NAN)),
     (I_R_MAX, (0.0, -5.0, NAN, INF)), (I_SIGMA, (-0.1, 1.5, NAN, INF)), (I_STEP, (-1.0, 0.5, NAN, INF)),
     (I_EPISODE, (-1.0, 0.5, NAN, INF)), (I_ACTION, (4.0, -1.0, 1.5, NAN)), (I_Q, (NAN, INF, -INF)),
-    (I_OBS_MODE, (2.0, -1.0, NAN)), (I_X, (-1.0, 0.5, NAN, INF)), (I_Y, (-1.0, 0.5, NAN, -INF)),
+    (I_OBS_MODE, (3.0, -1.0, NAN)), (I_X, (-1.0, 0.5, NAN, INF)), (I_Y, (-1.0, 0.5, NAN, -INF)),
     (I_DIST, (-1.0, 0.5, NAN)), (I_CHANGE, (11.0, -11.0, 0.5, NAN)), (I_PREV, (-2.0, 4.0, 0.5, NAN)),
     (I_NORTH, (NAN, INF, -INF)), (I_EAST, (NAN, INF)), (I_RANGE, (NAN, INF, -1.0)), (I_FOUND, (-1.0, 0.5, NAN)),
     (I_FLAGS, (16.0, -1.0, 0.5, NAN)), (I_MOVES, (-1.0, 0.5, NAN)), (I_MOVES_FAILED, (-1.0, 0.5, NAN)),
+    (I_CHANGE_BEFORE, (11.0, -11.0, 0.5, NAN)), (I_PREV_BEFORE, (-2.0, 4.0, 0.5, NAN)),
 ]
 BLOCK_CORRUPTIONS: dict[int, list[tuple[object, tuple[float, ...]]]] = {
     1: [(I_RO_SUCCESS, (1.5, -0.1, NAN, INF)), (I_RO_STEPS, (-2.0, INF, NAN)), (I_RO_SPREAD, (NAN, 2.0, -0.5)),
@@ -162,14 +163,17 @@ class FuzzGenerator:
             q_bounds=tuple(sorted((rng.uniform(-200, 200), rng.uniform(-200, 200)))) if flags & 2 else None,
             training_visits=rng.randrange(0, 10**6) if flags & 2 else 0,
             memory=probs() if flags & 4 else None, learned=probs() if flags & 8 else None)
-        history = rng.random() < 0.5
+        mode = rng.randrange(3)  # paper, history, history2
+        history, history2 = mode >= 1, mode == 2
         moves = rng.randrange(0, 500)
         return Decision(step=step, action=rng.randrange(4), q=tuple(rng.uniform(-200, 200) for _ in range(4)),
                         r_max=rng.choice((100.0, 1.0, 10.0)), task=rng.randrange(2), sigma=rng.random(),
-                        episode=rng.randrange(0, 1000), obs_mode=int(history), x_cell=rng.randrange(40),
+                        episode=rng.randrange(0, 1000), obs_mode=mode, x_cell=rng.randrange(40),
                         y_cell=rng.randrange(40), distance_bin=rng.randrange(0, 60),
                         last_change=rng.randrange(-10, 11) if history else 0,
-                        prev_action=rng.randrange(-1, 4) if history else -1, north=rng.uniform(0, 40),
+                        prev_action=rng.randrange(-1, 4) if history else -1,
+                        last_change_before=rng.randrange(-10, 11) if history2 else 0,
+                        prev_action_before=rng.randrange(-1, 4) if history2 else -1, north=rng.uniform(0, 40),
                         east=rng.uniform(0, 40), range_m=rng.uniform(0, 60), found=rng.randrange(0, 50),
                         time_usec=rng.randrange(2**63), estimates=est, moves=moves,
                         moves_failed=rng.randrange(0, moves + 1))
