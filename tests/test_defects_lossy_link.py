@@ -75,7 +75,10 @@ class Relay(threading.Thread):
         self.back.close()
 
 
-@pytest.mark.parametrize("latency_s, loss", [(0.1, 0.0), (0.0, 0.2), (0.1, 0.2)], ids=["100ms", "loss20", "both"])
+# Both defects at once, as one flight (the three separate cases took 50 s more of the suite): 100 ms latency
+# made the pilot give up on an ACK it waited for in simulated time, 20 % loss made it take the answer to its own
+# resend ("already flying") as fatal; this flight has both.
+@pytest.mark.parametrize("latency_s, loss", [(0.1, 0.2)], ids=["100ms-loss20"])
 def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, latency_s, loss):
     vehicle_port, relay_port = free_udp_ports(2)
     vehicle = subprocess.Popen([*XDRONE, "vehicle", "--speedup", "max", "--link", f"udpin:127.0.0.1:{vehicle_port}"],

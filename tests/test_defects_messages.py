@@ -3,22 +3,19 @@
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 
 import pytest
 
+from cli_support import run_in_process
 from xdrone import __version__
 from xdrone.cli import build_parser
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
+def xdrone(*args: str):
+    """`xdrone ARGS` in this process: each case here is refused (or answered) before anything starts."""
+    return run_in_process(*args)
 
 
-def xdrone(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([*XDRONE, *args], capture_output=True, text=True, timeout=timeout)
-
-
-def one_line_error(res: subprocess.CompletedProcess, *words: str) -> str:
+def one_line_error(res, *words: str) -> str:
     assert res.returncode == 2, res.stdout + res.stderr
     err = res.stderr.strip()
     assert err.count("\n") == 0 and "Traceback" not in res.stderr, res.stderr

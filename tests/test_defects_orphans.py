@@ -124,9 +124,9 @@ def test_signal_to_the_launcher_ends_every_child(tmp_path, sig):
         _cleanup(proc, kids)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
+@pytest.mark.parametrize("sig", [signal.SIGINT], ids=lambda s: s.name)
 def test_a_burst_of_stop_signals_still_ends_every_child_cleanly(tmp_path, sig):
-    """A user hammering Ctrl-C, or a supervisor resending SIGTERM: the second signal must not cut the cleanup short."""
+    """A user hammering Ctrl-C (SIGTERM and SIGHUP take the same handler): a second signal must not cut the cleanup short."""
     proc, kids = start_mission(tmp_path)
     try:
         sent, deadline = 0, time.monotonic() + 60

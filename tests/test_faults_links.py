@@ -7,6 +7,7 @@ The full campaign (20 seeds, loss 0-30 %) is bench/faults_links.py; here a few s
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -142,17 +143,29 @@ def assert_survived(res: subprocess.CompletedProcess, report: dict) -> None:
         assert sum(c["dropped"] for c in report["links"][name]["directions"].values()) > 0, name
 
 
-# Two seeded missions at 20 % / 100 ms in the suite (each about 25 s): this one with duplicates, reordering and
-# corruption too, the signed one below with loss and latency alone. bench/faults_links.py flies 20 seeds per loss.
+# One seeded mission at 20 % / 100 ms in the suite (about 25 s), with duplicates, reordering and corruption too,
+# and every link signed (the two were separate missions, 25 s each); bench/faults_links.py flies 20 seeds per loss.
 @pytest.mark.slow
-def test_a_mission_survives_every_fault_at_once(tmp_path):
+def test_a_signed_mission_survives_every_fault_at_once(tmp_path):
     # 1 % corruption, not 0.1 %: in lockstep the pilot's link carries about 2000 datagrams a way, so
     # 0.1 % expected two hits and sometimes drew none (a test of nothing).
-    res, report = mission(tmp_path, "every-fault", lossy(2, "duplicate = 1\nreorder = 1\ncorrupt = 1"))
+    res, report = mission(tmp_path, "every-fault", lossy(2, "duplicate = 1\nreorder = 1\ncorrupt = 1")
+                          + '[signing]\npassphrase = "mission-key"\n')
     assert_survived(res, report)
     dirs = report["links"]["pilot"]["directions"].values()
     for kind in ("duplicated", "reordered", "corrupted"):
         assert sum(d[kind] for d in dirs) > 0, kind
+    # The vehicle signed and counted no unsigned message: every link signed with the one key (the monitor and the
+    # onboard view too). What it rejected the relay made: a corruption in the 13 signature bytes (the CRC does not
+    # cover them) is a bad signature, and a datagram duplicated or reordered towards it is a replay (timestamps grow).
+    vehicle = (tmp_path / "out-every-fault" / "vehicle.log").read_text()
+    counts = re.search(r"signing rejected (\d+) unsigned, (\d+) bad signature, (\d+) replayed", vehicle)
+    assert "MAVLink 2 signing" in vehicle and counts and counts[1] == "0", vehicle[-1500:]
+    towards = {kind: sum(link["directions"]["forward"][kind] for link in report["links"].values())
+               for kind in ("corrupted", "duplicated", "reordered")}
+    assert int(counts[2]) <= towards["corrupted"] and int(counts[3]) <= towards["duplicated"] + towards["reordered"]
+    station = (tmp_path / "out-every-fault" / "station.log").read_text()
+    assert "rejected 0 unsigned" in station, station[-1500:]
 
 
 @pytest.mark.slow
@@ -163,15 +176,3 @@ def test_the_monitor_switches_the_gps_off_and_on(tmp_path):
     assert g["done"] and g["takeoff_s"] + 2 <= g["off_at_s"] <= g["takeoff_s"] + 3
     assert g["off_at_s"] + 2 <= g["on_at_s"] <= g["off_at_s"] + 3
     assert "[PASS] gps dropout injected" in res.stdout
-
-
-@pytest.mark.slow
-def test_a_signed_mission_through_lossy_links(tmp_path):
-    res, report = mission(tmp_path, "signed", lossy(3) + '[signing]\npassphrase = "mission-key"\n')
-    assert_survived(res, report)
-    for log in ("vehicle.log", "station.log"):  # nobody rejected anything: every link signed with the one key
-        text = (tmp_path / "out-signed" / log).read_text()
-        assert "rejecting" not in text, log
-    vehicle = (tmp_path / "out-signed" / "vehicle.log").read_text()
-    # the vehicle signed, and counted no unsigned message: the monitor and the onboard view signed too
-    assert "MAVLink 2 signing" in vehicle and "signing rejected 0 unsigned, 0 bad signature, 0 replayed" in vehicle

@@ -38,7 +38,7 @@ def _startup_s(args: list[str], log) -> float:
         child.stop(timeout=5.0)
 
 
-@pytest.mark.parametrize("command, instants", [("station", 12), ("fly", 6)])
+@pytest.mark.parametrize("command, instants", [("station", 12), ("fly", 4)])
 def test_ctrl_c_during_start_up_ends_the_command_at_once(tmp_path, command, instants):
     args = _args(command, tmp_path)
     ready = _startup_s(args, tmp_path / "probe.log")

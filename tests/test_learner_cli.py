@@ -6,13 +6,20 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_support import run_in_process
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 
-def run(*args, timeout=240):
+def run_process(*args, timeout=240):
+    """`xdrone ARGS` as a real process: its exit code and output."""
     return subprocess.run([*XDRONE, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def run(*args):
+    """`xdrone ARGS` in this process (the trainings and one bad-model case below stay real processes)."""
+    return run_in_process(*args)
 
 
 @pytest.mark.parametrize("args, message", [
@@ -39,7 +46,7 @@ def test_bad_arguments_give_one_line_and_exit_2(args, message):
 def test_corrupt_model_file(tmp_path):
     bad = tmp_path / "model.zip"
     bad.write_bytes(b"PK\x03\x04 this is not really a zip")
-    res = run("explain", "--model", str(bad), "--x", "1", "--y", "1", "--distance", "3")
+    res = run_process("explain", "--model", str(bad), "--x", "1", "--y", "1", "--distance", "3")
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert str(bad) in res.stderr
     truncated = tmp_path / "trunc.zip"
@@ -64,15 +71,18 @@ def test_explain_delta_is_whole_decimetres_within_one_move(delta):
     assert "--delta" in lines[0] and "decimetres" in lines[0] and "-10..10" in lines[0] and repr(delta) in lines[0]
 
 
-def test_explain_delta_counts_decimetres_like_the_observation():
+def test_explain_delta_counts_decimetres_like_the_observation(capsys):
+    from xdrone.cli import main  # in this process: three subprocesses cost 15 s of imports
+
     model = MODELS / "episodic-history"
     outputs = {}
     for delta in ("-10", "3", "10"):
-        res = run("explain", "--model", str(model), "--x", "20", "--y", "20", "--distance", "10",
-                  "--delta", delta, "--prev", "forward")
-        assert res.returncode == 0, res.stderr
-        assert f"last range change {int(delta):+d} dm, previous action forward" in res.stdout
-        outputs[delta] = [line for line in res.stdout.splitlines() if " Q = " in line]
+        code = main(["explain", "--model", str(model), "--x", "20", "--y", "20", "--distance", "10",
+                     "--delta", delta, "--prev", "forward"])
+        out = capsys.readouterr()
+        assert code == 0, out.err
+        assert f"last range change {int(delta):+d} dm, previous action forward" in out.out
+        outputs[delta] = [line for line in out.out.splitlines() if " Q = " in line]
     # 1 m closer (-10 dm) and 1 m further (+10 dm) are different states with different Q-values.
     assert outputs["-10"] != outputs["10"] and outputs["3"] not in (outputs["-10"], outputs["10"])
 
@@ -80,8 +90,8 @@ def test_explain_delta_counts_decimetres_like_the_observation():
 @pytest.mark.slow
 def test_small_reproduction_writes_logs_results_and_figures(tmp_path):
     out = tmp_path / "rep"
-    res = run("reproduce", "--steps", "2000", "--seeds", "0,1", "--obs", "history", "--jobs", "2",
-              "--eval-episodes", "10", "--out", str(out), timeout=280)
+    res = run_process("reproduce", "--steps", "2000", "--seeds", "0,1", "--obs", "history", "--jobs", "2",
+                      "--eval-episodes", "10", "--out", str(out), timeout=280)
     assert res.returncode == 0, res.stderr
     summary = json.loads((out / "results.json").read_text())
     ep = summary["modes"]["history"]["episodic"]
@@ -112,7 +122,7 @@ def test_small_reproduction_writes_logs_results_and_figures(tmp_path):
 @pytest.mark.slow
 def test_train_then_explain(tmp_path):
     out = tmp_path / "agent"
-    res = run("train", "--task", "non-episodic", "--obs", "paper", "--steps", "1500", "--seed", "3",
+    res = run_process("train", "--task", "non-episodic", "--obs", "paper", "--steps", "1500", "--seed", "3",
               "--eval-episodes", "5", "--out", str(out))
     assert res.returncode == 0, res.stderr
     meta = json.loads((out / "train.json").read_text())
@@ -149,7 +159,7 @@ def test_train_with_dqn_options_records_a_command_that_remakes_the_model(tmp_pat
     out = tmp_path / "agent"
     opts = ["--task", "non-episodic", "--obs", "history", "--steps", "800", "--seed", "2", "--reward", "non-episodic-away",
             "--lr", "5e-4", "--dqn", "net_arch=32,16", "--dqn", "gamma=0.9", "--dqn", "learning_starts=200"]
-    res = run("train", *opts, "--eval-episodes", "2", "--out", str(out))
+    res = run_process("train", *opts, "--eval-episodes", "2", "--out", str(out))
     assert res.returncode == 0, res.stderr
     meta = json.loads((out / "train.json").read_text())
     assert meta["reward"] == "non-episodic-away" and meta["learning_starts"] == 200

@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 import time
 
 import pytest
 
 from autopilot.runner import parse_speedup
-from test_mavlink_support import REPO, VehicleProcess, client, free_udp_port, wait_msg
+from cli_support import run_in_process
+from test_mavlink_support import VehicleProcess, client, free_udp_port, wait_msg
 
 
-def run_cli(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "xdrone.cli", "vehicle", *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=timeout)
+def run_cli(*args: str):
+    """`xdrone vehicle ARGS` in this process: these options are refused before the vehicle starts."""
+    return run_in_process("vehicle", *args)
 
 
 @pytest.mark.parametrize("args,needle", [

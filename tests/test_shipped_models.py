@@ -41,15 +41,16 @@ def test_every_shipped_model_has_its_command_in_the_readme():
 def test_the_documented_train_command_remakes_a_shipped_model_byte_for_byte(tmp_path, name):
     shipped = MODELS / name
     meta = json.loads((shipped / "train.json").read_text())
-    res = subprocess.run([sys.executable, "-m", "xdrone.cli", *train_command(meta, tmp_path / "m")],
-                         capture_output=True, text=True, timeout=500)
-    assert res.returncode == 0, res.stderr[-2000:]
     from learner.train import cpu_model
 
     if meta.get("cpu") != cpu_model():
         # float32 matrix products round differently on another processor, and 35 000 steps of
-        # training amplify the last bits: bit-exact remaking holds on the CPU the model was made on.
+        # training amplify the last bits: bit-exact remaking holds on the CPU the model was made on
+        # (checked before training: the 40 s would buy nothing here).
         pytest.skip(f"shipped model made on {meta.get('cpu')!r}, this is {cpu_model()!r}: retrain to compare bytes")
+    res = subprocess.run([sys.executable, "-m", "xdrone.cli", *train_command(meta, tmp_path / "m")],
+                         capture_output=True, text=True, timeout=500)
+    assert res.returncode == 0, res.stderr[-2000:]
     # The Q-values at the probes over the whole run: any change to the learning path shows here.
     assert (tmp_path / "m" / "qlog.csv").read_bytes() == (shipped / "qlog.csv").read_bytes()
     # and the training record beside it (the estimators' tables and success network)
