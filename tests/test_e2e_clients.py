@@ -63,6 +63,12 @@ found_within_steps = 30
     threads = [reader(mavproxy, mp_out), reader(sdk, sdk_out)]
     mission = None
     try:
+        # MAVSDK starts its own server first: a mission started before it listens can fly (at 10x, in seconds)
+        # before MAVSDK subscribes to the texts, on a loaded machine (seen with two tests sharing one core).
+        deadline = time.monotonic() + 60
+        while "LISTENING\n" not in sdk_out and sdk.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert "LISTENING\n" in sdk_out, "MAVSDK did not start listening"
         mission = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(tmp_path / "m.toml"),
                                   "--out", str(tmp_path / "out"), "--link", f"udpout:127.0.0.1:{mp_port}",
                                   "--link", f"udpout:127.0.0.1:{sdk_port}"],

@@ -42,7 +42,12 @@ def test_a_few_simulated_minutes_of_the_soak(tmp_path):
     assert len(flown) == 60 and flown[-1]["time_s"] - flown[0]["time_s"] > 90  # simulated seconds
     # the sampler saw all three processes, against simulated time that only goes forward
     timed = [m for m in run.memory if m.sim_s is not None]
-    assert len(timed) >= 5 and all(set(m.rss_kb) == {"vehicle", "station", "pilot"} for m in timed[:-1])
+    # The pilot ends after its last step, and a loaded machine samples it gone more than once before the launcher
+    # stops sampling: all three in every sample until then, and the pilot not back after it.
+    full = [set(m.rss_kb) == {"vehicle", "station", "pilot"} for m in timed]
+    ended = full.index(False) if False in full else len(full)
+    assert ended >= 5 and not any(full[ended:]), timed[ended - 1:ended + 2]
+    assert all({"vehicle", "station"} <= set(m.rss_kb) for m in timed)
     assert [m.sim_s for m in timed] == sorted(m.sim_s for m in timed)
     growth = memory_growth(run.memory, ("vehicle", "station", "pilot"), flown[0]["time_s"] + 45)
     for name, g in growth.items():

@@ -77,7 +77,8 @@ MAVSDK_CLIENT = textwrap.dedent('''
         cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         async with Mavsdk(cfg) as m:
             await m.add_any_connection(f"udpin://127.0.0.1:{port}")
-            system = await m.first_autopilot(timeout_s=20.0)
+            print("LISTENING", flush=True)
+            system = await m.first_autopilot(timeout_s=60.0)
             print("READY", flush=True)
             async def collect():
                 async for s in TelemetryAsync(system).subscribe_status_text():
