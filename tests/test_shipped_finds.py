@@ -15,11 +15,13 @@ pytestmark = pytest.mark.slow
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 
-def test_shipped_non_episodic_model_finds_25_per_1000_steps_on_average_and_10_on_every_seed():
-    meta = json.loads((MODELS / "non-episodic-history" / "train.json").read_text())
+@pytest.mark.parametrize("name", ["non-episodic-history2", "non-episodic-history"])
+def test_shipped_non_episodic_model_finds_25_per_1000_steps_on_average_and_10_on_every_seed(name):
+    # history2 (the demo's): training seed 0, the first of eight, 7 of which meet this goal; history: chosen
+    # among eight training seeds on mailbox seeds 100-119 (1 of 8 met it), kept for comparison.
+    meta = json.loads((MODELS / name / "train.json").read_text())
     assert meta["task"] == "non-episodic"
-    model = DQN.load(MODELS / "non-episodic-history" / "model.zip", device="cpu")
-    # Mailbox seeds 0-19 are the test set: the model was chosen among its training seeds on 100-119.
+    model = DQN.load(MODELS / name / "model.zip", device="cpu")
     finds = finds_per_1000(model, meta["obs_mode"], seeds=range(20), steps=1000)
     assert sum(finds) / len(finds) >= 25, finds
     assert min(finds) >= 10, finds
