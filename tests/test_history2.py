@@ -16,6 +16,8 @@ import sys
 
 import numpy as np
 import pytest
+
+from cli_support import run_in_process
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from flightsim.world import WorldConfig
@@ -188,14 +190,14 @@ def test_training_gives_a_model_the_loader_reads_as_history2(trained):
 def test_explain_takes_the_step_before(trained):
     args = ["explain", "--model", str(trained), "--x", "4", "--y", "30", "--distance", "12", "--delta", "-6",
             "--prev", "forward", "--delta-before", "4", "--prev-before", "left"]
-    res = subprocess.run([*XDRONE, *args], capture_output=True, text=True, timeout=120)
+    res = run_in_process(*args)  # in this process: three subprocesses cost 15 s of imports
     assert res.returncode == 0, res.stderr
     assert "history2 observation" in res.stdout and res.stdout.count(" P = ") == 4
     assert "last range change before +4 dm, previous action before left" in res.stdout
-    bad = subprocess.run([*XDRONE, *args[:-4], "--delta-before", "12"], capture_output=True, text=True, timeout=120)
+    bad = run_in_process(*args[:-4], "--delta-before", "12")
     assert bad.returncode == 2 and "--delta-before" in bad.stderr
     # The method path (the decision the pilot would send, round-tripped) explains it too.
-    res = subprocess.run([*XDRONE, *args, "--method", "rollout"], capture_output=True, text=True, timeout=120)
+    res = run_in_process(*args, "--method", "rollout")
     assert res.returncode == 0, res.stderr
 
 
@@ -212,8 +214,7 @@ def test_fidelity_audits_a_history2_model(trained, tmp_path):
 
 
 def test_reproduce_and_train_accept_the_mode():
-    res = subprocess.run([*XDRONE, "reproduce", "--obs", "history,history2,pixels"], capture_output=True, text=True,
-                         timeout=60)
+    res = run_in_process("reproduce", "--obs", "history,history2,pixels")
     assert res.returncode == 2 and "unknown observation mode 'pixels'" in res.stderr and "history2" in res.stderr
 
 
