@@ -3,9 +3,11 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-# Two test processes (pytest-xdist): the suite is mostly waits on child processes, so 2 workers on 2 cores
-# take 8.5 min where one takes 12.4 (2026-12-21); every test picks its own ports and writes to its own tmp_path.
-WORKERS ?= 2
+# One test process by default: CI ran the one-process suite in 492 s (stop 12) and the same suite in two
+# pytest-xdist workers in 1141 s (stop 13), while here two workers were faster (9.2 min against 12.4, and
+# 13.4 min with both pinned to one core). Where two workers pay, `make test WORKERS=2`: every test picks its
+# own ports and writes to its own tmp_path.
+WORKERS ?= 1
 
 .PHONY: demo test test-quick install clean
 
@@ -23,10 +25,10 @@ demo: $(STAMP)
 	$(VENV)/bin/xdrone demo
 
 test: $(STAMP)
-	$(PY) -m pytest -n $(WORKERS)
+	$(PY) -m pytest $(if $(filter 1,$(WORKERS)),,-n $(WORKERS))
 
 test-quick: $(STAMP)
-	$(PY) -m pytest -n $(WORKERS) -m "not slow"
+	$(PY) -m pytest $(if $(filter 1,$(WORKERS)),,-n $(WORKERS)) -m "not slow"
 
 clean:
 	rm -rf $(VENV) runs

@@ -82,6 +82,7 @@ def test_the_default_is_true_and_the_paper_is_not(name: str, tmp_path: Path) -> 
     d = doc["methods"][doc["default"]]
     assert doc["calibration_states"] == 0  # nothing fitted: every state is a test state
     assert d["ece"] <= 0.03
-    assert d["brier"] <= doc["base_rate_brier"]
+    # (where every outcome is a find, as for non-episodic-history2, both are 0 up to float rounding: 4e-35)
+    assert d["brier"] <= doc["base_rate_brier"] + 1e-12
     assert d["ordering_agreement"] is None or d["ordering_agreement"] >= 0.9
     assert doc["methods"]["paper"]["brier"] > doc["base_rate_brier"]
