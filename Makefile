@@ -3,11 +3,11 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-# One test process by default: CI ran the one-process suite in 492 s (stop 12) and the same suite in two
-# pytest-xdist workers in 1141 s (stop 13), while here two workers were faster (9.2 min against 12.4, and
-# 13.4 min with both pinned to one core). Where two workers pay, `make test WORKERS=2`: every test picks its
-# own ports and writes to its own tmp_path.
-WORKERS ?= 1
+# Two test processes (pytest-xdist): here the suite takes 6.2 min in two workers and about 15 in one
+# (2026-12-22). CI behaves like one core: two workers pinned to one core here took 11.8 min (before the
+# last trims), and CI took 1141 s for a suite that took 9.5 min here in two workers. `make test WORKERS=1`
+# runs one process; every test picks its own ports and writes to its own tmp_path.
+WORKERS ?= 2
 
 .PHONY: demo test test-quick install clean
 
