@@ -198,7 +198,7 @@ def run_station(n: int, seed: int, every: int, workdir: Path) -> dict:
         sock.close()
         pilot.close()
         code = proc.stop()
-    closing = re.search(r"explained (\d+) decisions \((\d+) bad\)", proc.output)
+    closing = re.search(r"explained (\d+) decisions \((\d+) bad[,)]", proc.output)  # "(N bad, M duplicates ignored)"
     arrived = {"valid": 0, "corrupt": 0}  # what the station received (it records everything): the rest the
     for msg in iter_log(tlog):            # kernel dropped, the sender outpacing the reader between checkpoints
         if msg.get_type() == "DEBUG_FLOAT_ARRAY" and is_decision(msg) and msg.get_srcSystem() == gen_system:
