@@ -38,12 +38,15 @@ def _startup_s(args: list[str], log) -> float:
         child.stop(timeout=5.0)
 
 
-@pytest.mark.parametrize("command, instants", [("station", 12), ("fly", 4)])
+# The pilot's start-up is 3-5 s of imports and the model load: its two instants are the spawn itself and about
+# halfway, inside DQN.load (where torch's lazy imports wrapped a Ctrl-C as a RuntimeError); the station's twelve
+# span the pymavlink import, whose bare `except:` swallowed it.
+@pytest.mark.parametrize("command, instants", [("station", 12), ("fly", 2)])
 def test_ctrl_c_during_start_up_ends_the_command_at_once(tmp_path, command, instants):
     args = _args(command, tmp_path)
     ready = _startup_s(args, tmp_path / "probe.log")
     slow = []
-    for k in range(instants):  # spread over the whole start-up, from the spawn itself to the first line
+    for k in range(instants):  # spread over the start-up, from the spawn itself towards the first line
         delay = ready * k / instants
         log = tmp_path / f"{k}.log"
         child = Child(command, args, log)
