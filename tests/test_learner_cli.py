@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from cli_support import run_in_process
+from cli_support import run_in_process as run  # the trainings and one bad-model case stay real processes
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
@@ -15,11 +15,6 @@ MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 def run_process(*args, timeout=240):
     """`xdrone ARGS` as a real process: its exit code and output."""
     return subprocess.run([*XDRONE, *args], capture_output=True, text=True, timeout=timeout)
-
-
-def run(*args):
-    """`xdrone ARGS` in this process (the trainings and one bad-model case below stay real processes)."""
-    return run_in_process(*args)
 
 
 @pytest.mark.parametrize("args, message", [
