@@ -27,7 +27,8 @@ def test_a_burst_of_sigterms_ends_a_held_vehicle():
             code = proc.wait(15)
         except subprocess.TimeoutExpired:
             raise AssertionError("the vehicle hung after a burst of SIGTERMs (a lock taken in its signal handler)")
-        # Its own handler stops it (0) or, once it has restored the default during shutdown, a late SIGTERM does.
-        assert code in (0, -signal.SIGTERM), proc.stdout.read()[-2000:]
+        # Its own handler stops it (0); a SIGTERM after the command has returned ends it at once with 128 + 15
+        # (xdrone.cli.entry), or by the default action if it lands before entry installs that handler.
+        assert code in (0, 128 + signal.SIGTERM, -signal.SIGTERM), proc.stdout.read()[-2000:]
     finally:
         end_process(proc, 5)
