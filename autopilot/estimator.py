@@ -28,7 +28,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 G = 9.80665
 
@@ -71,50 +70,135 @@ class EstimatorConfig:
         return cls(p("EK3_POSNE_M_NSE"), p("EK3_VELNE_M_NSE"), p("EK3_ALT_M_NSE"), p("EK3_ACC_P_NSE"))
 
 
+class AxisKalman:
+    """The Kalman filter of x = [n, e, d, vn, ve, vd] as three independent (position, velocity) filters.
+
+    F, B, Q, H and R are all block-diagonal per axis (constant-acceleration model driven by the
+    IMU, measurements of position and velocity on each axis, independent noises), and the
+    covariance starts diagonal, so the 6-state filter never couples two axes: this is the same
+    filter written out per 2x2 block, Joseph-form update as filterpy's (tests/test_estimator_filter.py
+    holds it to filterpy's KalmanFilter to ~1e-12). Per axis the covariance is (a, b, c) =
+    (var p, cov p v, var v). Plain floats: a GPS update costs a fraction of the numpy calls.
+    """
+
+    def __init__(self) -> None:
+        self.xs = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
+        self.Ps = [(100.0, 0.0, 100.0)] * 3
+        self.q = 0.25
+        """Variance of the acceleration noise, (m/s/s)^2."""
+        self._dt = -1.0
+        self._qs = (0.0, 0.0, 0.0)
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state as the 6-vector [n, e, d, vn, ve, vd]."""
+        xs = self.xs
+        return np.array([xs[0][0], xs[1][0], xs[2][0], xs[0][1], xs[1][1], xs[2][1]])
+
+    @property
+    def P(self) -> np.ndarray:
+        """The 6x6 covariance (zero between axes)."""
+        P = np.zeros((6, 6))
+        for k, (a, b, c) in enumerate(self.Ps):
+            P[k, k], P[k, k + 3], P[k + 3, k], P[k + 3, k + 3] = a, b, b, c
+        return P
+
+    def pos_var(self, k: int) -> float:
+        """Position variance of axis k."""
+        return self.Ps[k][0]
+
+    def vel_var(self, k: int) -> float:
+        """Velocity variance of axis k."""
+        return self.Ps[k][2]
+
+    def predict(self, u: tuple[float, float, float], t: float) -> None:
+        """x = F x + B u, P = F P F' + Q over t seconds (per axis F = [[1, t], [0, 1]], B = [t^2/2, t])."""
+        if t != self._dt:  # the interval repeats (the GPS period), so Q is cached
+            q, t2 = self.q, t * t
+            # Q = B B' q + 1e-6 I: a little extra so the filter never becomes overconfident of its integration
+            self._qs = (q * t2 * t2 / 4.0 + 1e-6, q * t2 * t / 2.0, q * t2 + 1e-6)
+            self._dt = t
+        h = 0.5 * t * t
+        qa, qb, qc = self._qs
+        Ps = self.Ps
+        for k in range(3):
+            x = self.xs[k]
+            a, b, c = Ps[k]
+            uk = u[k]
+            x[0] = x[0] + t * x[1] + h * uk
+            x[1] = x[1] + t * uk
+            tc = t * c
+            Ps[k] = (a + t * (b + b + tc) + qa, b + tc + qb, c + qc)
+
+    def set_q(self, q: float) -> None:
+        """New acceleration noise variance (parameters changed live)."""
+        self.q = q
+        self._dt = -1.0
+
+    def update_pos(self, k: int, z: float, r: float) -> None:
+        """Fuse a position measurement of axis k with variance r."""
+        x = self.xs[k]
+        a, b, c = self.Ps[k]
+        s = a + r
+        k0, k1 = a / s, b / s
+        y = z - x[0]
+        x[0] += k0 * y
+        x[1] += k1 * y
+        # Joseph form, (I - K H) P (I - K H)' + K R K', with I - K H = [[1 - k0, 0], [-k1, 1]]
+        m0 = 1.0 - k0
+        self.Ps[k] = (m0 * m0 * a + k0 * k0 * r,
+                      m0 * (b - k1 * a) + k1 * k0 * r,
+                      k1 * k1 * a - 2.0 * k1 * b + c + k1 * k1 * r)
+
+    def update_vel(self, k: int, z: float, r: float) -> None:
+        """Fuse a velocity measurement of axis k with variance r."""
+        x = self.xs[k]
+        a, b, c = self.Ps[k]
+        s = c + r
+        k0, k1 = b / s, c / s
+        y = z - x[1]
+        x[0] += k0 * y
+        x[1] += k1 * y
+        # I - K H = [[1, -k0], [0, 1 - k1]]
+        m1 = 1.0 - k1
+        self.Ps[k] = (a - 2.0 * k0 * b + k0 * k0 * c + k0 * k0 * r,
+                      m1 * (b - k0 * c) + k0 * k1 * r,
+                      m1 * m1 * c + k1 * k1 * r)
+
+    def update_both(self, k: int, zp: float, rp: float, zv: float, rv: float) -> None:
+        """Fuse position and velocity of axis k together (variances rp, rv)."""
+        x = self.xs[k]
+        a, b, c = self.Ps[k]
+        sa, sc = a + rp, c + rv
+        det = sa * sc - b * b
+        ia, ib, ic = sc / det, -b / det, sa / det  # S^-1
+        k00, k01 = a * ia + b * ib, a * ib + b * ic
+        k10, k11 = b * ia + c * ib, b * ib + c * ic
+        y0, y1 = zp - x[0], zv - x[1]
+        x[0] += k00 * y0 + k01 * y1
+        x[1] += k10 * y0 + k11 * y1
+        m00, m01, m10, m11 = 1.0 - k00, -k01, -k10, 1.0 - k11
+        r0, r1 = m00 * a + m01 * b, m00 * b + m01 * c  # first row of (I - K H) P
+        s0, s1 = m10 * a + m11 * b, m10 * b + m11 * c  # second row
+        self.Ps[k] = (m00 * r0 + m01 * r1 + k00 * k00 * rp + k01 * k01 * rv,
+                      m10 * r0 + m11 * r1 + k10 * k00 * rp + k11 * k01 * rv,
+                      m10 * s0 + m11 * s1 + k10 * k10 * rp + k11 * k11 * rv)
+
+
 class Estimator:
     """The navigation filter; `predict` every IMU sample, `update_gps`/`update_baro` when data arrive."""
 
     def __init__(self, config: EstimatorConfig | None = None, dt: float = 0.1) -> None:
         self.config = config or EstimatorConfig()
-        self.kf = KalmanFilter(dim_x=6, dim_z=5, dim_u=3)
-        self.dt = -1.0
-        self._set_dt(dt)
-        self._h_gps = np.zeros((5, 6))
-        self._h_gps[0, 0] = self._h_gps[1, 1] = self._h_gps[2, 3] = self._h_gps[3, 4] = self._h_gps[4, 5] = 1.0
-        self._h_baro = np.zeros((1, 6))
-        self._h_baro[0, 2] = 1.0
-        # GPS and baro arrive together at the GPS rate: one 6-row update is half the cost of two
-        self._h_both = np.zeros((6, 6))
-        for row, col in enumerate((0, 1, 2, 3, 4, 5)):
-            self._h_both[row, col] = 1.0
-        self._z6 = np.zeros(6)
-        self._u = np.zeros(3)
+        self.kf = AxisKalman()
+        self.dt = dt
         self.configure(self.config)
         self.reset()
 
-    def _set_dt(self, dt: float) -> None:
-        if dt == self.dt:
-            return
-        self.dt = dt
-        kf = self.kf
-        kf.F = np.eye(6)
-        kf.F[0, 3] = kf.F[1, 4] = kf.F[2, 5] = dt
-        kf.B = np.zeros((6, 3))
-        for i in range(3):
-            kf.B[i, i] = 0.5 * dt * dt
-            kf.B[3 + i, i] = dt
-        self._update_q()
-
-    def _update_q(self) -> None:
-        q = self.config.accel_noise_mps2 ** 2
-        self.kf.Q = self.kf.B @ self.kf.B.T * q / 1.0
-        # a little extra so the filter never becomes overconfident of its own integration
-        self.kf.Q += np.eye(6) * 1e-6
-
     def reset(self) -> None:
         """Forget everything: unknown position (large covariance), not settled."""
-        self.kf.x = np.zeros(6)
-        self.kf.P = np.eye(6) * 100.0
+        self.kf = AxisKalman()
+        self.kf.set_q(self.config.accel_noise_mps2 ** 2)
         self.gps_updates = 0
         self.has_position = False
         self.since_gps_s = 0.0
@@ -128,10 +212,7 @@ class Estimator:
     def configure(self, config: EstimatorConfig) -> None:
         """Apply new noise assumptions (parameters changed live)."""
         self.config = config
-        self._update_q()
-        c = config
-        p2, v2, b2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2, c.baro_noise_m ** 2
-        self._r6 = np.diag([p2, p2, b2, v2, v2, v2])
+        self.kf.set_q(config.accel_noise_mps2 ** 2)
 
     @staticmethod
     def accel_ned_from_imu(f_body: tuple[float, float, float], roll: float, pitch: float,
@@ -171,10 +252,9 @@ class Estimator:
         t = self._acc_t
         if t <= 0.0:
             return
-        self._set_dt(round(t, 6))  # the interval repeats (6 control steps), so F/B/Q are cached
-        u, s = self._u, self._acc_sum
-        u[0], u[1], u[2] = s[0] / t, s[1] / t, s[2] / t
-        self.kf.predict(u=u)
+        s = self._acc_sum
+        # the model's interval rounded to 1 us (it was the key of the cached F, B, Q), the mean over the exact one
+        self.kf.predict((s[0] / t, s[1] / t, s[2] / t), round(t, 6))
         s[0] = s[1] = s[2] = 0.0
         self._acc_t = 0.0
 
@@ -182,24 +262,24 @@ class Estimator:
                    baro_down: float | None = None) -> None:
         """Fuse one GPS solution (horizontal position and 3D velocity), with the baro altitude if given."""
         c = self.config
+        kf = self.kf
         self._filter_predict()
+        p2, v2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2
         if not self.has_position:
-            # first fix: jump to it instead of dragging the estimate in from (0, 0)
-            self.kf.x[0], self.kf.x[1] = north, east
-            self.kf.x[3:6] = (vn, ve, vd)
-            # a fresh diagonal covariance: keeping the old cross terms against the new, small variances
-            # left P indefinite (a negative height variance one step later)
-            p2, v2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2
-            self.kf.P = np.diag([p2, p2, self.kf.P[2, 2], v2, v2, v2])
+            # first fix: jump to it instead of dragging the estimate in from (0, 0), with a fresh
+            # diagonal covariance (keeping the old cross terms against the new, small variances
+            # left P indefinite: a negative height variance one step later)
+            kf.xs[0][:] = north, vn
+            kf.xs[1][:] = east, ve
+            kf.xs[2][1] = vd
+            kf.Ps = [(p2, 0.0, v2), (p2, 0.0, v2), (kf.Ps[2][0], 0.0, v2)]
             self.has_position = True
+        kf.update_both(0, north, p2, vn, v2)
+        kf.update_both(1, east, p2, ve, v2)
         if baro_down is not None:
-            z = self._z6
-            z[0], z[1], z[2], z[3], z[4], z[5] = north, east, baro_down, vn, ve, vd
-            self.kf.update(z, R=self._r6, H=self._h_both)
+            kf.update_both(2, baro_down, c.baro_noise_m ** 2, vd, v2)
         else:
-            p2, v2 = c.gps_pos_noise_m ** 2, c.gps_vel_noise_mps ** 2
-            z = np.array([north, east, vn, ve, vd])
-            self.kf.update(z, R=np.diag([p2, p2, v2, v2, v2]), H=self._h_gps)
+            kf.update_vel(2, vd, v2)
         self.gps_updates += 1
         self.since_gps_s = 0.0
         self._publish()
@@ -207,13 +287,13 @@ class Estimator:
     def update_baro(self, down: float) -> None:
         """Fuse one barometric altitude, given as local down (metres)."""
         self._filter_predict()
-        self.kf.update(np.array([down]), R=np.array([[self.config.baro_noise_m ** 2]]), H=self._h_baro)
+        self.kf.update_pos(2, down, self.config.baro_noise_m ** 2)
         self._publish()
 
     def _publish(self) -> None:
-        x = self.kf.x
-        self.pos = [float(x[0]), float(x[1]), float(x[2])]
-        self.vel = [float(x[3]), float(x[4]), float(x[5])]
+        xs = self.kf.xs
+        self.pos = [xs[0][0], xs[1][0], xs[2][0]]
+        self.vel = [xs[0][1], xs[1][1], xs[2][1]]
 
     @property
     def dead_reckoning(self) -> bool:
@@ -231,14 +311,14 @@ class Estimator:
         c = self.config
         if not self.has_position or self.gps_updates < c.settle_gps_updates or self.dead_reckoning:
             return False
-        p = self.kf.P
-        return math.sqrt(max(p[0, 0], p[1, 1])) < c.settle_pos_sigma_m
+        kf = self.kf
+        return math.sqrt(max(kf.pos_var(0), kf.pos_var(1))) < c.settle_pos_sigma_m
 
     @property
     def pos_sigma(self) -> tuple[float, float]:
         """1-sigma horizontal and vertical position uncertainty, m."""
-        p = self.kf.P
-        return math.sqrt(max(p[0, 0], p[1, 1])), math.sqrt(p[2, 2])
+        kf = self.kf
+        return math.sqrt(max(kf.pos_var(0), kf.pos_var(1))), math.sqrt(kf.pos_var(2))
 
     def status_flags(self) -> int:
         """EKF_STATUS_REPORT flags as ArduPilot's EKF3 sets them, from this filter's state."""
@@ -260,8 +340,8 @@ class Estimator:
         The position ratios use the settle threshold as the gate, so the horizontal one is below 1
         exactly when the uncertainty part of ``settled`` holds.
         """
-        p = self.kf.P
+        kf = self.kf
         gate = self.config.settle_pos_sigma_m
-        vel = math.sqrt(max(p[3, 3], p[4, 4], p[5, 5])) / VEL_GATE_MPS
+        vel = math.sqrt(max(kf.vel_var(0), kf.vel_var(1), kf.vel_var(2))) / VEL_GATE_MPS
         horiz, vert = self.pos_sigma
         return vel, horiz / gate, vert / gate
