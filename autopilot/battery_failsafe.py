@@ -61,6 +61,9 @@ class BatteryFailsafe:
 
     def _voltage_level(self, voltage: float, now_s: float) -> int:
         c = self.config
+        if (c.low_volt <= 0 or voltage >= c.low_volt) and (c.crt_volt <= 0 or voltage >= c.crt_volt):
+            self._below_since.clear()  # the common case at 10 Hz: above both limits
+            return NONE
         out = NONE
         for level, limit in ((LOW, c.low_volt), (CRITICAL, c.crt_volt)):
             if limit > 0 and voltage < limit:

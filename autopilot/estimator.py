@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 G = 9.80665
+cos, sin = math.cos, math.sin  # bound once: the control step calls them
 
 # EKF_STATUS_FLAGS of ArduPilot's dialect (EKF_STATUS_REPORT.flags): autopilot/ does not import the
 # MAVLink dialect, so the values it reports are spelled out here
@@ -247,6 +248,32 @@ class Estimator:
         v[1] += ae * dt
         v[2] += ad * dt
 
+    def predict_imu(self, f_body: tuple[float, float, float], att: tuple[float, float, float], dt: float) -> None:
+        """`predict` with the acceleration from the accelerometer and the attitude (`accel_ned_from_imu`), in one call."""
+        roll, pitch, yaw = att
+        cr, sr = cos(roll), sin(roll)
+        cp, sp = cos(pitch), sin(pitch)
+        cy, sy = cos(yaw), sin(yaw)
+        fx, fy, fz = f_body
+        an = cp * cy * fx + (sr * sp * cy - cr * sy) * fy + (cr * sp * cy + sr * sy) * fz
+        ae = cp * sy * fx + (sr * sp * sy + cr * cy) * fy + (cr * sp * sy - sr * cy) * fz
+        ad = -sp * fx + sr * cp * fy + cr * cp * fz + G
+        self.accel_ned = (an, ae, ad)
+        self.since_gps_s += dt
+        s = self._acc_sum
+        s[0] += an * dt
+        s[1] += ae * dt
+        s[2] += ad * dt
+        self._acc_t += dt
+        p, v = self.pos, self.vel
+        h = 0.5 * dt * dt
+        p[0] += v[0] * dt + an * h
+        p[1] += v[1] * dt + ae * h
+        p[2] += v[2] * dt + ad * h
+        v[0] += an * dt
+        v[1] += ae * dt
+        v[2] += ad * dt
+
     def _filter_predict(self) -> None:
         """Kalman predict over the time since the last update, with the mean IMU acceleration."""
         t = self._acc_t
@@ -340,8 +367,7 @@ class Estimator:
         The position ratios use the settle threshold as the gate, so the horizontal one is below 1
         exactly when the uncertainty part of ``settled`` holds.
         """
-        kf = self.kf
+        (a0, _, c0), (a1, _, c1), (a2, _, c2) = self.kf.Ps  # checked at 10 Hz: plain reads
         gate = self.config.settle_pos_sigma_m
-        vel = math.sqrt(max(kf.vel_var(0), kf.vel_var(1), kf.vel_var(2))) / VEL_GATE_MPS
-        horiz, vert = self.pos_sigma
-        return vel, horiz / gate, vert / gate
+        vel = math.sqrt(max(c0, c1, c2)) / VEL_GATE_MPS
+        return vel, math.sqrt(max(a0, a1)) / gate, math.sqrt(a2) / gate

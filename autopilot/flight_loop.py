@@ -63,7 +63,9 @@ class FlightLoop:
         end = tick + int(round(seconds / self.dt))
         # whole control periods in one call: the per-tick Python cost is just the physics
         while tick < end:
-            k = min(div - tick % div, end - tick)
+            k = div - tick % div
+            if k > end - tick:
+                k = end - tick
             run(k)
             tick += k
             self.tick = tick
@@ -71,12 +73,12 @@ class FlightLoop:
                 self._control_step()
 
     def _control_step(self) -> None:
-        t = self.tick * self.dt
         dt = self.ctrl_dt
         ac, st, est = self.aircraft, self.state, self.estimator
-        st.est_att, st.gyro, f = ac.read_imu()
-        att = st.est_att
-        est.predict(est.accel_ned_from_imu(f, att[0], att[1], att[2]), dt)
+        att, gyro, f = ac.read_imu()
+        st.est_att, st.gyro = att, gyro
+        est.predict_imu(f, att, dt)
+        t = self.tick * self.dt
         if ac.gps_due(t):
             r, baro_alt = ac.sample_gps(t)
             if r.fix_type >= GPS_FIX_3D:

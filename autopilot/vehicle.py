@@ -227,6 +227,7 @@ class Vehicle:
         self.loop = FlightLoop(sim, st, self.estimator, self.controller, self.modes, self.safety, c.home_alt,
                                c.physics_rate_hz, c.control_rate_hz)
         self.dt, self.ctrl_dt = self.loop.dt, self.loop.ctrl_dt
+        self.step, self.run_for = self.loop.step, self.loop.run_for  # the runner calls these every control period
         self.modes.start(ModeServices(st, self.params, self.mission, self.fence, sim.geo, c.home_alt,
                                       self.controller, texts, self.safety, self.missions, self.takeoff_refusal),
                          STABILIZE)

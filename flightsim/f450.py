@@ -200,6 +200,13 @@ class F450:
         return (self._n_ax.get_double_value() * FT, self._n_ay.get_double_value() * FT,
                 self._n_az.get_double_value() * FT)
 
+    def inertial(self) -> tuple[float, float, float, float, float, float, float, float, float]:
+        """(roll, pitch, yaw rad, p, q, r rad/s, specific force x, y, z m/s/s): what an IMU reads, in one call."""
+        return (self._n_phi.get_double_value(), self._n_theta.get_double_value(), self._n_psi.get_double_value(),
+                self._n_p.get_double_value(), self._n_q.get_double_value(), self._n_r.get_double_value(),
+                self._n_ax.get_double_value() * FT, self._n_ay.get_double_value() * FT,
+                self._n_az.get_double_value() * FT)
+
     def on_ground(self) -> bool:
         """True when a skid contact carries weight."""
         for n in self._n_wow:

@@ -14,6 +14,8 @@ import numpy as np
 
 from flightsim.world import MailboxWorld
 
+Vec3 = tuple[float, float, float]
+
 GPS_FIX_NONE = 1  # GPS_FIX_TYPE_NO_FIX
 GPS_FIX_3D = 3  # GPS_FIX_TYPE_3D_FIX
 MIN_SATS_3D = 6
@@ -52,6 +54,7 @@ class NormalStream:
         self.block = block
         self._ones = iter(())
         self._threes = iter(())
+        self._nines = iter(())
 
     def __call__(self) -> float:
         """The next N(0, 1) sample."""
@@ -68,6 +71,14 @@ class NormalStream:
         except StopIteration:
             self._threes = iter(self.rng.standard_normal((self.block // 3, 3)).tolist())
             return next(self._threes)
+
+    def nine(self) -> list[float]:
+        """Nine N(0, 1) samples at once (one call per IMU read: attitude, gyro and accelerometer)."""
+        try:
+            return next(self._nines)
+        except StopIteration:
+            self._nines = iter(self.rng.standard_normal((self.block // 9, 9)).tolist())
+            return next(self._nines)
 
 
 @dataclass
@@ -190,6 +201,18 @@ class Imu:
         s = self.config.attitude_noise_rad
         a, b, c = self.noise.three()
         return att[0] + s * a, att[1] + s * b, att[2] + s * c
+
+    def read(self, roll: float, pitch: float, yaw: float, p: float, q: float, r: float,
+             fx: float, fy: float, fz: float) -> tuple[Vec3, Vec3, Vec3]:
+        """(attitude, gyro, accel) from the true attitude, body rates and specific force, with one noise draw.
+
+        The vehicle reads all three every control step: one 9-sample draw instead of three 3-sample ones.
+        """
+        c = self.config
+        sa, sg, sf = c.attitude_noise_rad, c.gyro_noise_rps, c.accel_noise_mps2
+        n0, n1, n2, n3, n4, n5, n6, n7, n8 = self.noise.nine()
+        return ((roll + sa * n0, pitch + sa * n1, yaw + sa * n2), (p + sg * n3, q + sg * n4, r + sg * n5),
+                (fx + sf * n6, fy + sf * n7, fz + sf * n8))
 
 
 class RangeSensor:

@@ -60,8 +60,10 @@ class Endpoint:
         self.stats = {"received": 0, "dropped": 0, "handler_errors": 0, "sent": 0, "skipped": 0}
         budget = self._budget if wall_cap_hz and wall_cap_hz > 0 else (lambda: 0.0)  # 0: no wall-clock limit
         self.pacers: dict[Link, LinkPacer] = {link: LinkPacer(link, budget, clock, self.stats) for link in links}
+        self._pacer_list = list(self.pacers.values())  # service() looks at every one, every control period
         self.router = Router(links, system, self.pacers)
         self.schedules: dict[Link, StreamSchedule] = {link: StreamSchedule(wall_cap_hz=wall_cap_hz) for link in links}
+        self._schedule_list = list(self.schedules.items())
         self.chunker = StatustextChunker()
         self.telemetry = Telemetry(vehicle)
         self.params = ParamProtocol(vehicle.params, self.send, self.statustext)
@@ -156,12 +158,12 @@ class Endpoint:
             msg = self.telemetry.position_target_local_ned()
             if msg is not None:
                 self.send(msg)
-        for pacer in self.pacers.values():
+        for pacer in self._pacer_list:
             if pacer.queue:
                 pacer.flush()
-        ready = self._poller.poll(0) if self._fd_link else ()
-        for fd, _event in ready:
-            self._read(self._fd_link[fd])
+        if self._fd_link:
+            for fd, _event in self._poller.poll(0):
+                self._read(self._fd_link[fd])
         for link in self._always:
             self._read(link)
         self.params.service()
@@ -227,7 +229,7 @@ class Endpoint:
         sim = self.vehicle.time_s
         wall = self.clock()
         built: dict[int, object] = {}
-        for link, schedule in self.schedules.items():
+        for link, schedule in self._schedule_list:
             if not link.peers:
                 continue
             for msg_id in schedule.due(sim, wall):

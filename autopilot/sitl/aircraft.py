@@ -25,6 +25,8 @@ from flightsim.world import MailboxWorld, WorldConfig
 
 Vec3 = tuple[float, float, float]
 DEG = math.pi / 180.0
+BATTERY_RATE_HZ = 10.0
+"""How often the pack is drawn from the motors' current (ArduPilot reads its battery monitor at 10 Hz)."""
 
 
 class SimAircraft:
@@ -48,11 +50,15 @@ class SimAircraft:
         self.sensors = SensorSuite(sensors, self.world)
         self.wind = Wind(wind)
         self.battery = Battery()
+        self._inertial, self._imu_read = self.model.inertial, self.sensors.imu.read  # bound once: every control step
+        self.gps_due = self.sensors.gps.due  # the hal method below, without a call through it every control step
         node = self.model.fdm.get_property_manager().get_node
         # what the motors draw: each ESC takes throttle x motor current (see sitl/battery.py)
         self._motor_nodes = [(node(f"fcs/throttle-pos-norm[{i}]", False),
                               node(f"propulsion/engine[{i}]/current-amperes", False)) for i in range(4)]
         self._batt_applied: tuple[float, float] | None = None
+        self._batt_dt = 0.0
+        """Seconds of stick outputs since the pack was last drawn."""
         self.on_find = on_find
         self.baro_alt = home_alt
         self.range_m = self.world.range_to(*start_ne)
@@ -99,11 +105,7 @@ class SimAircraft:
 
     def read_imu(self) -> tuple[Vec3, Vec3, Vec3]:
         """(AHRS attitude rad, gyro rad/s, specific force m/s/s in body axes)."""
-        m = self.model
-        imu = self.sensors.imu
-        att = imu.attitude(m.attitude())
-        gyro = imu.gyro(m.body_rates())
-        return att, gyro, imu.accel(m.specific_force_body())
+        return self._imu_read(*self._inertial())
 
     def gps_due(self, t: float) -> bool:
         """True when a GPS solution is due at simulation time t."""
@@ -150,9 +152,14 @@ class SimAircraft:
             self.model.set_wind_ned(*wind.update(dt))
 
     def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
-        """Apply (roll, pitch, yaw, throttle) stick outputs and draw the battery for dt seconds."""
+        """Apply (roll, pitch, yaw, throttle) stick outputs; the battery is drawn for them (every 0.1 s)."""
         self.model.set_sticks(*sticks)
-        self.battery.update(sum(t.get_double_value() * a.get_double_value() for t, a in self._motor_nodes), dt)
+        # the current is read and integrated at BATTERY_RATE_HZ: the 8 property reads and the curve lookup are
+        # the dearest part of a control step otherwise, and the pack changes far slower
+        self._batt_dt = due = self._batt_dt + dt
+        if due >= 1.0 / BATTERY_RATE_HZ - 1e-9:
+            self._batt_dt = 0.0
+            self.battery.update(sum(t.get_double_value() * a.get_double_value() for t, a in self._motor_nodes), due)
 
     def wind_ne(self) -> tuple[float, float]:
         """Air velocity north, east (m/s), steady wind plus gust."""

@@ -31,6 +31,7 @@ CURVE = ((0.0, 3.27), (5.0, 3.61), (10.0, 3.69), (15.0, 3.71), (20.0, 3.73), (25
          (35.0, 3.79), (40.0, 3.80), (45.0, 3.82), (50.0, 3.84), (55.0, 3.85), (60.0, 3.87), (65.0, 3.91),
          (70.0, 3.95), (75.0, 3.98), (80.0, 4.02), (85.0, 4.08), (90.0, 4.11), (95.0, 4.15), (100.0, 4.20))
 """Resting volts per cell against charge left (percent): the usual published LiPo discharge curve."""
+_CURVE_PCTS = tuple(p for p, _ in CURVE)
 AVIONICS_A = 0.4
 """Current of the flight controller, GPS and radio (drawn armed or not)."""
 MOTOR_V = 14.63
@@ -43,7 +44,7 @@ DEFAULT_RES_OHM = 0.03
 def resting_voltage(charge_pct: float) -> float:
     """Pack voltage at rest with `charge_pct` percent left (linear between the curve's points)."""
     pct = min(max(charge_pct, 0.0), 100.0)
-    i = bisect.bisect_left([p for p, _ in CURVE], pct)
+    i = bisect.bisect_left(_CURVE_PCTS, pct)
     if i == 0:
         return CURVE[0][1] * CELLS
     (p0, v0), (p1, v1) = CURVE[i - 1], CURVE[i]
