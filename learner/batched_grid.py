@@ -12,7 +12,7 @@ and compares observations, rewards, ends and finds exactly; the step-for-step co
 SB3's DQN then cover the rest.
 
 Only the grid backend (`learner.grid_env.make_grid_env`) with the observation builder's default
-distance bin is done this way; `GridBatch.supports` says when, and the trainer otherwise steps
+distance bin, in the modes other than `belief`, is done this way; `GridBatch.supports` says when, and the trainer otherwise steps
 the environments themselves.
 """
 
@@ -55,9 +55,10 @@ class GridBatch:
 
     @staticmethod
     def supports(envs: list) -> bool:
-        """True when every env is the grid task with one observation mode and the default distance bin."""
+        """True when every env is the grid task with one observation mode and the default distance bin, and the mode
+        is not `belief` (its filter is numpy over every cell, per env: the envs step it themselves)."""
         return (all(isinstance(e.backend, GridWorld) for e in envs) and len({e.obs_mode for e in envs}) == 1
-                and all(e.builder.distance_bin == 1.0 for e in envs))
+                and all(e.builder.distance_bin == 1.0 for e in envs) and envs[0].obs_mode != "belief")
 
     def _read(self, k: int) -> None:
         """Take agent k's state from its environment (after a reset)."""

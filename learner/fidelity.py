@@ -66,7 +66,7 @@ def decisions_of(states: States, q: np.ndarray, task: str, mode: str, config: Wo
     keys_all = obs_keys(obs, mode, config)
     out = []
     for i in range(len(states)):
-        state = Discrete(*(int(v) for v in keys_all[i]))  # (x, y, d) and what the mode remembers, as the agent saw them
+        state = Discrete.from_key(keys_all[i], mode)  # (x, y, d) and what the mode remembers, as the agent saw them
         dec = Decision(step=int(states.step[i]), action=int(q[i].argmax()), q=tuple(map(float, q[i])), r_max=r_max,
                        task=TASKS.index(task), sigma=sigma, obs_mode=OBS_MODES.index(mode), **state_fields(state),
                        north=float((d.cell[i, 0] + 0.5) * config.cell), east=float((d.cell[i, 1] + 0.5) * config.cell),

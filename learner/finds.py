@@ -72,6 +72,7 @@ def finds_per_1000(model, obs_mode: str, seeds: Iterable[int] = range(20), steps
             # Respawn: the reading after the step is already to the new mailbox (the env's rule).
             d.mailbox[rows] = [streams[i].next() for i in rows]
             d.seen_range[rows] = d.true_range(cfg)[rows]
+            d.restart_belief(rows, cfg)
     return [int(v) for v in finds]
 
 

@@ -14,6 +14,10 @@ Modes:
   0 and all zeros before the second move). A memoryless policy over `history` can be caught
   in a short loop on some mailbox layouts; the second step lets it tell more of them apart
   (mission_files/models/README.md, "More memory, measured").
+- `belief`: `history` plus what a filter over every reading since the start (or the last find) makes of
+  them (`learner.belief`): the share of the mailbox cells still possible in each move's direction, how
+  many are possible and their mean Manhattan distance (14 floats). `history2` remembers two steps; the
+  belief summarises all of them, which is what the shortest search needs (issue 10 item 4).
 
 Each component is divided by its range so the network sees values in [0, 1] (the sign in
 [-1, 1]); the discrete values themselves are kept in `ObservationBuilder.discrete` for logs and
@@ -29,6 +33,9 @@ from gymnasium import spaces
 
 from flightsim.world import WorldConfig
 from protocol.actions import N_ACTIONS
+from learner.belief import BELIEF_FIELDS, belief_values, encode_belief
+from learner.belief import start as belief_start
+from learner.belief import update as belief_update
 from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode, history_steps
 
 __all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "history_steps", "change_steps",
@@ -57,13 +64,15 @@ def discretise(config: WorldConfig, north: float, east: float, range_m: float, d
 def observation_space(mode: str, config: WorldConfig) -> spaces.Box:
     """The Box of one observation mode: 3 floats in [0, 1], then per remembered step a change in [-1, 1] and a one-hot."""
     low = [0.0, 0.0, 0.0] + [-1.0, *[0.0] * N_ACTIONS] * history_steps(mode)
+    low += [0.0] * (len(BELIEF_FIELDS) if mode == "belief" else 0)
     return spaces.Box(np.array(low, dtype=np.float32), np.ones(len(low), dtype=np.float32), dtype=np.float32)
 
 
-def encode_values(x: int, y: int, d: int, memory, last: int, bins: int) -> list[float]:
+def encode_values(x: int, y: int, d: int, memory, last: int, bins: int, belief=()) -> list[float]:
     """The network input as Python floats: the cell and range bin scaled to [0, 1], then for each (change in
     decimetres, previous action) of `memory` (the latest first) the change / CHANGE_STEPS and the action's one-hot
-    (all zeros for -1). `last` is the largest cell index, `bins` the largest range bin. The one arithmetic of every
+    (all zeros for -1), then the belief's values if any (`learner.belief.encode_belief`). `last` is the largest cell
+    index, `bins` the largest range bin. The one arithmetic of every
     observation: `encode` and the batched trainer's grid step (`learner.batched_grid`) both call it."""
     row = [x / last, y / last, d / max(bins, 1)]
     for delta, prev in memory:
@@ -72,13 +81,15 @@ def encode_values(x: int, y: int, d: int, memory, last: int, bins: int) -> list[
             onehot[prev] = 1.0
         row.append(delta / CHANGE_STEPS)
         row += onehot
+    if belief:
+        row += encode_belief(belief, last + 1)
     return row
 
 
 def encode(mode: str, s: Discrete, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """The network input for a discrete state."""
     return np.array(encode_values(s.x, s.y, s.d, s.memory(mode), max(config.cells - 1, 1),
-                                  distance_bins(config, distance_bin)), dtype=np.float32)
+                                  distance_bins(config, distance_bin), s.belief_in(mode)), dtype=np.float32)
 
 
 class ObservationBuilder:
@@ -90,19 +101,38 @@ class ObservationBuilder:
         self.distance_bin = distance_bin
         self.space = observation_space(mode, config)
         self.discrete = Discrete(0, 0, 0)
+        self.belief: np.ndarray | None = None
+        """belief: the filter's contradiction counts per cell (`learner.belief`), (1, cells^2); None otherwise."""
 
     def reset(self, north: float, east: float, range_m: float) -> np.ndarray:
-        """First observation of an episode: no distance change, no previous action."""
-        self.discrete = Discrete(*discretise(self.config, north, east, range_m, self.distance_bin))
+        """First observation of an episode (or of the search after a find): no distance change, no previous action."""
+        x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
+        belief = ()
+        if self.mode == "belief":
+            self.belief = belief_start(np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
+            belief = belief_values(self.belief, (x, y), self.config)
+        self.discrete = Discrete(x, y, d, belief=belief)
         return self.observation()
 
-    def step(self, action: int, north: float, east: float, range_m: float, change_m: float) -> np.ndarray:
-        """Observation after `action`; `change_m` is the change of the searched mailbox's range.
+    def step(self, action: int, north: float, east: float, range_m: float, change_m: float,
+             found: bool = False) -> np.ndarray:
+        """Observation after `action`; `change_m` is the change of the searched mailbox's range, `found` whether
+        the move found it (the belief then starts over on the next mailbox, from this reading).
 
         The builder remembers what the mode observes of the steps before (history2: the previous step's change
-        and action)."""
+        and action; belief: what every reading since the start or the last find allows)."""
         x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
-        self.discrete = self.discrete.after(self.mode, x, y, d, change_steps(change_m), action)
+        delta = change_steps(change_m)
+        belief = ()
+        if self.mode == "belief":
+            if found:
+                self.belief = belief_start(np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
+            else:
+                before = self.discrete
+                belief_update(self.belief, np.array([[before.x, before.y]]), np.array([[x, y]]), np.array([d]),
+                              np.array([delta]), self.config, self.distance_bin)
+            belief = belief_values(self.belief, (x, y), self.config)
+        self.discrete = self.discrete.after(self.mode, x, y, d, delta, action, belief)
         return self.observation()
 
     def observation(self) -> np.ndarray:

@@ -89,7 +89,7 @@ class MoveFailures:
 def flight_estimates(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndarray, readings: list,
                      steps_left: int, sigma: float) -> Estimates:
     """The carried estimates at the current state of a flight (readings since the episode began or the last find)."""
-    drones = Drones.at(env.builder.discrete, readings[-1][2])
+    drones = Drones.at(env.builder.discrete, readings[-1][2], env.builder.belief)
     return source.compute(obs[None], drones, [np.array(readings)], np.array([steps_left]), sigma=sigma,
                           range_sigma=RANGE_SIGMA_M)[0]
 

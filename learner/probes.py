@@ -6,7 +6,7 @@ bottom-right = south-east = small north, large east. We use the cell two cells i
 edges. The observation also needs a distance: the probe takes the mean distance from the spot
 to a mailbox spawned uniformly over the cell centres (the distance the agent would see there
 on average), rounded to the distance bin. In `history` mode the probe is a first step: no
-distance change yet and no previous action.
+distance change yet and no previous action (and in `belief` mode the belief of that first reading).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from flightsim.world import WorldConfig
-from learner.observation import discretise, encode
+from learner.observation import ObservationBuilder, encode
 from learner.policy import q_values
 from protocol.actions import Q_COLUMNS
 from protocol.state import Discrete
@@ -47,14 +47,17 @@ def mean_mailbox_distance(config: WorldConfig, north: float, east: float) -> flo
     return float(np.hypot(n - north, e - east).mean())
 
 
-def probe_state(probe: Probe, config: WorldConfig) -> Discrete:
-    """The discrete state of a probe (see the module docstring for the distance)."""
-    return Discrete(*discretise(config, probe.north, probe.east, mean_mailbox_distance(config, probe.north, probe.east)))
+def probe_state(probe: Probe, config: WorldConfig, mode: str = "paper") -> Discrete:
+    """The discrete state of a probe (see the module docstring for the distance); in the belief mode with the
+    belief of that first reading."""
+    builder = ObservationBuilder(mode, config)
+    builder.reset(probe.north, probe.east, mean_mailbox_distance(config, probe.north, probe.east))
+    return builder.discrete
 
 
 def probe_observations(probes: tuple[Probe, ...], mode: str, config: WorldConfig) -> np.ndarray:
     """One observation row per probe."""
-    return np.stack([encode(mode, probe_state(p, config), config) for p in probes])
+    return np.stack([encode(mode, probe_state(p, config, mode), config) for p in probes])
 
 
 class QProbeCallback(BaseCallback):

@@ -21,6 +21,7 @@ import numpy as np
 
 from flightsim.grid import MOVES
 from flightsim.world import WorldConfig
+from learner import belief as belief_filter
 from learner.observation import CHANGE_STEPS, N_ACTIONS, Discrete, distance_bins, history_steps
 
 _MOVES = np.array(MOVES, dtype=np.int64)
@@ -57,6 +58,9 @@ class Drones:
     """history2: the action of the step before (-1 before the second move); None: all -1."""
     delta_before: np.ndarray | None = None
     """history2: the range change of the step before, decimetres; None: all 0."""
+    belief: np.ndarray | None = None
+    """belief: the filter's contradiction counts (N, cells^2) (`learner.belief`); None until the belief mode first
+    observes the batch (it then starts from the range read last)."""
 
     def __post_init__(self) -> None:
         n = len(self.prev)
@@ -66,11 +70,12 @@ class Drones:
             self.delta_before = np.zeros(n, dtype=np.int64)
 
     @classmethod
-    def at(cls, state: Discrete, seen_range: float) -> Drones:
-        """One drone in a discrete state (its cell and what it remembers), with the range it read; no mailbox."""
+    def at(cls, state: Discrete, seen_range: float, belief: np.ndarray | None = None) -> Drones:
+        """One drone in a discrete state (its cell and what it remembers), with the range it read and, in the belief
+        mode, the filter's counts behind `state.belief`; no mailbox."""
         return cls(np.array([[state.x, state.y]]), np.zeros((1, 2)), np.array([state.prev_action]),
                    np.array([state.delta]), np.array([seen_range]), np.array([state.prev_action_before]),
-                   np.array([state.delta_before]))
+                   np.array([state.delta_before]), None if belief is None else np.array(belief).reshape(1, -1))
 
     @classmethod
     def start(cls, cell: np.ndarray, mailbox: np.ndarray, config: WorldConfig,
@@ -83,9 +88,23 @@ class Drones:
         d.seen_range = d.read_range(config, range_noise, rng)
         return d
 
-    def take(self, idx: np.ndarray) -> Drones:
-        """The rows `idx` as a new batch (copies)."""
-        return Drones(*(getattr(self, name)[idx].copy() for name in FIELDS))
+    def take(self, idx: np.ndarray, belief: bool = True) -> Drones:
+        """The rows `idx` as a new batch (copies); `belief=False` leaves the filter's counts out (to be rebuilt)."""
+        return Drones(*(None if getattr(self, name) is None or (name == "belief" and not belief)
+                        else getattr(self, name)[idx].copy() for name in FIELDS))
+
+    def ensure_belief(self, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+        """The filter's counts, started from the last reading where the batch has none yet."""
+        if self.belief is None:
+            self.belief = belief_filter.start(self.cell, _range_bins(self.seen_range, config, distance_bin), config,
+                                              distance_bin)
+        return self.belief
+
+    def restart_belief(self, rows: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> None:
+        """After a respawn: the rows' belief starts over from their last reading (a no-op outside the belief mode)."""
+        if self.belief is not None and len(rows):
+            self.belief[rows] = belief_filter.start(self.cell[rows], _range_bins(self.seen_range[rows], config,
+                                                                                 distance_bin), config, distance_bin)
 
     def memory(self, mode: str) -> list[tuple[np.ndarray, np.ndarray]]:
         """The (range change, previous action) columns `mode` observes, the latest first (as `Discrete.memory`)."""
@@ -108,11 +127,15 @@ FIELDS = tuple(f.name for f in fields(Drones))
 """The per-row arrays of a batch, in constructor order."""
 
 
+def _range_bins(seen_range: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    return np.clip(np.round(seen_range / distance_bin), 0, distance_bins(config, distance_bin))
+
+
 def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """The network inputs of a batch, as `learner.observation.encode` builds them one by one."""
     last = max(config.cells - 1, 1)
     bins = distance_bins(config, distance_bin)
-    dist = np.clip(np.round(d.seen_range / distance_bin), 0, bins)
+    dist = _range_bins(d.seen_range, config, distance_bin)
     cols = [d.cell[:, 0] / last, d.cell[:, 1] / last, dist / max(bins, 1)]
     for delta, prev in d.memory(mode):
         cols.append(delta / CHANGE_STEPS)
@@ -120,6 +143,11 @@ def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0
         has = prev >= 0
         onehot[np.flatnonzero(has), prev[has]] = 1.0
         cols.extend(onehot.T)
+    if mode == "belief":
+        f = belief_filter.features(d.ensure_belief(config, distance_bin), d.cell, config).astype(np.float64)
+        # learner.belief.encode_belief, column-wise: the same float64 arithmetic before the cast.
+        cols += [f[:, k] / 100.0 for k in range(4)]
+        cols += [belief_filter.log_counts(config.cells)[f[:, 4].astype(np.int64)], f[:, 5] / (2.0 * last)]
     return np.stack(cols, axis=1).astype(np.float32)
 
 
@@ -133,6 +161,9 @@ def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: 
     if sigma > 0:
         ok &= rng.random(len(actions)) >= sigma
     before_seen = d.seen_range
+    before_cell = d.cell
+    if mode == "belief":
+        d.ensure_belief(config)
     d.cell = np.where(ok[:, None], target, d.cell)
     found = ok & (d.true_range(config) < config.found_radius)
     after = d.read_range(config, range_noise, rng)
@@ -145,6 +176,9 @@ def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: 
         d.delta = np.clip(np.round(change * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS).astype(np.int64)
         d.prev = actions.copy()
     d.seen_range = after
+    if mode == "belief":
+        # A row that found its mailbox ends its search (or respawns: `restart_belief`); the rest count this reading.
+        belief_filter.update(d.belief, before_cell, d.cell, _range_bins(after, config), d.delta, config)
     return found
 
 

@@ -96,7 +96,7 @@ class MailboxSearchEnv(gym.Env):
         # After a find the backend may already report the next mailbox's range: the change that
         # matters is to the mailbox that was searched for, which the find brought (about) to zero.
         change = -res.range_before if res.found else res.range_after - res.range_before
-        obs = self.builder.step(action, *self.backend.position, self.backend.range, change)
+        obs = self.builder.step(action, *self.backend.position, self.backend.range, change, res.found)
         terminated = self.task == "episodic" and res.found
         truncated = at_limit and not terminated
         info = self._info()

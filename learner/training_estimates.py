@@ -17,6 +17,7 @@ touches the training's random streams, so a seed trains the same agent with or w
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,8 +44,13 @@ def _memory_columns(mode: str) -> range:
     return range(3, 3 + (1 + N_ACTIONS) * history_steps(mode), 1 + N_ACTIONS)
 
 
+def _belief_column(mode: str) -> int | None:
+    """Where the belief's values start in an encoded observation (None outside the belief mode)."""
+    return 3 + (1 + N_ACTIONS) * history_steps(mode) if mode == "belief" else None
+
+
 def state_keys(obs: np.ndarray, mode: str, cells: int, bins: int) -> np.ndarray:
-    """The discrete state keys (x, y, d[, delta, prev[, delta before, prev before]]) of encoded observations."""
+    """The discrete state keys (x, y, d[, delta, prev[, delta before, prev before]][, belief]) of encoded observations."""
     obs = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)
     last = max(cells - 1, 1)
     cols = [np.rint(obs[:, 0] * last), np.rint(obs[:, 1] * last), np.rint(obs[:, 2] * max(bins, 1))]
@@ -52,6 +58,10 @@ def state_keys(obs: np.ndarray, mode: str, cells: int, bins: int) -> np.ndarray:
         onehot = obs[:, c + 1:c + 1 + N_ACTIONS]
         prev = np.where(onehot.max(axis=1) > 0.5, onehot.argmax(axis=1), -1)
         cols += [np.rint(obs[:, c] * CHANGE_STEPS), prev]
+    b = _belief_column(mode)
+    if b is not None:  # learner.belief.encode_belief, inverted
+        cols += [np.rint(obs[:, b + k] * 100.0) for k in range(4)]
+        cols += [np.rint(np.exp(obs[:, b + 4] * np.log(cells * cells))), np.rint(obs[:, b + 5] * 2.0 * last)]
     return np.stack(cols, axis=1).astype(np.int64)
 
 
@@ -65,6 +75,10 @@ def state_key(obs: np.ndarray, mode: str, cells: int, bins: int) -> tuple[int, .
         onehot = v[c + 1:c + 1 + N_ACTIONS]
         top = max(onehot)
         key += (round(v[c] * CHANGE_STEPS), onehot.index(top) if top > 0.5 else -1)
+    b = _belief_column(mode)
+    if b is not None:
+        key += tuple(round(v[b + k] * 100.0) for k in range(4))
+        key += (round(math.exp(v[b + 4] * math.log(cells * cells))), round(v[b + 5] * 2.0 * last))
     return key
 
 

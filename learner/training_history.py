@@ -33,7 +33,7 @@ def probabilities_for(agent, state: Discrete, q: np.ndarray, r_max: float) -> tu
             probes = []
         cfg = WorldConfig()
         for probe in probes:
-            if probe_state(probe, cfg).key(agent.obs_mode) == key:
+            if probe_state(probe, cfg, agent.obs_mode).key(agent.obs_mode) == key:
                 n = 0
                 with log.open() as f:
                     for row in csv.DictReader(f):

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flightsim.world import WorldConfig
+from learner.belief import from_readings
 from learner.rollouts import FIELDS, Drones, action_outcomes, move, observe, q_forward
 from learner.search_env import EPISODE_LIMIT
 
@@ -81,7 +82,7 @@ def on_policy(layers: list, task: str, mode: str, config: WorldConfig, n: int, r
     end = np.full(n, horizon)
     alive = np.ones(n, dtype=bool)
     for t in range(horizon):
-        snaps.append(d.take(np.arange(n)))
+        snaps.append(d.take(np.arange(n), belief=False))  # the belief is rebuilt from the readings below
         segs.append(seg.copy())
         reads[t] = np.column_stack([_centres(d.cell, config), d.seen_range])
         acts = q_forward(layers, observe(d, mode, config)).argmax(axis=1)
@@ -94,12 +95,16 @@ def on_policy(layers: list, task: str, mode: str, config: WorldConfig, n: int, r
             rows = np.flatnonzero(found)
             d.mailbox[rows] = _centres(_random_cells(len(rows), config, rng), config)
             d.seen_range[rows] = d.read_range(config, range_noise, rng)[rows]
+            d.restart_belief(rows, config)
             seg[rows] = t + 1
     pick = (rng.random(n) * end).astype(np.int64)
     rows = np.arange(n)
-    state = Drones(*(np.stack([getattr(snaps[t], name)[i] for i, t in enumerate(pick)]) for name in FIELDS))
+    state = Drones(*(None if name == "belief" else np.stack([getattr(snaps[t], name)[i] for i, t in enumerate(pick)])
+                     for name in FIELDS))
     start = np.array([segs[t][i] for i, t in enumerate(pick)])
     history = [reads[start[i]:pick[i] + 1, i].copy() for i in rows]
+    if mode == "belief":
+        state.belief = np.stack([from_readings(h, config) for h in history])
     left = EPISODE_LIMIT - pick if episodic else np.full(n, SUCCESS_HORIZON)
     return States("on-policy", state, pick, left, history)
 
@@ -109,6 +114,8 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
     """`n` states after 1 to 5 random moves from a random start (none of which found the mailbox)."""
     cells, boxes = _starts(n, config, rng)
     d = Drones.start(cells, boxes, config, range_noise, rng)
+    if mode == "belief":
+        d.ensure_belief(config)
     k = rng.integers(1, MAX_RANDOM_MOVES + 1, size=n)
     reads = [[(*_centres(d.cell[i], config), d.seen_range[i])] for i in range(n)]
     for t in range(MAX_RANDOM_MOVES):
@@ -117,7 +124,8 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
         found = move(sub, rng.integers(0, 4, size=len(rows)), config, mode, 0.0, range_noise, rng)
         # A random move onto the mailbox would end the search: such a state is drawn again from scratch.
         for name in FIELDS:
-            getattr(d, name)[rows] = getattr(sub, name)
+            if getattr(d, name) is not None:  # the belief's counts exist in the belief mode only
+                getattr(d, name)[rows] = getattr(sub, name)
         for j, i in enumerate(rows):
             reads[i].append((*_centres(d.cell[i], config), d.seen_range[i]))
         if found.any():
@@ -125,7 +133,9 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
             c2, b2 = _starts(len(redo), config, rng)
             fresh = Drones.start(c2, b2, config, range_noise, rng)
             for name in FIELDS:
-                getattr(d, name)[redo] = getattr(fresh, name)
+                if name != "belief":  # restarted from the fresh reading below
+                    getattr(d, name)[redo] = getattr(fresh, name)
+            d.restart_belief(redo, config)
             for j, i in enumerate(redo):
                 reads[i] = [(*_centres(d.cell[i], config), d.seen_range[i])]
             k[redo] = 0

@@ -15,15 +15,15 @@ from typing import Any
 
 from protocol.actions import N_ACTIONS, action_index
 from protocol.mavlink import mavlink
-from protocol.state import OBS_MODES, Discrete
+from protocol.state import BELIEF_FIELDS, OBS_MODES, Discrete
 from protocol.tasks import TASKS
 
 DECISION_NAME = "xrl"
 """DEBUG_FLOAT_ARRAY.name of a decision."""
-LAYOUT_VERSION = 3
+LAYOUT_VERSION = 4
 """Version 2 adds the carried success estimates (data[21:48]), version 3 the history2 state's step before
-(data[48:50]); version 1 and 2 logs still decode, without them."""
-READ_VERSIONS = (1, 2, 3)
+(data[48:50]), version 4 the belief state's values (data[50:56]); version 1-3 logs still decode, without them."""
+READ_VERSIONS = (1, 2, 3, 4)
 N_FLOATS = 58
 
 # Indices into DEBUG_FLOAT_ARRAY.data, as in docs/interfaces.md.
@@ -38,6 +38,8 @@ I_MEMORY, I_LEARNED = slice(37, 41), slice(41, 45)
 I_FLAGS, I_MOVES, I_MOVES_FAILED = 45, 46, 47
 # Version 3: the step before of the history2 observation (0 and -1 otherwise).
 I_CHANGE_BEFORE, I_PREV_BEFORE = 48, 49
+# Version 4: the belief observation's values (protocol.state.BELIEF_FIELDS; 0 otherwise).
+I_BELIEF = slice(50, 50 + len(BELIEF_FIELDS))
 F_ROLLOUT, F_BOUNDS, F_MEMORY, F_LEARNED = 1, 2, 4, 8
 NO_STEPS = -1.0
 """Wire value of "no simulated find" in the expected-steps fields."""
@@ -142,6 +144,8 @@ def check_ranges(data: Sequence[float]) -> None:
     _check_memory(data, I_CHANGE, I_PREV, "")
     if data[I_VERSION] >= 3:
         _check_memory(data, I_CHANGE_BEFORE, I_PREV_BEFORE, " before")
+    if data[I_VERSION] >= 4:
+        _check_belief(data[I_BELIEF])
     if data[I_VERSION] < 2 or not math.isfinite(data[I_FLAGS]):
         return  # version 1 carries nothing further; bad flags are the decoder's to report
     if not data[I_MOVES] >= 0:
@@ -165,11 +169,20 @@ def _check_memory(data: Sequence[float], i_change: int, i_prev: int, before: str
         raise ValueError(f"decision previous action{before} must be -1..{N_ACTIONS - 1}, got {data[i_prev]!r}")
 
 
-def state_fields(state: Discrete) -> dict[str, int]:
-    """A discrete state as the keyword arguments of `Decision` (x_cell ... prev_action_before)."""
+def _check_belief(values: Sequence[float]) -> None:
+    """The belief's values: four shares in 0..100 %, a candidate count >= 0 and a mean distance >= 0 (all 0: none)."""
+    *shares, count, moves = (float(v) for v in values)
+    if not all(0 <= v <= 100 for v in shares):
+        raise ValueError(f"decision belief shares must lie in 0..100 %, got {shares!r}")
+    if not (count >= 0 and moves >= 0):
+        raise ValueError(f"decision belief candidates and expected moves must be >= 0, got {count!r} and {moves!r}")
+
+
+def state_fields(state: Discrete) -> dict:
+    """A discrete state as the keyword arguments of `Decision` (x_cell ... prev_action_before, belief)."""
     return {"x_cell": state.x, "y_cell": state.y, "distance_bin": state.d, "last_change": state.delta,
             "prev_action": state.prev_action, "last_change_before": state.delta_before,
-            "prev_action_before": state.prev_action_before}
+            "prev_action_before": state.prev_action_before, "belief": tuple(state.belief)}
 
 
 def _choices(names: tuple[str, ...]) -> str:
@@ -208,6 +221,8 @@ class Decision:
     """history2: the range change of the step before (decimetres; version 3, data[48])."""
     prev_action_before: int = -1
     """history2: the action of the step before (-1 for none; version 3, data[49])."""
+    belief: tuple[int, ...] = ()
+    """belief: the BELIEF_FIELDS values (version 4, data[50:56]); empty in the other modes."""
     estimates: Estimates = field(default_factory=Estimates)
     moves: int = 0
     """Moves flown so far in this flight (the pilot's count behind sigma)."""
@@ -234,6 +249,10 @@ class Decision:
         if self.version < 3 and (OBS_MODES[self.obs_mode] == "history2" or self.last_change_before
                                  or self.prev_action_before != -1):
             raise ValueError(f"decision layout version {self.version} has no history2 state (version 3 has)")
+        if self.version < 4 and (OBS_MODES[self.obs_mode] == "belief" or self.belief):
+            raise ValueError(f"decision layout version {self.version} has no belief state (version 4 has)")
+        if self.belief and len(self.belief) != len(BELIEF_FIELDS):
+            raise ValueError(f"a decision's belief has {len(BELIEF_FIELDS)} values, got {len(self.belief)}")
         if not 0 <= self.moves_failed <= self.moves:
             raise ValueError(f"decision failed moves must lie in 0..moves, got {self.moves_failed} of {self.moves}")
         if self.step < 0:
@@ -243,12 +262,12 @@ class Decision:
     def state(self) -> Discrete:
         """The discrete state the agent decided in (with the step before, in history2 mode)."""
         return Discrete(self.x_cell, self.y_cell, self.distance_bin, self.last_change, self.prev_action,
-                        self.last_change_before, self.prev_action_before)
+                        self.last_change_before, self.prev_action_before, tuple(self.belief))
 
     @property
     def state_key(self) -> tuple[int, ...]:
         """Key of the per-state normalisation: (x, y, distance) in paper mode, plus (change, prev) per step the
-        mode remembers (one in history mode, two in history2)."""
+        mode remembers (one in history and belief mode, two in history2), plus the belief's values."""
         return self.state.key(OBS_MODES[self.obs_mode])
 
     @property
@@ -277,6 +296,8 @@ class Decision:
             data[I_MOVES], data[I_MOVES_FAILED] = float(self.moves), float(self.moves_failed)
         if self.version >= 3:
             data[I_CHANGE_BEFORE], data[I_PREV_BEFORE] = float(self.last_change_before), float(self.prev_action_before)
+        if self.version >= 4 and self.belief:
+            data[I_BELIEF] = [float(v) for v in self.belief]
         return data
 
     def encode(self, mav: Any = None) -> Any:
@@ -303,7 +324,7 @@ class Decision:
         if version not in READ_VERSIONS:
             raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {READ_VERSIONS})")
         check_ranges(data)
-        v2, v3 = version >= 2, version >= 3
+        v2, v3, v4 = version >= 2, version >= 3, version >= 4
         return cls(
             step=_as_int(data[I_STEP], "step"),
             action=_as_int(data[I_ACTION], "action"),
@@ -328,6 +349,8 @@ class Decision:
             moves_failed=_as_int(data[I_MOVES_FAILED], "failed moves") if v2 else 0,
             last_change_before=_as_int(data[I_CHANGE_BEFORE], "last distance change before") if v3 else 0,
             prev_action_before=_as_int(data[I_PREV_BEFORE], "previous action before") if v3 else -1,
+            belief=tuple(_as_int(v, "belief value") for v in data[I_BELIEF])
+            if v4 and _as_int(data[I_OBS_MODE], "observation mode") == OBS_MODES.index("belief") else (),
             version=version,
         )
 

@@ -90,7 +90,7 @@ def test_decision_round_trip_with_the_step_before():
                  distance_bin=28, last_change=-7, prev_action=2, last_change_before=10, prev_action_before=0,
                  north=39.5, east=0.5, range_m=28.25, time_usec=5_000)
     data = d.to_floats()
-    assert data[0] == 3.0 and data[11] == 2.0 and data[48:50] == [10.0, 0.0]
+    assert data[0] == 4.0 and data[11] == 2.0 and data[48:50] == [10.0, 0.0]
     buf = mavlink2.MAVLink(None, srcSystem=253, srcComponent=191)
     msg = mavlink2.MAVLink(None).parse_buffer(d.encode().pack(buf))[0]
     back = Decision.from_message(msg)

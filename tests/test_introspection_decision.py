@@ -36,12 +36,42 @@ def test_round_trip_through_mavlink2_bytes():
 def test_layout_indices_follow_the_interface_document():
     data = DECISION.to_floats()
     assert len(data) == N_FLOATS == 58
-    assert data[:7] == [3.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
+    assert data[:7] == [4.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
     assert data[7:11] == [1.5, -2.25, 3.125, 0.5]
     assert data[11:21] == [1.0, 38.0, 2.0, 17.0, -1.0, 1.0, 38.5, 2.5, 17.25, 4.0]
     # No estimates carried; 48, 49: the step before of a history2 state (none: 0, -1).
     assert all(v == 0.0 for v in data[21:48]) and data[48:50] == [0.0, -1.0]
+    # 50-55: the belief state's values (none outside the belief mode).
     assert all(v == 0.0 for v in data[50:])
+
+
+BELIEF = dataclasses.replace(DECISION, obs_mode=3, belief=(97, 0, 2, 1, 12, 9))
+
+
+def test_a_belief_state_travels_in_version_4():
+    """The belief mode's six values sit in data[50:56], come back from the wire and are part of the state key."""
+    data = BELIEF.to_floats()
+    assert data[0] == 4.0 and data[11] == 3.0 and data[50:56] == [97.0, 0.0, 2.0, 1.0, 12.0, 9.0]
+    assert all(v == 0.0 for v in data[56:])
+    back = Decision.from_message(_wire(BELIEF.encode()))
+    assert back == BELIEF and back.state.belief == (97, 0, 2, 1, 12, 9)
+    assert back.state_key == (38, 2, 17, -1, 1, 97, 0, 2, 1, 12, 9)
+
+
+def test_older_layouts_cannot_carry_a_belief_state():
+    with pytest.raises(ValueError, match="version 3 has no belief state"):
+        dataclasses.replace(BELIEF, version=3)
+    with pytest.raises(ValueError, match="6 values"):
+        dataclasses.replace(BELIEF, belief=(1, 2))
+
+
+@pytest.mark.parametrize("index, value, match", [(50, 101.0, "belief shares"), (54, -1.0, "belief candidates"),
+                                                 (55, 0.5, "whole number")])
+def test_bad_belief_values_are_rejected(index, value, match):
+    data = BELIEF.to_floats()
+    data[index] = value
+    with pytest.raises(ValueError, match=match):
+        Decision.from_floats(data)
 
 
 def test_state_key_paper_and_history_mode():
@@ -63,7 +93,7 @@ def test_other_messages_are_not_decisions():
 
 
 @pytest.mark.parametrize("index, value, match", [
-    (0, 4.0, "layout version"),
+    (0, 5.0, "layout version"),
     (48, 11.0, "change before"),
     (49, 4.0, "previous action before"),
     (45, 16.0, "flags"),

@@ -23,7 +23,7 @@ def _drones_of(envs) -> Drones:
     return Drones.start(cells, boxes, envs[0].backend.config)
 
 
-@pytest.mark.parametrize("mode", ["paper", "history", "history2"])
+@pytest.mark.parametrize("mode", ["paper", "history", "history2", "belief"])
 @pytest.mark.parametrize("task", ["episodic", "non-episodic"])
 def test_batched_moves_equal_the_environment(task: str, mode: str) -> None:
     """Random moves (border refusals included) give exactly the env's observations and finds."""
