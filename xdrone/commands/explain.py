@@ -16,9 +16,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--distance", type=float, required=True, help="range to the mailbox in metres")
     p.add_argument("--task", default=None, help="episodic or non-episodic (default: from the model's train.json)")
     p.add_argument("--delta", default="0", metavar="DM",
-                   help=f"history and history2 modes: last range change in decimetres, a whole number in "
+                   help=f"history, history2 and belief modes: last range change in decimetres, a whole number in "
                         f"-{CHANGE_STEPS}..{CHANGE_STEPS} (default 0)")
-    p.add_argument("--prev", default=None, help="history and history2 modes: previous action name")
+    p.add_argument("--prev", default=None, help="history, history2 and belief modes: previous action name")
     p.add_argument("--delta-before", default="0", metavar="DM",
                    help="history2 mode: the range change of the step before --delta, decimetres (default 0)")
     p.add_argument("--prev-before", default=None,
@@ -73,6 +73,13 @@ def run(args: argparse.Namespace) -> int:
     agent = load_agent(args.model, args.task)
     x, y, d = discretise(cfg, cfg.cell_centre(args.x), cfg.cell_centre(args.y), args.distance)
     state = Discrete(x, y, d, delta, prev, delta_before, prev_before).seen_in(agent.obs_mode)
+    if agent.obs_mode == "belief":
+        # The command line gives one reading: the belief is what that reading alone allows.
+        from dataclasses import replace
+
+        from learner.belief import belief_values, start
+
+        state = replace(state, belief=belief_values(start(np.array([[x, y]]), np.array([d]), cfg), (x, y), cfg))
     obs = encode(agent.obs_mode, state, cfg)
     q = q_values(agent.model, obs[None])[0]
     chosen = int(q.argmax())
@@ -92,6 +99,10 @@ def run(args: argparse.Namespace) -> int:
     for (change, action), when in zip(state.memory(agent.obs_mode), ("", " before")):
         print(f"       last range change{when} {change:+d} dm, previous action{when} "
               f"{ACTIONS[action] if action >= 0 else 'none'}")
+    if state.belief:
+        *shares, count, moves = state.belief
+        print(f"       belief from this one reading: {count} cells possible, about {moves} moves away; "
+              + ", ".join(f"{a} {s} %" for a, s in zip(ACTIONS, shares)))
     for i, a in enumerate(ACTIONS):
         mark = "  <- chosen" if i == chosen else ""
         more = f"   about {steps[i]:.0f} steps" if steps[i] == steps[i] else ""

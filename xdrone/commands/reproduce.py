@@ -23,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `xdrone reproduce`."""
     p.add_argument("--steps", type=int, default=None, help="time steps per agent (default: the paper's 35 000)")
     p.add_argument("--seeds", type=_int_list, default=[0, 1, 2, 3, 4], help="agent seeds, e.g. '0,1,2,3,4' (default 5 agents)")
-    p.add_argument("--obs", default="paper", help="observation mode(s): paper, history, history2 or a list such as 'paper,history' (default paper)")
+    p.add_argument("--obs", default="paper", help="observation mode(s): paper, history, history2, belief or a list such as 'paper,history' (default paper)")
     p.add_argument("--jobs", type=int, default=2, help="agents trained at once (default 2, one per core)")
     p.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output folder (default runs/reproduce)")
     p.add_argument("--eval-episodes", type=int, default=200,

@@ -11,7 +11,7 @@ from protocol.errors import XdroneError
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `xdrone train`."""
     p.add_argument("--task", default="episodic", help="episodic or non-episodic (default episodic)")
-    p.add_argument("--obs", default="paper", help="observation mode: paper, history or history2 (default paper)")
+    p.add_argument("--obs", default="paper", help="observation mode: paper, history, history2 or belief (default paper)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the agent's network, exploration and the grid's start cells and mailboxes (default 0)")
     p.add_argument("--steps", type=int, default=None, help="time steps (default: the paper's 35 000)")
