@@ -28,7 +28,7 @@ from collections.abc import Iterator
 from protocol.decision import (I_ACTION, I_CHANGE, I_CHANGE_BEFORE, I_DIST, I_EPISODE, I_FLAGS, I_FOUND, I_MEMORY, I_MOVES,
                                I_MOVES_FAILED, I_NORTH, I_OBS_MODE, I_PREV, I_PREV_BEFORE, I_Q, I_Q_HI, I_Q_LO, I_R_MAX, I_RANGE,
                                I_RO_CANDIDATES, I_RO_SPREAD, I_RO_STEPS, I_RO_SUCCESS, I_SIGMA, I_STEP, I_TASK,
-                               I_VERSION, I_VISITS, I_X, I_Y, I_EAST, I_LEARNED, Decision, Estimates)
+                               I_VERSION, I_VISITS, I_X, I_Y, I_EAST, I_LEARNED, I_BELIEF, Decision, Estimates)
 from protocol.mavlink import mavlink as M, new_codec
 
 NAN, INF = float("nan"), float("inf")
@@ -56,14 +56,15 @@ VALID_STEP0 = 1_000_000
 
 # (index or slice, bad values): each makes a decision invalid by docs/interfaces.md
 CORRUPTIONS: list[tuple[object, tuple[float, ...]]] = [
-    (I_VERSION, (0.0, 4.0, 2.5, NAN, INF, -1.0)), (I_TASK, (2.0, -1.0, 0.5, NAN)),
+    (I_VERSION, (0.0, 5.0, 2.5, NAN, INF, -1.0)), (I_TASK, (2.0, -1.0, 0.5, NAN)),
     (I_R_MAX, (0.0, -5.0, NAN, INF)), (I_SIGMA, (-0.1, 1.5, NAN, INF)), (I_STEP, (-1.0, 0.5, NAN, INF)),
     (I_EPISODE, (-1.0, 0.5, NAN, INF)), (I_ACTION, (4.0, -1.0, 1.5, NAN)), (I_Q, (NAN, INF, -INF)),
-    (I_OBS_MODE, (3.0, -1.0, NAN)), (I_X, (-1.0, 0.5, NAN, INF)), (I_Y, (-1.0, 0.5, NAN, -INF)),
+    (I_OBS_MODE, (4.0, -1.0, NAN)), (I_X, (-1.0, 0.5, NAN, INF)), (I_Y, (-1.0, 0.5, NAN, -INF)),
     (I_DIST, (-1.0, 0.5, NAN)), (I_CHANGE, (11.0, -11.0, 0.5, NAN)), (I_PREV, (-2.0, 4.0, 0.5, NAN)),
     (I_NORTH, (NAN, INF, -INF)), (I_EAST, (NAN, INF)), (I_RANGE, (NAN, INF, -1.0)), (I_FOUND, (-1.0, 0.5, NAN)),
     (I_FLAGS, (16.0, -1.0, 0.5, NAN)), (I_MOVES, (-1.0, 0.5, NAN)), (I_MOVES_FAILED, (-1.0, 0.5, NAN)),
     (I_CHANGE_BEFORE, (11.0, -11.0, 0.5, NAN)), (I_PREV_BEFORE, (-2.0, 4.0, 0.5, NAN)),
+    (I_BELIEF, (-1.0, NAN, -INF)),  # invalid for every one of the six (shares 0..100, count and moves >= 0)
 ]
 BLOCK_CORRUPTIONS: dict[int, list[tuple[object, tuple[float, ...]]]] = {
     1: [(I_RO_SUCCESS, (1.5, -0.1, NAN, INF)), (I_RO_STEPS, (-2.0, INF, NAN)), (I_RO_SPREAD, (NAN, 2.0, -0.5)),
@@ -163,8 +164,9 @@ class FuzzGenerator:
             q_bounds=tuple(sorted((rng.uniform(-200, 200), rng.uniform(-200, 200)))) if flags & 2 else None,
             training_visits=rng.randrange(0, 10**6) if flags & 2 else 0,
             memory=probs() if flags & 4 else None, learned=probs() if flags & 8 else None)
-        mode = rng.randrange(3)  # paper, history, history2
+        mode = rng.randrange(4)  # paper, history, history2, belief
         history, history2 = mode >= 1, mode == 2
+        belief = (*(rng.randrange(101) for _ in range(4)), rng.randrange(1, 1601), rng.randrange(79)) if mode == 3 else ()
         moves = rng.randrange(0, 500)
         return Decision(step=step, action=rng.randrange(4), q=tuple(rng.uniform(-200, 200) for _ in range(4)),
                         r_max=rng.choice((100.0, 1.0, 10.0)), task=rng.randrange(2), sigma=rng.random(),
@@ -175,7 +177,7 @@ class FuzzGenerator:
                         last_change_before=rng.randrange(-10, 11) if history2 else 0,
                         prev_action_before=rng.randrange(-1, 4) if history2 else -1, north=rng.uniform(0, 40),
                         east=rng.uniform(0, 40), range_m=rng.uniform(0, 60), found=rng.randrange(0, 50),
-                        time_usec=rng.randrange(2**63), estimates=est, moves=moves,
+                        time_usec=rng.randrange(2**63), estimates=est, moves=moves, belief=belief,
                         moves_failed=rng.randrange(0, moves + 1))
 
     def corrupt_floats(self) -> list[float]:

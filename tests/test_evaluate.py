@@ -52,6 +52,7 @@ def one_thread():
 
 @pytest.mark.parametrize("name, task, mode, seed", [
     ("episodic-history", "episodic", "history", EVAL_SEED),
+    ("episodic-belief", "episodic", "belief", EVAL_SEED),
     ("episodic-paper", "episodic", "paper", 17),  # mostly failures: the time limit is covered
     ("non-episodic-history", "non-episodic", "history", EVAL_SEED),
 ])

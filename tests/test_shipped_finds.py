@@ -1,4 +1,4 @@
-"""The shipped agents' goals of issue 10 (items 3 and 4), measured on the grid (slow: about 10 s)."""
+"""The shipped agents' goals of issue 10 (items 3 and 4), measured on the grid (slow: about 20 s)."""
 
 from __future__ import annotations
 
@@ -27,19 +27,20 @@ def test_shipped_non_episodic_model_finds_25_per_1000_steps_on_average_and_10_on
     assert min(finds) >= 10, finds
 
 
-def shipped_episodic_evaluation():
-    meta = json.loads((MODELS / "episodic-history" / "train.json").read_text())
+def shipped_episodic_evaluation(name: str):
+    meta = json.loads((MODELS / name / "train.json").read_text())
     assert meta["task"] == "episodic"
-    model = DQN.load(MODELS / "episodic-history" / "model.zip", device="cpu")
+    model = DQN.load(MODELS / name / "model.zip", device="cpu")
     return evaluate(model, "episodic", meta["obs_mode"], episodes=1000)
 
 
-def test_shipped_episodic_model_succeeds_in_99_percent_of_1000_episodes():
-    assert shipped_episodic_evaluation().success_rate >= 0.99
+def test_shipped_belief_model_succeeds_in_99_percent_of_1000_episodes_at_most_1_15_times_the_optimal_path():
+    # Training seed 0, the first of eight; all eight meet this goal (1.067-1.083x, mission_files/models/README.md).
+    res = shipped_episodic_evaluation("episodic-belief")
+    assert res.success_rate >= 0.99 and res.mean_ratio <= 1.15, res
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 item 4 is open: the shipped episodic agent flies 1.17x the optimal "
-                   "path over 1000 episodes; 16 more agents (35 000 and 100 000 steps, lr 1e-3 and 3e-4) gave "
-                   "1.17-1.20 (mission_files/models/README.md). Strict: remove the marker once a model meets it.")
-def test_shipped_episodic_model_flies_at_most_1_15_times_the_optimal_path():
-    assert shipped_episodic_evaluation().mean_ratio <= 1.15
+def test_shipped_history_model_succeeds_in_99_percent_of_1000_episodes():
+    # The history observation's agent, kept for comparison (it flies about 1.17x the optimal path).
+    res = shipped_episodic_evaluation("episodic-history")
+    assert res.success_rate >= 0.99, res

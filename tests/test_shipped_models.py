@@ -35,9 +35,11 @@ def test_every_shipped_model_has_its_command_in_the_readme():
         assert command in readme, command
 
 
-# The episodic one: the cheapest to remake (35 000 steps); the non-episodic model (200 000 steps,
-# the batched trainer) was remade by its command once and matched byte for byte (README.md there).
-@pytest.mark.parametrize("name", ["episodic-history"])
+# An episodic one: the cheapest to remake (35 000 steps); the belief model, the one the episodic demo flies (the
+# history model, made by the same SB3 path, was checked here until it was shipped). The non-episodic models
+# (200 000 and 400 000 steps, the batched trainer) were remade by their commands once and matched byte for byte
+# (README.md there).
+@pytest.mark.parametrize("name", ["episodic-belief"])
 def test_the_documented_train_command_remakes_a_shipped_model_byte_for_byte(tmp_path, name):
     shipped = MODELS / name
     meta = json.loads((shipped / "train.json").read_text())
