@@ -32,11 +32,15 @@ RULED_OUT = 1 << 20
 """Contradiction count of a cell the drone has stood on: more than any run of readings can give another cell."""
 
 
-@lru_cache(maxsize=8)
-def _grid(cells: int) -> tuple[np.ndarray, np.ndarray]:
-    """(north index, east index) of every cell, north-major (as `learner.rollouts.cell_centres`)."""
+@lru_cache(maxsize=4)
+def _tables(cells: int, cell: float, distance_bin: float, max_bin: int) -> tuple[np.ndarray, np.ndarray]:
+    """(C, C) metres between every two cell centres, and their range bins (as `learner.observation.discretise`
+    rounds them, half to even): computed once (20 MB and 5 MB for the 40 x 40 square), then rows are looked up."""
     n, e = np.meshgrid(np.arange(cells), np.arange(cells), indexing="ij")
-    return n.ravel().astype(np.float64), e.ravel().astype(np.float64)
+    n, e = n.ravel().astype(np.float64), e.ravel().astype(np.float64)
+    dist = np.hypot(n[:, None] - n[None, :], e[:, None] - e[None, :]) * cell
+    bins = np.clip(np.round(dist / distance_bin), 0, max_bin).astype(np.int16)
+    return dist, bins
 
 
 def candidate_count(config: WorldConfig) -> int:
@@ -44,16 +48,11 @@ def candidate_count(config: WorldConfig) -> int:
     return config.cells * config.cells
 
 
-def _distances(cells: np.ndarray, config: WorldConfig) -> np.ndarray:
-    """(N, C) metres from each drone's cell centre to every cell centre."""
-    gn, ge = _grid(config.cells)
-    c = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
-    return np.hypot(gn[None, :] - c[:, :1], ge[None, :] - c[:, 1:]) * config.cell
-
-
-def _bins(dist: np.ndarray, config: WorldConfig, distance_bin: float) -> np.ndarray:
-    # learner.observation.discretise's rounding (half to even), as arrays.
-    return np.clip(np.round(dist / distance_bin), 0, int(round(config.max_range / distance_bin)))
+def _rows(cells: np.ndarray, config: WorldConfig, distance_bin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(flat cell indices (N,), metres (N, C) and range bins (N, C) from each drone's cell centre to every cell)."""
+    dist, bins = _tables(config.cells, config.cell, distance_bin, int(round(config.max_range / distance_bin)))
+    own = _own(cells, config)
+    return own, dist[own], bins[own]
 
 
 def _own(cells: np.ndarray, config: WorldConfig) -> np.ndarray:
@@ -63,8 +62,9 @@ def _own(cells: np.ndarray, config: WorldConfig) -> np.ndarray:
 
 def start(cells: np.ndarray, d: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """(N, C) contradiction counts after the first reading: the range bin `d` seen from `cells`."""
-    viol = (_bins(_distances(cells, config), config, distance_bin) != np.asarray(d).reshape(-1, 1)).astype(np.int32)
-    viol[np.arange(len(viol)), _own(cells, config)] = RULED_OUT
+    own, _, bins = _rows(cells, config, distance_bin)
+    viol = (bins != np.asarray(d).reshape(-1, 1)).astype(np.int32)
+    viol[np.arange(len(viol)), own] = RULED_OUT
     return viol
 
 
@@ -72,24 +72,29 @@ def update(viol: np.ndarray, before: np.ndarray, cells: np.ndarray, d: np.ndarra
            config: WorldConfig, distance_bin: float = 1.0) -> None:
     """Count, in place, the contradictions of one more reading: the range bin `d` and the change `delta`
     (decimetres) seen after moving from the cells `before` to `cells` (the same cells when the move failed)."""
-    now = _distances(cells, config)
-    change = np.clip(np.round((now - _distances(before, config)) * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS)
-    viol += (_bins(now, config, distance_bin) != np.asarray(d).reshape(-1, 1))
-    viol += (change != np.asarray(delta).reshape(-1, 1))
-    viol[np.arange(len(viol)), _own(cells, config)] = RULED_OUT
+    own, now, bins = _rows(cells, config, distance_bin)
+    _, then, _ = _rows(before, config, distance_bin)
+    change = np.clip(np.round((now - then) * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS)
+    viol += bins != np.asarray(d).reshape(-1, 1)
+    viol += change != np.asarray(delta).reshape(-1, 1)
+    viol[np.arange(len(viol)), own] = RULED_OUT
 
 
 def features(viol: np.ndarray, cells: np.ndarray, config: WorldConfig) -> np.ndarray:
     """(N, 6) integers: the BELIEF_FIELDS of each row (shares in percent of the possible cells left, right,
     forward and backward of the drone; how many are possible; their mean Manhattan distance in moves, rounded)."""
-    gn, ge = _grid(config.cells)
-    c = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
-    possible = viol == viol.min(axis=1, keepdims=True)
-    count = possible.sum(axis=1)
-    dn, de = gn[None, :] - c[:, :1], ge[None, :] - c[:, 1:]
-    sides = [(possible & (de < 0)).sum(axis=1), (possible & (de > 0)).sum(axis=1),
-             (possible & (dn > 0)).sum(axis=1), (possible & (dn < 0)).sum(axis=1)]
-    manhattan = (possible * (np.abs(dn) + np.abs(de))).sum(axis=1)
+    k = config.cells
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    possible = (viol == viol.min(axis=1, keepdims=True)).reshape(-1, k, k)
+    # Possible cells per north index (a row of the square) and per east index (a column): the shares and the
+    # Manhattan sum follow from these 2 x 40 numbers instead of four masks over the 1600 cells.
+    per_north, per_east = possible.sum(axis=2), possible.sum(axis=1)
+    count = per_north.sum(axis=1)
+    idx = np.arange(k)
+    x, y = c[:, :1], c[:, 1:]
+    sides = [(per_east * (idx < y)).sum(axis=1), (per_east * (idx > y)).sum(axis=1),
+             (per_north * (idx > x)).sum(axis=1), (per_north * (idx < x)).sum(axis=1)]
+    manhattan = (per_north * np.abs(idx - x)).sum(axis=1) + (per_east * np.abs(idx - y)).sum(axis=1)
     cols = [np.rint(100.0 * s / count) for s in sides] + [count, np.rint(manhattan / count)]
     return np.stack(cols, axis=1).astype(np.int64)
 
@@ -105,7 +110,7 @@ def from_readings(readings: np.ndarray, config: WorldConfig, distance_bin: float
     r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
     last = config.cells - 1
     cells = np.clip(np.floor(r[:, :2] / config.cell), 0, last).astype(np.int64)
-    d = _bins(r[:, 2], config, distance_bin)
+    d = np.clip(np.round(r[:, 2] / distance_bin), 0, int(round(config.max_range / distance_bin)))
     viol = start(cells[:1], d[:1], config, distance_bin)
     for t in range(1, len(r)):
         delta = max(-CHANGE_STEPS, min(CHANGE_STEPS, round((r[t, 2] - r[t - 1, 2]) * CHANGE_STEPS)))
