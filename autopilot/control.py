@@ -1,6 +1,6 @@
 """Cascaded control: reference trajectory -> position -> velocity -> attitude -> JSBSim's rate loop.
 
-The outer loops run at the control rate (60 Hz by default) on the ESTIMATED state; their output
+The outer loops run at the control rate (20 Hz by default, VehicleConfig.control_rate_hz) on the ESTIMATED state; their output
 is the F450's stick inputs, which its own rate PIDs (240 Hz, inside JSBSim) track.
 
 Why a reference trajectory: the F450's rate loop is limited to 0.75 rad/s per axis, so the lean
@@ -223,14 +223,12 @@ class Path:
         """Move the reference on by dt."""
         if self.target is None or self.reached:
             return
-        if self._plan is not None:
-            self._advance_plan(dt)
-        else:
-            self._advance_stopping(dt, g)
-
-    def _advance_plan(self, dt: float) -> None:
-        self._t = t = self._t + dt
         plan = self._plan
+        if plan is None:
+            self._advance_stopping(dt, g)
+            return
+        # along the planned S-curve (inline: this runs every control step of a move)
+        self._t = t = self._t + dt
         if t >= self._total:
             self.p = list(self.target)
             self.v = [0.0, 0.0, 0.0]
@@ -343,7 +341,7 @@ class Controller:
         pp, pv, pa, pj = path.p, path.v, path.a, path.j
         jn, je = pj[0], pj[1]
         (pos_xy_p, vel_xy_p, vel_xy_i, pos_z_p, vel_z_p, vel_z_i, ang_rp_p, ang_yaw_p, hover, lead, amax, k,
-         lo, hi) = g.loop()
+         lo, hi) = g._loop or g.loop()  # the cached tuple without a call, once computed
         # --- horizontal: path + position/velocity feedback -> acceleration
         vn_c = pv[0] + pos_xy_p * (pp[0] - pos[0])
         ve_c = pv[1] + pos_xy_p * (pp[1] - pos[1])

@@ -1,4 +1,4 @@
-"""Position/velocity estimation: a filterpy Kalman filter fusing the IMU (prediction) with GPS and barometer.
+"""Position/velocity estimation: a Kalman filter fusing the IMU (prediction) with GPS and barometer.
 
 State x = [north, east, down, v_north, v_east, v_down] in the local NED frame (metres, m/s).
 The IMU's specific force, rotated to NED by the AHRS attitude and with gravity added back, is
@@ -9,9 +9,10 @@ does in ArduPilot's EKF output to the controllers.
 Two rates, like ArduPilot's EKF3 and its output predictor: the Kalman filter proper (predict
 with the IMU acceleration averaged over the interval, then update) runs when a GPS/baro
 sample arrives (5 Hz by default); between samples an output predictor integrates each IMU sample
-(60 Hz) from the filter's latest state, so the controllers always see a current estimate.
-This keeps the numpy work at the GPS rate, which is what lets the whole vehicle run far faster than
-real time (the filter at 60 Hz cost as much as the controller).
+(at the control rate) from the filter's latest state, so the controllers always see a current estimate.
+This keeps the filter's work at the GPS rate, which is what lets the whole vehicle run far faster than
+real time (the filter at 60 Hz cost as much as the controller). The filter is the 6-state one, written out
+as three independent 2-state blocks (AxisKalman): the same arithmetic without numpy, or filterpy's import of scipy.
 
 Without GPS (a dropout, SIM_GPS_DISABLE) the filter dead-reckons on the IMU: the output predictor
 integrates the accelerometer as before, the barometer still holds the height, and the horizontal

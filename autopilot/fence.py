@@ -76,7 +76,8 @@ class Fence:
         if not c.enabled:
             return None
         m = c.margin
-        if c.type_mask & TYPE_BOX:
+        if c.type_mask & TYPE_BOX and not (c.n_min - m <= north <= c.n_max + m and c.e_min - m <= east <= c.e_max + m):
+            # outside the box with its margin (checked first: this runs at 10 Hz and is almost always inside)
             for excess, edge in ((c.n_min - north, "south"), (north - c.n_max, "north"),
                                  (c.e_min - east, "west"), (east - c.e_max, "east")):
                 if excess > m:

@@ -93,7 +93,6 @@ class FlightLoop:
         # kept that way so that runs stay bit-identical
         st.est_pos = est.pos
         st.est_vel = est.vel
-        ac.update_wind(dt)
         # mode -> setpoint -> controller -> sticks
         self.modes.current.update(dt)
         sp = st.sp

@@ -103,11 +103,9 @@ class Aircraft(Protocol):
     def on_ground(self) -> bool:
         """True while the gear carries the aircraft."""
 
-    def update_wind(self, dt: float) -> None:
-        """Let the wind evolve by dt."""
-
     def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
-        """Apply (roll, pitch, yaw, throttle) stick outputs for the next dt seconds."""
+        """Apply (roll, pitch, yaw, throttle) stick outputs for the next dt seconds (a simulation lets its
+        wind and battery run on with them)."""
 
     def wind_ne(self) -> tuple[float, float]:
         """Air velocity north, east (m/s): what the airspeed is reckoned against."""

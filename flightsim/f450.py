@@ -119,6 +119,10 @@ class F450:
         self._n_we = node("atmosphere/wind-east-fps", False)
         self._n_wd = node("atmosphere/wind-down-fps", False)
         self.run = self.fdm.run  # bound once: the 240 Hz loop calls it directly
+        # bound once too: read, and written, at every control step
+        self._imu_getters = tuple(n.get_double_value for n in (self._n_phi, self._n_theta, self._n_psi, self._n_p,
+                                                               self._n_q, self._n_r, self._n_ax, self._n_ay, self._n_az))
+        self._stick_setters = tuple(n.set_double_value for n in (self._n_ail, self._n_ele, self._n_rud, self._n_thr))
         self.reset()
 
     def reset(self) -> None:
@@ -153,10 +157,11 @@ class F450:
     # --- inputs
     def set_sticks(self, roll: float, pitch: float, yaw: float, throttle: float) -> None:
         """Stick inputs: roll/pitch/yaw in [-1, 1] (x 0.75 = body-rate request, rad/s), throttle in [0, 1]."""
-        self._n_ail.set_double_value(roll)
-        self._n_ele.set_double_value(pitch)
-        self._n_rud.set_double_value(yaw)
-        self._n_thr.set_double_value(throttle)
+        ail, ele, rud, thr = self._stick_setters
+        ail(roll)
+        ele(pitch)
+        rud(yaw)
+        thr(throttle)
 
     def set_wind_ned(self, north: float, east: float, down: float) -> None:
         """Wind velocity (the air's motion, towards NED) in m/s, through JSBSim's atmosphere."""
@@ -202,10 +207,8 @@ class F450:
 
     def inertial(self) -> tuple[float, float, float, float, float, float, float, float, float]:
         """(roll, pitch, yaw rad, p, q, r rad/s, specific force x, y, z m/s/s): what an IMU reads, in one call."""
-        return (self._n_phi.get_double_value(), self._n_theta.get_double_value(), self._n_psi.get_double_value(),
-                self._n_p.get_double_value(), self._n_q.get_double_value(), self._n_r.get_double_value(),
-                self._n_ax.get_double_value() * FT, self._n_ay.get_double_value() * FT,
-                self._n_az.get_double_value() * FT)
+        phi, theta, psi, p, q, r, ax, ay, az = self._imu_getters
+        return phi(), theta(), psi(), p(), q(), r(), ax() * FT, ay() * FT, az() * FT
 
     def on_ground(self) -> bool:
         """True when a skid contact carries weight."""

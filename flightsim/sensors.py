@@ -141,16 +141,16 @@ class Gps:
             self.last = GpsReading(t, fix, sats, 0.0, 0.0, 0.0, math.nan, math.nan, math.nan,
                                    0.0, 0.0, 0.0, 99.99, 99.99)
             return self.last
-        n = true_ned[0] + c.gps_noise_m * g()
-        e = true_ned[1] + c.gps_noise_m * g()
-        d = true_ned[2] + c.gps_alt_noise_m * g()
+        w = g.nine()  # one block draw per solution; its first six are used
+        sh, sv = c.gps_noise_m, c.gps_vel_noise_mps
+        n = true_ned[0] + sh * w[0]
+        e = true_ned[1] + sh * w[1]
+        d = true_ned[2] + c.gps_alt_noise_m * w[2]
         lat, lon, alt = to_lla(n, e, d)
         self.last = GpsReading(
             t, fix, sats, lat, lon, alt, n, e, d,
-            true_vel[0] + c.gps_vel_noise_mps * g(),
-            true_vel[1] + c.gps_vel_noise_mps * g(),
-            true_vel[2] + c.gps_vel_noise_mps * g(),
-            max(c.gps_noise_m, 0.01), max(c.gps_alt_noise_m, 0.01),
+            true_vel[0] + sv * w[3], true_vel[1] + sv * w[4], true_vel[2] + sv * w[5],
+            max(sh, 0.01), max(c.gps_alt_noise_m, 0.01),
         )
         return self.last
 
@@ -225,7 +225,10 @@ class RangeSensor:
 
     def measure(self, north: float, east: float) -> float:
         """Measured range in metres from the true position, clipped to [0, the square's diagonal]."""
-        r = self.world.range_to(north, east)
+        return self.from_true(self.world.range_to(north, east))
+
+    def from_true(self, r: float) -> float:
+        """Measured range from the true range r (m), clipped to [0, the square's diagonal]."""
         s = self.config.range_noise_m
         if s > 0.0:
             r += s * self.noise()

@@ -249,7 +249,9 @@ def test_events_reach_subscribers_and_can_be_disconnected():
 
 
 def test_forced_disarm_in_flight_falls_and_can_fly_again():
-    v = airborne(6.0)
+    # from 1.5 m: dropped from 6 m the airframe lands upside down in about half the sensor seeds (the skids'
+    # contact at 11 m/s), so which side up it came to rest was the seed's luck, not the disarm's doing
+    v = airborne(1.5)
     assert v.disarm(force=True).ok and not v.armed
     v.run_for(4.0)
     assert v.landed and abs(v.true_position_ned()[2]) < 0.05

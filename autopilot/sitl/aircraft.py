@@ -49,6 +49,8 @@ class SimAircraft:
         self.world = MailboxWorld(world, seed=mailbox_seed)
         self.sensors = SensorSuite(sensors, self.world)
         self.wind = Wind(wind)
+        self._wind_on = self.wind.active
+        """Whether the wind needs updating (false in still air: then a control step skips it)."""
         self.battery = Battery()
         self._inertial, self._imu_read = self.model.inertial, self.sensors.imu.read  # bound once: every control step
         self.gps_due = self.sensors.gps.due  # the hal method below, without a call through it every control step
@@ -89,6 +91,7 @@ class SimAircraft:
         s.gps_disabled = bool(p("SIM_GPS_DISABLE"))
         w = self.wind.config
         w.speed_mps, w.from_deg, w.gust_sigma_mps = p("SIM_WIND_SPD"), p("SIM_WIND_DIR"), p("SIM_WIND_TURB")
+        self._wind_on = self.wind.active
         b = self.battery
         b.capacity_mah, b.resistance_ohm = p("BATT_CAPACITY"), p("SIM_BATT_RES_OHM")
         batt = (p("SIM_BATT_VOLTAGE"), p("SIM_BATT_CAP_AH"))
@@ -132,8 +135,9 @@ class SimAircraft:
         """Measure the range to the mailbox; arriving over one counts a find (and may respawn it)."""
         n, e, _ = self.true_position_ned()
         world = self.world
-        self.range_m = self.sensors.range.measure(n, e)
-        inside = world.is_found(n, e)
+        r = world.range_to(n, e)  # once for the sensor and the find (this runs at 10 Hz)
+        self.range_m = self.sensors.range.from_true(r)
+        inside = r < world.config.found_radius
         if inside and not self._found_inside:
             world.register_find()  # non-episodic task: the world respawns the mailbox here
             self.range_m = self.sensors.range.measure(n, e)
@@ -145,24 +149,28 @@ class SimAircraft:
         """True while the gear carries the aircraft."""
         return self.model.on_ground()
 
-    def update_wind(self, dt: float) -> None:
-        """Let the gusts evolve by dt (at the control rate) and blow the model with the result."""
-        wind = self.wind
-        if wind.active:
-            self.model.set_wind_ned(*wind.update(dt))
-
     def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
-        """Apply (roll, pitch, yaw, throttle) stick outputs; the battery is drawn for them (every 0.1 s)."""
-        self.model.set_sticks(*sticks)
+        """Apply (roll, pitch, yaw, throttle) stick outputs for the next dt seconds; the wind and battery run on with them."""
+        model = self.model
+        model.set_sticks(*sticks)
+        if self._wind_on:  # gusts evolve at the control rate, then blow the model
+            wind = self.wind
+            model.set_wind_ned(*wind.update(dt))
+            self._wind_on = wind.active
         # the current is read and integrated at BATTERY_RATE_HZ: the 8 property reads and the curve lookup are
         # the dearest part of a control step otherwise, and the pack changes far slower
         self._batt_dt = due = self._batt_dt + dt
         if due >= 1.0 / BATTERY_RATE_HZ - 1e-9:
             self._batt_dt = 0.0
-            self.battery.update(sum(t.get_double_value() * a.get_double_value() for t, a in self._motor_nodes), due)
+            (t0, a0), (t1, a1), (t2, a2), (t3, a3) = self._motor_nodes
+            self.battery.update(t0.get_double_value() * a0.get_double_value() + t1.get_double_value() * a1.get_double_value()
+                                + t2.get_double_value() * a2.get_double_value() + t3.get_double_value() * a3.get_double_value(),
+                                due)
 
     def wind_ne(self) -> tuple[float, float]:
         """Air velocity north, east (m/s), steady wind plus gust."""
+        if not self._wind_on:
+            return 0.0, 0.0  # still air (the slow checks and the airspeed ask often)
         wind = self.wind
         wn, we = wind.steady_ned()
         wn += wind.gust_n

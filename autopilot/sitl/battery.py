@@ -77,6 +77,16 @@ class Battery:
     """SIM_BATT_VOLTAGE: the resting voltage the pack was (re)started at."""
     remaining_ah: float = field(default=DEFAULT_CAP_AH)
     """The pack's charge left (truth)."""
+    _rest: tuple[float, float, float] = field(default=(-1.0, -1.0, 0.0), init=False, repr=False, compare=False)
+    """(remaining_ah, pack_capacity_ah, resting voltage) of the last curve lookup."""
+
+    def resting_v(self) -> float:
+        """The pack's resting voltage at its charge (looked up again only when the charge changed)."""
+        at_ah, at_cap, v = self._rest
+        if at_ah != self.remaining_ah or at_cap != self.pack_capacity_ah:
+            v = resting_voltage(self.pack_charge_pct)
+            self._rest = (self.remaining_ah, self.pack_capacity_ah, v)
+        return v
 
     def restart(self, set_voltage: float, pack_capacity_ah: float) -> None:
         """SIM_BATT_VOLTAGE / SIM_BATT_CAP_AH changed: the charge becomes what a pack resting at that voltage holds."""
@@ -96,7 +106,7 @@ class Battery:
         """Pack voltage under the present load (SIM_BATT_VOLTAGE, constant, for an unlimited pack)."""
         if self.pack_capacity_ah <= 0.0:
             return self.set_voltage
-        return max(0.0, resting_voltage(self.pack_charge_pct) - self.resistance_ohm * self.current_a)
+        return max(0.0, self.resting_v() - self.resistance_ohm * self.current_a)
 
     @property
     def remaining_pct(self) -> float:
@@ -105,10 +115,11 @@ class Battery:
 
     def update(self, motor_amps_x_throttle: float, dt: float) -> None:
         """Draw for dt seconds; `motor_amps_x_throttle` is the sum over the motors of throttle x motor current (A)."""
-        v = self.voltage_v if self.pack_capacity_ah <= 0.0 else resting_voltage(self.pack_charge_pct)
+        v = self.voltage_v if self.pack_capacity_ah <= 0.0 else self.resting_v()
         motors = MOTOR_V * max(motor_amps_x_throttle, 0.0) / max(v - self.resistance_ohm * self.current_a, 1.0)
         self.current_a = AVIONICS_A + motors
         used_ah = self.current_a * dt / 3600.0
         self.consumed_mah += used_ah * 1000.0
         if self.pack_capacity_ah > 0.0:
             self.remaining_ah = max(0.0, self.remaining_ah - used_ah)
+            self.resting_v()  # the one curve lookup per draw: voltage_v reads it until the next
