@@ -352,5 +352,6 @@ def test_accepted_target_is_echoed_at_once(sim):
     sim.gcs.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0x0DF8, 1.5, 0.5, -4, 0, 0, 0, 0,
                                                    0, 0, 0, 0)
     # the regular stream is 4 Hz (0.25 s); the echo comes within a control step or two
-    echo = sim.wait_for("POSITION_TARGET_LOCAL_NED", lambda m: abs(m.x - 1.5) < 1e-3, sim_timeout=0.05)
+    echo = sim.wait_for("POSITION_TARGET_LOCAL_NED", lambda m: abs(m.x - 1.5) < 1e-3,
+                        sim_timeout=2 * sim.vehicle.ctrl_dt)
     assert echo is not None and abs(echo.y - 0.5) < 1e-3

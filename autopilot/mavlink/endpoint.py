@@ -20,6 +20,7 @@ telemetry samples are skipped, never texts.
 
 from __future__ import annotations
 
+import math
 import select
 import sys
 import time
@@ -91,6 +92,7 @@ class Endpoint:
             self._handlers[name] = self.params.handle
         self._handlers["PARAM_REQUEST_LIST"] = self._param_list
         self._echo_pending = False
+        self._echo_at = 0.0
         self._greeted: set[tuple[Peer, int, int]] = set()
         self._setup_poller()
 
@@ -148,12 +150,18 @@ class Endpoint:
                 self._always.append(link)
 
     def echo_target(self) -> None:
-        """Send POSITION_TARGET_LOCAL_NED at the next service, once the mode has taken the new target."""
+        """Send POSITION_TARGET_LOCAL_NED once the mode has taken the new target (at its next control step)."""
+        v = self.vehicle
+        period = getattr(v, "ctrl_dt", 0.0)
+        now = v.time_s
+        # the first control step after now (one at now itself has already run): a service between the two, as
+        # when a packet wakes the runner mid-period, would still see the previous setpoint
+        self._echo_at = (math.floor(now / period + 1e-6) + 1) * period - 1e-9 if period > 0 else now
         self._echo_pending = True
 
     def service(self) -> None:
         """Read and handle what has arrived, run the protocols' timers, send due telemetry."""
-        if self._echo_pending:
+        if self._echo_pending and self.vehicle.time_s >= self._echo_at:
             self._echo_pending = False
             msg = self.telemetry.position_target_local_ned()
             if msg is not None:
