@@ -1,6 +1,6 @@
 """Benchmark: real-time factor of the whole vehicle vs a bare JSBSim F450 loop, and the 1 m move.
 
-Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--no-mavlink]
+Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--no-mavlink] [--control-rate HZ]
 
 The whole vehicle is JSBSim at 240 Hz + sensors + estimator + controller + modes, flying 1 m
 GUIDED moves at the default (maximum) speed, at `--speedup max`, stepped as the runner steps it
@@ -27,15 +27,15 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from autopilot.modes import GUIDED  # noqa: E402
-from autopilot.vehicle import Vehicle  # noqa: E402
+from autopilot.vehicle import Vehicle, VehicleConfig  # noqa: E402
 from flightsim.f450 import F450  # noqa: E402
 
 MOVES = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)]
 
 
-def airborne(alt: float = 5.0) -> Vehicle:
+def airborne(alt: float = 5.0, config: VehicleConfig | None = None) -> Vehicle:
     """A vehicle hovering in GUIDED at (5.5, 5.5, -alt)."""
-    v = Vehicle()
+    v = Vehicle(config)
     v.run_for(2.5)
     assert v.set_mode(GUIDED).ok and v.arm().ok and v.takeoff(alt).ok
     v.run_for(6.0)
@@ -137,9 +137,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--moves", type=int, default=8, help="1 m moves per vehicle round")
     ap.add_argument("--per-move", type=float, default=2.0, help="simulated seconds per move")
     ap.add_argument("--no-mavlink", action="store_true", help="leave the MAVLink endpoint out")
+    ap.add_argument("--control-rate", type=float, default=None,
+                    help="VehicleConfig.control_rate_hz (default: the vehicle's own)")
     args = ap.parse_args(argv)
 
-    v = airborne()
+    v = airborne(config=None if args.control_rate is None else VehicleConfig(control_rate_hz=args.control_rate))
     tel = None
     if not args.no_mavlink:
         try:
