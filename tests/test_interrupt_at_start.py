@@ -41,8 +41,28 @@ def _startup_s(args: list[str], log) -> float:
 # The pilot's start-up is 3-5 s of imports and the model load: its two instants are the spawn itself and about
 # halfway, inside DQN.load (where torch's lazy imports wrapped a Ctrl-C as a RuntimeError); the station's twelve
 # span the pymavlink import, whose bare `except:` swallowed it.
+@pytest.fixture
+def launched_from_a_script():
+    """This process ignores SIGINT while it starts the children, as a shell without job control starts a
+    background command (`xdrone mission ... &` in a script): the children inherit the ignored disposition."""
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 @pytest.mark.parametrize("command, instants", [("station", 12), ("fly", 2)])
 def test_ctrl_c_during_start_up_ends_the_command_at_once(tmp_path, command, instants):
+    _ctrl_c_at_instants(tmp_path, command, instants)
+
+
+def test_a_launcher_started_with_ctrl_c_ignored_still_stops_its_children_with_it(tmp_path, launched_from_a_script):
+    # Before the fix the station ran on at every instant (a 2026-12-22 fresh-clone run started in the background).
+    _ctrl_c_at_instants(tmp_path, "station", 4)
+
+
+def _ctrl_c_at_instants(tmp_path, command: str, instants: int) -> None:
     args = _args(command, tmp_path)
     ready = _startup_s(args, tmp_path / "probe.log")
     slow = []

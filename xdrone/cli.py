@@ -62,21 +62,31 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     return parser
 
 
-def _die_with_parent() -> None:
-    """A launcher's child: the kernel sends us SIGTERM when the launcher dies, even by SIGKILL."""
+def _die_with_parent() -> bool:
+    """A launcher's child: the kernel sends us SIGTERM when the launcher dies, even by SIGKILL. True for a child."""
     from xdrone.scenario.processes import PARENT_ENV
 
     parent = os.environ.pop(PARENT_ENV, None)
     if not parent or not sys.platform.startswith("linux"):
-        return
+        return bool(parent)
     import ctypes
 
     try:
         ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
     except (OSError, AttributeError):
-        return
+        return True
     if str(os.getppid()) != parent:  # the launcher died before prctl took effect
         sys.exit(143)
+    return True
+
+
+def _take_ctrl_c_from_the_launcher() -> None:
+    """A launcher's child obeys the launcher's SIGINT even when it inherited SIGINT ignored: a shell without job
+    control starts background commands so (`xdrone mission ... &` in a script, CI runners), and the launcher's
+    gentle stop of its children is a SIGINT. The signal is still blocked here (processes.Child), and Linux keeps
+    a blocked signal pending even while it is ignored, so one sent during the imports is delivered at the unblock."""
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,9 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     command = "xdrone"
     try:
-        _die_with_parent()
+        launched = _die_with_parent()
         parser = build_parser(argv)  # imports the command's modules: a Ctrl-C may land here too
         args = parser.parse_args(argv)
+        if launched:
+            _take_ctrl_c_from_the_launcher()
         # A launcher's child starts with SIGINT blocked (processes.Child): a Ctrl-C that came during the
         # imports above is delivered here, inside the handler below, instead of where a bare `except:` hides it.
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
