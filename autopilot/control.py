@@ -1,6 +1,6 @@
 """Cascaded control: reference trajectory -> position -> velocity -> attitude -> JSBSim's rate loop.
 
-The outer loops run at the control rate (20 Hz by default, VehicleConfig.control_rate_hz) on the ESTIMATED state; their output
+The outer loops run at the control rate (60 Hz by default, VehicleConfig.control_rate_hz) on the ESTIMATED state; their output
 is the F450's stick inputs, which its own rate PIDs (240 Hz, inside JSBSim) track.
 
 Why a reference trajectory: the F450's rate loop is limited to 0.75 rad/s per axis, so the lean

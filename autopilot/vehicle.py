@@ -26,7 +26,7 @@ Construction
 
 Clock (simulation time; the runner paces it for --speedup)
     v.time_s            simulation seconds since boot (float); v.time_boot_ms (int); v.time_us (int)
-    v.step()            one physics tick (1/240 s); estimator/controller run every 12th tick (20 Hz)
+    v.step()            one physics tick (1/240 s); estimator/controller run every 4th tick (60 Hz)
     v.run_for(seconds)  many ticks (fast path, use it for batches)
     v.dt                physics tick length (1/240)
 
@@ -172,12 +172,12 @@ class VehicleConfig:
     sensors: SensorConfig = field(default_factory=SensorConfig)
     wind: WindConfig = field(default_factory=WindConfig)
     param_file: str | None = None
-    control_rate_hz: float = 20.0
+    control_rate_hz: float = 60.0
     """Rate of the estimator's output predictor, the modes and the position/velocity/attitude loops (the
-    F450's own rate loop runs at the physics rate inside JSBSim). 20 Hz, not ArduCopter's 50-400 Hz:
-    at --speedup max each control step costs Python work and a cold restart of JSBSim, and below 0.7 of the
-    bare JSBSim loop the vehicle was not fast enough at 30 Hz (docs/vehicle-speed.md); the 1 m move settles
-    as fast as at 60 Hz, in still air and in wind. Keep it a divisor of 240 and a multiple of 10 (the 10 Hz
+    F450's own rate loop runs at the physics rate inside JSBSim). 60 Hz, within ArduCopter's 50-400 Hz. 20 Hz makes
+    the whole vehicle 0.73 of the bare JSBSim loop instead of 0.57, and the still-air 1 m move settles as fast, but
+    it loses gusts: in 8 m/s wind with 3 m/s gusts the suite's wind test failed 3 of 6 runs at 20 Hz, 1 of 6 at
+    30 Hz, none of 6 at 60 Hz (docs/vehicle-speed.md). Keep it a divisor of 240 and a multiple of 10 (the 10 Hz
     checks and the 5 Hz GPS then run at exactly their rates)."""
     physics_rate_hz: float = 240.0
     start_ne: tuple[float, float] = (0.0, 0.0)
