@@ -15,16 +15,16 @@ IDS = ["xdrone/MailboxEpisodic-v0", "xdrone/MailboxNonEpisodic-v0"]
 
 
 @pytest.mark.parametrize("env_id", IDS)
-@pytest.mark.parametrize("mode", ["paper", "history", "history2"])
+@pytest.mark.parametrize("mode", ["paper", "history", "history2", "belief"])
 def test_check_env_gymnasium_and_sb3(env_id, mode):
     env = gym.make(env_id, obs_mode=mode)
     check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(env.unwrapped, warn=True)
-    assert env.observation_space.shape == {"paper": (3,), "history": (8,), "history2": (13,)}[mode]
+    assert env.observation_space.shape == {"paper": (3,), "history": (8,), "history2": (13,), "belief": (14,)}[mode]
 
 
 @pytest.mark.parametrize("env_id", IDS)
-@pytest.mark.parametrize("mode", ["paper", "history", "history2"])
+@pytest.mark.parametrize("mode", ["paper", "history", "history2", "belief"])
 def test_deterministic_under_a_seed(env_id, mode):
     def rollout(seed):
         env = gym.make(env_id, obs_mode=mode)

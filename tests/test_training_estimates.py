@@ -37,14 +37,17 @@ def test_recording_does_not_change_the_agent(task: str) -> None:
     assert rec.updates > 0
 
 
-@pytest.mark.parametrize("mode", ["history", "history2"])
+@pytest.mark.parametrize("mode", ["history", "history2", "belief"])
 def test_state_keys_invert_the_encoding(mode: str) -> None:
     """Every component of the discrete state comes back from the network input (per row and one by one)."""
     from learner.training_estimates import state_key
 
     cfg = make_grid_env("episodic", mode).backend.config
-    states = [Discrete(0, 39, 12, -10, -1, 4, 1), Discrete(17, 3, 56, 7, 2, -10, 3), Discrete(39, 0, 0, 0, 3),
-              Discrete(5, 6, 7, 1, 0, 10, 0)]
+    states = [Discrete(0, 39, 12, -10, -1, 4, 1, (0, 100, 0, 0, 1, 0)),
+              Discrete(17, 3, 56, 7, 2, -10, 3, (25, 25, 50, 50, 1600, 78)),
+              Discrete(39, 0, 0, 0, 3, belief=(33, 67, 12, 88, 1599, 19)),
+              Discrete(5, 6, 7, 1, 0, 10, 0, (100, 0, 100, 0, 3, 1))]
+    states = [s.seen_in(mode) for s in states]
     obs = np.stack([encode(mode, s, cfg) for s in states])
     keys = state_keys(obs, mode, cfg.cells, distance_bins(cfg))
     assert [tuple(k) for k in keys] == [s.key(mode) for s in states]
