@@ -46,7 +46,11 @@ def probability_figure(problogs: list[Path], probe: str, title: str, path: Path,
     ax.set_ylim(0, 102)
     ax.set_title(f"{title}  ({len(curves)} agents, mean ± 1 std)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
+    if curves:
+        ax.legend(loc="lower right")
+    else:  # a run shorter than its learning start logged no probe values: say so rather than draw blank axes
+        ax.text(0.5, 0.5, "no probe values logged (the run ended before learning started)", ha="center",
+                va="center", transform=ax.transAxes)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
