@@ -31,7 +31,6 @@ from dataclasses import dataclass
 import numpy as np
 
 G = 9.80665
-cos, sin = math.cos, math.sin  # bound once: the control step calls them
 
 # EKF_STATUS_FLAGS of ArduPilot's dialect (EKF_STATUS_REPORT.flags): autopilot/ does not import the
 # MAVLink dialect, so the values it reports are spelled out here
@@ -250,30 +249,8 @@ class Estimator:
         v[2] += ad * dt
 
     def predict_imu(self, f_body: tuple[float, float, float], att: tuple[float, float, float], dt: float) -> None:
-        """`predict` with the acceleration from the accelerometer and the attitude (`accel_ned_from_imu`), in one call."""
-        roll, pitch, yaw = att
-        cr, sr = cos(roll), sin(roll)
-        cp, sp = cos(pitch), sin(pitch)
-        cy, sy = cos(yaw), sin(yaw)
-        fx, fy, fz = f_body
-        an = cp * cy * fx + (sr * sp * cy - cr * sy) * fy + (cr * sp * cy + sr * sy) * fz
-        ae = cp * sy * fx + (sr * sp * sy + cr * cy) * fy + (cr * sp * sy - sr * cy) * fz
-        ad = -sp * fx + sr * cp * fy + cr * cp * fz + G
-        self.accel_ned = (an, ae, ad)
-        self.since_gps_s += dt
-        s = self._acc_sum
-        s[0] += an * dt
-        s[1] += ae * dt
-        s[2] += ad * dt
-        self._acc_t += dt
-        p, v = self.pos, self.vel
-        h = 0.5 * dt * dt
-        p[0] += v[0] * dt + an * h
-        p[1] += v[1] * dt + ae * h
-        p[2] += v[2] * dt + ad * h
-        v[0] += an * dt
-        v[1] += ae * dt
-        v[2] += ad * dt
+        """`predict` with the acceleration from the accelerometer and the attitude (`accel_ned_from_imu`)."""
+        self.predict(self.accel_ned_from_imu(f_body, att[0], att[1], att[2]), dt)
 
     def _filter_predict(self) -> None:
         """Kalman predict over the time since the last update, with the mean IMU acceleration."""

@@ -14,6 +14,7 @@ It is an experiment, not a product path: the stacked observation is not an obser
 the project (the decision message, the station and the flight backend know `paper` and `history`).
 
     .venv/bin/python bench/memory_observation.py --bound
+    .venv/bin/python bench/memory_observation.py --greedy-belief   # the belief mode's hand policy, ~10 s
     .venv/bin/python bench/memory_observation.py --agents --k 2 --seeds 4 --jobs 2   # ~15 min on 2 cores
 """
 
@@ -146,11 +147,39 @@ def bound(episodes: int) -> None:
               f"steps / optimal {ratio:.3f} over {episodes} episodes", flush=True)
 
 
+def greedy_belief(episodes: int) -> None:
+    """Print success and path ratio of the hand policy "move towards the largest share" over the `belief`
+    observation's filter, on the shipped figures' episodes (learner.evaluate's seeds and 150-step limit)."""
+    from learner.evaluate import EVAL_SEED as SHIPPED_EVAL_SEED
+    from learner.evaluate import optimal_steps
+    from learner.grid_env import make_grid_env
+    from learner.search_env import EPISODE_LIMIT
+
+    env = make_grid_env("episodic", "belief")
+    shares = slice(8, 12)  # x, y, d, the change, the one-hot of the previous action, then the four shares
+    ok, ratios = 0, []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=SHIPPED_EVAL_SEED + i)
+        opt = optimal_steps(env)
+        for t in range(1, EPISODE_LIMIT + 1):
+            obs, _, term, trunc, _ = env.step(int(np.argmax(obs[shares])))
+            if term:
+                ok += 1
+                ratios.append(t / max(opt, 1))
+                break
+            if trunc:
+                break
+    print(f"towards the largest share of the belief's cells: success {ok / episodes:.3f}, steps / optimal "
+          f"{np.mean(ratios):.3f} over {episodes} episodes", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the chosen measurements and print one JSON line per agent."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bound", action="store_true", help="the Bayes policy's figures")
     ap.add_argument("--agents", action="store_true", help="train and evaluate stacked-observation agents")
+    ap.add_argument("--greedy-belief", action="store_true",
+                    help="the hand policy towards the largest share over the belief observation's filter")
     ap.add_argument("--k", type=int, default=2, help="steps of history stacked (1 = the shipped observation)")
     ap.add_argument("--seeds", type=int, default=4, help="training seeds 0..N-1 per task")
     ap.add_argument("--tasks", default="episodic,non-episodic")
@@ -159,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.bound:
         bound(args.episodes)
+    if args.greedy_belief:
+        greedy_belief(args.episodes)
     if args.agents:
         jobs = [(t, args.k, s) for t in args.tasks.split(",") for s in range(args.seeds)]
         with ProcessPoolExecutor(args.jobs) as pool:

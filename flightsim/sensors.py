@@ -53,8 +53,8 @@ class NormalStream:
         self.rng = rng
         self.block = block
         self._ones = iter(())
-        self._threes = iter(())
-        self._nines = iter(())
+        self._vectors: dict[int, object] = {}
+        """Per vector length k, an iterator over k-sample lists cut from one block draw."""
 
     def __call__(self) -> float:
         """The next N(0, 1) sample."""
@@ -64,21 +64,21 @@ class NormalStream:
             self._ones = iter(self.rng.standard_normal(self.block).tolist())
             return next(self._ones)
 
+    def vector(self, k: int) -> list[float]:
+        """k N(0, 1) samples at once, from a block of (block // k, k) draws of their own."""
+        try:
+            return next(self._vectors[k])
+        except (KeyError, StopIteration):
+            self._vectors[k] = it = iter(self.rng.standard_normal((self.block // k, k)).tolist())
+            return next(it)
+
     def three(self) -> list[float]:
         """Three N(0, 1) samples at once (one call per IMU vector)."""
-        try:
-            return next(self._threes)
-        except StopIteration:
-            self._threes = iter(self.rng.standard_normal((self.block // 3, 3)).tolist())
-            return next(self._threes)
+        return self.vector(3)
 
     def nine(self) -> list[float]:
         """Nine N(0, 1) samples at once (one call per IMU read: attitude, gyro and accelerometer)."""
-        try:
-            return next(self._nines)
-        except StopIteration:
-            self._nines = iter(self.rng.standard_normal((self.block // 9, 9)).tolist())
-            return next(self._nines)
+        return self.vector(9)
 
 
 @dataclass

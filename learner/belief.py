@@ -25,7 +25,7 @@ import numpy as np
 from flightsim.world import WorldConfig
 from protocol.state import BELIEF_FIELDS, CHANGE_STEPS
 
-__all__ = ["BELIEF_FIELDS", "RULED_OUT", "candidate_count", "start", "update", "features", "from_readings",
+__all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "from_readings",
            "belief_values", "encode_belief", "log_counts"]
 
 RULED_OUT = 1 << 20
@@ -41,11 +41,6 @@ def _tables(cells: int, cell: float, distance_bin: float, max_bin: int) -> tuple
     dist = np.hypot(n[:, None] - n[None, :], e[:, None] - e[None, :]) * cell
     bins = np.clip(np.round(dist / distance_bin), 0, max_bin).astype(np.int16)
     return dist, bins
-
-
-def candidate_count(config: WorldConfig) -> int:
-    """How many cells the mailbox can be in: all of them."""
-    return config.cells * config.cells
 
 
 def _rows(cells: np.ndarray, config: WorldConfig, distance_bin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -107,12 +107,13 @@ class ObservationBuilder:
     def reset(self, north: float, east: float, range_m: float) -> np.ndarray:
         """First observation of an episode (or of the search after a find): no distance change, no previous action."""
         x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
-        belief = ()
-        if self.mode == "belief":
-            self.belief = belief_start(np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
-            belief = belief_values(self.belief, (x, y), self.config)
-        self.discrete = Discrete(x, y, d, belief=belief)
+        self.discrete = Discrete(x, y, d, belief=self._start_belief(x, y, d) if self.mode == "belief" else ())
         return self.observation()
+
+    def _start_belief(self, x: int, y: int, d: int) -> tuple[int, ...]:
+        """The belief of a first reading (the start, or the next mailbox after a find): its values."""
+        self.belief = belief_start(np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
+        return belief_values(self.belief, (x, y), self.config)
 
     def step(self, action: int, north: float, east: float, range_m: float, change_m: float,
              found: bool = False) -> np.ndarray:
@@ -124,13 +125,12 @@ class ObservationBuilder:
         x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
         delta = change_steps(change_m)
         belief = ()
-        if self.mode == "belief":
-            if found:
-                self.belief = belief_start(np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
-            else:
-                before = self.discrete
-                belief_update(self.belief, np.array([[before.x, before.y]]), np.array([[x, y]]), np.array([d]),
-                              np.array([delta]), self.config, self.distance_bin)
+        if self.mode == "belief" and found:
+            belief = self._start_belief(x, y, d)
+        elif self.mode == "belief":
+            before = self.discrete
+            belief_update(self.belief, np.array([[before.x, before.y]]), np.array([[x, y]]), np.array([d]),
+                          np.array([delta]), self.config, self.distance_bin)
             belief = belief_values(self.belief, (x, y), self.config)
         self.discrete = self.discrete.after(self.mode, x, y, d, delta, action, belief)
         return self.observation()

@@ -325,6 +325,7 @@ class Decision:
             raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {READ_VERSIONS})")
         check_ranges(data)
         v2, v3, v4 = version >= 2, version >= 3, version >= 4
+        obs_mode = _as_int(data[I_OBS_MODE], "observation mode")
         return cls(
             step=_as_int(data[I_STEP], "step"),
             action=_as_int(data[I_ACTION], "action"),
@@ -333,7 +334,7 @@ class Decision:
             task=_as_int(data[I_TASK], "task"),
             sigma=float(data[I_SIGMA]),
             episode=_as_int(data[I_EPISODE], "episode"),
-            obs_mode=_as_int(data[I_OBS_MODE], "observation mode"),
+            obs_mode=obs_mode,
             x_cell=_as_int(data[I_X], "x cell"),
             y_cell=_as_int(data[I_Y], "y cell"),
             distance_bin=_as_int(data[I_DIST], "distance bin"),
@@ -350,7 +351,7 @@ class Decision:
             last_change_before=_as_int(data[I_CHANGE_BEFORE], "last distance change before") if v3 else 0,
             prev_action_before=_as_int(data[I_PREV_BEFORE], "previous action before") if v3 else -1,
             belief=tuple(_as_int(v, "belief value") for v in data[I_BELIEF])
-            if v4 and _as_int(data[I_OBS_MODE], "observation mode") == OBS_MODES.index("belief") else (),
+            if v4 and obs_mode == OBS_MODES.index("belief") else (),
             version=version,
         )
 

@@ -22,3 +22,25 @@ def start_held_vehicle(port: int, *options: str) -> subprocess.Popen:
         end_process(proc, 5)
         raise AssertionError(f"the vehicle did not start: {line}{proc.stdout.read()[-2000:]}")
     return proc
+
+
+def fly_held(model_dir: Path, task: str, mode: str, steps: int, start_cell: tuple[int, int], *vehicle_options: str):
+    """The pilot flies the trained agent in `model_dir` for `steps` decisions, with the carried estimates, through a
+    held vehicle started with `vehicle_options`; returns the decisions it sent (the flight log's)."""
+    from flightsim.world import WorldConfig
+    from learner.decision_estimates import EstimateSource
+    from learner.flight_backend import FlightSettings
+    from learner.model_io import load_agent
+    from learner.pilot import FlightGoal, fly
+    from xdrone.scenario.processes import free_udp_port
+
+    agent = load_agent(model_dir)
+    port = free_udp_port()
+    proc = start_held_vehicle(port, *vehicle_options)
+    try:
+        source = EstimateSource.for_model(agent.model, model_dir, mode, WorldConfig(respawn=task == "non-episodic"))
+        log = fly(agent.model, f"udpout:127.0.0.1:{port}", task, mode, FlightGoal(steps=steps, land=False),
+                  FlightSettings(start_cell=start_cell), estimates=source)
+    finally:
+        end_process(proc, 10)
+    return [rec.decision for rec in log.steps]

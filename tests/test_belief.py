@@ -196,23 +196,10 @@ def test_fidelity_audits_a_belief_model(trained, tmp_path):
 def test_the_pilot_flies_belief_and_its_decisions_carry_the_filter_of_the_flown_readings(trained):
     """The flight backend (JSBSim vehicle over MAVLink, held in lockstep): every decision carries the belief that
     the readings flown so far give (replayed from the decisions' own positions and ranges), and survives the wire."""
-    from learner.decision_estimates import EstimateSource
-    from learner.flight_backend import FlightSettings
-    from learner.model_io import load_agent
-    from learner.pilot import FlightGoal, fly
-    from lockstep_support import start_held_vehicle
-    from xdrone.scenario.processes import end_process, free_udp_port
+    from lockstep_support import fly_held
 
-    agent = load_agent(trained)
-    port = free_udp_port()
-    proc = start_held_vehicle(port, "--mailboxes", "26.5,24.5", "--range-noise", "0", "--gps-noise", "0")
-    try:
-        source = EstimateSource.for_model(agent.model, trained, "belief", WorldConfig())
-        log = fly(agent.model, f"udpout:127.0.0.1:{port}", "episodic", "belief", FlightGoal(steps=4, land=False),
-                  FlightSettings(start_cell=(20, 20)), estimates=source)
-    finally:
-        end_process(proc, 10)
-    decisions = [rec.decision for rec in log.steps]
+    decisions = fly_held(trained, "episodic", "belief", 4, (20, 20), "--mailboxes", "26.5,24.5", "--range-noise", "0",
+                         "--gps-noise", "0")
     assert len(decisions) == 4 and {d.obs_mode for d in decisions} == {3}
     for i, d in enumerate(decisions):
         readings = np.array([(e.north, e.east, e.range_m) for e in decisions[:i + 1]])

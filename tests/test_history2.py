@@ -232,24 +232,10 @@ def test_sb3_training_records_history2_keys(tmp_path):
 def test_the_pilot_flies_history2_and_its_decisions_carry_the_step_before(trained):
     """The flight backend (JSBSim vehicle over MAVLink, held in lockstep) with the trained history2 model and the
     carried estimates: every decision's state is the two moves flown before it, and survives the wire."""
-    from learner.decision_estimates import EstimateSource
-    from learner.flight_backend import FlightSettings
-    from learner.model_io import load_agent
-    from learner.pilot import FlightGoal, fly
-    from lockstep_support import start_held_vehicle
-    from xdrone.scenario.processes import end_process, free_udp_port
+    from lockstep_support import fly_held
 
-    agent = load_agent(trained)
-    port = free_udp_port()
-    proc = start_held_vehicle(port, "--respawn", "--mailboxes", "30.5,30.5;5.5,5.5", "--range-noise", "0",
-                              "--gps-noise", "0")
-    try:
-        source = EstimateSource.for_model(agent.model, trained, "history2", WorldConfig(respawn=True))
-        log = fly(agent.model, f"udpout:127.0.0.1:{port}", "non-episodic", "history2", FlightGoal(steps=4, land=False),
-                  FlightSettings(start_cell=(20, 20)), estimates=source)
-    finally:
-        end_process(proc, 10)
-    decisions = [rec.decision for rec in log.steps]
+    decisions = fly_held(trained, "non-episodic", "history2", 4, (20, 20), "--respawn", "--mailboxes",
+                         "30.5,30.5;5.5,5.5", "--range-noise", "0", "--gps-noise", "0")
     assert len(decisions) == 4 and {d.obs_mode for d in decisions} == {2}
     actions = [d.action for d in decisions]
     assert [d.prev_action for d in decisions] == [-1, *actions[:3]]

@@ -162,10 +162,7 @@ class SimAircraft:
         self._batt_dt = due = self._batt_dt + dt
         if due >= 1.0 / BATTERY_RATE_HZ - 1e-9:
             self._batt_dt = 0.0
-            (t0, a0), (t1, a1), (t2, a2), (t3, a3) = self._motor_nodes
-            self.battery.update(t0.get_double_value() * a0.get_double_value() + t1.get_double_value() * a1.get_double_value()
-                                + t2.get_double_value() * a2.get_double_value() + t3.get_double_value() * a3.get_double_value(),
-                                due)
+            self.battery.update(sum(t.get_double_value() * a.get_double_value() for t, a in self._motor_nodes), due)
 
     def wind_ne(self) -> tuple[float, float]:
         """Air velocity north, east (m/s), steady wind plus gust."""

@@ -74,12 +74,14 @@ def run(args: argparse.Namespace) -> int:
     x, y, d = discretise(cfg, cfg.cell_centre(args.x), cfg.cell_centre(args.y), args.distance)
     state = Discrete(x, y, d, delta, prev, delta_before, prev_before).seen_in(agent.obs_mode)
     if agent.obs_mode == "belief":
-        # The command line gives one reading: the belief is what that reading alone allows.
+        # The command line gives one reading: the belief is what that reading alone allows, as at a start.
         from dataclasses import replace
 
-        from learner.belief import belief_values, start
+        from learner.observation import ObservationBuilder
 
-        state = replace(state, belief=belief_values(start(np.array([[x, y]]), np.array([d]), cfg), (x, y), cfg))
+        first = ObservationBuilder(agent.obs_mode, cfg)
+        first.reset(cfg.cell_centre(x), cfg.cell_centre(y), args.distance)
+        state = replace(state, belief=first.discrete.belief)
     obs = encode(agent.obs_mode, state, cfg)
     q = q_values(agent.model, obs[None])[0]
     chosen = int(q.argmax())
