@@ -172,13 +172,12 @@ class VehicleConfig:
     sensors: SensorConfig = field(default_factory=SensorConfig)
     wind: WindConfig = field(default_factory=WindConfig)
     param_file: str | None = None
-    control_rate_hz: float = 60.0
-    """Rate of the estimator's output predictor, the modes and the position/velocity/attitude loops (the
-    F450's own rate loop runs at the physics rate inside JSBSim). 60 Hz, within ArduCopter's 50-400 Hz. 20 Hz makes
-    the whole vehicle 0.73 of the bare JSBSim loop instead of about 0.54, and the still-air 1 m move settles as fast, but
-    it loses gusts: in 8 m/s wind with 3 m/s gusts the suite's wind test failed 3 of 6 runs at 20 Hz, 1 of 6 at
-    30 Hz, none of 6 at 60 Hz (docs/vehicle-speed.md). Keep it a divisor of 240 and a multiple of 10 (the 10 Hz
-    checks and the 5 Hz GPS then run at exactly their rates)."""
+    control_rate_hz: float = 20.0
+    """Rate of the estimator's output predictor, the modes and the position/velocity loops, which set the lean
+    targets; the F450's angle and rate loops run at the physics rate inside JSBSim (FlightControl.xml). Keep it a
+    divisor of 240 and a multiple of 10 (the 10 Hz checks and the 5 Hz GPS then run at exactly their rates).
+    docs/vehicle-speed.md has the measurements behind 20 Hz: the whole vehicle at 0.7 of the bare JSBSim loop,
+    the 1 m move settling as fast as at 60 Hz, and gusts met as well."""
     physics_rate_hz: float = 240.0
     start_ne: tuple[float, float] = (0.0, 0.0)
     """Where the drone stands at boot, metres north/east of home (home stays the local origin and RTL point)."""

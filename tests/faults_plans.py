@@ -30,7 +30,7 @@ def downwind_edge(from_deg: float, centre: tuple[float, float] = CENTRE[:2], siz
 
 
 def weather_flight(at: Autotest, from_deg: float, moves: int = 8, edge_moves: int = 4,
-                   window_s: float = 4.0) -> dict:
+                   window_s: float = 4.0, tolerance: float = 0.1) -> dict:
     """Fly the plan above; returns the moves' settle times and overshoots, and the largest true excursion."""
     at.watch_truth()
     at.takeoff(ALT_M)
@@ -40,7 +40,7 @@ def weather_flight(at: Autotest, from_deg: float, moves: int = 8, edge_moves: in
     for k in range(moves):
         dn, de = STEPS[k % 4]
         target = (origin[0] + dn, origin[1] + de, -ALT_M)
-        s, o, _ = at.move(origin, target, window_s)
+        s, o, _ = at.move(origin, target, window_s, tolerance)
         settle.append(s)
         over.append(o)
         origin = target

@@ -19,6 +19,7 @@ from typing import Callable
 from pymavlink import mavutil
 
 from flightsim.geo import GeoOrigin
+from protocol.lockstep import END, GRANT_CMD, Grant
 from test_mavlink_support import VehicleProcess, client
 
 M = mavutil.mavlink
@@ -29,6 +30,9 @@ STREAMS_HZ = {
     M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5,
 }
 POSITION_ONLY = 0x0DF8
+MOVE_GRANT_MS = 50
+"""Simulated time per lockstep grant while a move is measured (one SIM_STATE at 20 Hz)."""
+LOCKSTEP_END = (END, 0, 0, 0, 0, 0, 0)
 FENCE_BOX = (0.0, 40.0, 0.0, 40.0, 30.0)
 """The default fence (FENCE_N_MIN, _N_MAX, _E_MIN, _E_MAX, FENCE_ALT_MAX), metres from home."""
 
@@ -59,6 +63,8 @@ class Autotest:
         self.truth: tuple[float, float, float] | None = None
         """The latest TRUE position (SIM_STATE), local NED from home, once `watch_truth` asked for it."""
         self.truth_ms = 0
+        self._samples: list[tuple[float, float]] | None = None
+        self._last_grant_ms = 0
         self.max_excursion = 0.0
         """The largest true distance outside the fence box seen in SIM_STATE, m."""
         for msg_id, hz in STREAMS_HZ.items():
@@ -86,6 +92,8 @@ class Autotest:
         elif kind == "SIM_STATE" and self.geo is not None:
             self.truth = n, e, d = self.geo.to_ned(msg.lat_int * 1e-7, msg.lon_int * 1e-7, msg.alt)
             self.truth_ms = self.sim_ms
+            if self._samples is not None:
+                self._samples.append((n, e))
             self.max_excursion = max(self.max_excursion, excursion(n, e, d))
         return msg
 
@@ -221,27 +229,51 @@ class Autotest:
         Returns (settle time: the last simulated time the error exceeded `tolerance`, or window_s if it
         never settled; overshoot past the target along the move; the error at the end), as
         test_flight_support.fly_move measures in-process. Needs `watch_truth`.
+
+        The move runs in lockstep (the pilot's MAV_CMD_USER_1 grants, MOVE_GRANT_MS at a time): the target
+        goes in while the clock is held, so the window starts at the instant the vehicle has it. Free-running
+        at --speedup max, a few wall milliseconds of this client's latency are tenths of a simulated second,
+        more the faster the vehicle runs, and the settle times measured the client as much as the vehicle.
+        The vehicle runs free again afterwards.
         """
+        # hold the clock here: a grant to an instant already reached (later than every earlier grant, which the
+        # vehicle would take for a stale copy of one it has answered)
+        t0 = self._grant(max(self.sim_ms, self._last_grant_ms + 1))
         self.send_target(*target)
-        t0 = self.sim_ms
         axis = (target[0] - origin[0], target[1] - origin[1])
         length = math.hypot(*axis) or 1.0
         settle, over, err = 0.0, 0.0, float("inf")
-        last = self.truth_ms
+        t, end_ms = t0, t0 + int(round(window_s * 1000.0))
+        try:
+            while t < end_ms:
+                self._samples = []
+                t = self._grant(min(t + MOVE_GRANT_MS, end_ms))
+                for n, e in self._samples:  # SIM_STATE streamed within this grant: at most MOVE_GRANT_MS old
+                    err = math.hypot(target[0] - n, target[1] - e)
+                    if err > tolerance:
+                        settle = (t - t0) / 1000.0
+                    over = max(over, ((n - origin[0]) * axis[0] + (e - origin[1]) * axis[1]) / length - length)
+        finally:
+            self._samples = None
+            self.conn.mav.command_long_send(1, 1, GRANT_CMD, 0, *LOCKSTEP_END)
+        return (window_s if err > tolerance else min(settle, window_s)), over, err
+
+    def _grant(self, until_ms: int) -> int:
+        """Run the vehicle to time_boot_ms `until_ms` and hold it there (at once if reached); returns the time reached."""
+        self._last_grant_ms = until_ms
+        params = Grant(until_ms).params()
         end = time.monotonic() + self.wall_timeout
-        while self.truth_ms < t0 + window_s * 1000.0:
-            if time.monotonic() > end:
-                raise Timeout(f"no SIM_STATE for the move to {target}")
-            self._pump()
-            if self.truth_ms == last or self.truth is None:
-                continue
-            last = self.truth_ms
-            n, e, _ = self.truth
-            err = math.hypot(target[0] - n, target[1] - e)
-            if err > tolerance:
-                settle = (self.truth_ms - t0) / 1000.0
-            over = max(over, ((n - origin[0]) * axis[0] + (e - origin[1]) * axis[1]) / length - length)
-        return (window_s if err > tolerance else settle), over, err
+        resend = 0.0
+        while time.monotonic() < end:
+            if time.monotonic() >= resend:
+                self.conn.mav.command_long_send(1, 1, GRANT_CMD, 0, *params)
+                resend = time.monotonic() + 1.0  # a lost grant or answer is resent (grants are idempotent)
+            msg = self._pump(0.02)
+            if (msg is not None and msg.get_type() == "COMMAND_ACK" and msg.command == GRANT_CMD
+                    and msg.result == M.MAV_RESULT_ACCEPTED and msg.result_param2 >= until_ms):
+                self.sim_ms = max(self.sim_ms, msg.result_param2)
+                return msg.result_param2
+        raise Timeout(f"no answer to the lockstep grant to {until_ms} ms; last texts: {self.texts[-6:]}")
 
     def close(self) -> None:
         """Close the client and end the vehicle by its handle."""

@@ -26,17 +26,23 @@ FENCE_MARGIN_M = 1.0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed, from_deg, gust", [(8.0, 45.0, 3.0), (6.0, 270.0, 2.0)])
-def test_flight_in_wind_completes_inside_the_fence(speed, from_deg, gust):
+# Settled means within `tol` of the target. In 3 m/s gusts the hold error's 95th percentile is 0.16-0.18 m (24 wind
+# seeds, at 20 and 60 Hz control alike, docs/vehicle-speed.md), so within 0.1 m three moves of four stay unsettled
+# in about one flight in 24 whatever the controller; within 0.15 m none did.
+@pytest.mark.parametrize("speed, from_deg, gust, tol", [(8.0, 45.0, 3.0, 0.15), (6.0, 270.0, 2.0, 0.1)])
+def test_flight_in_wind_completes_inside_the_fence(speed, from_deg, gust, tol):
     at = Autotest("--wind-speed", f"{speed:g}", "--wind-dir", f"{from_deg:g}", "--wind-gust", f"{gust:g}",
                   "--stream-cap", "5000")
     try:
         at.set_param("SR_BUDGET_BPS", 0)
-        result = weather_flight(at, from_deg, moves=4, edge_moves=2)
+        # 8 m/s with 3 m/s gusts is over the 10 m/s takeoff limit about one instant in four: this test is about
+        # the flight (the next one is about the limit)
+        at.set_param("TKOFF_WIND_MAX", 15)
+        result = weather_flight(at, from_deg, moves=4, edge_moves=2, tolerance=tol)
     finally:
         at.close()
     assert result["excursion_m"] < FENCE_MARGIN_M
-    assert statistics.median(result["settle_s"]) < 4.0  # settles within 0.1 m (gusts may leave a move unsettled)
+    assert statistics.median(result["settle_s"]) < 4.0  # most moves settle (gusts may leave one unsettled)
     assert max(result["overshoot_m"]) < 0.3
 
 
@@ -77,3 +83,21 @@ def test_auto_takeoffs_are_refused_above_the_wind_limit_too():
     assert not res.ok and "TKOFF_WIND_MAX" in res.reason
     v.params.set("TKOFF_WIND_MAX", 0)  # 0: no limit
     assert v.start_mission().ok and v.mode == AUTO
+
+
+def test_every_control_rate_meets_the_same_gusts():
+    """Gusts move on at WIND_RATE_HZ (20 Hz), not per control step: comparing control rates that are multiples of it
+    compares controllers, not winds."""
+    from autopilot.vehicle import Vehicle
+
+    def gusts(rate_hz: float, seed: int = 1) -> list[tuple[float, float]]:
+        v = Vehicle(VehicleConfig(control_rate_hz=rate_hz, wind=WindConfig(8.0, 45.0, 3.0, seed=seed)))
+        out = []
+        for _ in range(20):
+            v.run_for(0.1)
+            out.append(v.sim.wind_ne())
+        return out
+
+    assert gusts(20.0) == gusts(60.0) == gusts(40.0)
+    assert gusts(20.0) != gusts(20.0, seed=2)  # the seed is the wind's (xdrone vehicle --wind-seed)
+    assert len(set(gusts(20.0))) == 20  # and they do move

@@ -55,3 +55,41 @@ def test_hover_throttle_is_about_0_41():
     mean = sum(thr) / len(thr)
     assert 0.40 <= mean <= 0.43, mean
     assert abs(v.true_position_ned()[2] + 3.0) < 0.1
+
+
+def _climb_out(m: F450) -> None:
+    """Off the skids at about 1 m (no ground contact in what follows)."""
+    m.set_sticks(0, 0, 0, 0.6)
+    for _ in range(240):
+        m.run()
+
+
+def test_the_angle_loop_in_the_fcs_holds_a_lean_target_within_the_rate_limit():
+    m = F450()
+    _climb_out(m)
+    m.command(0.2, -0.1, 0.0, 0.0, 6.0, 0.0, 0.45, True)
+    peak = 0.0
+    for _ in range(240):  # 1 s
+        m.run()
+        peak = max(peak, abs(m.fdm["fcs/refRoll_rps"]))  # the rate the angle loop asks of the rate loop
+    roll, pitch, _ = m.attitude()
+    assert abs(roll - 0.2) < 0.01 and abs(pitch + 0.1) < 0.01
+    assert peak == 0.75  # 6 x 0.2 rad/s asked, clipped to the rate loop's 0.75 rad/s
+    # the rate feedforward adds to the angle loop's request: the same error, a faster roll
+    m.command(0.2, -0.1, 0.5, 0.0, 0.0, 0.0, 0.45, True)  # gain 0: the feedforward alone
+    for _ in range(120):
+        m.run()
+    assert abs(m.body_rates()[0] - 0.5) < 0.05
+
+
+def test_without_hold_the_sticks_are_rate_requests_as_in_jsbsim_s_model():
+    m = F450()
+    _climb_out(m)
+    m.command(0.3, 0.3, 0.0, 0.0, 6.0, 0.0, 0.45, False)  # lean targets ignored: zero rates asked
+    for _ in range(120):
+        m.run()
+    assert max(abs(x) for x in m.body_rates()[:2]) < 0.02
+    m.set_sticks(0.4, 0.0, 0.0, 0.45)  # 0.4 x 0.75 rad/s of roll rate
+    for _ in range(60):
+        m.run()
+    assert abs(m.body_rates()[0] - 0.3) < 0.03

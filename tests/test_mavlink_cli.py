@@ -29,6 +29,7 @@ def run_cli(*args: str):
     (["--gps-noise", "-1"], "--gps-noise"),
     (["--duration", "0"], "--duration"),
     (["--stream-cap", "nan"], "--stream-cap"),
+    (["--wind-seed", "1.5"], "--wind-seed"),
 ])
 def test_bad_options_are_one_line_errors_with_exit_2(args, needle):
     res = run_cli(*args)
@@ -97,3 +98,16 @@ def test_ready_line_params_file_and_clean_stop(tmp_path, sig):
     assert code == 0, veh.output()
     out = veh.output()
     assert "stopped after" in out and "Traceback" not in out, out
+
+
+def test_wind_options_reach_the_vehicle_config():
+    import argparse
+
+    from xdrone.commands import vehicle as cmd
+
+    parser = argparse.ArgumentParser()
+    cmd.add_arguments(parser)
+    w = cmd.build_config(parser.parse_args(["--wind-speed", "8", "--wind-dir", "405", "--wind-gust", "3",
+                                            "--wind-seed", "7"])).wind
+    assert (w.speed_mps, w.from_deg, w.gust_sigma_mps, w.seed) == (8.0, 45.0, 3.0, 7)
+    assert cmd.build_config(parser.parse_args([])).wind.seed == 1  # WindConfig's own default

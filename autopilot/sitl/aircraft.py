@@ -1,7 +1,7 @@
 """The simulated aircraft: JSBSim's F450, wind, sensors, the mailbox world and the battery.
 
 This is the autopilot's SITL side (ArduPilot keeps its physics in libraries/SITL): it owns the
-truth, turns it into noisy sensor readings, applies the autopilot's stick outputs, counts the
+truth, turns it into noisy sensor readings, applies the autopilot's outputs, counts the
 mailbox finds and takes the SIM_* parameters. The autopilot reaches it only through
 `autopilot.hal.Aircraft`, which `SimAircraft` implements.
 
@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+from autopilot.control import Outputs
 from autopilot.params import ParamTable
 from autopilot.sitl.battery import Battery
 from flightsim.f450 import REST_HEIGHT_M, STICK_RATE_GAIN, F450, F450Config
@@ -25,6 +26,8 @@ from flightsim.world import MailboxWorld, WorldConfig
 
 Vec3 = tuple[float, float, float]
 DEG = math.pi / 180.0
+WIND_RATE_HZ = 20.0
+"""How often the gusts move on (their correlation time is seconds)."""
 BATTERY_RATE_HZ = 10.0
 """How often the pack is drawn from the motors' current (ArduPilot reads its battery monitor at 10 Hz)."""
 
@@ -61,6 +64,8 @@ class SimAircraft:
         self._batt_applied: tuple[float, float] | None = None
         self._batt_dt = 0.0
         """Seconds of stick outputs since the pack was last drawn."""
+        self._wind_dt = 0.0
+        """Seconds since the gusts last moved on."""
         self.on_find = on_find
         self.baro_alt = home_alt
         self.range_m = self.world.range_to(*start_ne)
@@ -149,14 +154,21 @@ class SimAircraft:
         """True while the gear carries the aircraft."""
         return self.model.on_ground()
 
-    def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
-        """Apply (roll, pitch, yaw, throttle) stick outputs for the next dt seconds; the wind and battery run on with them."""
+    def actuate(self, outputs: Outputs, armed: bool, dt: float) -> None:
+        """Fly the controller's outputs for the next dt seconds (the angle loop in the F450's FCS); the wind and
+        battery run on with them."""
         model = self.model
-        model.set_sticks(*sticks)
-        if self._wind_on:  # gusts evolve at the control rate, then blow the model
-            wind = self.wind
-            model.set_wind_ned(*wind.update(dt))
-            self._wind_on = wind.active
+        model.command(*outputs)
+        if self._wind_on:
+            # gusts evolve at WIND_RATE_HZ whatever the control rate, so that every control rate meets the same
+            # gusts (a gust drawn per control step made each rate fly its own wind, and comparisons between
+            # rates compared winds)
+            self._wind_dt = due = self._wind_dt + dt
+            if due >= 1.0 / WIND_RATE_HZ - 1e-9:
+                self._wind_dt = 0.0
+                wind = self.wind
+                model.set_wind_ned(*wind.update(due))
+                self._wind_on = wind.active
         # the current is read and integrated at BATTERY_RATE_HZ: the 8 property reads and the curve lookup are
         # the dearest part of a control step otherwise, and the pack changes far slower
         self._batt_dt = due = self._batt_dt + dt

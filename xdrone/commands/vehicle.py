@@ -52,6 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wind-speed", type=float, default=0.0, metavar="M/S", help="steady wind speed")
     parser.add_argument("--wind-dir", type=float, default=0.0, metavar="DEG", help="direction the wind blows from")
     parser.add_argument("--wind-gust", type=float, default=0.0, metavar="M/S", help="gust strength, 1 sigma")
+    parser.add_argument("--wind-seed", type=_int, default=1, metavar="N", help="seed of the gusts")
     parser.add_argument("--stream-cap", type=float, default=None, metavar="HZ",
                         help="wall-clock ceiling of each telemetry stream per link (default 200; matters at "
                              "high speedups, so slow clients are not flooded)")
@@ -126,7 +127,8 @@ def build_config(args: argparse.Namespace):
         sensors.baro_noise_m = args.baro_noise
     if args.range_noise is not None:
         sensors.range_noise_m = args.range_noise
-    wind = WindConfig(speed_mps=args.wind_speed, from_deg=args.wind_dir % 360.0, gust_sigma_mps=args.wind_gust)
+    wind = WindConfig(speed_mps=args.wind_speed, from_deg=args.wind_dir % 360.0, gust_sigma_mps=args.wind_gust,
+                      seed=args.wind_seed)
     config = VehicleConfig(world=world, mailbox_seed=args.mailbox_seed, sensors=sensors, wind=wind)
     if args.start:
         n, e = _float_list(args.start, 2, "--start")
