@@ -1,7 +1,7 @@
 """The lockstep loop: physics steps, then the MAVLink endpoint, paced to a speedup.
 
 Simulation time only advances in the Vehicle's physics ticks; the endpoint is serviced
-between batches of ``service_every`` ticks, one control period of the vehicle (60 Hz of
+between batches of ``service_every`` ticks, one control period of the vehicle (20 Hz of
 simulated time by default), so a command is seen by the next control step whatever the
 speedup (it could not act sooner), and every message carries simulation time.
 

@@ -26,7 +26,7 @@ Construction
 
 Clock (simulation time; the runner paces it for --speedup)
     v.time_s            simulation seconds since boot (float); v.time_boot_ms (int); v.time_us (int)
-    v.step()            one physics tick (1/240 s); estimator/controller run every 4th tick (60 Hz)
+    v.step()            one physics tick (1/240 s); estimator/controller run every 12th tick (20 Hz)
     v.run_for(seconds)  many ticks (fast path, use it for batches)
     v.dt                physics tick length (1/240)
 

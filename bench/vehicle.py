@@ -5,7 +5,8 @@ Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--no-mavlink] 
 The whole vehicle is JSBSim at 240 Hz + sensors + estimator + controller + modes, flying 1 m
 GUIDED moves at the default (maximum) speed, at `--speedup max`, stepped as the runner steps it
 (one control period, then the endpoint); with the MAVLink endpoint streaming its default
-telemetry to a UDP client. The bare loop is the same F450 model with only `run()` calls. The two
+telemetry to a UDP client, which reads in a thread of its own as a ground station would in its own
+process (until 2026-12-22 it read in the vehicle's thread, about 0.01 of the ratio). The bare loop is the same F450 model with only `run()` calls. The two
 are measured in alternating rounds of the same run, so a busy machine slows both alike; the
 ratio is given on the wall clock and on this thread's CPU time (the fairer one when other
 processes share the cores: it leaves out the time the scheduler gave them). Prints figures; not
@@ -21,6 +22,7 @@ import os
 import socket
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -61,19 +63,28 @@ class Telemetry:
         self.client.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         self.received = 0
         self.endpoint.service()
+        # the ground station reads in a thread of its own (a real one is another process): this thread's CPU
+        # time, the one the ratio is taken on, is the vehicle's alone
+        self._stop = threading.Event()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
 
-    def drain(self) -> None:
-        """Read what the client got (like a ground station would)."""
+    def _read(self) -> None:
+        """Read what the client gets, like a ground station, until closed."""
         sock = self.client.port
-        sock.setblocking(False)
-        while True:
+        sock.settimeout(0.05)
+        while not self._stop.is_set():
             try:
                 data = sock.recv(65535)
-            except (BlockingIOError, socket.error):
+            except (TimeoutError, BlockingIOError, socket.timeout):
+                continue
+            except OSError:
                 return
             self.received += 1 if data else 0
 
     def close(self) -> None:
+        self._stop.set()
+        self._reader.join(timeout=1.0)
         self.endpoint.close()
         self.client.close()
 
@@ -90,7 +101,6 @@ def run_vehicle(v: Vehicle, seconds: float, tel: Telemetry | None) -> None:
         v.run_for(period)
         ep.service()
         if i % 30 == 0:
-            tel.drain()
             v.gcs_heartbeat()
 
 
