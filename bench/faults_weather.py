@@ -8,7 +8,7 @@ Part 2 (the limit) takes off in-process in stronger wind, 8 directions, gusts, a
 lean of the first 10 s and whether the climb ended at 5 m within 1 m of where it started: the data
 TKOFF_WIND_MAX is chosen from.
 
-    .venv/bin/python bench/faults_weather.py                  # the full campaign (~15 min on 2 cores)
+    .venv/bin/python bench/faults_weather.py                  # the full campaign (~4 min on 2 cores)
     .venv/bin/python bench/faults_weather.py --speeds 0,8 --dirs 2 --limit-speeds ""   # a quick look
 
 Writes docs/figures/faults-weather.png and runs/faults-weather.json; prints the tables of docs/faults/weather.md.
@@ -53,6 +53,9 @@ def sweep(speeds, dirs, gusts, seed: int) -> list[dict]:
                 try:
                     at = Autotest(*args)
                     at.set_param("SR_BUDGET_BPS", 0)  # SIM_STATE at 20 Hz simulated: no bandwidth cap on this link
+                    # the sweep is about the flight, not the takeoff limit (part 2 keeps the real one): 8 m/s with
+                    # 3 m/s gusts is over the default 10 m/s about one instant in four (tests/test_faults_weather.py)
+                    at.set_param("TKOFF_WIND_MAX", 15)
                     rec.update(weather_flight(at, d))
                     rec["completed"] = True
                 except Exception as exc:  # a failed flight is a result, not a crash of the bench
