@@ -1,10 +1,8 @@
-"""Cascaded control: reference trajectory -> position -> velocity -> lean angles -> the airframe's angle and rate loops.
+"""Cascaded control: reference trajectory -> position -> velocity -> attitude -> JSBSim's rate loop.
 
-The outer loops run at the control rate (20 Hz by default, VehicleConfig.control_rate_hz) on the ESTIMATED state;
-their output is lean-angle targets with a rate feedforward, a yaw stick and the throttle (`Outputs`). The F450
-closes the angle loop and its rate PIDs itself, in JSBSim's flight-control system at 240 Hz (as ArduCopter's
-attitude controller runs at the loop rate): the Python runs only at the control rate, and gusts are still
-met at 240 Hz.
+The loops run at the control rate (20 Hz by default, VehicleConfig.control_rate_hz) on the ESTIMATED state; their output
+is the F450's stick inputs, which its own rate PIDs (240 Hz, inside JSBSim) track. The angle loop closes at about
+1 Hz of bandwidth, so 20 Hz samples it 20 times over (docs/vehicle-speed.md has the 20 against 60 Hz figures).
 
 Why a reference trajectory: the F450's rate loop is limited to 0.75 rad/s per axis, so the lean
 angle (and with it the horizontal acceleration) can only change at about g x 0.75 = 7 m/s^3.
@@ -290,17 +288,8 @@ def _stop_step(p: list[float], v: list[float], a: list[float], j: list[float],
         v[k] += a[k] * dt
 
 
-Outputs = tuple[float, float, float, float, float, float, float, bool]
-"""What a control step asks of the airframe: (roll, pitch lean targets rad, roll and pitch rate feedforward
-rad/s, the angle loop's gain ATC_ANG_RLL_P 1/s, yaw stick [-1, 1], throttle [0, 1], hold attitude).
-With hold attitude the airframe's angle loop flies the lean targets (rate = feedforward + gain x error, within
-its rate limit); without it roll and pitch rates are zero (on the ground, idle, disarmed). A plain tuple:
-built at every control step. OUT_THROTTLE is the throttle's index."""
-OUT_THROTTLE = 6
-
-
 class Controller:
-    """Turns a Setpoint and the estimated state into the airframe's inputs (`Outputs`)."""
+    """Turns a Setpoint and the estimated state into F450 stick inputs."""
 
     def __init__(self, gains: Gains) -> None:
         self.gains = gains
@@ -321,13 +310,13 @@ class Controller:
         return self._active
 
     def update(self, sp: Setpoint, pos: list[float], vel: list[float], att: tuple[float, float, float],
-               dt: float) -> Outputs:
-        """One control step: the airframe's inputs (`Outputs`)."""
+               dt: float) -> tuple[float, float, float, float]:
+        """One control step; returns (roll, pitch, yaw, throttle) stick inputs for the F450."""
         g = self.gains
         if sp.motors_off or sp.idle:
             self.reset()
             self.throttle = 0.0 if sp.motors_off else IDLE_THROTTLE
-            return 0.0, 0.0, 0.0, 0.0, g.ang_rp_p, 0.0, self.throttle, False
+            return 0.0, 0.0, 0.0, self.throttle
         path = self.path
         if not self._active:
             path.reset(pos)
@@ -397,10 +386,14 @@ class Controller:
         self.throttle = thr
         if sp.on_ground:
             self.i_n = self.i_e = 0.0
-            return 0.0, 0.0, 0.0, 0.0, ang_rp_p, 0.0, thr, False
-        # --- attitude: lean targets and the jerk's rate feedforward for the airframe's angle loop, which
-        # closes them on its own attitude at its own rate (the F450's runs in JSBSim at 240 Hz); yaw here
+            return 0.0, 0.0, 0.0, thr
+        # --- attitude -> body-rate requests (the F450's sticks), within the rate limit of its loop
         yaw_err = (sp.yaw - yaw + PI) % TWO_PI - PI
+        roll_s = (p_ff + ang_rp_p * (roll_c - roll)) * k
+        pitch_s = (q_ff + ang_rp_p * (pitch_c - pitch)) * k
         yaw_s = ang_yaw_p * yaw_err * k
+        roll_s = -1.0 if roll_s < -1.0 else 1.0 if roll_s > 1.0 else roll_s
+        pitch_s = -1.0 if pitch_s < -1.0 else 1.0 if pitch_s > 1.0 else pitch_s
         yaw_s = -1.0 if yaw_s < -1.0 else 1.0 if yaw_s > 1.0 else yaw_s
-        return roll_c, pitch_c, p_ff, q_ff, ang_rp_p, yaw_s, thr, True
+        return roll_s, pitch_s, yaw_s, thr
+

@@ -93,12 +93,12 @@ class FlightLoop:
         # kept that way so that runs stay bit-identical
         st.est_pos = est.pos
         st.est_vel = est.vel
-        # mode -> setpoint -> controller -> the airframe's inputs
+        # mode -> setpoint -> controller -> sticks
         self.modes.current.update(dt)
         sp = st.sp
         sp.on_ground = st.landed
-        st.outputs = out = self.controller.update(sp, st.est_pos, st.est_vel, att, dt)
-        ac.actuate(out, st.armed, dt)
+        st.sticks = sticks = self.controller.update(sp, st.est_pos, st.est_vel, att, dt)
+        ac.actuate(sticks, st.armed, dt)
         # takeoff detection: airborne once clearly above the ground with the motors driving
         if st.landed and st.armed and -st.est_pos[2] > TAKEOFF_DETECT_M and not sp.idle:
             st.landed = False

@@ -64,12 +64,12 @@ class LocalFrame(Protocol):
 
 
 class Aircraft(Protocol):
-    """The aircraft as the autopilot sees it: sensors in, lean targets and sticks out, time in physics ticks."""
+    """The aircraft as the autopilot sees it: sensors in, stick outputs out, time in physics ticks."""
 
     dt: float
     """Physics tick, s."""
     stick_rate_gain: float
-    """Body rate (rad/s) per unit stick of the airframe's own rate loop (the controller scales the yaw stick by it)."""
+    """Body rate (rad/s) per unit stick of the airframe's own rate loop (the controller scales by it)."""
     range_m: float
     """The latest mailbox range, m."""
 
@@ -103,9 +103,9 @@ class Aircraft(Protocol):
     def on_ground(self) -> bool:
         """True while the gear carries the aircraft."""
 
-    def actuate(self, outputs: tuple, armed: bool, dt: float) -> None:
-        """Fly the controller's outputs (autopilot.control.Outputs: lean targets for the airframe's own angle
-        loop, yaw stick, throttle) for the next dt seconds (a simulation lets its wind and battery run on)."""
+    def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
+        """Apply (roll, pitch, yaw, throttle) stick outputs for the next dt seconds (a simulation lets its
+        wind and battery run on with them)."""
 
     def wind_ne(self) -> tuple[float, float]:
         """Air velocity north, east (m/s): what the airspeed is reckoned against."""

@@ -30,8 +30,8 @@ class FlightState:
     est_att: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """AHRS roll, pitch, yaw, rad."""
     gyro: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    outputs: tuple = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
-    """The controller's last outputs (autopilot.control.Outputs)."""
+    sticks: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    """The last (roll, pitch, yaw, throttle) outputs."""
     guided_yaw: float = 0.0
     """The heading setpoints hold (set by a GUIDED target's yaw)."""
     idle_s: float = 0.0

@@ -7,7 +7,6 @@ import math
 
 from autopilot.arming import Arming
 from autopilot.battery_failsafe import CRITICAL, LOW
-from autopilot.control import OUT_THROTTLE
 from autopilot.estimator import EKF_PRED_POS_HORIZ_ABS, Estimator
 from autopilot.fence import Fence
 from autopilot.hal import Aircraft, BatteryState, GpsSolution
@@ -95,7 +94,7 @@ class Telemetry:
     @property
     def throttle_pct(self) -> float:
         """Collective throttle, percent."""
-        return 100.0 * self.state.outputs[OUT_THROTTLE]
+        return 100.0 * self.state.sticks[3]
 
     @property
     def gps(self) -> GpsSolution | None:

@@ -173,11 +173,12 @@ class VehicleConfig:
     wind: WindConfig = field(default_factory=WindConfig)
     param_file: str | None = None
     control_rate_hz: float = 20.0
-    """Rate of the estimator's output predictor, the modes and the position/velocity loops, which set the lean
-    targets; the F450's angle and rate loops run at the physics rate inside JSBSim (FlightControl.xml). Keep it a
-    divisor of 240 and a multiple of 10 (the 10 Hz checks and the 5 Hz GPS then run at exactly their rates).
-    docs/vehicle-speed.md has the measurements behind 20 Hz: the whole vehicle at 0.7 of the bare JSBSim loop,
-    the 1 m move settling as fast as at 60 Hz, and gusts met as well."""
+    """Rate of the estimator's output predictor, the modes and the position/velocity/attitude loops (the
+    F450's own rate loop runs at the physics rate inside JSBSim). 20 Hz: the whole vehicle at 0.7 of the bare
+    JSBSim loop (0.54 at 60 Hz), the 1 m move settling as fast as at 60 Hz, and in gusts holding as tightly,
+    though slower to come within 0.1 m (docs/vehicle-speed.md). Keep it a divisor of 240 and a multiple of
+    10 (the 10 Hz checks and the 5 Hz GPS then run at exactly their rates), and of 20 to meet the same gusts
+    as other rates (WIND_RATE_HZ)."""
     physics_rate_hz: float = 240.0
     start_ne: tuple[float, float] = (0.0, 0.0)
     """Where the drone stands at boot, metres north/east of home (home stays the local origin and RTL point)."""

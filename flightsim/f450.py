@@ -5,8 +5,7 @@ The model is the project's own copy of JSBSim's F450 (LGPL, credited in the file
 (STRUCTURE contacts in Gear.xml, so a parked drone does not roll away in wind). Engines, propellers
 and the sensor systems it references still come from the `jsbsim` package's folders. Its inner rate loop (a PID per
 axis in FlightControl.xml) runs only with `fcs/ScasEngage` = 1; each stick input in [-1, 1]
-times 0.75 is the body-rate request in rad/s (so 0.75 rad/s is the largest rate). Our copy adds an angle loop
-ahead of it (`command()`, FlightControl.xml's "Attitude" channel), off unless engaged. Throttle is
+times 0.75 is the body-rate request in rad/s (so 0.75 rad/s is the largest rate). Throttle is
 collective, added to every motor by the mixer; the model hovers at about 0.41-0.42.
 """
 
@@ -124,9 +123,6 @@ class F450:
         self._imu_getters = tuple(n.get_double_value for n in (self._n_phi, self._n_theta, self._n_psi, self._n_p,
                                                                self._n_q, self._n_r, self._n_ax, self._n_ay, self._n_az))
         self._stick_setters = tuple(n.set_double_value for n in (self._n_ail, self._n_ele, self._n_rud, self._n_thr))
-        self._attitude_setters = tuple(node(name, False).set_double_value for name in (
-            "fcs/roll-target-rad", "fcs/pitch-target-rad", "fcs/roll-rate-ff-rps", "fcs/pitch-rate-ff-rps",
-            "fcs/attitude-kp", "fcs/attitude-engage"))
         self.reset()
 
     def reset(self) -> None:
@@ -164,23 +160,6 @@ class F450:
         ail, ele, rud, thr = self._stick_setters
         ail(roll)
         ele(pitch)
-        rud(yaw)
-        thr(throttle)
-
-    def command(self, roll: float, pitch: float, roll_rate_ff: float, pitch_rate_ff: float, kp: float,
-                yaw: float, throttle: float, hold: bool) -> None:
-        """Lean targets (rad) for the model's angle loop with rate feedforward (rad/s) and gain kp (1/s), the yaw
-        stick and throttle; without `hold` the angle loop is off and the roll and pitch rate requests are zero."""
-        s_roll, s_pitch, s_pff, s_qff, s_kp, s_engage = self._attitude_setters
-        ail, ele, rud, thr = self._stick_setters
-        s_roll(roll)
-        s_pitch(pitch)
-        s_pff(roll_rate_ff)
-        s_qff(pitch_rate_ff)
-        s_kp(kp)
-        s_engage(1.0 if hold else 0.0)
-        ail(0.0)
-        ele(0.0)
         rud(yaw)
         thr(throttle)
 

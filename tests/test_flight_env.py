@@ -47,12 +47,11 @@ def test_flight_env_passes_check_env_and_matches_the_grid_rewards(vehicle):
     # exactly, run after run: where each move settles no longer depends on wall-clock timing.
     # Within one run, though, the checker's two resets to seed 123 start from different flown
     # states, so their moves settle at different points within the arrival tolerance; its step
-    # check compares observations with 0.1 m steps of range change. Settling to 1 cm keeps those
-    # points within one step of each other (with the default 0.1 m this seed's change rounds apart;
-    # 2 cm was enough until the lean angles were closed at 240 Hz in JSBSim and the position loop ran at 20 Hz).
+    # check compares observations with 0.1 m steps of range change. Settling to 2 cm keeps those
+    # points within one step of each other (with the default 0.1 m this seed's change rounds apart).
     from learner.vehicle_link import ArrivalSettings
 
-    env.backend.settings = FlightSettings(arrival=ArrivalSettings(tolerance_m=0.01, max_speed_ms=0.05, settle_s=0.5))
+    env.backend.settings = FlightSettings(arrival=ArrivalSettings(tolerance_m=0.02, max_speed_ms=0.05, settle_s=0.5))
     check_env(env, skip_render_check=True)
     assert env.backend.link.lockstep.repeatable
     env.backend.link.close()

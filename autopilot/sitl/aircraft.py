@@ -1,7 +1,7 @@
 """The simulated aircraft: JSBSim's F450, wind, sensors, the mailbox world and the battery.
 
 This is the autopilot's SITL side (ArduPilot keeps its physics in libraries/SITL): it owns the
-truth, turns it into noisy sensor readings, applies the autopilot's outputs, counts the
+truth, turns it into noisy sensor readings, applies the autopilot's stick outputs, counts the
 mailbox finds and takes the SIM_* parameters. The autopilot reaches it only through
 `autopilot.hal.Aircraft`, which `SimAircraft` implements.
 
@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from autopilot.control import Outputs
 from autopilot.params import ParamTable
 from autopilot.sitl.battery import Battery
 from flightsim.f450 import REST_HEIGHT_M, STICK_RATE_GAIN, F450, F450Config
@@ -154,11 +153,10 @@ class SimAircraft:
         """True while the gear carries the aircraft."""
         return self.model.on_ground()
 
-    def actuate(self, outputs: Outputs, armed: bool, dt: float) -> None:
-        """Fly the controller's outputs for the next dt seconds (the angle loop in the F450's FCS); the wind and
-        battery run on with them."""
+    def actuate(self, sticks: tuple[float, float, float, float], armed: bool, dt: float) -> None:
+        """Apply (roll, pitch, yaw, throttle) stick outputs for the next dt seconds; the wind and battery run on with them."""
         model = self.model
-        model.command(*outputs)
+        model.set_sticks(*sticks)
         if self._wind_on:
             # gusts evolve at WIND_RATE_HZ whatever the control rate, so that every control rate meets the same
             # gusts (a gust drawn per control step made each rate fly its own wind, and comparisons between

@@ -4,82 +4,12 @@
   From the JSBSim project's F450 quadcopter (https://github.com/JSBSim-Team/jsbsim,
   aircraft/F450, as shipped in the jsbsim 1.3.3 Python package), Copyright the JSBSim
   developers, distributed under the GNU Lesser General Public License 2.1 or later (LGPL);
-  see jsbsim's LICENSE.txt.
-  Changed (xdrone): an "Attitude" channel ahead of the pilot inputs. With fcs/attitude-engage = 1 the
-  roll and pitch rate requests come from a lean-angle loop here, at the model's rate (240 Hz), instead of
-  from the aileron/elevator sticks: rate = clip(ff + kp * (target - attitude), +-0.75 rad/s), where the
-  autopilot sets fcs/roll-target-rad, fcs/pitch-target-rad, the rate feedforwards fcs/roll-rate-ff-rps and
-  fcs/pitch-rate-ff-rps, and kp (fcs/attitude-kp, ATC_ANG_RLL_P). ArduCopter runs its attitude controller
-  at the loop rate too; a Python step between JSBSim ticks at 240 Hz would cost more than the physics.
-  With fcs/attitude-engage = 0 (the default) the model flies exactly as JSBSim's own.
+  see jsbsim's LICENSE.txt. Unchanged.
 -->
 <flight_control name="FCS: quad-copter">
-  <property value="0.0">fcs/attitude-engage</property>
-  <property value="0.0">fcs/roll-target-rad</property>
-  <property value="0.0">fcs/pitch-target-rad</property>
-  <property value="0.0">fcs/roll-rate-ff-rps</property>
-  <property value="0.0">fcs/pitch-rate-ff-rps</property>
-  <property value="6.0">fcs/attitude-kp</property>
-
-  <channel name="Attitude">
-    <summer name="fcs/errPhiAtt_rad">
-      <input>fcs/roll-target-rad</input>
-      <input>-attitude/phi-rad</input>
-    </summer>
-    <pure_gain name="fcs/angRoll_rps">
-      <input>fcs/errPhiAtt_rad</input>
-      <gain>fcs/attitude-kp</gain>
-    </pure_gain>
-    <summer name="fcs/attRoll_rps">
-      <input>fcs/angRoll_rps</input>
-      <input>fcs/roll-rate-ff-rps</input>
-    </summer>
-    <pure_gain name="fcs/attRoll_norm">
-      <input>fcs/attRoll_rps</input>
-      <gain>1.3333333333333333</gain>
-      <clipto>
-        <min>-1.0</min>
-        <max>1.0</max>
-      </clipto>
-    </pure_gain>
-    <switch name="fcs/rollStick_norm">
-      <default value="fcs/aileron-cmd-norm"/>
-      <test value="fcs/attRoll_norm">
-        fcs/attitude-engage GE 0.5
-      </test>
-    </switch>
-
-    <summer name="fcs/errThetaAtt_rad">
-      <input>fcs/pitch-target-rad</input>
-      <input>-attitude/theta-rad</input>
-    </summer>
-    <pure_gain name="fcs/angPitch_rps">
-      <input>fcs/errThetaAtt_rad</input>
-      <gain>fcs/attitude-kp</gain>
-    </pure_gain>
-    <summer name="fcs/attPitch_rps">
-      <input>fcs/angPitch_rps</input>
-      <input>fcs/pitch-rate-ff-rps</input>
-    </summer>
-    <pure_gain name="fcs/attPitch_norm">
-      <input>fcs/attPitch_rps</input>
-      <gain>1.3333333333333333</gain>
-      <clipto>
-        <min>-1.0</min>
-        <max>1.0</max>
-      </clipto>
-    </pure_gain>
-    <switch name="fcs/pitchStick_norm">
-      <default value="fcs/elevator-cmd-norm"/>
-      <test value="fcs/attPitch_norm">
-        fcs/attitude-engage GE 0.5
-      </test>
-    </switch>
-  </channel>
-
   <channel name="Pilot_Inputs">
     <summer name="pilotRoll_norm">
-      <input>fcs/rollStick_norm</input>
+      <input>fcs/aileron-cmd-norm</input>
       <input>fcs/roll-trim-cmd-norm</input>
       <clipto>
         <min>-1.0</min>
@@ -88,7 +18,7 @@
       <output>fcs/pilotRoll_norm</output>
     </summer>
     <summer name="pilotPitch_norm">
-      <input>fcs/pitchStick_norm</input>
+      <input>fcs/elevator-cmd-norm</input>
       <input>fcs/pitch-trim-cmd-norm</input>
       <clipto>
         <min>-1.0</min>
