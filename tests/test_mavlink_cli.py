@@ -30,6 +30,8 @@ def run_cli(*args: str):
     (["--duration", "0"], "--duration"),
     (["--stream-cap", "nan"], "--stream-cap"),
     (["--wind-seed", "1.5"], "--wind-seed"),
+    (["--control-rate", "25"], "--control-rate"),
+    (["--control-rate", "fast"], "--control-rate"),
 ])
 def test_bad_options_are_one_line_errors_with_exit_2(args, needle):
     res = run_cli(*args)
@@ -111,3 +113,16 @@ def test_wind_options_reach_the_vehicle_config():
                                             "--wind-seed", "7"])).wind
     assert (w.speed_mps, w.from_deg, w.gust_sigma_mps, w.seed) == (8.0, 45.0, 3.0, 7)
     assert cmd.build_config(parser.parse_args([])).wind.seed == 1  # WindConfig's own default
+
+
+def test_control_rate_reaches_the_vehicle():
+    import argparse
+
+    from autopilot.vehicle import Vehicle
+    from xdrone.commands import vehicle as cmd
+
+    parser = argparse.ArgumentParser()
+    cmd.add_arguments(parser)
+    assert cmd.build_config(parser.parse_args([])).control_rate_hz == 20.0
+    config = cmd.build_config(parser.parse_args(["--control-rate", "60"]))
+    assert Vehicle(config).ctrl_dt == 4 / 240  # the controller steps every 4th physics tick

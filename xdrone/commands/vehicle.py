@@ -53,6 +53,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wind-dir", type=float, default=0.0, metavar="DEG", help="direction the wind blows from")
     parser.add_argument("--wind-gust", type=float, default=0.0, metavar="M/S", help="gust strength, 1 sigma")
     parser.add_argument("--wind-seed", type=_int, default=1, metavar="N", help="seed of the gusts")
+    parser.add_argument("--control-rate", type=float, default=None, metavar="HZ",
+                        help="rate of the estimator's predictor, the modes and the position/velocity/attitude loops: "
+                             "10, 20 (default), 30, 40, 60, 80, 120 or 240 Hz (a divisor of the 240 Hz physics and a "
+                             "multiple of the 10 Hz checks); lower runs faster, see docs/vehicle-speed.md")
     parser.add_argument("--stream-cap", type=float, default=None, metavar="HZ",
                         help="wall-clock ceiling of each telemetry stream per link (default 200; matters at "
                              "high speedups, so slow clients are not flooded)")
@@ -103,6 +107,10 @@ def _nonneg(value: float | None, name: str) -> None:
         raise XdroneError(f"{name} must be a non-negative number, got {value!r}")
 
 
+CONTROL_RATES_HZ = (10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0, 240.0)
+"""The control rates a vehicle can run: the 240 Hz physics in whole ticks, the 10 Hz checks in whole steps."""
+
+
 def build_config(args: argparse.Namespace):
     """VehicleConfig from the options; XdroneError (one line) when an option is invalid."""
     from autopilot.vehicle import VehicleConfig
@@ -138,6 +146,12 @@ def build_config(args: argparse.Namespace):
         config.start_ne = (n, e)
     else:
         config.start_ne = (world.size / 2.0, world.size / 2.0)
+    if args.control_rate is not None:
+        if args.control_rate not in CONTROL_RATES_HZ:
+            raise XdroneError(f"--control-rate must be one of {', '.join(f'{r:g}' for r in CONTROL_RATES_HZ)} Hz "
+                              f"(a divisor of the 240 Hz physics and a multiple of the 10 Hz checks), got "
+                              f"{args.control_rate:g}")
+        config.control_rate_hz = float(args.control_rate)
     if args.home:
         lat, lon, alt = _float_list(args.home, 3, "--home")
         if not (-90 < lat < 90 and -180 <= lon <= 180):
