@@ -97,6 +97,21 @@ def station_thread(tmp_path):
     assert not thread.is_alive()
 
 
+def replay_once_logged(station, tlog, timeout: float = 5.0):
+    """The replay of the live log once it holds every text the pilot heard.
+
+    The station records a message just after sending it, so the pilot can hear an explanation's last text
+    before the station's thread has written it to the log; replaying at once then raced that write.
+    """
+    end = time.monotonic() + timeout
+    while True:
+        station.tlog.flush()
+        result = replay_log(tlog)
+        if result.live_match() or time.monotonic() > end:
+            return result
+        time.sleep(0.01)
+
+
 def test_station_explains_decisions_over_udp(station_thread):
     station, pilot, _ = station_thread
     pilot.wait_for_station()
@@ -165,8 +180,7 @@ def test_live_tlog_replays_to_the_same_texts(station_thread):
     station, pilot, tlog_path = station_thread
     pilot.wait_for_station()
     pilot.explain(list(decisions(20, seed=8)))
-    station.tlog.flush()
-    result = replay_log(tlog_path)
+    result = replay_once_logged(station, tlog_path)
     assert result.regenerated_texts() == pilot.whole
     assert result.live_match() is True
 
@@ -305,7 +319,6 @@ def test_a_duplicated_decision_datagram_is_explained_once(station_thread):
     other.send(pilot.conn)
     pilot.wait_texts(start + 2)
     assert station.decisions == len(ds) + 1 and station.seen.repeats == 1
-    station.tlog.flush()
-    result = replay_log(tlog)
+    result = replay_once_logged(station, tlog)
     assert len(result.explanations) == len(ds) + 1 and result.duplicate_decisions == 1
     assert result.live_match()
