@@ -174,9 +174,9 @@ class VehicleConfig:
     param_file: str | None = None
     control_rate_hz: float = 20.0
     """Rate of the estimator's output predictor, the modes and the position/velocity/attitude loops (the
-    F450's own rate loop runs at the physics rate inside JSBSim). 20 Hz: the whole vehicle at 0.7 of the bare
-    JSBSim loop (0.54 at 60 Hz), the 1 m move settling as fast as at 60 Hz, and in gusts holding as tightly,
-    though slower to come within 0.1 m (docs/vehicle-speed.md). Keep it a divisor of 240 and a multiple of
+    F450's own rate loop runs at the physics rate inside JSBSim). 20 Hz: the whole vehicle at about 0.7 of the
+    bare JSBSim loop (about 0.5 at 60 Hz), the 1 m move settling as fast as at 60 Hz and gusts held as
+    tightly; takeoffs into 10 m/s wind lean about 2 degrees more (docs/vehicle-speed.md). Keep it a divisor of 240 and a multiple of
     10 (the 10 Hz checks and the 5 Hz GPS then run at exactly their rates), and of 20 to meet the same gusts
     as other rates (WIND_RATE_HZ)."""
     physics_rate_hz: float = 240.0
