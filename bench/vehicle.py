@@ -1,6 +1,6 @@
 """Benchmark: real-time factor of the whole vehicle vs a bare JSBSim F450 loop, and the 1 m move.
 
-Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--no-mavlink] [--control-rate HZ]
+Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--repeat N] [--no-mavlink] [--control-rate HZ]
 
 The whole vehicle is JSBSim at 240 Hz + sensors + estimator + controller + modes, flying 1 m
 GUIDED moves at the default (maximum) speed, at `--speedup max`, stepped as the runner steps it
@@ -147,25 +147,38 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--moves", type=int, default=8, help="1 m moves per vehicle round")
     ap.add_argument("--per-move", type=float, default=2.0, help="simulated seconds per move")
     ap.add_argument("--no-mavlink", action="store_true", help="leave the MAVLink endpoint out")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="measure this many times over (one vehicle) and print the median and range of the CPU ratio; "
+                         "one measurement moves by +-0.04 on a shared machine")
     ap.add_argument("--control-rate", type=float, default=None,
                     help="VehicleConfig.control_rate_hz (default: the vehicle's own)")
     args = ap.parse_args(argv)
 
-    v = airborne(config=None if args.control_rate is None else VehicleConfig(control_rate_hz=args.control_rate))
-    tel = None
-    if not args.no_mavlink:
-        try:
-            tel = Telemetry(v)
-        except ImportError as exc:
-            print(f"(MAVLink endpoint not available: {exc}; measuring without telemetry)")
+    config = None if args.control_rate is None else VehicleConfig(control_rate_hz=args.control_rate)
     bare = F450()
     bare.set_sticks(0.0, 0.0, 0.0, 0.415)
-    vs = vw = vc = bs = bw = bc = 0.0
-    for _ in range(args.rounds):
-        s, w, c = bare_loop(bare, args.moves * args.per_move)
-        bs, bw, bc = bs + s, bw + w, bc + c
-        s, w, c = timed_moves(v, args.moves, args.per_move, tel)
-        vs, vw, vc = vs + s, vw + w, vc + c
+    cpu_ratios = []
+    v = tel = None
+    for k in range(args.repeat):
+        # a fresh vehicle for every measurement: one flown for all of them runs its battery down into the
+        # failsafe (RTL, then landed: the moves are no longer flown)
+        if tel is not None:
+            tel.close()
+        v, tel = airborne(config=config), None
+        if not args.no_mavlink:
+            try:
+                tel = Telemetry(v)
+            except ImportError as exc:
+                print(f"(MAVLink endpoint not available: {exc}; measuring without telemetry)")
+        vs = vw = vc = bs = bw = bc = 0.0
+        for _ in range(args.rounds):
+            s, w, c = bare_loop(bare, args.moves * args.per_move)
+            bs, bw, bc = bs + s, bw + w, bc + c
+            s, w, c = timed_moves(v, args.moves, args.per_move, tel)
+            vs, vw, vc = vs + s, vw + w, vc + c
+        cpu_ratios.append((vs / vc) / (bs / bc))
+        if args.repeat > 1:
+            print(f"measurement {k + 1}/{args.repeat}: ratio on CPU time {cpu_ratios[-1]:.2f}", flush=True)
     rtf_bare, rtf_vehicle = bs / bw, vs / vw
     settles, overs = [], []
     for dn, de in MOVES * 2:
@@ -177,6 +190,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{what:35s}: {rtf_vehicle:7.0f} x real time   (target >= 100; control {1 / v.ctrl_dt:.0f} Hz)")
     print(f"ratio vehicle / bare               : {rtf_vehicle / rtf_bare:7.2f}       (target >= 0.7)")
     print(f"ratio on CPU time                  : {(vs / vc) / (bs / bc):7.2f}")
+    if args.repeat > 1:
+        ranked = sorted(cpu_ratios)
+        print(f"CPU ratio over {args.repeat} measurements : median {statistics.median(ranked):.2f}, "
+              f"range {ranked[0]:.2f}-{ranked[-1]:.2f}, {sum(r >= 0.7 for r in ranked)} of {args.repeat} >= 0.7")
     print(f"1 m move settle to 0.1 m           : mean {statistics.mean(settles):.2f} s, "
           f"worst {max(settles):.2f} s   (target <= 1.5 s)")
     print(f"1 m move overshoot                 : mean {statistics.mean(overs):.3f} m, "
