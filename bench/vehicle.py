@@ -1,6 +1,6 @@
 """Benchmark: real-time factor of the whole vehicle vs a bare JSBSim F450 loop, and the 1 m move.
 
-Run: .venv/bin/python bench/vehicle.py [--rounds 5] [--moves 10] [--repeat N] [--no-mavlink] [--control-rate HZ]
+Run: .venv/bin/python bench/vehicle.py [--rounds 25] [--moves 8] [--repeat 5] [--no-mavlink] [--control-rate HZ]
 
 The whole vehicle is JSBSim at 240 Hz + sensors + estimator + controller + modes, flying 1 m
 GUIDED moves at the default (maximum) speed, at `--speedup max`, stepped as the runner steps it
@@ -143,11 +143,11 @@ def measure_move(v: Vehicle, dn: float, de: float, seconds: float = 3.0) -> tupl
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=5, help="alternating bare/vehicle rounds")
+    ap.add_argument("--rounds", type=int, default=25, help="alternating bare/vehicle rounds per measurement")
     ap.add_argument("--moves", type=int, default=8, help="1 m moves per vehicle round")
     ap.add_argument("--per-move", type=float, default=2.0, help="simulated seconds per move")
     ap.add_argument("--no-mavlink", action="store_true", help="leave the MAVLink endpoint out")
-    ap.add_argument("--repeat", type=int, default=1,
+    ap.add_argument("--repeat", type=int, default=5,
                     help="measure this many times over (one vehicle) and print the median and range of the CPU ratio; "
                          "one measurement moves by +-0.04 on a shared machine")
     ap.add_argument("--control-rate", type=float, default=None,
@@ -186,14 +186,14 @@ def main(argv: list[str] | None = None) -> int:
         settles.append(s)
         overs.append(o)
     what = "whole vehicle + MAVLink telemetry" if tel else "whole vehicle (no MAVLink)"
-    print(f"bare JSBSim F450 loop (run() only) : {rtf_bare:7.0f} x real time")
-    print(f"{what:35s}: {rtf_vehicle:7.0f} x real time   (target >= 100; control {1 / v.ctrl_dt:.0f} Hz)")
-    print(f"ratio vehicle / bare               : {rtf_vehicle / rtf_bare:7.2f}       (target >= 0.7)")
-    print(f"ratio on CPU time                  : {(vs / vc) / (bs / bc):7.2f}")
-    if args.repeat > 1:
-        ranked = sorted(cpu_ratios)
-        print(f"CPU ratio over {args.repeat} measurements : median {statistics.median(ranked):.2f}, "
-              f"range {ranked[0]:.2f}-{ranked[-1]:.2f}, {sum(r >= 0.7 for r in ranked)} of {args.repeat} >= 0.7")
+    last = " (last measurement)" if args.repeat > 1 else ""
+    print(f"bare JSBSim F450 loop (run() only) : {rtf_bare:7.0f} x real time{last}")
+    print(f"{what:35s}: {rtf_vehicle:7.0f} x real time   (target >= 100; control {1 / v.ctrl_dt:.0f} Hz){last}")
+    print(f"ratio vehicle / bare, wall clock   : {rtf_vehicle / rtf_bare:7.2f}{last}")
+    ranked = sorted(cpu_ratios)
+    print(f"ratio on CPU time                  : {statistics.median(ranked):7.2f}       (target >= 0.7; median of "
+          f"{args.repeat}, range {ranked[0]:.2f}-{ranked[-1]:.2f}, {sum(r >= 0.7 for r in ranked)} of {args.repeat} "
+          f">= 0.7)")
     print(f"1 m move settle to 0.1 m           : mean {statistics.mean(settles):.2f} s, "
           f"worst {max(settles):.2f} s   (target <= 1.5 s)")
     print(f"1 m move overshoot                 : mean {statistics.mean(overs):.3f} m, "
