@@ -308,6 +308,7 @@ def test_a_duplicated_decision_datagram_is_explained_once(station_thread):
     ds = list(decisions(3, seed=11))
     ds[0].send(pilot.conn)
     ds[0].send(pilot.conn)  # the same bytes again, as a duplicating link delivers them
+    pilot.wait_texts(2)  # its explanation in first: explain() counts the texts from where they stand
     pilot.explain(ds[1:])
     pilot.pump(0.3)  # anything a second explanation of ds[0] would have sent
     assert len(pilot.whole) == 2 * len(ds) and pilot.whole[0].startswith(f"#{ds[0].step} ")
