@@ -138,33 +138,25 @@ class AxisKalman:
 
     def update_pos(self, k: int, z: float, r: float) -> None:
         """Fuse a position measurement of axis k with variance r."""
-        x = self.xs[k]
-        a, b, c = self.Ps[k]
-        s = a + r
-        k0, k1 = a / s, b / s
-        y = z - x[0]
-        x[0] += k0 * y
-        x[1] += k1 * y
-        # Joseph form, (I - K H) P (I - K H)' + K R K', with I - K H = [[1 - k0, 0], [-k1, 1]]
-        m0 = 1.0 - k0
-        self.Ps[k] = (m0 * m0 * a + k0 * k0 * r,
-                      m0 * (b - k1 * a) + k1 * k0 * r,
-                      k1 * k1 * a - 2.0 * k1 * b + c + k1 * k1 * r)
+        self._update_one(k, 0, z, r)
 
     def update_vel(self, k: int, z: float, r: float) -> None:
         """Fuse a velocity measurement of axis k with variance r."""
+        self._update_one(k, 1, z, r)
+
+    def _update_one(self, k: int, i: int, z: float, r: float) -> None:
+        """Fuse a measurement of state i (0 position, 1 velocity) of axis k with variance r: H = e_i."""
         x = self.xs[k]
         a, b, c = self.Ps[k]
-        s = c + r
-        k0, k1 = b / s, c / s
-        y = z - x[1]
+        p0, p1 = (a, b) if i == 0 else (b, c)  # P H'
+        s = (a if i == 0 else c) + r  # H P H'
+        k0, k1 = p0 / s, p1 / s
+        y = z - x[i]
         x[0] += k0 * y
         x[1] += k1 * y
-        # I - K H = [[1, -k0], [0, 1 - k1]]
-        m1 = 1.0 - k1
-        self.Ps[k] = (a - 2.0 * k0 * b + k0 * k0 * c + k0 * k0 * r,
-                      m1 * (b - k0 * c) + k0 * k1 * r,
-                      m1 * m1 * c + k1 * k1 * r)
+        # I - K H: [[1 - k0, 0], [-k1, 1]] for a position, [[1, -k0], [0, 1 - k1]] for a velocity
+        m = (1.0 - k0, 0.0, -k1, 1.0) if i == 0 else (1.0, -k0, 0.0, 1.0 - k1)
+        self.Ps[k] = _joseph(a, b, c, *m, k0 * k0 * r, k1 * k0 * r, k1 * k1 * r)
 
     def update_both(self, k: int, zp: float, rp: float, zv: float, rv: float) -> None:
         """Fuse position and velocity of axis k together (variances rp, rv)."""
@@ -178,12 +170,16 @@ class AxisKalman:
         y0, y1 = zp - x[0], zv - x[1]
         x[0] += k00 * y0 + k01 * y1
         x[1] += k10 * y0 + k11 * y1
-        m00, m01, m10, m11 = 1.0 - k00, -k01, -k10, 1.0 - k11
-        r0, r1 = m00 * a + m01 * b, m00 * b + m01 * c  # first row of (I - K H) P
-        s0, s1 = m10 * a + m11 * b, m10 * b + m11 * c  # second row
-        self.Ps[k] = (m00 * r0 + m01 * r1 + k00 * k00 * rp + k01 * k01 * rv,
-                      m10 * r0 + m11 * r1 + k10 * k00 * rp + k11 * k01 * rv,
-                      m10 * s0 + m11 * s1 + k10 * k10 * rp + k11 * k11 * rv)
+        self.Ps[k] = _joseph(a, b, c, 1.0 - k00, -k01, -k10, 1.0 - k11, k00 * k00 * rp + k01 * k01 * rv,
+                             k10 * k00 * rp + k11 * k01 * rv, k10 * k10 * rp + k11 * k11 * rv)
+
+
+def _joseph(a: float, b: float, c: float, m00: float, m01: float, m10: float, m11: float,
+            q00: float, q01: float, q11: float) -> tuple[float, float, float]:
+    """The Joseph-form update of a 2x2 covariance [[a, b], [b, c]]: M P M' + K R K' (M = I - K H; q = K R K')."""
+    r0, r1 = m00 * a + m01 * b, m00 * b + m01 * c  # first row of M P
+    s0, s1 = m10 * a + m11 * b, m10 * b + m11 * c  # second row
+    return m00 * r0 + m01 * r1 + q00, m10 * r0 + m11 * r1 + q01, m10 * s0 + m11 * s1 + q11
 
 
 class Estimator:

@@ -17,6 +17,12 @@ TAKEOFF_DETECT_M = 0.3
 """Airborne once the estimate is this high with the motors driving (ArduCopter's land detector, inverted)."""
 
 
+def control_rates(physics_rate_hz: float) -> tuple[float, ...]:
+    """The control rates, ascending, that step the physics in whole ticks and the SLOW_RATE_HZ checks in whole steps."""
+    n = int(round(physics_rate_hz))
+    return tuple(float(n // d) for d in range(n, 0, -1) if n % d == 0 and (n // d) % SLOW_RATE_HZ == 0)
+
+
 def control_ticks(physics_rate_hz: float, control_rate_hz: float) -> int:
     """Physics ticks per control step."""
     return max(1, int(round(physics_rate_hz / control_rate_hz)))

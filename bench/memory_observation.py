@@ -60,16 +60,16 @@ def finds(model, k: int, seeds=range(20), steps: int = 1000) -> list[int]:
     return out
 
 
-def episodic(act, k: int, episodes: int = 1000) -> tuple[float, float]:
-    """(success, mean steps / optimal over successes) of `act(env, obs, t)` (t: step in the episode) over seeded episodes."""
+def success_and_ratio(env, act, episodes: int, first_seed: int, limit: int) -> tuple[float, float]:
+    """(success, mean steps / optimal over successes) of `act(env, obs, t)` (t: step in the episode) on the
+    episodic `env`, over the episodes seeded first_seed + i, each at most `limit` steps."""
     from learner.evaluate import optimal_steps
 
     ok, ratios = 0, []
-    env = make("episodic", k, limit=LIMIT)
     for i in range(episodes):
-        obs, _ = env.reset(seed=EVAL_SEED + i)  # a seeded reset re-seeds the whole env (and clears the frames)
+        obs, _ = env.reset(seed=first_seed + i)  # a seeded reset re-seeds the whole env (and clears the frames)
         opt = optimal_steps(env.unwrapped)
-        for t in range(1, LIMIT + 1):
+        for t in range(1, limit + 1):
             obs, _, term, trunc, _ = env.step(act(env, obs, t))
             if term:
                 ok += 1
@@ -78,6 +78,11 @@ def episodic(act, k: int, episodes: int = 1000) -> tuple[float, float]:
             if trunc:
                 break
     return ok / episodes, float(np.mean(ratios)) if ratios else float("nan")
+
+
+def episodic(act, k: int, episodes: int = 1000) -> tuple[float, float]:
+    """`success_and_ratio` of `act` on this bench's episodic task with `k` steps of history."""
+    return success_and_ratio(make("episodic", k, limit=LIMIT), act, episodes, EVAL_SEED, LIMIT)
 
 
 def train_one(task: str, k: int, seed: int) -> dict:
@@ -151,26 +156,17 @@ def greedy_belief(episodes: int) -> None:
     """Print success and path ratio of the hand policy "move towards the largest share" over the `belief`
     observation's filter, on the shipped figures' episodes (learner.evaluate's seeds and 150-step limit)."""
     from learner.evaluate import EVAL_SEED as SHIPPED_EVAL_SEED
-    from learner.evaluate import optimal_steps
     from learner.grid_env import make_grid_env
     from learner.search_env import EPISODE_LIMIT
 
-    env = make_grid_env("episodic", "belief")
     shares = slice(8, 12)  # x, y, d, the change, the one-hot of the previous action, then the four shares
-    ok, ratios = 0, []
-    for i in range(episodes):
-        obs, _ = env.reset(seed=SHIPPED_EVAL_SEED + i)
-        opt = optimal_steps(env)
-        for t in range(1, EPISODE_LIMIT + 1):
-            obs, _, term, trunc, _ = env.step(int(np.argmax(obs[shares])))
-            if term:
-                ok += 1
-                ratios.append(t / max(opt, 1))
-                break
-            if trunc:
-                break
-    print(f"towards the largest share of the belief's cells: success {ok / episodes:.3f}, steps / optimal "
-          f"{np.mean(ratios):.3f} over {episodes} episodes", flush=True)
+    def towards_largest_share(env, obs, t: int) -> int:
+        return int(np.argmax(obs[shares]))
+
+    success, ratio = success_and_ratio(make_grid_env("episodic", "belief"), towards_largest_share, episodes,
+                                       SHIPPED_EVAL_SEED, EPISODE_LIMIT)
+    print(f"towards the largest share of the belief's cells: success {success:.3f}, steps / optimal "
+          f"{ratio:.3f} over {episodes} episodes", flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:

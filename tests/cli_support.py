@@ -1,12 +1,18 @@
 """`xdrone ARGS` in the test's own process: the same main() the console script calls, without a subprocess's
 seconds of imports. For bad-input and short commands; anything that must be a real process (signals, exit
-through `entry()`, trainings, missions) stays a subprocess."""
+through `entry()`, trainings, missions) stays a subprocess, as `train_small` runs one."""
 
 from __future__ import annotations
 
 import io
+import json
+import subprocess
+import sys
 from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
 from types import SimpleNamespace
+
+XDRONE = [sys.executable, "-m", "xdrone.cli"]
 
 
 def run_in_process(*args: str) -> SimpleNamespace:
@@ -20,3 +26,25 @@ def run_in_process(*args: str) -> SimpleNamespace:
         except SystemExit as exc:  # argparse's usage errors, --help, --version
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
+
+
+def train_small(out: Path, *args: str) -> Path:
+    """`xdrone train ARGS` as a real process, 2000 steps of the batched trainer, seed 1, 5 evaluation episodes."""
+    res = subprocess.run([*XDRONE, "train", *args, "--steps", "2000", "--seed", "1", "--trainer", "batched",
+                          "--eval-episodes", "5", "--out", str(out)], capture_output=True, text=True, timeout=280)
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def load_trained(out: Path, task: str, mode: str, obs_size: int):
+    """The agent and training estimates `train_small` saved, checked to load back as `task` with observation `mode`."""
+    from learner.model_io import load_agent
+    from learner.training_estimates import TrainingEstimates
+
+    meta = json.loads((out / "train.json").read_text())
+    assert meta["obs_mode"] == mode and f"--obs {mode}" in meta["command"]
+    agent = load_agent(out)
+    assert (agent.obs_mode, agent.task) == (mode, task) and agent.model.observation_space.shape == (obs_size,)
+    est = TrainingEstimates.load(out)
+    assert est.mode == mode
+    return agent, est

@@ -8,14 +8,11 @@ env), tests/test_grid_env.py (the env checkers) and tests/test_introspection_dec
 from __future__ import annotations
 
 import dataclasses
-import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from cli_support import run_in_process
+from cli_support import load_trained, run_in_process, train_small
 
 from flightsim.world import WorldConfig
 from introspection.explainer import Explainer
@@ -26,7 +23,6 @@ from learner.rollouts import Drones, observe
 from protocol.decision import Decision
 from protocol.state import BELIEF_FIELDS, OBS_MODES, Discrete, key_width
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 CFG = WorldConfig()
 
 
@@ -138,25 +134,13 @@ def test_the_station_keys_each_belief_state_on_its_belief():
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """`xdrone train --obs belief` with the batched trainer (which steps belief envs themselves), 2000 steps."""
-    out = tmp_path_factory.mktemp("belief") / "agent"
-    res = subprocess.run([*XDRONE, "train", "--task", "episodic", "--obs", "belief", "--steps", "2000", "--seed", "1",
-                          "--trainer", "batched", "--eval-episodes", "5", "--out", str(out)],
-                         capture_output=True, text=True, timeout=280)
-    assert res.returncode == 0, res.stderr
-    return out
+    return train_small(tmp_path_factory.mktemp("belief") / "agent", "--task", "episodic", "--obs", "belief")
 
 
 @pytest.mark.slow
 def test_training_gives_a_model_the_loader_reads_as_belief(trained):
-    from learner.model_io import load_agent
-    from learner.training_estimates import TrainingEstimates
-
-    meta = json.loads((trained / "train.json").read_text())
-    assert meta["obs_mode"] == "belief" and "--obs belief" in meta["command"]
-    agent = load_agent(trained)
-    assert (agent.obs_mode, agent.task) == ("belief", "episodic") and agent.model.observation_space.shape == (14,)
-    est = TrainingEstimates.load(trained)
-    assert est.mode == "belief" and {len(k) for k in est.keys} == {11}
+    _, est = load_trained(trained, "episodic", "belief", 14)
+    assert {len(k) for k in est.keys} == {11}
     assert len({k[9] for k in est.keys}) > 10  # the candidate counts were recorded, not a constant
 
 

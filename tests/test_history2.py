@@ -10,14 +10,11 @@ tests/test_learner_pilot.py.)
 from __future__ import annotations
 
 import dataclasses
-import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from cli_support import run_in_process
+from cli_support import load_trained, run_in_process, train_small
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from flightsim.world import WorldConfig
@@ -28,7 +25,6 @@ from learner.rollouts import Drones, observe
 from protocol.decision import Decision
 from protocol.state import OBS_MODES, Discrete, key_width
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 CFG = WorldConfig()
 # x, y, d, change -7 dm after "forward", and before it +10 dm after "left".
 STATE = Discrete(39, 0, 28, -7, 2, 10, 0)
@@ -155,27 +151,16 @@ def test_a_drone_batch_observes_and_moves_as_the_builder():
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """`xdrone train --obs history2` with the batched trainer, 2000 steps: the real command."""
-    out = tmp_path_factory.mktemp("h2") / "agent"
-    res = subprocess.run([*XDRONE, "train", "--task", "non-episodic", "--obs", "history2", "--steps", "2000",
-                          "--seed", "1", "--reward", "non-episodic-away", "--trainer", "batched",
-                          "--eval-episodes", "5", "--out", str(out)], capture_output=True, text=True, timeout=280)
-    assert res.returncode == 0, res.stderr
-    return out
+    return train_small(tmp_path_factory.mktemp("h2") / "agent", "--task", "non-episodic", "--obs", "history2",
+                       "--reward", "non-episodic-away")
 
 
 @pytest.mark.slow
 def test_training_gives_a_model_the_loader_reads_as_history2(trained):
     from learner.finds import finds_per_1000
-    from learner.model_io import load_agent
-    from learner.training_estimates import TrainingEstimates
 
-    meta = json.loads((trained / "train.json").read_text())
-    assert meta["obs_mode"] == "history2" and "--obs history2" in meta["command"]
-    agent = load_agent(trained)
-    assert (agent.obs_mode, agent.task) == ("history2", "non-episodic")
-    assert agent.model.observation_space.shape == (13,)
-    est = TrainingEstimates.load(trained)
-    assert est.mode == "history2" and all(len(k) == 7 for k in est.keys)
+    agent, est = load_trained(trained, "non-episodic", "history2", 13)
+    assert all(len(k) == 7 for k in est.keys)
     assert any(k[5:] != (0, -1) for k in est.keys)  # the step before was recorded
     # The batched finds are the Gymnasium env's, greedy step for step.
     env = make_grid_env("non-episodic", "history2")

@@ -107,10 +107,6 @@ def _nonneg(value: float | None, name: str) -> None:
         raise XdroneError(f"{name} must be a non-negative number, got {value!r}")
 
 
-CONTROL_RATES_HZ = (10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0, 240.0)
-"""The control rates a vehicle can run: the 240 Hz physics in whole ticks, the 10 Hz checks in whole steps."""
-
-
 def build_config(args: argparse.Namespace):
     """VehicleConfig from the options; XdroneError (one line) when an option is invalid."""
     from autopilot.vehicle import VehicleConfig
@@ -147,8 +143,11 @@ def build_config(args: argparse.Namespace):
     else:
         config.start_ne = (world.size / 2.0, world.size / 2.0)
     if args.control_rate is not None:
-        if args.control_rate not in CONTROL_RATES_HZ:
-            raise XdroneError(f"--control-rate must be one of {', '.join(f'{r:g}' for r in CONTROL_RATES_HZ)} Hz "
+        from autopilot.flight_loop import control_rates
+
+        rates = control_rates(config.physics_rate_hz)
+        if args.control_rate not in rates:
+            raise XdroneError(f"--control-rate must be one of {', '.join(f'{r:g}' for r in rates)} Hz "
                               f"(a divisor of the 240 Hz physics and a multiple of the 10 Hz checks), got "
                               f"{args.control_rate:g}")
         config.control_rate_hz = float(args.control_rate)
