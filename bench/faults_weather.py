@@ -74,7 +74,8 @@ def sweep(speeds, dirs, gusts, seed: int) -> list[dict]:
     return out
 
 
-def takeoff_limit(speeds, dirs: int, gust: float, seeds: int) -> list[dict]:
+def takeoff_limit(speeds, dirs: int, gust: float, seeds: int, control_rate_hz: float | None = None,
+                  quiet: bool = False) -> list[dict]:
     """Part 2: in-process takeoffs in strong wind; the largest lean and whether the climb held its place."""
     from autopilot.modes import GUIDED
     from autopilot.vehicle import Vehicle, VehicleConfig
@@ -87,6 +88,8 @@ def takeoff_limit(speeds, dirs: int, gust: float, seeds: int) -> list[dict]:
                 d = 360.0 * k / dirs
                 cfg = VehicleConfig(start_ne=(20.0, 20.0),
                                     wind=WindConfig(speed_mps=s, from_deg=d, gust_sigma_mps=gust, seed=100 + seed))
+                if control_rate_hz is not None:
+                    cfg.control_rate_hz = control_rate_hz
                 v = Vehicle(cfg)
                 v.params.set("TKOFF_WIND_MAX", 0)  # measuring what happens without the limit
                 v.run_for(2.5)
@@ -100,8 +103,9 @@ def takeoff_limit(speeds, dirs: int, gust: float, seeds: int) -> list[dict]:
                 ok = abs(dd + 5.0) < 0.5 and math.hypot(n - 20.0, e - 20.0) < 1.0
                 out.append({"speed": s, "dir": d, "gust": gust, "seed": seed, "lean_deg": lean, "ok": ok})
         rows = [r for r in out if r["speed"] == s]
-        print(f"takeoff in {s:g} m/s, gust {gust:g}: {sum(r['ok'] for r in rows)}/{len(rows)} held, lean max "
-              f"{max(r['lean_deg'] for r in rows):.0f} deg", flush=True)
+        if not quiet:
+            print(f"takeoff in {s:g} m/s, gust {gust:g}: {sum(r['ok'] for r in rows)}/{len(rows)} held, lean max "
+                  f"{max(r['lean_deg'] for r in rows):.0f} deg", flush=True)
     return out
 
 

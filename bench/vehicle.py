@@ -141,6 +141,43 @@ def measure_move(v: Vehicle, dn: float, de: float, seconds: float = 3.0) -> tupl
     return settle, over
 
 
+PARTS = (("IMU read and output predictor", "sim", "read_imu"), ("IMU read and output predictor", "estimator", "predict_imu"),
+         ("GPS and fusion", "sim", "sample_gps"), ("GPS and fusion", "estimator", "update_gps"),
+         ("GPS and fusion", "estimator", "update_baro"), ("10 Hz checks", "loop", "_slow_step"),
+         ("controller", "controller", "update"), ("actuate", "sim", "actuate"))
+"""(part, owner, method) timed by `parts`: the methods the flight loop's control step calls, as wrapped there."""
+
+
+def parts(v: Vehicle, tel: Telemetry | None, moves: int, per_move: float) -> dict[str, float]:
+    """Microseconds per control period of each part of the step, by wrapping the methods the loop calls.
+
+    Each wrapper adds about 0.2 us of its own (two perf_counter_ns calls); the mode's update is what is left.
+    """
+    owners = {"sim": v.sim, "estimator": v.estimator, "loop": v.loop, "controller": v.controller}
+    spent: dict[str, int] = {}
+
+    def timed(part: str, fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter_ns()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[part] = spent.get(part, 0) + time.perf_counter_ns() - t0
+        return wrapper
+
+    for part, owner, name in PARTS:
+        setattr(owners[owner], name, timed(part, getattr(owners[owner], name)))
+    if tel is not None:
+        tel.endpoint.service = timed("endpoint service()", tel.endpoint.service)
+    periods = int(round(moves * per_move / v.ctrl_dt))
+    timed_moves(v, moves, per_move, tel)
+    for _, owner, name in PARTS:
+        delattr(owners[owner], name)  # the class's methods again
+    if tel is not None:
+        del tel.endpoint.service
+    return {part: us / periods / 1000.0 for part, us in spent.items()}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=25, help="alternating bare/vehicle rounds per measurement")
@@ -150,6 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=5,
                     help="measure this many times over (one vehicle) and print the median and range of the CPU ratio; "
                          "one measurement moves by +-0.04 on a shared machine")
+    ap.add_argument("--parts", action="store_true",
+                    help="also time each part of the control step (microseconds per control period)")
     ap.add_argument("--control-rate", type=float, default=None,
                     help="VehicleConfig.control_rate_hz (default: the vehicle's own)")
     args = ap.parse_args(argv)
@@ -198,6 +237,12 @@ def main(argv: list[str] | None = None) -> int:
           f"worst {max(settles):.2f} s   (target <= 1.5 s)")
     print(f"1 m move overshoot                 : mean {statistics.mean(overs):.3f} m, "
           f"worst {max(overs):.3f} m   (target <= 0.1 m)")
+    if args.parts:
+        us = parts(v, tel, args.moves * args.rounds, args.per_move)
+        print(f"per control period ({1 / v.ctrl_dt:.0f} Hz), microseconds of Python:")
+        for part, t in sorted(us.items(), key=lambda kv: -kv[1]):
+            print(f"  {part:33s}: {t:6.1f}")
+        print(f"  {'sum':33s}: {sum(us.values()):6.1f}")
     if tel:
         print(f"telemetry datagrams received       : {tel.received}")
         tel.close()

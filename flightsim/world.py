@@ -87,7 +87,11 @@ class MailboxWorld:
 
     def is_found(self, north: float, east: float) -> bool:
         """True when (north, east) is within the found radius of the current mailbox."""
-        return self.range_to(north, east) < self.config.found_radius
+        return self.found_at(self.range_to(north, east))
+
+    def found_at(self, range_m: float) -> bool:
+        """True when a drone at horizontal range `range_m` of the current mailbox has found it."""
+        return range_m < self.config.found_radius
 
     def register_find(self) -> None:
         """Count a find; in the non-episodic task the mailbox is removed and a new one spawns."""

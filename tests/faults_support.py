@@ -64,6 +64,8 @@ class Autotest:
         """The latest TRUE position (SIM_STATE), local NED from home, once `watch_truth` asked for it."""
         self.truth_ms = 0
         self._samples: list[tuple[float, float]] | None = None
+        self.traces: list[list[tuple[float, float]]] = []
+        """Per move flown by `move`: (simulated seconds since the target went in, true horizontal error m) per grant."""
         self._last_grant_ms = 0
         self.max_excursion = 0.0
         """The largest true distance outside the fence box seen in SIM_STATE, m."""
@@ -244,6 +246,8 @@ class Autotest:
         length = math.hypot(*axis) or 1.0
         settle, over, err = 0.0, 0.0, float("inf")
         t, end_ms = t0, t0 + int(round(window_s * 1000.0))
+        trace: list[tuple[float, float]] = []
+        self.traces.append(trace)
         try:
             while t < end_ms:
                 self._samples = []
@@ -253,6 +257,8 @@ class Autotest:
                     if err > tolerance:
                         settle = (t - t0) / 1000.0
                     over = max(over, ((n - origin[0]) * axis[0] + (e - origin[1]) * axis[1]) / length - length)
+                if self._samples:
+                    trace.append(((t - t0) / 1000.0, err))
         finally:
             self._samples = None
             self.conn.mav.command_long_send(1, 1, GRANT_CMD, 0, *LOCKSTEP_END)

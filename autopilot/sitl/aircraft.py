@@ -141,7 +141,7 @@ class SimAircraft:
         world = self.world
         r = world.range_to(n, e)  # once for the sensor and the find (this runs at 10 Hz)
         self.range_m = self.sensors.range.from_true(r)
-        inside = r < world.config.found_radius
+        inside = world.found_at(r)
         if inside and not self._found_inside:
             world.register_find()  # non-episodic task: the world respawns the mailbox here
             self.range_m = self.sensors.range.measure(n, e)
