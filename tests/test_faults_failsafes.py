@@ -106,7 +106,12 @@ def test_gps_dropout_ridden_through_then_ekf_failsafe_lands(flight):
     at.wait_message("EKF_STATUS_REPORT", lambda m: m.flags & M.EKF_CONST_POS_MODE)
     at.wait_mode("LAND")
     at.wait_disarmed()
-    assert abs(at.position()[2]) < 0.3
+    # on the ground by the vehicle's own landed state and by the simulation's truth; the estimate's height drifts
+    # on the barometer alone once the fix is gone (0.34 m seen), so it is no measure of having landed
+    landed = at.wait_message("EXTENDED_SYS_STATE")
+    assert landed.landed_state == M.MAV_LANDED_STATE_ON_GROUND
+    at.watch_truth()
+    assert abs(at.truth[2]) < 0.3, at.truth
 
 
 @pytest.mark.slow
