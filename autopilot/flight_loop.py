@@ -7,8 +7,8 @@ from autopilot.control import Controller
 from autopilot.estimator import Estimator
 from autopilot.hal import Aircraft
 from autopilot.mav_enums import GPS_FIX_3D
-from autopilot.mode_switch import ModeSwitch
-from autopilot.safety import Safety
+from autopilot.modes.switch import ModeSwitch
+from autopilot.safety.reactions import Safety
 from autopilot.state import FlightState
 
 SLOW_RATE_HZ = 10.0

@@ -12,11 +12,11 @@ import math
 from typing import Callable
 
 from autopilot.events import StatusTexts
-from autopilot.fence import Fence
+from autopilot.safety.fence import Fence
 from autopilot.hal import LocalFrame
 from autopilot.mav_enums import (ACCEPTED, FRAME_BODY_NED, FRAME_BODY_OFFSET_NED, FRAME_LOCAL_NED,
                                  FRAME_LOCAL_OFFSET_NED, SEV_INFO, CommandResult, Result, finite)
-from autopilot.mode_switch import ModeSwitch
+from autopilot.modes.switch import ModeSwitch
 from autopilot.modes import GUIDED
 from autopilot.modes.guided import Guided
 from autopilot.state import FlightState

@@ -1,21 +1,21 @@
-"""The vehicle's telemetry, assembled from the estimate as ArduPilot reports its EKF (autopilot/mavlink/telemetry.py
+"""The vehicle's telemetry, assembled from the estimate as ArduPilot reports its EKF (autopilot/mavlink/telemetry_messages.py
 turns it into messages). Truth is not here: the simulated aircraft has it, for tests and tools."""
 
 from __future__ import annotations
 
 import math
 
-from autopilot.arming import Arming
-from autopilot.battery_failsafe import CRITICAL, LOW
+from autopilot.safety.arming import Arming
+from autopilot.safety.battery_failsafe import CRITICAL, LOW
 from autopilot.estimator import EKF_PRED_POS_HORIZ_ABS, Estimator
-from autopilot.fence import Fence
+from autopilot.safety.fence import Fence
 from autopilot.hal import Aircraft, BatteryState, GpsSolution
 from autopilot.mav_enums import (GPS_FIX_3D, LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF,
                                  SENSOR_ACCEL, SENSOR_AHRS, SENSOR_ATT_CTRL, SENSOR_BARO, SENSOR_BATTERY,
                                  SENSOR_GEOFENCE, SENSOR_GPS, SENSOR_GYRO, SENSOR_LASER, SENSOR_MAG, SENSOR_MOTORS,
                                  SENSOR_PREARM, SENSOR_RATE_CTRL, SENSOR_XY_CTRL, SENSOR_YAW_CTRL, SENSOR_Z_CTRL)
-from autopilot.mission import Mission
-from autopilot.mode_switch import ModeSwitch
+from autopilot.mission_items import Mission
+from autopilot.modes.switch import ModeSwitch
 from autopilot.modes import GUIDED
 from autopilot.state import FlightState
 

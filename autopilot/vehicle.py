@@ -67,7 +67,7 @@ the endpoint only maps `result` into COMMAND_ACK and must not send the reason ag
                                 rotate by heading and offset; yaw relative for 8/9)
     set_position_target_global(lat, lon, alt, yaw=None, relative_alt=True)
     reposition(lat, lon, alt_rel, yaw=None, change_mode=True)   DO_REPOSITION (-> GUIDED)
-    set_mission(items: list[autopilot.mission.MissionItem]) (item 0 = home, not flown; floats in
+    set_mission(items: list[autopilot.mission_items.MissionItem]) (item 0 = home, not flown; floats in
                                 degrees for global frames), mission_items() (item 0 = current home),
     clear_mission(), set_mission_current(seq)
     gcs_heartbeat(wall_time_s=None)  record a GCS heartbeat (WALL clock; default wall_clock())
@@ -87,8 +87,8 @@ Parameters
 Also useful: v.prearm_failures() (list of "PreArm: ..." strings), v.failsafe.active (GCS
 failsafe in force), v.in_failsafe (GCS, battery or EKF failsafe), v.takeoff_refusal() (the wind limit), v.statustext_log (recent (time_s, severity, text)), v.world (the
 MailboxWorld: mailbox, found_count), v.geo (GeoOrigin: to_ned/to_lla around home), v.sim (the
-simulated aircraft), modes.MODE_NAMES {custom_mode: name}. Behaviour notes: autopilot/safety.py
-(fence, failsafe, auto-disarm) and autopilot/mission_control.py (item 0 is home, never flown).
+simulated aircraft), modes.MODE_NAMES {custom_mode: name}. Behaviour notes: autopilot/safety/reactions.py
+(fence, failsafe, auto-disarm) and autopilot/mission_commands.py (item 0 is home, never flown).
 """
 
 from __future__ import annotations
@@ -98,29 +98,29 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Concatenate, Generic, ParamSpec, TypeVar, cast, overload
 
-from autopilot import mission as msn
-from autopilot.arming import Arming
-from autopilot.battery_failsafe import BatteryFailsafe, BatteryFailsafeConfig
+from autopilot import mission_items as msn
+from autopilot.safety.arming import Arming
+from autopilot.safety.battery_failsafe import BatteryFailsafe, BatteryFailsafeConfig
 from autopilot.control import Controller, Gains, Setpoint
 from autopilot.estimator import Estimator, EstimatorConfig
 from autopilot.events import Hook, StatusTexts
-from autopilot.failsafe import FailsafeConfig, GcsFailsafe
-from autopilot.fence import Fence, FenceConfig
+from autopilot.safety.gcs_failsafe import FailsafeConfig, GcsFailsafe
+from autopilot.safety.fence import Fence, FenceConfig
 from autopilot.flight_loop import SLOW_RATE_HZ, FlightLoop, control_ticks
 from autopilot.guided_targets import GuidedTargets
 from autopilot.mav_enums import (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED, FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED,
                                  LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF, LANDED_UNDEFINED,
                                  SEV_CRITICAL, SEV_ERROR, SEV_INFO, SEV_NOTICE, SEV_WARNING, CommandResult, Result)
-from autopilot.mission_control import MissionControl
-from autopilot.mode_services import ModeServices
-from autopilot.mode_switch import ModeSwitch
+from autopilot.mission_commands import MissionControl
+from autopilot.modes.services import ModeServices
+from autopilot.modes.switch import ModeSwitch
 from autopilot.modes import LAND, RTL, STABILIZE
 from autopilot.params import ParamTable, default_specs
-from autopilot.safety import Safety
+from autopilot.safety.reactions import Safety
 from autopilot.sitl import Battery, SensorConfig, SimAircraft, WindConfig, WorldConfig
 from autopilot.state import FlightState, Home
 from autopilot.telemetry import Telemetry
-from autopilot.wind_limit import WindMonitor
+from autopilot.safety.wind_limit import WindMonitor
 
 __all__ = ["Vehicle", "VehicleConfig", "CommandResult", "Result", "Home", "Battery", "Hook", "SLOW_RATE_HZ",
            "SEV_CRITICAL", "SEV_ERROR", "SEV_WARNING", "SEV_NOTICE", "SEV_INFO",

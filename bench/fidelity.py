@@ -15,7 +15,7 @@ from pathlib import Path
 
 from stable_baselines3 import DQN
 
-from learner.fidelity import FidelitySettings, run_fidelity
+from learner.estimates.fidelity import FidelitySettings, run_fidelity
 from xdrone.commands.fidelity import format_table
 
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"

@@ -7,7 +7,7 @@ Two measurements on the grid backend, greedy agents, SB3's DQN (the project's po
   200 000 steps, lr 3e-4: the shipped model's recipe), episodic success and steps / optimal
   over 1000 episodes (35 000 steps, the paper's settings).
 - `--bound`: what the range sensor allows at all: a Bayes policy (the posterior over mailbox
-  cells from every reading since the start, `learner.rollouts.mailbox_posterior`, one-step
+  cells from every reading since the start, `learner.estimates.rollouts.mailbox_posterior`, one-step
   lookahead on the expected Manhattan distance) on exact ranges and on ranges rounded to 1 m.
 
 It is an experiment, not a product path: the stacked observation is not an observation mode of
@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 EVAL_SEED = 10_000
-"""First seed of the 1000 episodic evaluation episodes (the shipped figures use learner.evaluate's)."""
+"""First seed of the 1000 episodic evaluation episodes (the shipped figures use learner.experiments.evaluate's)."""
 LIMIT = 100
 
 
@@ -41,7 +41,7 @@ def make(task: str, k: int, reward: str | None = None, limit: int | None = None)
     """The grid env with the `history` observation, stacked over the last k steps when k > 1."""
     from gymnasium.wrappers import FrameStackObservation
 
-    from learner.grid_env import make_grid_env
+    from learner.task.grid_env import make_grid_env
 
     env = make_grid_env(task, "history", reward=reward, max_episode_steps=limit)
     return FrameStackObservation(env, k) if k > 1 else env
@@ -63,7 +63,7 @@ def finds(model, k: int, seeds=range(20), steps: int = 1000) -> list[int]:
 def success_and_ratio(env, act, episodes: int, first_seed: int, limit: int) -> tuple[float, float]:
     """(success, mean steps / optimal over successes) of `act(env, obs, t)` (t: step in the episode) on the
     episodic `env`, over the episodes seeded first_seed + i, each at most `limit` steps."""
-    from learner.evaluate import optimal_steps
+    from learner.experiments.evaluate import optimal_steps
 
     ok, ratios = 0, []
     for i in range(episodes):
@@ -90,7 +90,7 @@ def train_one(task: str, k: int, seed: int) -> dict:
     import torch
     from stable_baselines3 import DQN
 
-    from learner.dqn_config import PAPER, learning_starts_for
+    from learner.dqn.config import PAPER, learning_starts_for
     from learner.policy import DQNMlpPolicy
 
     torch.set_num_threads(1)
@@ -112,7 +112,7 @@ def train_one(task: str, k: int, seed: int) -> dict:
 
 def bayes_action(env, rounded: bool, history: list) -> int:
     """One-step lookahead on the expected Manhattan distance under the posterior of the readings so far."""
-    from learner.rollouts import cell_centres, mailbox_posterior
+    from learner.estimates.rollouts import cell_centres, mailbox_posterior
     from protocol.actions import N_ACTIONS
 
     b = env.unwrapped.backend
@@ -154,10 +154,10 @@ def bound(episodes: int) -> None:
 
 def greedy_belief(episodes: int) -> None:
     """Print success and path ratio of the hand policy "move towards the largest share" over the `belief`
-    observation's filter, on the shipped figures' episodes (learner.evaluate's seeds and 150-step limit)."""
-    from learner.evaluate import EVAL_SEED as SHIPPED_EVAL_SEED
-    from learner.grid_env import make_grid_env
-    from learner.search_env import EPISODE_LIMIT
+    observation's filter, on the shipped figures' episodes (learner.experiments.evaluate's seeds and 150-step limit)."""
+    from learner.experiments.evaluate import EVAL_SEED as SHIPPED_EVAL_SEED
+    from learner.task.grid_env import make_grid_env
+    from learner.task.search_env import EPISODE_LIMIT
 
     shares = slice(8, 12)  # x, y, d, the change, the one-hot of the previous action, then the four shares
     def towards_largest_share(env, obs, t: int) -> int:

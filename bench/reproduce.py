@@ -5,13 +5,13 @@ environment made with `gym.make` (with its checker wrappers), SB3's `DQN("MlpPol
 with torch's default threads, the same Q-value probes, agents one after another.
 Both sides run the same protocol: 2 tasks x N agents x STEPS time steps. Ours is the whole
 `xdrone reproduce` (training, logs, 200-episode evaluation, figures) with the batched trainer
-(`learner.batched_dqn`); `--trainer sb3` measures it with one SB3 DQN per agent instead, and
+(`learner.batched.dqn`); `--trainer sb3` measures it with one SB3 DQN per agent instead, and
 `--also-sb3` adds that as a line; the batched trainer's training alone (no evaluation, audit or
 figures, like the plain side) is a line too.
 
 Until `xdrone reproduce` has its `--trainer` option, the batched run calls the command's
-`reproduce()` in this process with `learner.reproduce.run_all` replaced by
-`learner.batched_reproduce.run_all_batched` (the same call the option will make); once the
+`reproduce()` in this process with `learner.experiments.reproduce.run_all` replaced by
+`learner.experiments.batched_reproduce.run_all_batched` (the same call the option will make); once the
 option exists, the command itself is run as a subprocess, start-up included.
 
 Run: .venv/bin/python bench/reproduce.py [--steps 35000] [--seeds 0,1,2,3,4] [--trainer batched|sb3]
@@ -33,8 +33,8 @@ def plain(seeds: list[int], steps: int, obs: str) -> float:
     from stable_baselines3 import DQN
 
     import learner  # noqa: F401
-    from learner.dqn_config import PAPER, PROBE_INTERVAL
-    from learner.probes import QProbeCallback, default_probes, probe_observations
+    from learner.dqn.config import PAPER, PROBE_INTERVAL
+    from learner.dqn.probes import QProbeCallback, default_probes, probe_observations
 
     t0 = time.perf_counter()
     for env_id, episodic in (("xdrone/MailboxEpisodic-v0", True), ("xdrone/MailboxNonEpisodic-v0", False)):
@@ -51,7 +51,7 @@ def plain(seeds: list[int], steps: int, obs: str) -> float:
 
 def _train_chunk(jobs: list) -> int:
     """Worker: train a chunk of jobs with the batched trainer (what run_all_batched does before evaluating)."""
-    from learner.batched_dqn import train_agents_batched
+    from learner.batched.dqn import train_agents_batched
 
     return len(train_agents_batched(jobs))
 
@@ -61,8 +61,8 @@ def batched_training(seeds: list[int], steps: int, obs: str, jobs: int) -> float
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    from learner.batched_reproduce import chunks
-    from learner.reproduce import one_blas_thread, plan
+    from learner.experiments.batched_reproduce import chunks
+    from learner.experiments.reproduce import one_blas_thread, plan
 
     with tempfile.TemporaryDirectory() as tmp:
         parts = chunks(plan(Path(tmp), seeds, [obs], steps if steps != 35_000 else None), jobs)
@@ -94,14 +94,14 @@ def ours(seeds: list[int], steps: int, obs: str, jobs: int, trainer: str) -> tup
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
             return time.perf_counter() - t0, f"`xdrone reproduce --trainer {trainer} --jobs {jobs}` (subprocess)"
-        import learner.reproduce as rp
+        import learner.experiments.reproduce as rp
         from xdrone.commands.reproduce import reproduce
 
         original = rp.run_all
         if trainer == "batched":
-            from learner.batched_reproduce import run_all_batched
+            from learner.experiments.batched_reproduce import run_all_batched
 
-            rp.run_all = run_all_batched  # reproduce() imports run_all from learner.reproduce at call time
+            rp.run_all = run_all_batched  # reproduce() imports run_all from learner.experiments.reproduce at call time
         try:
             t0 = time.perf_counter()
             reproduce(Path(tmp), seeds, [obs], steps if steps != 35_000 else None, jobs, quiet=True)

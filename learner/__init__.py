@@ -13,6 +13,6 @@ _ENVS = {
 }
 for _id, _kw in _ENVS.items():
     if _id not in registry:
-        register(id=_id, entry_point="learner.grid_env:make_grid_env", kwargs=_kw)
+        register(id=_id, entry_point="learner.task.grid_env:make_grid_env", kwargs=_kw)
 if "xdrone/MailboxFlight-v0" not in registry:
-    register(id="xdrone/MailboxFlight-v0", entry_point="learner.flight_env:make_flight_env")
+    register(id="xdrone/MailboxFlight-v0", entry_point="learner.flight.env:make_flight_env")

@@ -53,9 +53,9 @@ class DQNMlpPolicy(DQNPolicy):
             return super().predict(observation, state, episode_start, deterministic)
         shape = self.observation_space.shape
         if observation.shape == shape:
-            return np.asarray(_forward(layers, observation.reshape(1, -1)).argmax(axis=1)[0]), state
+            return np.asarray(numpy_forward(layers, observation.reshape(1, -1)).argmax(axis=1)[0]), state
         if observation.ndim == len(shape) + 1 and observation.shape[1:] == shape:
-            return _forward(layers, observation.reshape(len(observation), -1)).argmax(axis=1), state
+            return numpy_forward(layers, observation.reshape(len(observation), -1)).argmax(axis=1), state
         return super().predict(observation, state, episode_start, deterministic)
 
     def _numpy_layers(self) -> list[tuple[np.ndarray, np.ndarray] | None] | None:
@@ -84,7 +84,7 @@ class DQNMlpPolicy(DQNPolicy):
         return layers
 
 
-def _forward(layers: list[tuple[np.ndarray, np.ndarray] | None], x: np.ndarray) -> np.ndarray:
+def numpy_forward(layers: list[tuple[np.ndarray, np.ndarray] | None], x: np.ndarray) -> np.ndarray:
     """The Q-network's forward pass in float32 numpy."""
     x = x.astype(np.float32, copy=False)
     for layer in layers:

@@ -46,3 +46,6 @@ def action_index(action: int | str) -> int:
 def action_name(action: int | str) -> str:
     """Name of an action given by index or name; ValueError when unknown."""
     return ACTIONS[action_index(action)]
+
+COLOURS: dict[str, str] = {"left": "tab:blue", "right": "tab:orange", "forward": "tab:green", "backward": "tab:red"}
+"""Each move's matplotlib colour, the same in every figure."""

@@ -1,7 +1,7 @@
 """The lockstep grant on the wire: COMMAND_LONG MAV_CMD_USER_1 "run until time_boot_ms T" and its answer.
 
 Defined once here for the vehicle (autopilot/mavlink/lockstep.py) and the pilot
-(learner/lockstep_client.py); the protocol is described in docs/interfaces.md.
+(mavclient/lockstep_client.py); the protocol is described in docs/interfaces.md.
 
 params: 1, 2 = T as param2 * 1 000 000 + param1 ms (two floats keep T exact past float32's
 2^24 ms); param1 = -1 ends lockstep. 3 = arrival tolerance m (0 or NaN: none), 4 = largest

@@ -15,7 +15,7 @@ HISTORY_STEPS: dict[str, int] = {"paper": 0, "history": 1, "history2": 2, "belie
 """Steps of (range change, previous action) each mode remembers."""
 
 BELIEF_FIELDS: tuple[str, ...] = ("left", "right", "forward", "backward", "candidates", "expected_moves")
-"""belief: what the mode adds to `history` (`learner.belief`): the share in percent of the mailbox cells still
+"""belief: what the mode adds to `history` (`learner.task.belief`): the share in percent of the mailbox cells still
 possible after every reading since the start (or the last find) that lie to the left (west), right, forward
 (north) and backward of the drone, how many cells are still possible, and their mean Manhattan distance in moves."""
 
@@ -81,7 +81,7 @@ class Discrete:
 
     def after(self, mode: str, x: int, y: int, d: int, delta: int, action: int, belief: tuple[int, ...] = ()) -> Discrete:
         """The state after a move: the new cell, range bin, change and action, what `mode` remembers of this one, and
-        the belief after it (the filter's, `learner.belief`; ignored outside the belief mode)."""
+        the belief after it (the filter's, `learner.task.belief`; ignored outside the belief mode)."""
         return Discrete(x, y, d, delta, action, self.delta, self.prev_action, tuple(belief)).seen_in(mode)
 
 

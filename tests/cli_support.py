@@ -38,8 +38,8 @@ def train_small(out: Path, *args: str) -> Path:
 
 def load_trained(out: Path, task: str, mode: str, obs_size: int):
     """The agent and training estimates `train_small` saved, checked to load back as `task` with observation `mode`."""
-    from learner.model_io import load_agent
-    from learner.training_estimates import TrainingEstimates
+    from learner.dqn.model_io import load_agent
+    from learner.dqn.training_estimates import TrainingEstimates
 
     meta = json.loads((out / "train.json").read_text())
     assert meta["obs_mode"] == mode and f"--obs {mode}" in meta["command"]

@@ -29,7 +29,7 @@ MSL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)
 POSITION_ONLY = 0x0DF8
 WILD = (math.nan, math.inf, -math.inf, 3.4e38, -3.4e38, 1e9, -1e9)
 TARGET_TOLERANCE_M = 0.25
-"""autopilot.fence.TARGET_TOLERANCE_M: how far outside the box an accepted target may lie."""
+"""autopilot.safety.fence.TARGET_TOLERANCE_M: how far outside the box an accepted target may lie."""
 CATEGORIES = (("inside", 25), ("just_outside", 15), ("ceiling", 5), ("offset", 10), ("global", 10), ("wild", 8),
               ("bad_frame", 7), ("mask", 7), ("alternate", 8), ("ground", 5))
 

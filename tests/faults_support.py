@@ -240,7 +240,7 @@ class Autotest:
         """
         # hold the clock here: a grant to an instant already reached (later than every earlier grant, which the
         # vehicle would take for a stale copy of one it has answered)
-        t0 = self._grant(max(self.sim_ms, self._last_grant_ms + 1))
+        t0 = self.hold()
         self.send_target(*target)
         axis = (target[0] - origin[0], target[1] - origin[1])
         length = math.hypot(*axis) or 1.0
@@ -261,8 +261,20 @@ class Autotest:
                     trace.append(((t - t0) / 1000.0, err))
         finally:
             self._samples = None
-            self.conn.mav.command_long_send(1, 1, GRANT_CMD, 0, *LOCKSTEP_END)
+            self.release()
         return (window_s if err > tolerance else min(settle, window_s)), over, err
+
+    def hold(self) -> int:
+        """Hold the vehicle's clock at the instant it has reached (until `release`); returns that instant.
+
+        What a test sets while the clock is held takes effect at a known simulated instant, not a few
+        wall milliseconds (tenths of a simulated second at --speedup max) after it was asked for.
+        """
+        return self._grant(max(self.sim_ms, self._last_grant_ms + 1))
+
+    def release(self) -> None:
+        """Let the vehicle's clock run free again."""
+        self.conn.mav.command_long_send(1, 1, GRANT_CMD, 0, *LOCKSTEP_END)
 
     def _grant(self, until_ms: int) -> int:
         """Run the vehicle to time_boot_ms `until_ms` and hold it there (at once if reached); returns the time reached."""

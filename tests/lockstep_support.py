@@ -28,10 +28,10 @@ def fly_held(model_dir: Path, task: str, mode: str, steps: int, start_cell: tupl
     """The pilot flies the trained agent in `model_dir` for `steps` decisions, with the carried estimates, through a
     held vehicle started with `vehicle_options`; returns the decisions it sent (the flight log's)."""
     from flightsim.world import WorldConfig
-    from learner.decision_estimates import EstimateSource
-    from learner.flight_backend import FlightSettings
-    from learner.model_io import load_agent
-    from learner.pilot import FlightGoal, fly
+    from learner.estimates.decision_estimates import EstimateSource
+    from learner.flight.backend import FlightSettings
+    from learner.dqn.model_io import load_agent
+    from learner.flight.pilot import FlightGoal, fly
     from xdrone.scenario.processes import free_udp_port
 
     agent = load_agent(model_dir)

@@ -4,8 +4,14 @@ Layers (an arrow means "may import"):
 
     protocol  <-  flightsim  <-  autopilot
     protocol  <-  introspection
-    protocol, flightsim (not the JSBSim model), introspection  <-  learner
+    protocol  <-  mavclient (the ground side of the MAVLink link)
+    protocol  <-  linkfaults (the link-fault relay)
+    protocol, flightsim (not the JSBSim model), introspection, mavclient  <-  learner
     everything  <-  xdrone (the CLI), which nothing imports
+
+Inside `learner` the subpackages are layers too, each importing only those before it:
+task < dqn < estimates < batched < flight < experiments (its top-level modules, such as
+`learner.policy`, the import path saved inside every model file, sit below them all).
 
 `learner` and `introspection` reach the vehicle only over MAVLink, so neither imports
 `autopilot`. Within the project no two modules may import each other, directly or through
@@ -20,15 +26,20 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("protocol", "flightsim", "autopilot", "introspection", "learner", "xdrone")
+PACKAGES = ("protocol", "flightsim", "autopilot", "introspection", "mavclient", "linkfaults", "learner", "xdrone")
 ALLOWED: dict[str, set[str]] = {
     "protocol": set(),
     "flightsim": {"protocol"},
     "autopilot": {"protocol", "flightsim"},
     "introspection": {"protocol"},
-    "learner": {"protocol", "flightsim", "introspection"},
-    "xdrone": {"protocol", "flightsim", "autopilot", "introspection", "learner"},
+    "mavclient": {"protocol"},
+    "linkfaults": {"protocol"},
+    "learner": {"protocol", "flightsim", "introspection", "mavclient"},
+    "xdrone": {"protocol", "flightsim", "autopilot", "introspection", "mavclient", "linkfaults", "learner"},
 }
+LEARNER_LAYERS = ("task", "dqn", "estimates", "batched", "flight", "experiments")
+MAX_TOP_LEVEL = {"learner": 8, "autopilot": 16}
+MAX_FOLDER = 16
 FORBIDDEN_MODULES: dict[str, tuple[str, ...]] = {
     # The learner trains on the grid world and flies over MAVLink: JSBSim is the vehicle's business.
     "learner": ("flightsim.f450",),
@@ -146,3 +157,64 @@ def test_modules_stay_small() -> None:
     big = {n: s for n, s in sizes.items() if s > MAX_LINES}
     assert not big, f"modules over {MAX_LINES} lines: {big}"
     assert sizes["autopilot.vehicle"] <= MAX_VEHICLE_LINES
+
+
+def _learner_layer(module: str) -> int:
+    """The rank of a learner module: its subpackage's place in LEARNER_LAYERS, -1 for the top level."""
+    parts = module.split(".")
+    if len(parts) > 2 or (len(parts) == 2 and parts[1] in LEARNER_LAYERS):
+        return LEARNER_LAYERS.index(parts[1])
+    return -1
+
+
+def test_every_learner_folder_is_a_layer() -> None:
+    """A new learner subpackage has to be given its place in the layers."""
+    folders = {p.parent.name for p in (ROOT / "learner").glob("*/__init__.py")}
+    assert folders == set(LEARNER_LAYERS), folders ^ set(LEARNER_LAYERS)
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("learner.")))
+def test_learner_layers_import_downwards(module: str) -> None:
+    """No learner module imports one of a later layer (task < dqn < estimates < batched < flight < experiments)."""
+    mine = _learner_layer(module)
+    up = sorted(m for m in GRAPH[module] if m.startswith("learner.") and _learner_layer(m) > mine)
+    assert not up, f"{module} (layer {LEARNER_LAYERS[mine] if mine >= 0 else 'top'}) imports later layers: {up}"
+
+
+def test_the_layer_rule_can_fail() -> None:
+    """The rank above orders real names: flight is above task, and the top level below both."""
+    assert _learner_layer("learner.flight.pilot") > _learner_layer("learner.task.search_env") > _learner_layer("learner.policy")
+
+
+def _module_files(folder: Path) -> list[Path]:
+    return [p for p in folder.glob("*.py") if p.name != "__init__.py"]
+
+
+def test_folders_stay_small() -> None:
+    """At most 8 modules at learner's top level, 16 at autopilot's, and no folder of ours over 16."""
+    for pkg, cap in MAX_TOP_LEVEL.items():
+        n = len(_module_files(ROOT / pkg))
+        assert n <= cap, f"{pkg}/ holds {n} top-level modules (at most {cap})"
+    big = {}
+    for pkg in PACKAGES:
+        for folder in [ROOT / pkg, *[p.parent for p in (ROOT / pkg).rglob("__init__.py")]]:
+            n = len(_module_files(folder))
+            if n > MAX_FOLDER:
+                big[str(folder.relative_to(ROOT))] = n
+    assert not big, f"folders over {MAX_FOLDER} modules: {big}"
+
+
+def _private_imports(path: Path) -> list[str]:
+    """`from a.b import _name` of a project module (a module's own private names stay its own)."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in PACKAGES:
+            out += [f"{node.module}.{a.name}" for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+    return out
+
+
+def test_no_module_imports_another_modules_private_names() -> None:
+    """A name starting with _ is its module's own: nothing of ours imports one from elsewhere."""
+    found = {name: _private_imports(path) for name, path in MODULES.items()}
+    found = {k: v for k, v in found.items() if v}
+    assert not found, found

@@ -1,4 +1,4 @@
-"""The batched trainer (learner/batched_dqn.py): SB3's DQN step for step, reproducible per seed.
+"""The batched trainer (learner/batched/dqn.py): SB3's DQN step for step, reproducible per seed.
 
 Real SB3 on both sides, short runs (learning starts and the step/episode counts scale as
 `train_agent` scales them).
@@ -15,12 +15,12 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
-from learner.batched_dqn import AgentJob, BatchedDQN, group_jobs, learning_starts_for, train_agents_batched
-from learner.batched_replay import StackedReplay
-from learner.dqn_config import PAPER, DQNSettings
-from learner.grid_env import make_grid_env
+from learner.batched.dqn import AgentJob, BatchedDQN, group_jobs, learning_starts_for, train_agents_batched
+from learner.batched.replay import StackedReplay
+from learner.dqn.config import PAPER, DQNSettings
+from learner.task.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
-from learner.train import train_agent
+from learner.dqn.train import train_agent
 
 STEPS = 1200  # learning starts at 334: ~216 gradient steps per agent
 
@@ -188,9 +188,8 @@ def test_an_agent_trained_alone_equals_the_same_agent_in_a_batch(tmp_path):
 
 def test_logged_estimates_equal_the_per_step_recorder(tmp_path, monkeypatch):
     """The step log's tables are the recorder's own: a per-step recorder fed beside it agrees exactly."""
-    from learner.batched_estimates import BatchedEstimates
-    from learner.observation import distance_bins
-    from learner.training_estimates import TrainingEstimatesRecorder
+    from learner.batched.estimates import BatchedEstimates
+    from learner.dqn.training_estimates import TrainingEstimatesRecorder
 
     shadows: dict[int, list] = {}
     original = BatchedEstimates.on_step
@@ -230,8 +229,8 @@ def test_logged_estimates_equal_the_per_step_recorder(tmp_path, monkeypatch):
 @pytest.mark.parametrize("p_find, p_end", [(0.01, 0.005), (0.002, 0.0), (0.0, 0.02)])
 def test_visit_outcomes_are_the_recorders_horizon_rule(p_find, p_end):
     """Per step, settled and success from the log equal what the recorder's own queue decides."""
-    from learner.batched_estimates import visit_outcomes
-    from learner.training_estimates import TrainingEstimatesRecorder
+    from learner.batched.estimates import visit_outcomes
+    from learner.dqn.training_estimates import TrainingEstimatesRecorder
 
     rng = np.random.default_rng(3)
     total = 5000
@@ -255,8 +254,8 @@ def test_visit_outcomes_are_the_recorders_horizon_rule(p_find, p_end):
 
 @pytest.mark.parametrize("mode", ["paper", "history", "history2"])
 def test_grid_batch_steps_exactly_as_the_environments(mode):
-    """learner.batched_grid against MailboxSearchEnv.step: observations, rewards, ends and finds, bit for bit."""
-    from learner.batched_grid import GridBatch
+    """learner.batched.grid against MailboxSearchEnv.step: observations, rewards, ends and finds, bit for bit."""
+    from learner.batched.grid import GridBatch
 
     def make():
         envs = [make_grid_env(t, mode, reward=r) for t, r in
@@ -292,8 +291,8 @@ def test_grid_batch_steps_exactly_as_the_environments(mode):
 
 def test_saved_agent_is_a_normal_sb3_model_the_project_reads(tmp_path):
     """DQN.load, the project's loader and evaluation read it; SB3 can go on training it."""
-    from learner.evaluate import evaluate
-    from learner.model_io import load_agent
+    from learner.experiments.evaluate import evaluate
+    from learner.dqn.model_io import load_agent
 
     res = train_agents_batched([AgentJob("non-episodic", "paper", 7, tmp_path / "a", 1000)])[0]
     agent = load_agent(tmp_path / "a")
@@ -325,8 +324,8 @@ def test_options_it_does_not_implement_are_refused(tmp_path):
 
 def test_run_all_batched_is_a_drop_in_for_run_all(tmp_path):
     """The reproduce pipeline's per-agent dicts and files, from two worker processes."""
-    from learner.batched_reproduce import run_all_batched
-    from learner.reproduce import plan, summarise
+    from learner.experiments.batched_reproduce import run_all_batched
+    from learner.experiments.reproduce import plan, summarise
 
     jobs = plan(tmp_path, [0, 1], ["paper"], 600)
     results = run_all_batched(jobs, n_jobs=2, eval_episodes=4, show_progress=False)
@@ -350,8 +349,8 @@ def _structure(value):
 
 def test_finish_job_returns_what_run_job_returns(tmp_path):
     """The batched pipeline's per-agent dict and files have run_job's structure (catches drift)."""
-    from learner.batched_reproduce import run_chunk
-    from learner.reproduce import Job, run_job
+    from learner.experiments.batched_reproduce import run_chunk
+    from learner.experiments.reproduce import Job, run_job
 
     ref = run_job(Job("non-episodic", "paper", 1, tmp_path / "sb3", 600), eval_episodes=3)
     ours = run_chunk([Job("non-episodic", "paper", 1, tmp_path / "batched", 600)], eval_episodes=3)[0]

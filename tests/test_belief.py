@@ -16,10 +16,10 @@ from cli_support import load_trained, run_in_process, train_small
 
 from flightsim.world import WorldConfig
 from introspection.explainer import Explainer
-from learner import belief
-from learner.grid_env import make_grid_env
-from learner.observation import ObservationBuilder, encode, observation_space
-from learner.rollouts import Drones, observe
+from learner.task import belief
+from learner.task.grid_env import make_grid_env
+from learner.task.observation import ObservationBuilder, encode, observation_space
+from learner.estimates.rollouts import Drones, observe
 from protocol.decision import Decision
 from protocol.state import BELIEF_FIELDS, OBS_MODES, Discrete, key_width
 
@@ -145,8 +145,8 @@ def test_training_gives_a_model_the_loader_reads_as_belief(trained):
 
 
 def test_sb3_training_records_belief_keys(tmp_path):
-    from learner.train import train_agent
-    from learner.training_estimates import TrainingEstimates
+    from learner.dqn.train import train_agent
+    from learner.dqn.training_estimates import TrainingEstimates
 
     res = train_agent("episodic", "belief", 0, tmp_path / "sb3", steps=400)
     est = TrainingEstimates.load(res.model_path.parent)
@@ -167,8 +167,8 @@ def test_explain_gives_the_belief_of_the_reading(trained):
 
 @pytest.mark.slow
 def test_fidelity_audits_a_belief_model(trained, tmp_path):
-    from learner.fidelity import FidelitySettings, run_fidelity
-    from learner.model_io import load_agent
+    from learner.estimates.fidelity import FidelitySettings, run_fidelity
+    from learner.dqn.model_io import load_agent
 
     agent = load_agent(trained)
     doc = run_fidelity(agent.model, trained, "episodic", "belief", FidelitySettings(states=30), tmp_path, figures=False)

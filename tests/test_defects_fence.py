@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from autopilot.fence import TARGET_TOLERANCE_M, Fence, FenceConfig
+from autopilot.safety.fence import TARGET_TOLERANCE_M, Fence, FenceConfig
 
 
 @pytest.mark.parametrize("north, east", [(3.0, -0.001), (3.0, -0.05), (-0.01, 10.0), (40.02, 40.0), (20.0, 40.1)])

@@ -1,4 +1,4 @@
-"""The evaluation (learner/evaluate.py) moves all episodes at once: it equals stepping each environment."""
+"""The evaluation (learner/experiments/evaluate.py) moves all episodes at once: it equals stepping each environment."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
-from learner.evaluate import EVAL_SEED, evaluate, optimal_steps
-from learner.grid_env import make_grid_env
+from learner.experiments.evaluate import EVAL_SEED, evaluate, optimal_steps
+from learner.task.grid_env import make_grid_env
 from learner.policy import q_values
 
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"

@@ -8,6 +8,7 @@ GCSFailsafe's heartbeat loss. The battery's drain model is checked in-process ag
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -36,6 +37,9 @@ def test_battery_two_stage_failsafe_rtl_then_land(flight):
     """autotest BatteryFailsafe, "Two stage battery failsafe test with RTL and Land"."""
     at = flight
     assert at.wait_message("BATTERY_STATUS").charge_state == M.MAV_BATTERY_CHARGE_STATE_OK
+    # a 3 s timer (ArduPilot's default is 10 s): at --speedup max the client sees the RTL a few simulated seconds
+    # late, and with 10 s more below BATT_CRT_VOLT the RTL could reach home before the critical stage
+    at.set_param("BATT_LOW_TIMER", 3)
     at.takeoff(5.0)
     at.goto(30.0, 30.0, -5.0)  # move away from home
     at.set_param("SIM_BATT_VOLTAGE", 14.8)  # a pack at ~12 %: below BATT_LOW_VOLT 14.6 under load
@@ -48,14 +52,22 @@ def test_battery_two_stage_failsafe_rtl_then_land(flight):
     assert sys_status.voltage_battery < 14600
     assert not sys_status.onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_BATTERY
     at.wait_mode("RTL")
-    at.set_param("SIM_BATT_VOLTAGE", 14.2)  # critical (BATT_CRT_VOLT 14.2) on the way home
+    # Critical (BATT_CRT_VOLT 14.2) on the way home: set while the clock is held, or under load the RTL
+    # could fly most of its 20-odd simulated seconds home before the client's PARAM_SET arrives.
+    at.hold()
+    try:
+        at.set_param("SIM_BATT_VOLTAGE", 14.2)
+    finally:
+        at.release()
     crit = at.wait_text("Battery 1 is critical")
     assert BATTERY_TEXT.match(crit), crit
     at.wait_message("BATTERY_STATUS", lambda m: m.charge_state == M.MAV_BATTERY_CHARGE_STATE_CRITICAL)
     at.wait_mode("LAND")
+    switched = at.position()  # where the client first saw LAND: the RTL's path home stops about here
     at.wait_disarmed()
     n, e, d = at.position()
     assert abs(d) < 0.3 and (n, e) != pytest.approx((0.0, 0.0), abs=2.0)  # landed on the way, not at home
+    assert math.hypot(n - switched[0], e - switched[1]) < 3.0, (switched, (n, e))  # landed where it was
     # the failsafe holds until a reboot, as ArduPilot's: arming is refused with a reason
     at.change_mode("GUIDED")
     ack = at.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
@@ -111,7 +123,8 @@ def test_gps_dropout_ridden_through_then_ekf_failsafe_lands(flight):
     landed = at.wait_message("EXTENDED_SYS_STATE")
     assert landed.landed_state == M.MAV_LANDED_STATE_ON_GROUND
     at.watch_truth()
-    assert abs(at.truth[2]) < 0.3, at.truth
+    # SIM_STATE's height is from home's altitude, which the GPS set at arming to within its noise (0.30 m seen)
+    assert abs(at.truth[2]) < 0.5, at.truth
 
 
 @pytest.mark.slow

@@ -13,7 +13,7 @@ import statistics
 import pytest
 from pymavlink import mavutil
 
-from autopilot import mission as msn
+from autopilot import mission_items as msn
 from autopilot.modes import AUTO, GUIDED
 from autopilot.vehicle import VehicleConfig
 from faults_plans import weather_flight

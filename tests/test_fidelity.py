@@ -12,7 +12,7 @@ import pytest
 from stable_baselines3 import DQN
 
 from introspection.estimators import DEFAULT
-from learner.fidelity import FidelitySettings, run_fidelity
+from learner.estimates.fidelity import FidelitySettings, run_fidelity
 
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 SHIPPED = sorted(p.name for p in MODELS.iterdir() if (p / "model.zip").exists())

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import warnings
 
-from learner.figures import probability_figure
+from learner.experiments.figures import probability_figure
 from protocol.actions import P_COLUMNS
 
 

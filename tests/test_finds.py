@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 from stable_baselines3 import DQN
 
-from learner.finds import finds_per_1000, summarise
-from learner.grid_env import make_grid_env
+from learner.experiments.finds import finds_per_1000, summarise
+from learner.task.grid_env import make_grid_env
 
 # The shipped episodic agent keeps finding in the non-episodic world too (about 30 per 1000
 # steps), so the comparison exercises many respawns, not only the first mailbox.

@@ -26,7 +26,7 @@ def vehicle():
 def test_flight_env_passes_check_env_and_matches_the_grid_rewards(vehicle):
     env = gym.make("xdrone/MailboxFlight-v0", connect=f"udpout:127.0.0.1:{vehicle}", task="episodic",
                    obs_mode="history").unwrapped
-    from learner.flight_backend import FlightSettings
+    from learner.flight.backend import FlightSettings
 
     env.backend.settings = FlightSettings(start_cell=(20, 20))
     obs, _ = env.reset(seed=0)
@@ -49,7 +49,7 @@ def test_flight_env_passes_check_env_and_matches_the_grid_rewards(vehicle):
     # states, so their moves settle at different points within the arrival tolerance; its step
     # check compares observations with 0.1 m steps of range change. Settling to 2 cm keeps those
     # points within one step of each other (with the default 0.1 m this seed's change rounds apart).
-    from learner.vehicle_link import ArrivalSettings
+    from mavclient.vehicle_link import ArrivalSettings
 
     env.backend.settings = FlightSettings(arrival=ArrivalSettings(tolerance_m=0.02, max_speed_ms=0.05, settle_s=0.5))
     check_env(env, skip_render_check=True)

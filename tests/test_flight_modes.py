@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from autopilot.mission import MissionItem
+from autopilot.mission_items import MissionItem
 from autopilot.modes import AUTO, BRAKE, GUIDED, LAND, LOITER, RTL
 from autopilot.vehicle import LANDED_LANDING
 from test_flight_support import FakeClock, airborne, ready

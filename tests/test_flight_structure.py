@@ -5,8 +5,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from autopilot.fence import Fence
-from autopilot.mission import Mission
+from autopilot.safety.fence import Fence
+from autopilot.mission_items import Mission
 from autopilot.modes.brake import FAILSAFE, Brake
 from autopilot.modes.land import Land
 
@@ -31,10 +31,16 @@ def test_only_the_sitl_package_uses_flightsim() -> None:
 
 
 def test_the_modes_know_the_vehicle_only_as_a_mode_context() -> None:
-    """No mode module imports the vehicle or its parts: they are handed a ModeContext."""
-    parts = {"autopilot.vehicle", "autopilot.safety", "autopilot.arming", "autopilot.mode_switch",
-             "autopilot.mode_services", "autopilot.flight_loop", "autopilot.sitl"}
-    for path in (AUTOPILOT / "modes").glob("*.py"):
+    """No flight mode imports the vehicle or its parts: they are handed a ModeContext.
+
+    modes/services.py (the vehicle's side of the ModeContext) and modes/switch.py (where modes change) are
+    the vehicle's half of the mode interface, so they are the parts here, not modes."""
+    vehicle_side = {"services.py", "switch.py"}
+    parts = {"autopilot.vehicle", "autopilot.safety.reactions", "autopilot.safety.arming", "autopilot.modes.switch",
+             "autopilot.modes.services", "autopilot.flight_loop", "autopilot.sitl"}
+    modes = [p for p in (AUTOPILOT / "modes").glob("*.py") if p.name not in vehicle_side]
+    assert vehicle_side <= {p.name for p in (AUTOPILOT / "modes").glob("*.py")} and len(modes) >= 8
+    for path in modes:
         assert not _imported(path) & parts, path.name
 
 

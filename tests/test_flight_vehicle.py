@@ -166,7 +166,7 @@ def test_disarm_in_flight_needs_force_and_idle_auto_disarm():
     assert w.arm().ok
     w.params.set("DISARM_DELAY", 2)
     w.run_for(3.0)
-    deadline = time.monotonic() + 5.0  # the idle wait also counts wall-clock time (autopilot/safety.py)
+    deadline = time.monotonic() + 5.0  # the idle wait also counts wall-clock time (autopilot/safety/reactions.py)
     while w.armed and time.monotonic() < deadline:
         w.run_for(0.2)
     assert not w.armed

@@ -8,8 +8,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import learner  # noqa: F401  (registers the environments)
 from flightsim.world import WorldConfig
-from learner.observation import Discrete, ObservationBuilder, discretise, encode
-from learner.probes import default_probes, mean_mailbox_distance, probe_state
+from learner.task.observation import Discrete, ObservationBuilder, discretise, encode
+from learner.dqn.probes import default_probes, mean_mailbox_distance, probe_state
 
 IDS = ["xdrone/MailboxEpisodic-v0", "xdrone/MailboxNonEpisodic-v0"]
 
@@ -75,7 +75,7 @@ def test_history_observation_carries_change_and_previous_action():
 
 
 def test_history_change_after_a_find_is_to_the_found_mailbox():
-    from learner.grid_env import make_grid_env
+    from learner.task.grid_env import make_grid_env
 
     cfg = WorldConfig(mailboxes=[(10.5, 11.5), (30.5, 30.5)], respawn=True)
     env = make_grid_env("non-episodic", "history", world=cfg)
@@ -89,7 +89,7 @@ def test_history_change_after_a_find_is_to_the_found_mailbox():
 def test_unknown_mode_and_task_are_rejected():
     with pytest.raises(ValueError, match="observation mode"):
         gym.make(IDS[0], obs_mode="pixels")
-    from learner.grid_env import make_grid_env
+    from learner.task.grid_env import make_grid_env
 
     with pytest.raises(ValueError, match="unknown task"):
         make_grid_env("continuous")
@@ -110,7 +110,7 @@ def test_probes_sit_near_the_corners_with_mean_distance():
 
 
 def test_refused_move_keeps_position_and_reset_avoids_instant_find():
-    from learner.grid_env import make_grid_env
+    from learner.task.grid_env import make_grid_env
 
     env = make_grid_env()
     for seed in range(50):
@@ -121,7 +121,7 @@ def test_refused_move_keeps_position_and_reset_avoids_instant_find():
 def test_train_agent_records_the_reward_it_trained_with(tmp_path):
     import json
 
-    from learner.train import train_agent
+    from learner.dqn.train import train_agent
 
     train_agent("non-episodic", "history", 0, tmp_path / "away", steps=300, reward="non-episodic-away")
     assert json.loads((tmp_path / "away" / "train.json").read_text())["reward"] == "non-episodic-away"

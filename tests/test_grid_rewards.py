@@ -3,8 +3,8 @@
 import pytest
 
 from flightsim.world import WorldConfig
-from learner.grid_env import make_grid_env
-from learner.rewards import (EPISODIC, NON_EPISODIC, NON_EPISODIC_AWAY, REWARDS, check_reward, feasible_outcomes,
+from learner.task.grid_env import make_grid_env
+from learner.task.rewards import (EPISODIC, NON_EPISODIC, NON_EPISODIC_AWAY, REWARDS, check_reward, feasible_outcomes,
                              max_reward, outcome, step_reward)
 
 LEFT, RIGHT, FORWARD, BACKWARD = range(4)

@@ -19,9 +19,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from flightsim.world import WorldConfig
 from introspection.explainer import Explainer
-from learner.grid_env import make_grid_env
-from learner.observation import ObservationBuilder, encode, observation_space
-from learner.rollouts import Drones, observe
+from learner.task.grid_env import make_grid_env
+from learner.task.observation import ObservationBuilder, encode, observation_space
+from learner.estimates.rollouts import Drones, observe
 from protocol.decision import Decision
 from protocol.state import OBS_MODES, Discrete, key_width
 
@@ -137,11 +137,11 @@ def test_the_station_keys_each_history2_state_on_its_step_before():
 
 
 def test_a_drone_batch_observes_and_moves_as_the_builder():
-    """learner.rollouts' state of one drone (what the pilot and `xdrone explain` build) encodes as `encode`."""
+    """learner.estimates.rollouts' state of one drone (what the pilot and `xdrone explain` build) encodes as `encode`."""
     assert np.array_equal(observe(Drones.at(STATE, 28.0), "history2", CFG)[0], encode("history2", STATE, CFG))
     d = Drones.at(STATE, 28.0)
     d.mailbox[:] = (10.5, 10.5)
-    from learner.rollouts import move
+    from learner.estimates.rollouts import move
 
     move(d, np.array([3]), CFG, "history2")
     assert (int(d.prev[0]), int(d.prev_before[0]), int(d.delta_before[0])) == (3, 2, -7)
@@ -157,7 +157,7 @@ def trained(tmp_path_factory):
 
 @pytest.mark.slow
 def test_training_gives_a_model_the_loader_reads_as_history2(trained):
-    from learner.finds import finds_per_1000
+    from learner.experiments.finds import finds_per_1000
 
     agent, est = load_trained(trained, "non-episodic", "history2", 13)
     assert all(len(k) == 7 for k in est.keys)
@@ -188,8 +188,8 @@ def test_explain_takes_the_step_before(trained):
 
 @pytest.mark.slow
 def test_fidelity_audits_a_history2_model(trained, tmp_path):
-    from learner.fidelity import FidelitySettings, run_fidelity
-    from learner.model_io import load_agent
+    from learner.estimates.fidelity import FidelitySettings, run_fidelity
+    from learner.dqn.model_io import load_agent
 
     agent = load_agent(trained)
     doc = run_fidelity(agent.model, trained, "non-episodic", "history2", FidelitySettings(states=30), tmp_path,
@@ -205,8 +205,8 @@ def test_reproduce_and_train_accept_the_mode():
 
 def test_sb3_training_records_history2_keys(tmp_path):
     """The SB3 trainer's path (train_agent, its probes and estimates recorder) in history2 mode."""
-    from learner.train import train_agent
-    from learner.training_estimates import TrainingEstimates
+    from learner.dqn.train import train_agent
+    from learner.dqn.training_estimates import TrainingEstimates
 
     res = train_agent("non-episodic", "history2", 0, tmp_path / "sb3", steps=400, reward="non-episodic-away")
     est = TrainingEstimates.load(res.model_path.parent)

@@ -129,8 +129,8 @@ def test_train_then_explain(tmp_path):
 
 
 def test_dqn_options_become_settings_and_the_recorded_command():
-    from learner.dqn_config import learning_starts_for
-    from learner.dqn_options import option_args, parse_pairs, settings_from
+    from learner.dqn.config import learning_starts_for
+    from learner.dqn.options import option_args, parse_pairs, settings_from
 
     values = parse_pairs(["net_arch=128,128", "gamma=0.95", "target_update_interval=2000", "learning_starts=500"])
     settings = settings_from({**values, "learning_rate": 3e-4})
@@ -171,7 +171,7 @@ def test_train_with_dqn_options_records_a_command_that_remakes_the_model(tmp_pat
 
     import torch
 
-    from learner.train import train_agent
+    from learner.dqn.train import train_agent
     from xdrone.commands import train as cmd
 
     command = shlex.split(meta["command"])

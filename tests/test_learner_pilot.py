@@ -7,10 +7,10 @@ import pytest
 
 from flightsim.grid import GridWorld
 from flightsim.world import WorldConfig
-from learner.pilot import FlightLog, StepRecord, make_decision
-from learner.probes import QLOG_HEADER
-from learner.search_env import MailboxSearchEnv
-from learner.vehicle_link import VehicleState
+from learner.flight.pilot import FlightLog, StepRecord, make_decision
+from learner.dqn.probes import QLOG_HEADER
+from learner.task.search_env import MailboxSearchEnv
+from mavclient.vehicle_link import VehicleState
 from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS
 from protocol.decision import Decision
 from protocol.state import OBS_MODES

@@ -7,7 +7,7 @@ import pytest
 from stable_baselines3 import DQN
 from stable_baselines3.dqn.policies import DQNPolicy
 
-from learner.grid_env import make_grid_env
+from learner.task.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
 
 

@@ -16,7 +16,7 @@ from autopilot.mavlink.endpoint import Endpoint
 from autopilot.mavlink.links import open_link
 from autopilot.runner import Runner
 from autopilot.vehicle import Vehicle, VehicleConfig
-from learner.vehicle_link import VehicleLink
+from mavclient.vehicle_link import VehicleLink
 from protocol.lockstep import ARRIVED, GRANT_CMD, LAPSED, OFF_TARGET, Grant
 from protocol.mavlink import connect, mavlink, send_heartbeat
 

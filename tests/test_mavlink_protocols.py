@@ -9,8 +9,8 @@ import pytest
 
 from autopilot.mavlink import ftp
 from autopilot.mavlink.dialect import mavlink as M, new_codec
-from autopilot.mavlink.missions import MAX_RESENDS, MissionProtocol, item_problem
-from autopilot.mission import MissionItem
+from autopilot.mavlink.mission_protocol import MAX_RESENDS, MissionProtocol, item_problem
+from autopilot.mission_items import MissionItem
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.statustext import StatustextChunker
 from protocol.statustext import Reassembler

@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from learner.vehicle_link import LinkError, VehicleLink
+from mavclient.vehicle_link import LinkError, VehicleLink
 from protocol.signing import key_from_passphrase
 from xdrone.scenario.processes import XDRONE, end_process, free_udp_port
 

@@ -1,4 +1,4 @@
-"""The link-fault relay (`xdrone relay`, xdrone/linkfaults): its fault model, its scheduler, real sockets, the CLI."""
+"""The link-fault relay (`xdrone relay`, the linkfaults package): its fault model, its scheduler, real sockets, the CLI."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ import pytest
 
 from protocol.errors import XdroneError
 from protocol.mavlink import connect, mavlink, new_codec
-from xdrone.linkfaults.engine import Relay, parse_endpoint
-from xdrone.linkfaults.model import REORDER_HOLD_S, DirectionFaults, FaultConfig, parse_duration, parse_percent
+from linkfaults.engine import Relay, parse_endpoint
+from linkfaults.model import REORDER_HOLD_S, DirectionFaults, FaultConfig, parse_duration, parse_percent
 from xdrone.scenario.processes import end_process, free_udp_port
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]

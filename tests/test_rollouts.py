@@ -9,9 +9,9 @@ import pytest
 from stable_baselines3 import DQN
 
 from flightsim.world import WorldConfig
-from learner.evaluate import evaluate
-from learner.grid_env import make_grid_env
-from learner.rollouts import (Drones, action_outcomes, greedy_layers, mailbox_posterior, move, observe,
+from learner.experiments.evaluate import evaluate
+from learner.task.grid_env import make_grid_env
+from learner.estimates.rollouts import (Drones, action_outcomes, greedy_layers, mailbox_posterior, move, observe,
                               posterior_sample, rollout)
 
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from stable_baselines3 import DQN
 
-from learner.evaluate import evaluate
-from learner.finds import finds_per_1000
+from learner.experiments.evaluate import evaluate
+from learner.experiments.finds import finds_per_1000
 
 pytestmark = pytest.mark.slow
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"

@@ -43,7 +43,7 @@ def test_every_shipped_model_has_its_command_in_the_readme():
 def test_the_documented_train_command_remakes_a_shipped_model_byte_for_byte(tmp_path, name):
     shipped = MODELS / name
     meta = json.loads((shipped / "train.json").read_text())
-    from learner.train import cpu_model
+    from learner.dqn.train import cpu_model
 
     if meta.get("cpu") != cpu_model():
         # float32 matrix products round differently on another processor, and 35 000 steps of

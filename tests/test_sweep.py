@@ -15,7 +15,7 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
-from learner.sweep_config import parse_sweep
+from learner.experiments.sweep_config import parse_sweep
 
 XDRONE = [sys.executable, "-m", "xdrone.cli"]
 TINY = {"sweep": {"tasks": ["non-episodic"], "obs": ["paper"], "seeds": [3], "steps": 400, "eval_episodes": 3,
@@ -25,7 +25,7 @@ TINY = {"sweep": {"tasks": ["non-episodic"], "obs": ["paper"], "seeds": [3], "st
 @pytest.fixture(scope="module")
 def local_ray():
     ray = pytest.importorskip("ray")
-    from learner.sweep_ray import WORKER_ENV
+    from learner.experiments.sweep_ray import WORKER_ENV
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": WORKER_ENV})
     try:
@@ -43,8 +43,8 @@ def _same_agent(a: Path, b: Path) -> None:
 
 @pytest.mark.slow
 def test_a_sweep_on_ray_equals_the_local_sweep(tmp_path, local_ray):
-    from learner.sweep import run_sweep
-    from learner.tensorboard_log import read_scalars
+    from learner.experiments.sweep import run_sweep
+    from learner.dqn.tensorboard_log import read_scalars
 
     cfg = parse_sweep(TINY)
     local = run_sweep(cfg, tmp_path / "local", "local", n_jobs=2, show_progress=False)
@@ -100,7 +100,7 @@ def test_bad_sweep_fields_are_named(change, message):
 
 
 def test_the_grid_has_one_job_per_setting_mode_task_and_seed(tmp_path):
-    from learner.sweep_config import sweep_jobs
+    from learner.experiments.sweep_config import sweep_jobs
 
     cfg = parse_sweep({"sweep": {"tasks": ["episodic", "non-episodic"], "obs": ["paper", "history"], "seeds": [0, 1, 2],
                                  "settings": [{"name": "p"}, {"name": "lr", "learning_rate": 3e-4}]}})

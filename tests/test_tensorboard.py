@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from learner.reproduce import Job, run_job
-from learner.tensorboard_log import read_scalars, run_name
+from learner.experiments.reproduce import Job, run_job
+from learner.dqn.tensorboard_log import read_scalars, run_name
 
 STEPS = 1200  # learning from step 334; 8 episodes of 150 steps: SB3 writes after the 4th and the 8th
 SB3_TAGS = {"rollout/ep_rew_mean", "rollout/ep_len_mean", "rollout/exploration_rate", "train/loss",
@@ -18,7 +18,7 @@ SB3_TAGS = {"rollout/ep_rew_mean", "rollout/ep_len_mean", "rollout/exploration_r
 
 @pytest.mark.slow
 def test_both_trainers_write_sb3s_scalars_and_ours(tmp_path):
-    from learner.batched_reproduce import run_chunk
+    from learner.experiments.batched_reproduce import run_chunk
 
     board = tmp_path / "tb"
     ep = Job("episodic", "history", 2, tmp_path / "b-ep", STEPS, tensorboard=board / "b-ep")

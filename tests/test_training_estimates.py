@@ -7,10 +7,10 @@ import pytest
 import torch
 from stable_baselines3 import DQN
 
-from learner.grid_env import make_grid_env
-from learner.observation import distance_bins, encode
+from learner.task.grid_env import make_grid_env
+from learner.task.observation import distance_bins, encode
 from learner.policy import DQNMlpPolicy
-from learner.training_estimates import TrainingEstimates, TrainingEstimatesRecorder, state_keys
+from learner.dqn.training_estimates import TrainingEstimates, TrainingEstimatesRecorder, state_keys
 from protocol.state import Discrete
 
 STEPS, STARTS = 1_200, 300
@@ -40,7 +40,7 @@ def test_recording_does_not_change_the_agent(task: str) -> None:
 @pytest.mark.parametrize("mode", ["history", "history2", "belief"])
 def test_state_keys_invert_the_encoding(mode: str) -> None:
     """Every component of the discrete state comes back from the network input (per row and one by one)."""
-    from learner.training_estimates import state_key
+    from learner.dqn.training_estimates import state_key
 
     cfg = make_grid_env("episodic", mode).backend.config
     states = [Discrete(0, 39, 12, -10, -1, 4, 1, (0, 100, 0, 0, 1, 0)),
@@ -76,7 +76,7 @@ def test_saved_estimates_load_and_answer(tmp_path) -> None:
 
 def test_the_per_step_key_equals_the_batch_keys() -> None:
     """The plain-Python key of one observation is the numpy key, on random states of both modes."""
-    from learner.training_estimates import state_key
+    from learner.dqn.training_estimates import state_key
 
     cfg = make_grid_env("episodic", "history").backend.config
     rng = np.random.default_rng(0)

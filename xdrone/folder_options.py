@@ -16,7 +16,7 @@ def check_folder(path: Path, option: str, what: str) -> None:
 
 def check_tensorboard(folder: Path) -> None:
     """--tensorboard: a folder (or none yet) and the writer installed."""
-    from learner.tensorboard_log import check_available
+    from learner.dqn.tensorboard_log import check_available
 
     check_folder(folder, "--tensorboard", "the runs")
     try:

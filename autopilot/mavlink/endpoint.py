@@ -31,7 +31,7 @@ from autopilot.mavlink.commands import CommandHandler
 from autopilot.mavlink.dialect import mavlink as M
 from autopilot.mavlink.links import Link, Peer, UdpInLink, UdpOutLink, all_fds
 from autopilot.mavlink.mission_store import VehicleMissionStore
-from autopilot.mavlink.missions import MissionProtocol
+from autopilot.mavlink.mission_protocol import MissionProtocol
 from autopilot.mavlink.pacing import LinkPacer
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.router import Router
@@ -39,7 +39,7 @@ from autopilot.mavlink.signing import VehicleSigning
 from autopilot.mavlink.statustext import StatustextChunker
 from autopilot.mavlink.streams import WALL_CAP_HZ, StreamSchedule
 from autopilot.mavlink.targets import handle_position_target
-from autopilot.mavlink.telemetry import FIRMWARE_VERSION, Telemetry
+from autopilot.mavlink.telemetry_messages import FIRMWARE_VERSION, Telemetry
 from protocol.signing import rejection_kind
 
 IGNORED_TYPES = frozenset({"BAD_DATA", "UNKNOWN"})

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from autopilot.mavlink.dialect import mavlink as M
-from autopilot.mavlink.missions import GLOBAL_FRAMES
-from autopilot.mission import MissionItem
+from autopilot.mavlink.mission_protocol import GLOBAL_FRAMES
+from autopilot.mission_items import MissionItem
 
 # the vehicle numbers its modes as ArduCopter's custom_mode does, and the dialect names those
 GUIDED = M.COPTER_MODE_GUIDED

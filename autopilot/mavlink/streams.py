@@ -5,7 +5,7 @@ MAVProxy asking for everything at 4 Hz on 14550 does not slow down the pilot's p
 feed on 14540.
 
 A link whose client asked for rates with SET_MESSAGE_INTERVAL (the pilot does, see
-learner/vehicle_link.py) gets them in simulation time: at ``--speedup 10`` a 10 Hz stream arrives
+mavclient/vehicle_link.py) gets them in simulation time: at ``--speedup 10`` a 10 Hz stream arrives
 100 times per wall-clock second, carrying 10 Hz of simulated flight, up to the wall-clock cap
 (``WALL_CAP_HZ``, ``--stream-cap``) at which the link's streams are looked at.
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from autopilot import mission as m
+from autopilot import mission_items as m
 from autopilot.mav_enums import SEV_INFO
 from autopilot.modes.base import Descend, Goto, Mode, Takeoff
 from autopilot.modes.context import ModeContext

@@ -1,6 +1,6 @@
 """What a flight mode may read and do: the vehicle as the modes see it.
 
-Modes import nothing of the vehicle: they are given a `ModeContext` (autopilot/mode_services.py
+Modes import nothing of the vehicle: they are given a `ModeContext` (autopilot/modes/services.py
 implements it) and talk to the vehicle only through these members, with explicit arguments.
 """
 
@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from typing import Protocol, Sequence
 
-from autopilot.fence import Fence
-from autopilot.mission import Mission, MissionItem
+from autopilot.safety.fence import Fence
+from autopilot.mission_items import Mission, MissionItem
 
 Vec3 = tuple[float, float, float]
 

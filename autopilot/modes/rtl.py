@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.fence import TYPE_ALT_MAX
+from autopilot.safety.fence import TYPE_ALT_MAX
 from autopilot.modes.base import Descend, Goto, Mode
 from autopilot.modes.context import ModeContext
 

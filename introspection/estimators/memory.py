@@ -1,6 +1,6 @@
 """`memory` (Cruz et al., 2021): the share of training visits of (state, action) followed by a find.
 
-Counted during training (`learner.training_estimates`) and carried in the decision. A pair
+Counted during training (`learner.dqn.training_estimates`) and carried in the decision. A pair
 never visited in training reads the training's overall success rate. Memory: one row of 4 visit
 and 4 success counts per state seen in training (int32), plus its key (int16).
 """

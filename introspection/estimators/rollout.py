@@ -3,7 +3,7 @@
 For each action, the pilot simulates that move and then the agent's greedy policy in the grid
 world, for every mailbox position the range readings since the last find still allow (weighted
 by how well each explains them), with the steps left and the move-failure rate sigma measured
-in flight (`learner.rollout_estimate`). The share of simulated finds is the success estimate,
+in flight (`learner.estimates.rollout_estimate`). The share of simulated finds is the success estimate,
 the mean steps of those finds the expected steps, and the sampling error the spread. It is
 checked against Monte-Carlo outcomes by `xdrone fidelity`; nothing is fitted, so no test
 state is ever a calibration state.

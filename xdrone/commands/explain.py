@@ -48,11 +48,11 @@ def run(args: argparse.Namespace) -> int:
 
     from flightsim.world import WorldConfig
     from introspection.sentences import explain_choice, explain_why_not
-    from learner.model_io import load_agent
-    from learner.observation import discretise, encode
+    from learner.dqn.model_io import load_agent
+    from learner.task.observation import discretise, encode
     from learner.policy import q_values
-    from learner.rewards import max_reward
-    from learner.training_history import probabilities_for
+    from learner.task.rewards import max_reward
+    from learner.dqn.training_history import probabilities_for
     from protocol.actions import ACTIONS, action_index
     from protocol.state import Discrete
 
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         # The command line gives one reading: the belief is what that reading alone allows, as at a start.
         from dataclasses import replace
 
-        from learner.observation import ObservationBuilder
+        from learner.task.observation import ObservationBuilder
 
         first = ObservationBuilder(agent.obs_mode, cfg)
         first.reset(cfg.cell_centre(x), cfg.cell_centre(y), args.distance)
@@ -123,9 +123,9 @@ def method_explanation(agent, args: argparse.Namespace, cfg, state, obs, q):
     import numpy as np
 
     from introspection.explainer import Explainer
-    from learner.decision_estimates import EstimateSource
-    from learner.rewards import max_reward
-    from learner.rollouts import Drones
+    from learner.estimates.decision_estimates import EstimateSource
+    from learner.task.rewards import max_reward
+    from learner.estimates.rollouts import Drones
     from protocol.decision import Decision, state_fields
     from protocol.state import OBS_MODES
     from protocol.tasks import TASKS

@@ -34,8 +34,8 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"--repeats must be at least 1, got {args.repeats}")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise XdroneError(f"--out {args.out} is a file; give a folder")
-    from learner.fidelity import FidelitySettings, run_fidelity
-    from learner.model_io import load_agent
+    from learner.estimates.fidelity import FidelitySettings, run_fidelity
+    from learner.dqn.model_io import load_agent
 
     agent = load_agent(args.model, args.task)
     out = args.out or Path("runs") / time.strftime(f"fidelity-{agent.path.parent.name}-%Y%m%d-%H%M%S", time.gmtime())

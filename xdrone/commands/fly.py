@@ -51,10 +51,10 @@ def parse_cell(text: str | None, cells: int = 40) -> tuple[int, int] | None:
 
 def run(args: argparse.Namespace) -> int:
     """Fly and print each step and the outcome."""
-    from learner.flight_backend import FlightSettings
-    from learner.model_io import load_agent
-    from learner.pilot import FlightGoal, fly
-    from learner.vehicle_link import ArrivalSettings
+    from learner.flight.backend import FlightSettings
+    from learner.dqn.model_io import load_agent
+    from learner.flight.pilot import FlightGoal, fly
+    from mavclient.vehicle_link import ArrivalSettings
     from protocol.actions import ACTIONS
 
     for name in ("episodes", "steps", "finds"):
@@ -80,11 +80,11 @@ def run(args: argparse.Namespace) -> int:
     source = None
     if not args.no_estimates:
         from flightsim.world import WorldConfig
-        from learner.decision_estimates import EstimateSource
+        from learner.estimates.decision_estimates import EstimateSource
 
         source = EstimateSource.for_model(agent.model, agent.path.parent, agent.obs_mode,
                                           WorldConfig(respawn=agent.task == "non-episodic"), args.seed)
-    from learner.pilot import FlightLog
+    from learner.flight.pilot import FlightLog
 
     log = FlightLog(agent.task, agent.obs_mode)
     try:

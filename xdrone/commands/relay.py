@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def faults_from_args(args: argparse.Namespace):
     """The FaultConfig of the command line (XdroneError naming the bad option)."""
-    from xdrone.linkfaults.model import FaultConfig, parse_duration, parse_percent
+    from linkfaults.model import FaultConfig, parse_duration, parse_percent
 
     return FaultConfig(loss=parse_percent(args.loss, "--loss"), latency_s=parse_duration(args.latency, "--latency"),
                        jitter_s=parse_duration(args.jitter, "--jitter"),
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     """Relay until SIGINT, SIGTERM or --duration; print the counts (and write --stats)."""
     from protocol.errors import XdroneError
     from protocol.stop_flag import StopFlag, restore_handlers
-    from xdrone.linkfaults.engine import Relay, parse_endpoint
+    from linkfaults.engine import Relay, parse_endpoint
 
     faults = faults_from_args(args)
     listen = parse_endpoint(args.listen, "udpin:", "--listen")

@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     if args.address is not None and args.cluster != "ray":
         raise XdroneError("--address needs --cluster ray")
     if args.cluster == "ray":
-        from learner.sweep_ray import check_ray
+        from learner.experiments.sweep_ray import check_ray
 
         try:
             check_ray()
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _import_figures() -> None:
     import introspection.fidelity_figures  # noqa: F401
-    import learner.figures  # noqa: F401
+    import learner.experiments.figures  # noqa: F401
 
 
 def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, jobs: int,
@@ -94,7 +94,7 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
     """Run the whole protocol and write its artefacts under `out`; return the summary."""
     import threading
 
-    from learner.reproduce import FIGURES, explanation_lines, plan, run_all, summarise, write_results
+    from learner.experiments.reproduce import FIGURES, explanation_lines, plan, run_all, summarise, write_results
     from protocol.tasks import TASKS
 
     out.mkdir(parents=True, exist_ok=True)
@@ -103,23 +103,23 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
     if tensorboard is not None:
         from dataclasses import replace
 
-        from learner.tensorboard_log import run_name
+        from learner.dqn.tensorboard_log import run_name
 
         job_list = [replace(j, tensorboard=tensorboard / run_name(j.task, j.obs_mode, j.seed)) for j in job_list]
     # The figures' imports (matplotlib, about 0.7 s) while the workers train, not after them.
     preload = threading.Thread(target=_import_figures, daemon=True)
     preload.start()
     if cluster == "ray":
-        from learner.sweep_ray import run_on_ray
+        from learner.experiments.sweep_ray import run_on_ray
 
         results = run_on_ray(job_list, trainer, eval_episodes, address, show_progress=not quiet)
     else:
         if trainer == "batched":
-            from learner.batched_reproduce import run_all_batched as run_all
+            from learner.experiments.batched_reproduce import run_all_batched as run_all
         results = run_all(job_list, n_jobs=jobs, eval_episodes=eval_episodes, show_progress=not quiet)
     summary = summarise(results, modes)
     preload.join()
-    from learner.figures import probability_figure
+    from learner.experiments.figures import probability_figure
     summary["protocol"] = {"seeds": seeds, "steps": steps or 35_000, "obs_modes": modes, "jobs": jobs,
                            "eval_episodes": eval_episodes, "trainer": trainer, "cluster": cluster, "wall_time_s": None}
     figures = []
@@ -130,7 +130,7 @@ def reproduce(out: Path, seeds: list[int], modes: list[str], steps: int | None, 
                 title = f"{task}, {probe.replace('_', '-')} ({mode} observation)"
                 figures.append(probability_figure(logs, probe, title, out / "figures" / f"{mode}-{task}-{probe}.png"))
     from introspection.fidelity_figures import brier_figure
-    from learner.reproduce import fidelity_summary
+    from learner.experiments.reproduce import fidelity_summary
 
     summary["fidelity"] = fidelity_summary(results)
     for mode, per_task in summary["fidelity"].items():

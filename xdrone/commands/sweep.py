@@ -23,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check the file and options, run the grid, print the table and where everything is."""
-    from learner.sweep_config import load_sweep
+    from learner.experiments.sweep_config import load_sweep
 
     try:
         cfg = load_sweep(args.file)
@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     if args.address is not None and args.cluster != "ray":
         raise XdroneError("--address needs --cluster ray")
     if args.cluster == "ray":
-        from learner.sweep_ray import check_ray
+        from learner.experiments.sweep_ray import check_ray
 
         try:
             check_ray()
@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         from xdrone.folder_options import check_tensorboard
 
         check_tensorboard(args.tensorboard)
-    from learner.sweep import run_sweep
+    from learner.experiments.sweep import run_sweep
 
     doc = run_sweep(cfg, out, args.cluster, args.address, args.jobs, args.tensorboard)
     print((out / "sweep.md").read_text(), end="")

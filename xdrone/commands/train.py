@@ -16,7 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="seed of the agent's network, exploration and the grid's start cells and mailboxes (default 0)")
     p.add_argument("--steps", type=int, default=None, help="time steps (default: the paper's 35 000)")
     p.add_argument("--reward", default=None,
-                   help="reward by name from learner.rewards (default: the task's paper reward; "
+                   help="reward by name from learner.task.rewards (default: the task's paper reward; "
                         "non-episodic-away = the paper's non-episodic reward with -1 for a step away)")
     p.add_argument("--lr", type=float, default=None, help="learning rate (default: the paper's 0.001)")
     p.add_argument("--dqn", action="append", default=[], metavar="KEY=VALUE",
@@ -52,7 +52,7 @@ def check_out(out: Path, force: bool) -> None:
 
 def dqn_settings(lr: float | None, pairs: list[str]):
     """The paper's settings with `--lr` and the `--dqn KEY=VALUE` pairs applied; XdroneError naming a bad one."""
-    from learner.dqn_options import parse_pairs, settings_from
+    from learner.dqn.options import parse_pairs, settings_from
 
     try:
         values = parse_pairs(pairs)
@@ -71,7 +71,7 @@ def training_command(args: argparse.Namespace, settings) -> str:
     """The `xdrone train` command line that remakes this run (seed, steps, reward and settings explicit)."""
     import shlex
 
-    from learner.dqn_options import option_args
+    from learner.dqn.options import option_args
 
     argv = ["xdrone", "train", "--task", args.task, "--obs", args.obs, "--seed", str(args.seed)]
     if args.steps is not None:
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     from protocol.state import check_mode
     from protocol.tasks import check_task
 
-    from learner.rewards import check_reward
+    from learner.task.rewards import check_reward
 
     try:
         check_task(args.task)
@@ -112,18 +112,18 @@ def run(args: argparse.Namespace) -> int:
     settings = dqn_settings(args.lr, args.dqn)
     out = args.out or Path("runs/train") / f"{args.task}-{args.obs}-seed{args.seed}"
     check_out(out, args.force)
-    from learner.reproduce import Job, run_all
+    from learner.experiments.reproduce import Job, run_all
 
     board = None
     if args.tensorboard is not None:
-        from learner.tensorboard_log import run_name
+        from learner.dqn.tensorboard_log import run_name
         from xdrone.folder_options import check_tensorboard
 
         check_tensorboard(args.tensorboard)
         board = args.tensorboard / run_name(args.task, args.obs, args.seed)
     job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward, board)
     if args.trainer == "batched":
-        from learner.batched_reproduce import run_all_batched
+        from learner.experiments.batched_reproduce import run_all_batched
 
         results = run_all_batched([job], n_jobs=1, eval_episodes=args.eval_episodes)
     else:

@@ -11,8 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from introspection.replay import replay_log  # noqa: E402
-from learner.figures import COLOURS  # noqa: E402
-from protocol.actions import ACTIONS, MOVES  # noqa: E402
+from protocol.actions import ACTIONS, COLOURS, MOVES  # noqa: E402
 
 
 def mission_figure(tlog: Path, size: float, path: Path, title: str,

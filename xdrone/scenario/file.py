@@ -210,7 +210,7 @@ class Scenario:
 
         Each link has its own fault pattern: seed * 10 + the link's index in LINK_NAMES.
         """
-        from xdrone.linkfaults.model import FaultConfig, parse_duration
+        from linkfaults.model import FaultConfig, parse_duration
 
         f = self.faults
         if f is None:
@@ -277,7 +277,7 @@ def _fail(file: Path, name: str, why: str) -> None:
 
 def check_model(s: Scenario) -> None:
     """Load the model as the pilot will, so a bad one is refused before any process starts."""
-    from learner.model_io import load_agent
+    from learner.dqn.model_io import load_agent
 
     try:
         load_agent(s.model_path, s.mission.task)
@@ -375,7 +375,7 @@ def validate(s: Scenario) -> Scenario:
 
 
 def _validate_faults(f: Path, t: FaultsTable) -> None:
-    from xdrone.linkfaults.model import MAX_DELAY_S, parse_duration
+    from linkfaults.model import MAX_DELAY_S, parse_duration
 
     for name in ("loss", "duplicate", "reorder", "corrupt"):
         v = getattr(t, name)

@@ -5,7 +5,7 @@ so any of them can be replaced by real equipment (a real autopilot on the pilot'
 links, QGroundControl or MAVProxy on `--link`).
 
 With a [faults] table every one of those links goes through a fault-injecting relay
-(`xdrone.linkfaults`, run here as threads), and an onboard view on a link of its own records what
+(`linkfaults`, run here as threads), and an onboard view on a link of its own records what
 the vehicle executed. With a [signing] table every process and the launcher's own links sign.
 """
 
@@ -16,8 +16,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from protocol.errors import XdroneError
-from xdrone.linkfaults.engine import Relay
+from linkfaults.engine import Relay
 from xdrone.scenario.file import LINK_NAMES, Scenario
 from xdrone.scenario.memory import MemorySample, MemorySampler
 from xdrone.scenario.monitor import Monitor

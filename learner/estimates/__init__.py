@@ -1,0 +1,1 @@
+"""Success and step estimates: Monte-Carlo rollouts, per-decision estimates, truth and fidelity."""

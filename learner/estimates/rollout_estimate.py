@@ -1,0 +1,87 @@
+"""The `rollout` success estimate: the agent's own greedy policy, simulated from where the drone is.
+
+The question an operator asks is "if the drone moves left now and then keeps following its
+policy, how likely is it to find the mailbox in time?". The agent does not know where the
+mailbox is, so neither does this estimate: it weighs every cell centre by how well it explains
+the range readings taken since the episode began (or the last find), Gaussian errors of
+`range_sigma` metres, uniform prior, then simulates each action followed by the greedy policy
+in the grid world for each plausible mailbox (all of them, or a weighted draw of
+`max_candidates`) and averages. Move failures (`sigma`) and range noise enter the simulation as
+they enter `learner.estimates.rollouts`. With one exact reading the mailbox could be on a whole ring of
+cells and the estimate is honest about it; after a few readings from different cells it is
+usually pinned down.
+
+It is computed where the model is (the pilot, the fidelity audit) and travels in the decision
+message, so a station or a replay shows it without the model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flightsim.world import WorldConfig
+from learner.estimates.rollouts import (Drones, action_outcomes, cell_centres, effective_size, mailbox_posterior,
+                              posterior_sample, standard_error)
+
+
+@dataclass(frozen=True)
+class RolloutSettings:
+    """How hard the estimate looks: candidates per decision and rollouts per candidate and action."""
+
+    max_candidates: int = 32
+    repeats: int = 1
+    """Rollouts per (candidate, action); raised automatically to `random_repeats` when outcomes are random."""
+    random_repeats: int = 4
+
+
+@dataclass(frozen=True)
+class RolloutEstimate:
+    """Per state and action: success, expected steps to the find (NaN where none), standard error."""
+
+    success: np.ndarray
+    steps: np.ndarray
+    spread: np.ndarray
+    candidates: np.ndarray
+    """Mailbox positions simulated per state."""
+
+
+def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histories: list[np.ndarray],
+             steps_left: np.ndarray, rng: np.random.Generator, sigma: float = 0.0, range_noise: float = 0.0,
+             range_sigma: float | None = None, settings: RolloutSettings = RolloutSettings()) -> RolloutEstimate:
+    """The rollout estimate for a batch of decision states (one simulation batch for all of them)."""
+    n = len(drones.cell)
+    random = sigma > 0 or range_noise > 0
+    repeats = settings.random_repeats if random else settings.repeats
+    r_sigma = range_noise if range_sigma is None else range_sigma
+    cand = cell_centres(config)
+    rows, weights, owner, exact = [], [], [], np.ones(n, dtype=bool)
+    for i in range(n):
+        post = mailbox_posterior(histories[i], config, r_sigma)
+        idx, w = posterior_sample(post, settings.max_candidates, rng)
+        exact[i] = len(np.unique(idx)) == len(idx) and np.isclose(post[idx].sum(), 1.0)
+        rows.append(np.full(len(idx), i))
+        weights.append(w)
+        owner.append(idx)
+    row_state = np.concatenate(rows)
+    w = np.concatenate(weights)
+    sim = drones.take(row_state)
+    sim.mailbox = cand[np.concatenate(owner)]
+    p, st = action_outcomes(layers, mode, config, sim, np.asarray(steps_left)[row_state], repeats, sigma,
+                            range_noise, rng)
+    success = np.zeros((n, p.shape[1]))
+    np.add.at(success, row_state, w[:, None] * p)
+    found_w = w[:, None] * p
+    steps_sum = np.zeros_like(success)
+    np.add.at(steps_sum, row_state, np.where(p > 0, found_w * np.nan_to_num(st), 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        steps = np.where(success > 0, steps_sum / success, np.nan)
+    spread = np.zeros_like(success)
+    counts = np.bincount(row_state, minlength=n)
+    for i in range(n):
+        if exact[i] and not random:
+            continue  # every plausible mailbox simulated once, outcomes deterministic: no sampling error
+        n_eff = effective_size(w[row_state == i]) * repeats
+        spread[i] = standard_error(success[i], n_eff)
+    return RolloutEstimate(np.clip(success, 0.0, 1.0), steps, spread, counts)

@@ -1,0 +1,289 @@
+"""Thousands of greedy rollouts of a trained agent in the grid world at once, in numpy.
+
+This is the grid task of `learner.task.search_env` on `flightsim.grid` made batch-wide: every row is
+one drone with its own mailbox, previous action, last range change and steps left, and one
+Q-network call per step serves all rows. It is what the fidelity audit measures the truth with
+(take an action, then follow the agent's own greedy policy) and what the `rollout` success
+estimator runs at decision time over the mailbox positions the range readings still allow.
+`tests/test_rollouts.py` checks it step for step against the Gymnasium environment.
+
+Move failures: with probability `sigma` a move is not executed (the drone stays where it is,
+as after a refused target or a move that drifted back); the observation then shows no change
+in range. Range noise: the agent sees the range plus a Gaussian error of `range_noise` metres
+(the grid world itself has none; flight has some).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from flightsim.grid import MOVES
+from flightsim.world import WorldConfig
+from learner.task import belief as belief_filter
+from learner.task.observation import CHANGE_STEPS, N_ACTIONS, Discrete, distance_bins, history_steps
+
+_MOVES = np.array(MOVES, dtype=np.int64)
+
+
+def greedy_layers(model) -> list:
+    """The Q-network of a loaded SB3 DQN as numpy (weight, bias) views, for batched forward passes."""
+    layers = model.policy._numpy_layers()
+    if layers is None:
+        raise ValueError("this model's Q-network is not a plain float MLP; rollouts need one")
+    return layers
+
+
+def q_forward(layers: list, obs: np.ndarray) -> np.ndarray:
+    """Q-values of a batch of observations (float32 numpy, the policy's own arithmetic)."""
+    from learner.policy import numpy_forward
+
+    return numpy_forward(layers, obs)
+
+
+@dataclass
+class Drones:
+    """A batch of grid drones: cells (N, 2), mailboxes (N, 2) in metres, and what the agent last saw."""
+
+    cell: np.ndarray
+    mailbox: np.ndarray
+    prev: np.ndarray
+    """Previous action (-1 before the first move)."""
+    delta: np.ndarray
+    """Last range change in decimetres as the agent saw it."""
+    seen_range: np.ndarray
+    """The range the agent last read (metres, with its noise)."""
+    prev_before: np.ndarray | None = None
+    """history2: the action of the step before (-1 before the second move); None: all -1."""
+    delta_before: np.ndarray | None = None
+    """history2: the range change of the step before, decimetres; None: all 0."""
+    belief: np.ndarray | None = None
+    """belief: the filter's contradiction counts (N, cells^2) (`learner.task.belief`); None until the belief mode first
+    observes the batch (it then starts from the range read last)."""
+
+    def __post_init__(self) -> None:
+        n = len(self.prev)
+        if self.prev_before is None:
+            self.prev_before = np.full(n, -1, dtype=np.int64)
+        if self.delta_before is None:
+            self.delta_before = np.zeros(n, dtype=np.int64)
+
+    @classmethod
+    def at(cls, state: Discrete, seen_range: float, belief: np.ndarray | None = None) -> Drones:
+        """One drone in a discrete state (its cell and what it remembers), with the range it read and, in the belief
+        mode, the filter's counts behind `state.belief`; no mailbox."""
+        return cls(np.array([[state.x, state.y]]), np.zeros((1, 2)), np.array([state.prev_action]),
+                   np.array([state.delta]), np.array([seen_range]), np.array([state.prev_action_before]),
+                   np.array([state.delta_before]), None if belief is None else np.array(belief).reshape(1, -1))
+
+    @classmethod
+    def start(cls, cell: np.ndarray, mailbox: np.ndarray, config: WorldConfig,
+              range_noise: float = 0.0, rng: np.random.Generator | None = None) -> Drones:
+        """Fresh drones: no previous action, no change seen, a first range reading."""
+        cell = np.asarray(cell, dtype=np.int64).reshape(-1, 2).copy()
+        mailbox = np.asarray(mailbox, dtype=float).reshape(-1, 2).copy()
+        n = len(cell)
+        d = cls(cell, mailbox, np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n))
+        d.seen_range = d.read_range(config, range_noise, rng)
+        return d
+
+    def take(self, idx: np.ndarray, belief: bool = True) -> Drones:
+        """The rows `idx` as a new batch (copies); `belief=False` leaves the filter's counts out (to be rebuilt)."""
+        return Drones(*(None if getattr(self, name) is None or (name == "belief" and not belief)
+                        else getattr(self, name)[idx].copy() for name in FIELDS))
+
+    def ensure_belief(self, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+        """The filter's counts, started from the last reading where the batch has none yet."""
+        if self.belief is None:
+            self.belief = belief_filter.start(self.cell, _range_bins(self.seen_range, config, distance_bin), config,
+                                              distance_bin)
+        return self.belief
+
+    def restart_belief(self, rows: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> None:
+        """After a respawn: the rows' belief starts over from their last reading (a no-op outside the belief mode)."""
+        if self.belief is not None and len(rows):
+            self.belief[rows] = belief_filter.start(self.cell[rows], _range_bins(self.seen_range[rows], config,
+                                                                                 distance_bin), config, distance_bin)
+
+    def memory(self, mode: str) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The (range change, previous action) columns `mode` observes, the latest first (as `Discrete.memory`)."""
+        return [(self.delta, self.prev), (self.delta_before, self.prev_before)][:history_steps(mode)]
+
+    def true_range(self, config: WorldConfig) -> np.ndarray:
+        """Horizontal distance from each drone's cell centre to its mailbox."""
+        centre = (self.cell + 0.5) * config.cell
+        return np.hypot(centre[:, 0] - self.mailbox[:, 0], centre[:, 1] - self.mailbox[:, 1])
+
+    def read_range(self, config: WorldConfig, range_noise: float, rng: np.random.Generator | None) -> np.ndarray:
+        """What the range sensor reads (never below zero)."""
+        r = self.true_range(config)
+        if range_noise > 0:
+            r = np.maximum(r + rng.normal(0.0, range_noise, size=r.shape), 0.0)
+        return r
+
+
+FIELDS = tuple(f.name for f in fields(Drones))
+"""The per-row arrays of a batch, in constructor order."""
+
+
+def _range_bins(seen_range: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    return np.clip(np.round(seen_range / distance_bin), 0, distance_bins(config, distance_bin))
+
+
+def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """The network inputs of a batch, as `learner.task.observation.encode` builds them one by one."""
+    last = max(config.cells - 1, 1)
+    bins = distance_bins(config, distance_bin)
+    dist = _range_bins(d.seen_range, config, distance_bin)
+    cols = [d.cell[:, 0] / last, d.cell[:, 1] / last, dist / max(bins, 1)]
+    for delta, prev in d.memory(mode):
+        cols.append(delta / CHANGE_STEPS)
+        onehot = np.zeros((len(prev), N_ACTIONS))
+        has = prev >= 0
+        onehot[np.flatnonzero(has), prev[has]] = 1.0
+        cols.extend(onehot.T)
+    if mode == "belief":
+        f = belief_filter.features(d.ensure_belief(config, distance_bin), d.cell, config).astype(np.float64)
+        # learner.task.belief.encode_belief, column-wise: the same float64 arithmetic before the cast.
+        cols += [f[:, k] / 100.0 for k in range(4)]
+        cols += [belief_filter.log_counts(config.cells)[f[:, 4].astype(np.int64)], f[:, 5] / (2.0 * last)]
+    return np.stack(cols, axis=1).astype(np.float32)
+
+
+def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: float = 0.0,
+         range_noise: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
+    """Move every drone one cell (in place); returns which rows found their mailbox."""
+    actions = np.asarray(actions, dtype=np.int64)
+    n = config.cells
+    target = d.cell + _MOVES[actions]
+    ok = np.all((target >= 0) & (target < n), axis=1)
+    if sigma > 0:
+        ok &= rng.random(len(actions)) >= sigma
+    before_seen = d.seen_range
+    before_cell = d.cell
+    if mode == "belief":
+        d.ensure_belief(config)
+    d.cell = np.where(ok[:, None], target, d.cell)
+    found = ok & (d.true_range(config) < config.found_radius)
+    after = d.read_range(config, range_noise, rng)
+    # The env's rule: after a find the change is to the mailbox searched for, brought to about zero.
+    change = np.where(found, -before_seen, after - before_seen)
+    steps = history_steps(mode)
+    if steps >= 2:
+        d.delta_before, d.prev_before = d.delta, d.prev
+    if steps >= 1:
+        d.delta = np.clip(np.round(change * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS).astype(np.int64)
+        d.prev = actions.copy()
+    d.seen_range = after
+    if mode == "belief":
+        # A row that found its mailbox ends its search (or respawns: `restart_belief`); the rest count this reading.
+        belief_filter.update(d.belief, before_cell, d.cell, _range_bins(after, config), d.delta, config)
+    return found
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """Per row: found within the steps allowed, and the steps it took (0 where not found)."""
+
+    success: np.ndarray
+    steps: np.ndarray
+
+
+def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.ndarray | None,
+            steps_left: np.ndarray | int, sigma: float = 0.0, range_noise: float = 0.0,
+            rng: np.random.Generator | None = None) -> Outcomes:
+    """Take `first` (or the greedy action where None / -1), then the greedy policy, until a find or no steps left.
+
+    `d` is consumed. A row with 0 steps left has already failed.
+    """
+    n = len(d.cell)
+    left = np.broadcast_to(np.asarray(steps_left, dtype=np.int64), (n,)).copy()
+    success = np.zeros(n, dtype=bool)
+    steps = np.zeros(n, dtype=np.int64)
+    forced = np.full(n, -1, dtype=np.int64) if first is None else np.asarray(first, dtype=np.int64).copy()
+    rows = np.flatnonzero(left > 0)
+    cur = d.take(rows)
+    t = 0
+    while len(rows):
+        t += 1
+        acts = q_forward(layers, observe(cur, mode, config)).argmax(axis=1)
+        if t == 1:
+            f = forced[rows]
+            acts = np.where(f >= 0, f, acts)
+        found = move(cur, acts, config, mode, sigma, range_noise, rng)
+        success[rows[found]] = True
+        steps[rows[found]] = t
+        keep = ~found & (left[rows] > t)
+        rows = rows[keep]
+        cur = cur.take(np.flatnonzero(keep))
+    return Outcomes(success, steps)
+
+
+def action_outcomes(layers: list, mode: str, config: WorldConfig, d: Drones, steps_left: np.ndarray | int,
+                    repeats: int = 1, sigma: float = 0.0, range_noise: float = 0.0,
+                    rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Monte-Carlo success (N, 4) and mean steps of the successes (N, 4; NaN where none) per state and action."""
+    n = len(d.cell)
+    idx = np.repeat(np.arange(n), N_ACTIONS * repeats)
+    first = np.tile(np.repeat(np.arange(N_ACTIONS), repeats), n)
+    left = np.broadcast_to(np.asarray(steps_left, dtype=np.int64), (n,))[idx]
+    out = rollout(layers, mode, config, d.take(idx), first, left, sigma, range_noise, rng)
+    succ = out.success.reshape(n, N_ACTIONS, repeats)
+    st = out.steps.reshape(n, N_ACTIONS, repeats).astype(float)
+    p = succ.mean(axis=2)
+    with np.errstate(invalid="ignore"):
+        mean_steps = np.where(succ.any(axis=2), (st * succ).sum(axis=2) / np.maximum(succ.sum(axis=2), 1), np.nan)
+    return p, mean_steps
+
+
+def cell_centres(config: WorldConfig) -> np.ndarray:
+    """Every cell centre of the square as (north, east) rows, north-major."""
+    c = (np.arange(config.cells) + 0.5) * config.cell
+    n, e = np.meshgrid(c, c, indexing="ij")
+    return np.stack([n.ravel(), e.ravel()], axis=1)
+
+
+def mailbox_posterior(history: np.ndarray, config: WorldConfig, range_sigma: float) -> np.ndarray:
+    """P(mailbox at each cell centre | the (north, east, range) readings since the last find), uniform prior.
+
+    `range_sigma` is the reading's standard error in metres (range noise and position error
+    together); a small floor keeps exact grid readings from dividing by zero.
+    """
+    cand = cell_centres(config)
+    h = np.asarray(history, dtype=float).reshape(-1, 3)
+    s = max(range_sigma, 1e-3)
+    pred = np.hypot(cand[:, None, 0] - h[None, :, 0], cand[:, None, 1] - h[None, :, 1])
+    loglik = -0.5 * (((pred - h[None, :, 2]) / s) ** 2).sum(axis=1)
+    # The mailbox was not found at any cell the drone stood on since (the find would have ended it).
+    visited = (pred < config.found_radius).any(axis=1)
+    loglik[visited] = -np.inf
+    if not np.isfinite(loglik).any():
+        loglik = np.zeros(len(cand))
+        loglik[visited] = -np.inf
+    w = np.exp(loglik - loglik.max())
+    return w / w.sum()
+
+
+def posterior_sample(weights: np.ndarray, max_candidates: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, weights) standing for the posterior: all plausible cells, or a weighted draw of them."""
+    plausible = np.flatnonzero(weights > 1e-9 * weights.max())
+    if len(plausible) <= max_candidates:
+        w = weights[plausible]
+        return plausible, w / w.sum()
+    draw = rng.choice(len(weights), size=max_candidates, replace=True, p=weights)
+    return draw, np.full(max_candidates, 1.0 / max_candidates)
+
+
+def effective_size(w: np.ndarray) -> float:
+    """Kish's effective sample size of normalised weights."""
+    return float(1.0 / np.sum(np.square(w))) if len(w) else 0.0
+
+
+def standard_error(p: np.ndarray, n_eff: float) -> np.ndarray:
+    """Binomial standard error of estimated success probabilities from `n_eff` draws."""
+    return np.sqrt(np.clip(p * (1 - p), 0, None) / max(n_eff, 1.0))
+
+
+__all__ = ["FIELDS", "Drones", "Outcomes", "action_outcomes", "cell_centres", "effective_size", "greedy_layers", "mailbox_posterior",
+           "move", "observe", "posterior_sample", "q_forward", "rollout", "standard_error"]

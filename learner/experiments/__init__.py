@@ -1,0 +1,1 @@
+"""Experiments: the paper's protocol, evaluation, finds, figures and hyper-parameter sweeps."""

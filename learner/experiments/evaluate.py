@@ -1,0 +1,81 @@
+"""Evaluation of a trained agent: success rate and path length against the optimal Manhattan path."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from learner.task.grid_env import make_grid_env
+from learner.policy import q_values
+from learner.estimates.rollouts import Drones, move, observe
+from learner.task.search_env import EPISODE_LIMIT
+
+EVAL_SEED = 1_000_000
+"""Evaluation episodes use seeds EVAL_SEED + i, disjoint from the training seeds."""
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """Greedy-policy results over a number of episodes."""
+
+    episodes: int
+    success_rate: float
+    mean_steps: float
+    """Mean steps of the successful episodes (NaN if none)."""
+    mean_optimal: float
+    """Mean Manhattan distance (in moves) from start to mailbox of the successful episodes."""
+    mean_ratio: float
+    """Mean of steps / optimal over successful episodes (1.0 = always the shortest path)."""
+
+    def as_dict(self) -> dict:
+        """Plain dict for JSON (NaN becomes None)."""
+        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in asdict(self).items()}
+
+
+def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = EVAL_SEED,
+             limit: int = EPISODE_LIMIT) -> EvalResult:
+    """Run `episodes` greedy episodes side by side (one batched Q-network call per step).
+
+    An episode ends at the first find or after `limit` steps; in the non-episodic task this
+    measures the search for one mailbox from a fresh start. Each episode starts as the
+    environment seeded with `seed + i` starts; the moves are then made for all episodes at once
+    by `learner.estimates.rollouts` (the same task, step for step: `tests/test_rollouts.py`), with the
+    model's own (torch) Q-values on the same batch of still-searching episodes each step.
+    """
+    # A seeded reset re-seeds the whole environment, so one env reset with each seed gives the starts.
+    env = make_grid_env(task, obs_mode, max_episode_steps=limit)
+    config = env.backend.config
+    cells, boxes, optimal = [], [], []
+    for i in range(episodes):
+        env.reset(seed=seed + i)
+        cells.append(env.backend.cell)
+        boxes.append(tuple(env.backend.world.mailbox))
+        optimal.append(optimal_steps(env))
+    optimal = np.array(optimal, dtype=float)
+    cur = Drones.start(np.array(cells), np.array(boxes, dtype=float), config)
+    steps = np.full(episodes, -1)
+    rows = np.arange(episodes)
+    for t in range(1, limit + 1):
+        if rows.size == 0:
+            break
+        actions = q_values(model, observe(cur, obs_mode, config)).argmax(axis=1)
+        found = move(cur, actions, config, obs_mode)
+        steps[rows[found]] = t
+        keep = np.flatnonzero(~found)
+        rows, cur = rows[keep], cur.take(keep)
+    ok = steps > 0
+    if ok.any():
+        mean_steps, mean_opt = float(steps[ok].mean()), float(optimal[ok].mean())
+        ratio = float((steps[ok] / np.maximum(optimal[ok], 1)).mean())
+    else:
+        mean_steps = mean_opt = ratio = float("nan")
+    return EvalResult(episodes, float(ok.mean()), mean_steps, mean_opt, ratio)
+
+
+def optimal_steps(env) -> int:
+    """Moves on the shortest (Manhattan) path from the drone's cell to the mailbox's: the optimal path."""
+    cfg = env.backend.config
+    n, e = env.backend.cell
+    mn, me = (int(v // cfg.cell) for v in env.backend.world.mailbox)
+    return abs(n - mn) + abs(e - me)

@@ -1,0 +1,233 @@
+"""The pilot: a trained DQN flying the mailbox search through a MAVLink vehicle.
+
+Each decision is published as a DEBUG_FLOAT_ARRAY (layout in docs/interfaces.md, codec in
+`protocol.decision`) before the move is flown, so every listener and the telemetry log has
+what it needs to explain it. The pilot's own record of a step is that same decision plus what
+the move did.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from flightsim.world import WorldConfig
+from learner.estimates.decision_estimates import EstimateSource
+from learner.flight.backend import FlightBackend, FlightSettings
+from learner.task.observation import discretise
+from learner.policy import q_values
+from learner.estimates.rollouts import Drones
+from learner.task.search_env import EPISODE_LIMIT, MailboxSearchEnv
+from mavclient.vehicle_link import VehicleLink, VehicleState
+from protocol.actions import MOVES
+from protocol.decision import Decision, Estimates, state_fields
+from protocol.state import OBS_MODES, check_mode
+from protocol.tasks import TASKS, check_task
+
+
+@dataclass
+class FlightGoal:
+    """When the flight ends: episodic episodes, or non-episodic steps / finds."""
+
+    episodes: int = 1
+    steps: int | None = None
+    finds: int | None = None
+    land: bool = True
+
+
+RANGE_SIGMA_M = 0.3
+"""Standard error of one (position, range) reading in flight, for the rollout estimate's mailbox posterior:
+the drone settles within 0.1 m of the cell centre and GPS and the range sensor add their noise."""
+
+
+def make_decision(env: MailboxSearchEnv, q: np.ndarray, vehicle: VehicleState, step: int, episode: int,
+                  found: int, estimates: Estimates | None = None, sigma: float = 0.0, moves: int = 0,
+                  moves_failed: int = 0) -> Decision:
+    """The greedy decision at the environment's current observation, with the vehicle's position and time."""
+    return Decision(step=step, action=int(q.argmax()), q=tuple(float(v) for v in q), r_max=env.r_max,
+                    task=TASKS.index(env.task), sigma=sigma, episode=episode, obs_mode=OBS_MODES.index(env.obs_mode),
+                    **state_fields(env.builder.discrete), north=vehicle.north, east=vehicle.east, range_m=vehicle.range_m, found=found,
+                    time_usec=int(vehicle.time_s * 1e6), estimates=estimates or Estimates(), moves=moves,
+                    moves_failed=moves_failed)
+
+
+@dataclass
+class MoveFailures:
+    """The flight's sigma: the share of moves that did not end in the intended cell.
+
+    Counted: drift or a timeout that left the drone in another cell, and refusals of targets
+    inside the square (the fence margin, a busy vehicle). Not counted: a refused attempt to leave
+    the square, which the grid world refuses too and the agent's model of the world already has.
+    """
+
+    moves: int = 0
+    failed: int = 0
+
+    @property
+    def sigma(self) -> float:
+        """failed / moves (0 before the first move)."""
+        return self.failed / self.moves if self.moves else 0.0
+
+    def record(self, config: WorldConfig, before: tuple[int, int], action: int, refused: bool,
+               after: tuple[float, float]) -> None:
+        """Count one flown move."""
+        dn, de = MOVES[action]
+        target = (before[0] + dn, before[1] + de)
+        inside = 0 <= target[0] < config.cells and 0 <= target[1] < config.cells
+        if not inside:
+            return
+        self.moves += 1
+        x, y, _ = discretise(config, after[0], after[1], 0.0)
+        if refused or (x, y) != target:
+            self.failed += 1
+
+
+def flight_estimates(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndarray, readings: list,
+                     steps_left: int, sigma: float) -> Estimates:
+    """The carried estimates at the current state of a flight (readings since the episode began or the last find)."""
+    drones = Drones.at(env.builder.discrete, readings[-1][2], env.builder.belief)
+    return source.compute(obs[None], drones, [np.array(readings)], np.array([steps_left]), sigma=sigma,
+                          range_sigma=RANGE_SIGMA_M)[0]
+
+
+@dataclass
+class StepRecord:
+    """One flown step: the decision as sent, and what its move did (position, range and time after it)."""
+
+    decision: Decision
+    reward: float
+    refused: bool
+    found: bool
+    north: float
+    east: float
+    range_m: float
+    time_s: float
+
+    @property
+    def step(self) -> int:
+        """Steps flown so far, this one included (the decision's step number + 1)."""
+        return self.decision.step + 1
+
+    @property
+    def episode(self) -> int:
+        """Episode of the decision."""
+        return self.decision.episode
+
+    @property
+    def action(self) -> int:
+        """The action flown."""
+        return self.decision.action
+
+    def as_dict(self) -> dict:
+        """Plain dict for the flight log's JSON."""
+        d = self.decision
+        return {"step": self.step, "episode": d.episode, "action": d.action, "q": list(d.q), "north": self.north,
+                "east": self.east, "range_m": self.range_m, "reward": self.reward, "refused": self.refused,
+                "found": self.found, "time_s": self.time_s}
+
+
+@dataclass
+class FlightLog:
+    """Everything the pilot did."""
+
+    task: str
+    obs_mode: str
+    steps: list[StepRecord] = field(default_factory=list)
+    episodes: int = 0
+    finds: int = 0
+    refusals: list[str] = field(default_factory=list)
+    found_steps: list[int] = field(default_factory=list)
+    """Step number within its episode at which each find happened."""
+    lockstep: dict = field(default_factory=dict)
+    """How the clock was held: active, repeatable (held from the vehicle's boot, never lapsed), grants, resends, lapses,
+    the longest wall-clock hold between two grants."""
+    error: str = ""
+    """Why the flight ended early ("" when it reached its goal): a partial log keeps the steps flown until then."""
+
+    def as_dict(self) -> dict:
+        """Plain dict for JSON."""
+        return {"task": self.task, "obs_mode": self.obs_mode, "steps": [rec.as_dict() for rec in self.steps],
+                "episodes": self.episodes, "finds": self.finds, "refusals": list(self.refusals),
+                "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep), "error": self.error}
+
+    def save(self, path: Path) -> None:
+        """Write the log as JSON."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.as_dict()))
+
+
+def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, settings: FlightSettings | None = None,
+        seed: int = 0, world: WorldConfig | None = None, on_step: Callable[[StepRecord], None] | None = None,
+        wall_timeout_s: float = 30.0, estimates: EstimateSource | None = None, lockstep: bool = True,
+        signing_key: bytes | None = None, log: FlightLog | None = None) -> FlightLog:
+    """Connect, take off, and search until the goal is met; then land.
+
+    `log`: a FlightLog to fill in (the caller's, so that the steps flown survive an error).
+    With an `EstimateSource`, every decision carries the success estimates that need the model.
+    With `lockstep` the pilot holds the vehicle's clock while it decides (mavclient/lockstep_client.py);
+    with `signing_key` every message is signed and only signed ones are taken (MAVLink 2 signing).
+    """
+    check_task(task)
+    check_mode(obs_mode)
+    link = VehicleLink(connect, wall_timeout_s=wall_timeout_s, lockstep=lockstep, signing_key=signing_key)
+    try:
+        backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)
+        env = MailboxSearchEnv(backend, task, obs_mode)
+        log = log if log is not None else FlightLog(task, obs_mode)
+        obs, _ = env.reset(seed=seed)
+        step = episode_step = 0
+        failures = MoveFailures()
+        readings: list[tuple[float, float, float]] = []
+        while True:
+            s = link.state
+            readings.append((s.north, s.east, s.range_m))
+            # The posterior costs cells x readings per decision: a search that never finds would
+            # grow it without bound (the soak, docs/faults/soak.md); the last horizon's readings
+            # already pin the mailbox down.
+            del readings[:-EPISODE_LIMIT]
+            carried = None
+            if estimates is not None:
+                left = EPISODE_LIMIT - episode_step if task == "episodic" else EPISODE_LIMIT  # non-episodic: next find within 150
+                carried = flight_estimates(estimates, env, obs, readings, left, failures.sigma)
+            cell = (env.builder.discrete.x, env.builder.discrete.y)
+            decision = make_decision(env, q_values(model, obs[None])[0], s, step, log.episodes, log.finds, carried,
+                                     failures.sigma, failures.moves, failures.failed)
+            decision.send(link.mav)
+            obs, reward, terminated, truncated, info = env.step(decision.action)
+            step += 1
+            episode_step += 1
+            s = link.state
+            failures.record(env.backend.config, cell, decision.action, info["refused"], (s.north, s.east))
+            if info["found"]:
+                readings.clear()  # a new mailbox: the earlier ranges were to the old one
+            rec = StepRecord(decision, reward, info["refused"], info["found"], s.north, s.east, s.range_m, s.time_s)
+            log.steps.append(rec)
+            if info["found"]:
+                log.finds += 1
+                log.found_steps.append(episode_step)
+            if on_step:
+                on_step(rec)
+            if terminated or truncated:
+                log.episodes += 1
+                episode_step = 0
+                if task == "episodic" and log.episodes >= goal.episodes:
+                    break
+                obs, _ = env.reset(seed=seed + log.episodes)
+                readings.clear()
+            if goal.steps is not None and step >= goal.steps:
+                break
+            if goal.finds is not None and log.finds >= goal.finds:
+                break
+        log.refusals = list(backend.refusals)
+        if goal.land:
+            link.land()
+        ls = link.lockstep
+        log.lockstep = {"active": ls.active, "repeatable": ls.repeatable, "grants": ls.grants,
+                        "resends": ls.resends, "lapses": ls.lapses, "longest_hold_s": round(ls.longest_hold_s, 3)}
+        return log
+    finally:
+        link.close()

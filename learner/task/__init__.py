@@ -1,0 +1,1 @@
+"""The search task: the Gymnasium environment, the observation codec, the belief, the rewards."""

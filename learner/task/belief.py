@@ -1,0 +1,128 @@
+"""The belief observation's filter: which mailbox cells every reading since the start (or the last find) allows.
+
+The range sensor says how far the mailbox is, not where. Each step's observation (the drone's cell, the range
+bin, the range change since the step before) rules out every cell that would have given another reading; what is
+left is where the mailbox can still be. The filter counts, per candidate cell, the readings it contradicts, and
+the belief is the cells with the fewest: on the exact grid that is the cells consistent with every reading, and
+under flight noise a reading that came out one bin off costs a candidate one count instead of ruling it out. The
+cell the drone stands on is ruled out for good (the mailbox would have been found there).
+
+The filter reads only what the observation itself holds (cell indices, range bin, change in decimetres), so the
+grid backend, the flight backend, the numpy rollouts and a replay of logged readings all give the same belief
+for the same observations. What the agent sees of it (`BELIEF_FIELDS`): the share of the possible cells in each
+move's direction (moving that way brings the drone closer to exactly those), how many cells are possible, and
+their mean Manhattan distance. A Bayes policy that moves towards the largest share flies 1.08x the optimal path
+(mission_files/models/README.md); the DQN learns its Q-values on top of it.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from flightsim.world import WorldConfig
+from protocol.state import BELIEF_FIELDS, CHANGE_STEPS
+
+__all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "from_readings",
+           "belief_values", "encode_belief", "log_counts"]
+
+RULED_OUT = 1 << 20
+"""Contradiction count of a cell the drone has stood on: more than any run of readings can give another cell."""
+
+
+@lru_cache(maxsize=4)
+def _tables(cells: int, cell: float, distance_bin: float, max_bin: int) -> tuple[np.ndarray, np.ndarray]:
+    """(C, C) metres between every two cell centres, and their range bins (as `learner.task.observation.discretise`
+    rounds them, half to even): computed once (20 MB and 5 MB for the 40 x 40 square), then rows are looked up."""
+    n, e = np.meshgrid(np.arange(cells), np.arange(cells), indexing="ij")
+    n, e = n.ravel().astype(np.float64), e.ravel().astype(np.float64)
+    dist = np.hypot(n[:, None] - n[None, :], e[:, None] - e[None, :]) * cell
+    bins = np.clip(np.round(dist / distance_bin), 0, max_bin).astype(np.int16)
+    return dist, bins
+
+
+def _rows(cells: np.ndarray, config: WorldConfig, distance_bin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(flat cell indices (N,), metres (N, C) and range bins (N, C) from each drone's cell centre to every cell)."""
+    dist, bins = _tables(config.cells, config.cell, distance_bin, int(round(config.max_range / distance_bin)))
+    own = _own(cells, config)
+    return own, dist[own], bins[own]
+
+
+def _own(cells: np.ndarray, config: WorldConfig) -> np.ndarray:
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    return c[:, 0] * config.cells + c[:, 1]
+
+
+def start(cells: np.ndarray, d: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """(N, C) contradiction counts after the first reading: the range bin `d` seen from `cells`."""
+    own, _, bins = _rows(cells, config, distance_bin)
+    viol = (bins != np.asarray(d).reshape(-1, 1)).astype(np.int32)
+    viol[np.arange(len(viol)), own] = RULED_OUT
+    return viol
+
+
+def update(viol: np.ndarray, before: np.ndarray, cells: np.ndarray, d: np.ndarray, delta: np.ndarray,
+           config: WorldConfig, distance_bin: float = 1.0) -> None:
+    """Count, in place, the contradictions of one more reading: the range bin `d` and the change `delta`
+    (decimetres) seen after moving from the cells `before` to `cells` (the same cells when the move failed)."""
+    own, now, bins = _rows(cells, config, distance_bin)
+    _, then, _ = _rows(before, config, distance_bin)
+    change = np.clip(np.round((now - then) * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS)
+    viol += bins != np.asarray(d).reshape(-1, 1)
+    viol += change != np.asarray(delta).reshape(-1, 1)
+    viol[np.arange(len(viol)), own] = RULED_OUT
+
+
+def features(viol: np.ndarray, cells: np.ndarray, config: WorldConfig) -> np.ndarray:
+    """(N, 6) integers: the BELIEF_FIELDS of each row (shares in percent of the possible cells left, right,
+    forward and backward of the drone; how many are possible; their mean Manhattan distance in moves, rounded)."""
+    k = config.cells
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    possible = (viol == viol.min(axis=1, keepdims=True)).reshape(-1, k, k)
+    # Possible cells per north index (a row of the square) and per east index (a column): the shares and the
+    # Manhattan sum follow from these 2 x 40 numbers instead of four masks over the 1600 cells.
+    per_north, per_east = possible.sum(axis=2), possible.sum(axis=1)
+    count = per_north.sum(axis=1)
+    idx = np.arange(k)
+    x, y = c[:, :1], c[:, 1:]
+    sides = [(per_east * (idx < y)).sum(axis=1), (per_east * (idx > y)).sum(axis=1),
+             (per_north * (idx > x)).sum(axis=1), (per_north * (idx < x)).sum(axis=1)]
+    manhattan = (per_north * np.abs(idx - x)).sum(axis=1) + (per_east * np.abs(idx - y)).sum(axis=1)
+    cols = [np.rint(100.0 * s / count) for s in sides] + [count, np.rint(manhattan / count)]
+    return np.stack(cols, axis=1).astype(np.int64)
+
+
+def belief_values(viol: np.ndarray, cell: tuple[int, int], config: WorldConfig) -> tuple[int, ...]:
+    """The BELIEF_FIELDS of one drone as plain ints (for `protocol.state.Discrete.belief`)."""
+    return tuple(int(v) for v in features(viol.reshape(1, -1), np.array([cell]), config)[0])
+
+
+def from_readings(readings: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """(C,) contradiction counts of a run of (north, east, range) readings since the start or the last find, as the
+    observation saw them (cell by floor, range bin and change rounded as `learner.task.observation` rounds them)."""
+    r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
+    last = config.cells - 1
+    cells = np.clip(np.floor(r[:, :2] / config.cell), 0, last).astype(np.int64)
+    d = np.clip(np.round(r[:, 2] / distance_bin), 0, int(round(config.max_range / distance_bin)))
+    viol = start(cells[:1], d[:1], config, distance_bin)
+    for t in range(1, len(r)):
+        delta = max(-CHANGE_STEPS, min(CHANGE_STEPS, round((r[t, 2] - r[t - 1, 2]) * CHANGE_STEPS)))
+        update(viol, cells[t - 1:t], cells[t:t + 1], d[t:t + 1], np.array([delta]), config, distance_bin)
+    return viol[0]
+
+
+@lru_cache(maxsize=8)
+def log_counts(cells: int) -> np.ndarray:
+    """log(count) / log(cells^2) for count 0..cells^2 (0 read as 1): one table, so that the single and the
+    batched encoders give the same bits."""
+    top = math.log(cells * cells)
+    return np.array([math.log(max(k, 1)) / top for k in range(cells * cells + 1)])
+
+
+def encode_belief(values, cells: int) -> list[float]:
+    """The network inputs of the belief values: shares / 100, log(count) / log(cells^2), mean moves / (2 (cells - 1))."""
+    *shares, count, moves = values
+    return [s / 100.0 for s in shares] + [float(log_counts(cells)[count]), moves / (2.0 * max(cells - 1, 1))]
+

@@ -1,0 +1,140 @@
+"""The observation: one implementation for the grid backend, the flight backend and the pilot.
+
+Modes:
+- `paper`: (x, y, distance), discretised, as in the paper: the drone's cell indices north and
+  east and the range to the mailbox rounded to `distance_bin` metres.
+- `history`: the paper's three plus the last distance change (metres, rounded to 0.1 m, in
+  [-1, 1]: a 1 m move changes the range by at most 1 m) and the previous action (one-hot, all
+  zeros before the first move). The size of the change tells the angle between the move and
+  the direction to the mailbox, not only its sign. The paper's observation does
+  not say in which direction the mailbox lies, so an agent on it cannot do much better than a
+  random walk; one step of history lets it follow the range gradient.
+- `history2`: `history` plus the range change and the previous action of the step before
+  (13 floats: x, y, d, change, one-hot(previous action), change before, one-hot(action before);
+  0 and all zeros before the second move). A memoryless policy over `history` can be caught
+  in a short loop on some mailbox layouts; the second step lets it tell more of them apart
+  (mission_files/models/README.md, "More memory, measured").
+- `belief`: `history` plus what a filter over every reading since the start (or the last find) makes of
+  them (`learner.task.belief`): the share of the mailbox cells still possible in each move's direction, how
+  many are possible and their mean Manhattan distance (14 floats). `history2` remembers two steps; the
+  belief summarises all of them, which is what the shortest search needs (issue 10 item 4).
+
+Each component is divided by its range so the network sees values in [0, 1] (the sign in
+[-1, 1]); the discrete values themselves are kept in `ObservationBuilder.discrete` for logs and
+the decision messages (the change there in decimetres, an integer).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+
+from flightsim.world import WorldConfig
+from protocol.actions import N_ACTIONS
+from learner.task.belief import BELIEF_FIELDS, belief_values, encode_belief
+from learner.task.belief import start as belief_start
+from learner.task.belief import update as belief_update
+from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode, history_steps
+
+__all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "history_steps", "change_steps",
+           "distance_bins", "discretise", "observation_space", "encode", "encode_values", "ObservationBuilder"]
+
+
+def change_steps(change_m: float) -> int:
+    """A range change in metres as whole 0.1 m steps, clipped to one move's worth."""
+    return int(max(-CHANGE_STEPS, min(CHANGE_STEPS, round(change_m * CHANGE_STEPS))))
+
+
+def distance_bins(config: WorldConfig, distance_bin: float = 1.0) -> int:
+    """Largest distance bin index inside the square."""
+    return int(round(config.max_range / distance_bin))
+
+
+def discretise(config: WorldConfig, north: float, east: float, range_m: float, distance_bin: float = 1.0) -> tuple[int, int, int]:
+    """Cell indices of a position and the range rounded to the distance bin, clipped to the square."""
+    last = config.cells - 1
+    x = min(max(math.floor(north / config.cell), 0), last)
+    y = min(max(math.floor(east / config.cell), 0), last)
+    d = min(max(int(round(range_m / distance_bin)), 0), distance_bins(config, distance_bin))
+    return x, y, d
+
+
+def observation_space(mode: str, config: WorldConfig) -> spaces.Box:
+    """The Box of one observation mode: 3 floats in [0, 1], then per remembered step a change in [-1, 1] and a one-hot."""
+    low = [0.0, 0.0, 0.0] + [-1.0, *[0.0] * N_ACTIONS] * history_steps(mode)
+    low += [0.0] * (len(BELIEF_FIELDS) if mode == "belief" else 0)
+    return spaces.Box(np.array(low, dtype=np.float32), np.ones(len(low), dtype=np.float32), dtype=np.float32)
+
+
+def encode_values(x: int, y: int, d: int, memory, last: int, bins: int, belief=()) -> list[float]:
+    """The network input as Python floats: the cell and range bin scaled to [0, 1], then for each (change in
+    decimetres, previous action) of `memory` (the latest first) the change / CHANGE_STEPS and the action's one-hot
+    (all zeros for -1), then the belief's values if any (`learner.task.belief.encode_belief`). `last` is the largest cell
+    index, `bins` the largest range bin. The one arithmetic of every
+    observation: `encode` and the batched trainer's grid step (`learner.batched.grid`) both call it."""
+    row = [x / last, y / last, d / max(bins, 1)]
+    for delta, prev in memory:
+        onehot = [0.0] * N_ACTIONS
+        if prev >= 0:
+            onehot[prev] = 1.0
+        row.append(delta / CHANGE_STEPS)
+        row += onehot
+    if belief:
+        row += encode_belief(belief, last + 1)
+    return row
+
+
+def encode(mode: str, s: Discrete, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """The network input for a discrete state."""
+    return np.array(encode_values(s.x, s.y, s.d, s.memory(mode), max(config.cells - 1, 1),
+                                  distance_bins(config, distance_bin), s.belief_in(mode)), dtype=np.float32)
+
+
+class ObservationBuilder:
+    """Builds successive observations from (position, range) readings and the actions taken."""
+
+    def __init__(self, mode: str, config: WorldConfig, distance_bin: float = 1.0) -> None:
+        self.mode = check_mode(mode)
+        self.config = config
+        self.distance_bin = distance_bin
+        self.space = observation_space(mode, config)
+        self.discrete = Discrete(0, 0, 0)
+        self.belief: np.ndarray | None = None
+        """belief: the filter's contradiction counts per cell (`learner.task.belief`), (1, cells^2); None otherwise."""
+
+    def reset(self, north: float, east: float, range_m: float) -> np.ndarray:
+        """First observation of an episode (or of the search after a find): no distance change, no previous action."""
+        x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
+        self.discrete = Discrete(x, y, d, belief=self._start_belief(x, y, d) if self.mode == "belief" else ())
+        return self.observation()
+
+    def _start_belief(self, x: int, y: int, d: int) -> tuple[int, ...]:
+        """The belief of a first reading (the start, or the next mailbox after a find): its values."""
+        self.belief = belief_start(np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
+        return belief_values(self.belief, (x, y), self.config)
+
+    def step(self, action: int, north: float, east: float, range_m: float, change_m: float,
+             found: bool = False) -> np.ndarray:
+        """Observation after `action`; `change_m` is the change of the searched mailbox's range, `found` whether
+        the move found it (the belief then starts over on the next mailbox, from this reading).
+
+        The builder remembers what the mode observes of the steps before (history2: the previous step's change
+        and action; belief: what every reading since the start or the last find allows)."""
+        x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
+        delta = change_steps(change_m)
+        belief = ()
+        if self.mode == "belief" and found:
+            belief = self._start_belief(x, y, d)
+        elif self.mode == "belief":
+            before = self.discrete
+            belief_update(self.belief, np.array([[before.x, before.y]]), np.array([[x, y]]), np.array([d]),
+                          np.array([delta]), self.config, self.distance_bin)
+            belief = belief_values(self.belief, (x, y), self.config)
+        self.discrete = self.discrete.after(self.mode, x, y, d, delta, action, belief)
+        return self.observation()
+
+    def observation(self) -> np.ndarray:
+        """The current observation as the network sees it."""
+        return encode(self.mode, self.discrete, self.config, self.distance_bin)

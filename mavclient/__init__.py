@@ -1,0 +1,1 @@
+"""The ground side of the MAVLink link: the pilot's connection, lockstep grants, heartbeats."""
