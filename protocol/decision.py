@@ -20,10 +20,11 @@ from protocol.tasks import TASKS
 
 DECISION_NAME = "xrl"
 """DEBUG_FLOAT_ARRAY.name of a decision."""
-LAYOUT_VERSION = 4
+LAYOUT_VERSION = 5
 """Version 2 adds the carried success estimates (data[21:48]), version 3 the history2 state's step before
-(data[48:50]), version 4 the belief state's values (data[50:56]); version 1-3 logs still decode, without them."""
-READ_VERSIONS = (1, 2, 3, 4)
+(data[48:50]), version 4 the belief state's values (data[50:56]), version 5 the horizon (data[56:58] and the
+flags F_BUDGET, F_BATTERY); version 1-4 logs still decode, without them."""
+READ_VERSIONS = (1, 2, 3, 4, 5)
 N_FLOATS = 58
 
 # Indices into DEBUG_FLOAT_ARRAY.data, as in docs/interfaces.md.
@@ -40,7 +41,12 @@ I_FLAGS, I_MOVES, I_MOVES_FAILED = 45, 46, 47
 I_CHANGE_BEFORE, I_PREV_BEFORE = 48, 49
 # Version 4: the belief observation's values (protocol.state.BELIEF_FIELDS; 0 otherwise).
 I_BELIEF = slice(50, 50 + len(BELIEF_FIELDS))
+# Version 5: the horizon of the estimates (the steps the search may still take) and what limits it.
+I_SECONDS_PER_MOVE, I_STEPS_LEFT = 56, 57
 F_ROLLOUT, F_BOUNDS, F_MEMORY, F_LEARNED = 1, 2, 4, 8
+F_BUDGET, F_BATTERY = 16, 32
+"""Version 5: the mission's step budget limits the horizon; the battery's steps above its failsafe reserve do."""
+ESTIMATE_FLAGS = F_ROLLOUT | F_BOUNDS | F_MEMORY | F_LEARNED
 NO_STEPS = -1.0
 """Wire value of "no simulated find" in the expected-steps fields."""
 
@@ -111,8 +117,9 @@ class Estimates:
     def read(cls, data: list[float]) -> Estimates:
         """The blocks data[21:46] carries, by its flags."""
         flags = _as_int(data[I_FLAGS], "estimate flags")
-        if not 0 <= flags < 16:
-            raise ValueError(f"decision estimate flags must be 0..15, got {flags}")
+        top = 64 if data[I_VERSION] >= 5 else 16
+        if not 0 <= flags < top:
+            raise ValueError(f"decision estimate flags must be 0..{top - 1}, got {flags}")
         ro = flags & F_ROLLOUT
         return cls(
             rollout_success=tuple(float(v) for v in data[I_RO_SUCCESS]) if ro else None,
@@ -159,6 +166,19 @@ def check_ranges(data: Sequence[float]) -> None:
             raise ValueError(f"decision rollout candidates must be >= 0, got {data[I_RO_CANDIDATES]!r}")
     if flags & F_BOUNDS and not data[I_VISITS] >= 0:
         raise ValueError(f"decision training visits must be >= 0, got {data[I_VISITS]!r}")
+    if data[I_VERSION] >= 5:
+        _check_horizon(data, flags)
+
+
+def _check_horizon(data: Sequence[float], flags: int) -> None:
+    """Version 5: seconds per move >= 0, steps left 0 (not given) or a whole number >= 1, required by a limit flag."""
+    if not (math.isfinite(data[I_SECONDS_PER_MOVE]) and data[I_SECONDS_PER_MOVE] >= 0):
+        raise ValueError(f"decision seconds per move must be a number >= 0, got {data[I_SECONDS_PER_MOVE]!r}")
+    left = data[I_STEPS_LEFT]
+    if not (float(left).is_integer() and left >= 0):  # False for NaN and inf too
+        raise ValueError(f"decision steps left must be a whole number >= 0, got {left!r}")
+    if flags & (F_BUDGET | F_BATTERY) and left < 1:
+        raise ValueError(f"decision flags {flags} say a limit sets the horizon, but steps left is {left!r}")
 
 
 def _check_memory(data: Sequence[float], i_change: int, i_prev: int, before: str) -> None:
@@ -228,6 +248,14 @@ class Decision:
     """Moves flown so far in this flight (the pilot's count behind sigma)."""
     moves_failed: int = 0
     """Of those, moves that did not end in the intended cell (refused, drifted, timed out)."""
+    seconds_per_move: float = 0.0
+    """Mean simulated seconds per move flown so far (0: not known yet; version 5, data[56])."""
+    steps_left: int = 0
+    """The horizon of this decision's estimates: steps the search may still take (0: not given; version 5, data[57])."""
+    budget_limited: bool = False
+    """The mission's step budget sets steps_left (flag F_BUDGET, version 5)."""
+    battery_limited: bool = False
+    """The battery's steps above its failsafe reserve set steps_left (flag F_BATTERY, version 5)."""
     version: int = field(default=LAYOUT_VERSION)
 
     def __post_init__(self) -> None:
@@ -257,6 +285,13 @@ class Decision:
             raise ValueError(f"decision failed moves must lie in 0..moves, got {self.moves_failed} of {self.moves}")
         if self.step < 0:
             raise ValueError(f"decision step must be >= 0, got {self.step}")
+        if not (math.isfinite(self.seconds_per_move) and self.seconds_per_move >= 0):
+            raise ValueError(f"decision seconds per move must be a number >= 0, got {self.seconds_per_move!r}")
+        if self.steps_left < 0 or ((self.budget_limited or self.battery_limited) and self.steps_left < 1):
+            raise ValueError(f"decision steps left must be >= 0 (>= 1 when a limit sets it), got {self.steps_left}")
+        if self.version < 5 and (self.seconds_per_move or self.steps_left or self.budget_limited
+                                 or self.battery_limited):
+            raise ValueError(f"decision layout version {self.version} has no horizon (version 5 has)")
 
     @property
     def state(self) -> Discrete:
@@ -298,6 +333,9 @@ class Decision:
             data[I_CHANGE_BEFORE], data[I_PREV_BEFORE] = float(self.last_change_before), float(self.prev_action_before)
         if self.version >= 4 and self.belief:
             data[I_BELIEF] = [float(v) for v in self.belief]
+        if self.version >= 5:
+            data[I_SECONDS_PER_MOVE], data[I_STEPS_LEFT] = float(self.seconds_per_move), float(self.steps_left)
+            data[I_FLAGS] += (F_BUDGET if self.budget_limited else 0) + (F_BATTERY if self.battery_limited else 0)
         return data
 
     def encode(self, mav: Any = None) -> Any:
@@ -324,7 +362,8 @@ class Decision:
         if version not in READ_VERSIONS:
             raise ValueError(f"unsupported decision layout version {data[I_VERSION]!r} (this build reads {READ_VERSIONS})")
         check_ranges(data)
-        v2, v3, v4 = version >= 2, version >= 3, version >= 4
+        v2, v3, v4, v5 = version >= 2, version >= 3, version >= 4, version >= 5
+        flags = _as_int(data[I_FLAGS], "estimate flags") if v5 else 0
         obs_mode = _as_int(data[I_OBS_MODE], "observation mode")
         return cls(
             step=_as_int(data[I_STEP], "step"),
@@ -352,6 +391,10 @@ class Decision:
             prev_action_before=_as_int(data[I_PREV_BEFORE], "previous action before") if v3 else -1,
             belief=tuple(_as_int(v, "belief value") for v in data[I_BELIEF])
             if v4 and obs_mode == OBS_MODES.index("belief") else (),
+            seconds_per_move=float(data[I_SECONDS_PER_MOVE]) if v5 else 0.0,
+            steps_left=int(data[I_STEPS_LEFT]) if v5 else 0,
+            budget_limited=bool(flags & F_BUDGET),
+            battery_limited=bool(flags & F_BATTERY),
             version=version,
         )
 

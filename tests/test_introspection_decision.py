@@ -36,12 +36,12 @@ def test_round_trip_through_mavlink2_bytes():
 def test_layout_indices_follow_the_interface_document():
     data = DECISION.to_floats()
     assert len(data) == N_FLOATS == 58
-    assert data[:7] == [4.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
+    assert data[:7] == [5.0, 1.0, 100.0, 0.25, 70_001.0, 3.0, 2.0]
     assert data[7:11] == [1.5, -2.25, 3.125, 0.5]
     assert data[11:21] == [1.0, 38.0, 2.0, 17.0, -1.0, 1.0, 38.5, 2.5, 17.25, 4.0]
     # No estimates carried; 48, 49: the step before of a history2 state (none: 0, -1).
     assert all(v == 0.0 for v in data[21:48]) and data[48:50] == [0.0, -1.0]
-    # 50-55: the belief state's values (none outside the belief mode).
+    # 50-55: the belief state's values (none outside the belief mode); 56, 57: no horizon given.
     assert all(v == 0.0 for v in data[50:])
 
 
@@ -51,7 +51,7 @@ BELIEF = dataclasses.replace(DECISION, obs_mode=3, belief=(97, 0, 2, 1, 12, 9))
 def test_a_belief_state_travels_in_version_4():
     """The belief mode's six values sit in data[50:56], come back from the wire and are part of the state key."""
     data = BELIEF.to_floats()
-    assert data[0] == 4.0 and data[11] == 3.0 and data[50:56] == [97.0, 0.0, 2.0, 1.0, 12.0, 9.0]
+    assert data[0] == 5.0 and data[11] == 3.0 and data[50:56] == [97.0, 0.0, 2.0, 1.0, 12.0, 9.0]
     assert all(v == 0.0 for v in data[56:])
     back = Decision.from_message(_wire(BELIEF.encode()))
     assert back == BELIEF and back.state.belief == (97, 0, 2, 1, 12, 9)
@@ -93,10 +93,14 @@ def test_other_messages_are_not_decisions():
 
 
 @pytest.mark.parametrize("index, value, match", [
-    (0, 5.0, "layout version"),
+    (0, 6.0, "layout version"),
     (48, 11.0, "change before"),
     (49, 4.0, "previous action before"),
-    (45, 16.0, "flags"),
+    (45, 64.0, "flags"),
+    (45, 16.0, "steps left is 0"),
+    (56, -1.0, "seconds per move"),
+    (56, float("nan"), "seconds per move"),
+    (57, 2.5, "steps left"),
     (6, 4.0, "unknown action"),
     (6, 0.5, "whole number"),
     (8, float("nan"), "finite"),
@@ -154,3 +158,37 @@ def test_bad_carried_estimates_are_rejected():
         Estimates(q_bounds=(2.0, 1.0))
     with pytest.raises(ValueError, match="failed moves"):
         dataclasses.replace(DECISION, moves=2, moves_failed=3)
+
+
+HORIZON = dataclasses.replace(DECISION, estimates=CARRIED, seconds_per_move=2.75, steps_left=23, budget_limited=True,
+                              battery_limited=True)
+
+
+def test_the_horizon_travels_in_version_5():
+    """data[56] seconds per move, data[57] the horizon, flags 16 (step budget) and 32 (battery) beside the blocks'."""
+    data = HORIZON.to_floats()
+    assert data[0] == 5.0 and data[56:58] == [2.75, 23.0] and data[45] == 15.0 + 16.0 + 32.0
+    back = Decision.from_message(_wire(HORIZON.encode()))
+    assert back == HORIZON
+    assert (back.seconds_per_move, back.steps_left, back.budget_limited, back.battery_limited) == (2.75, 23, True, True)
+    assert back.estimates.rollout_success == CARRIED.rollout_success and back.estimates.memory == CARRIED.memory
+    only_battery = dataclasses.replace(HORIZON, budget_limited=False)
+    assert Decision.from_floats(only_battery.to_floats()).battery_limited
+    assert not Decision.from_floats(only_battery.to_floats()).budget_limited
+
+
+def test_a_version_4_decision_still_decodes_without_a_horizon():
+    """A layout-4 message (data[56:58] reserved, flags below 16) reads back with the horizon fields at their defaults."""
+    old = dataclasses.replace(DECISION, estimates=CARRIED, version=4)
+    data = old.to_floats()
+    assert data[0] == 4.0 and data[56:58] == [0.0, 0.0] and data[45] == 15.0
+    back = Decision.from_message(_wire(mavlink2.MAVLink_debug_float_array_message(0, b"xrl", 0, data)))
+    assert back.version == 4 and back.estimates.rollout_success == CARRIED.rollout_success
+    assert (back.seconds_per_move, back.steps_left, back.budget_limited, back.battery_limited) == (0.0, 0, False, False)
+    data[45] = 16.0 + 15.0  # flag 16 means nothing before version 5
+    with pytest.raises(ValueError, match="0..15"):
+        Decision.from_floats(data)
+    with pytest.raises(ValueError, match="version 4 has no horizon"):
+        dataclasses.replace(HORIZON, version=4)
+    with pytest.raises(ValueError, match="steps left"):
+        dataclasses.replace(HORIZON, steps_left=0)
