@@ -9,7 +9,7 @@ import pytest
 
 from autopilot.runner import parse_speedup
 from cli_support import run_in_process
-from test_mavlink_support import VehicleProcess, client, free_udp_port, wait_msg
+from mavlink_support import VehicleProcess, client, free_udp_port, wait_msg
 
 
 def run_cli(*args: str):

@@ -11,18 +11,9 @@ from pymavlink import mavutil
 
 from autopilot.mavlink import ftp
 from protocol.statustext import Reassembler
-from test_mavlink_support import InProcess, client
+from mavlink_support import InProcess, client
 
 M = mavutil.mavlink
-
-
-@pytest.fixture
-def sim():
-    s = InProcess()
-    try:
-        yield s
-    finally:
-        s.close()
 
 
 def types(msgs) -> Counter:

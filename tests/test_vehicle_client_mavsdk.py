@@ -12,7 +12,7 @@ import math
 
 import pytest
 
-from test_mavlink_support import VehicleProcess
+from mavlink_support import VehicleProcess
 
 pytestmark = pytest.mark.slow
 mavsdk = pytest.importorskip("mavsdk.asyncio")

@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from test_mavlink_support import VehicleProcess, free_udp_port
+from mavlink_support import VehicleProcess, free_udp_port
 
 pytestmark = pytest.mark.slow
 dronekit = pytest.importorskip("dronekit")

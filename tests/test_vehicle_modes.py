@@ -9,7 +9,7 @@ import pytest
 from autopilot.mission_items import MissionItem
 from autopilot.modes import AUTO, BRAKE, GUIDED, LAND, LOITER, RTL
 from autopilot.vehicle import LANDED_LANDING
-from test_flight_support import FakeClock, airborne, ready
+from flight_support import FakeClock, airborne, ready
 
 
 def run_until(v, cond, limit: float) -> bool:

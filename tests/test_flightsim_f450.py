@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
+from flight_support import airborne
 from flightsim.f450 import F450, F450Config
 from flightsim.geo import GeoOrigin
-from test_flight_support import airborne
 
 
 def test_load_is_quiet(capfd):

@@ -59,7 +59,7 @@ def test_the_fence_holds_under_500_adversarial_targets_in_wind():
 
 def test_targets_in_or_near_the_ground_are_refused():
     """The attack found the drone on the ground after targets at or below it: GUID_ALT_MIN refuses them."""
-    from test_flight_support import airborne
+    from flight_support import airborne
 
     v = airborne(5.0)
     assert v.set_position_target_local(10.0, 10.0, -5.0).ok
@@ -85,7 +85,7 @@ def test_a_retarget_while_decelerating_to_the_fence_line_does_not_carry_the_dron
     braking would stop inside.
     """
     from autopilot.vehicle import VehicleConfig
-    from test_flight_support import airborne
+    from flight_support import airborne
 
     v = airborne(5.0, VehicleConfig(start_ne=(20.0, 20.0)))
     assert v.set_position_target_local(20.0, 40.25, -5.0).ok
@@ -101,7 +101,7 @@ def test_a_retarget_while_decelerating_to_the_fence_line_does_not_carry_the_dron
 
 def test_a_vehicle_at_rest_outside_a_shrunk_fence_still_takes_targets():
     """The hold-back applies only while moving: at rest with the fence moved under it, a target is taken."""
-    from test_flight_support import airborne
+    from flight_support import airborne
 
     v = airborne(5.0)
     v.params.set_many({"FENCE_ACTION": 0, "FENCE_E_MIN": 2.0})  # report only; the vehicle is now 2 m outside

@@ -18,8 +18,8 @@ from autopilot.modes import AUTO, GUIDED
 from autopilot.vehicle import VehicleConfig
 from faults_plans import weather_flight
 from faults_support import Autotest
+from flight_support import ready
 from flightsim.wind import WindConfig
-from test_flight_support import ready
 
 M = mavutil.mavlink
 FENCE_MARGIN_M = 1.0

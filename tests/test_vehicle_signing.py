@@ -16,7 +16,7 @@ from pymavlink import mavutil
 from protocol.mavlink import mavlink, new_codec
 from protocol.signing import (NEW_STREAM_WINDOW, TICKS_PER_S, CheckedMAVLink, apply_signing, key_from_passphrase,
                               signing_timestamp)
-from test_mavlink_support import InProcess
+from mavlink_support import InProcess
 
 M = mavutil.mavlink
 KEY = key_from_passphrase("correct-horse")

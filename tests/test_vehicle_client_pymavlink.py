@@ -8,7 +8,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from test_mavlink_support import VehicleProcess, client, wait_msg
+from mavlink_support import VehicleProcess, client, wait_msg
 
 pytestmark = pytest.mark.slow
 M = mavutil.mavlink

@@ -9,7 +9,7 @@ from flightsim.sensors import SensorConfig, SensorSuite
 from flightsim.world import MailboxWorld, WorldConfig
 from flightsim.wind import Wind, WindConfig
 from autopilot.vehicle import Vehicle, VehicleConfig
-from test_flight_support import airborne
+from flight_support import airborne
 
 GEO = GeoOrigin(47.0, 8.0, 400.0)
 

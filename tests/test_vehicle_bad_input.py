@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from autopilot.mission_items import MissionItem
-from test_flight_support import airborne
+from flight_support import airborne
 
 weird = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**9, 10**9),
                   st.sampled_from([None, "x", "", 1e308, -0.0]))

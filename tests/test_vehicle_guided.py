@@ -9,8 +9,8 @@ import pytest
 
 from autopilot.modes import GUIDED, LAND, LOITER, STABILIZE
 from autopilot.vehicle import (LANDED_IN_AIR, LANDED_ON_GROUND, SEV_WARNING, Result, Vehicle, VehicleConfig)
+from flight_support import airborne, fly_move, ready
 from flightsim.sensors import SensorConfig
-from test_flight_support import airborne, fly_move, ready
 
 
 def texts(v: Vehicle) -> list[str]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from autopilot.params import PARAM_TYPE_INT32, PARAM_TYPE_REAL32, ParamTable
-from test_flight_support import airborne
+from flight_support import airborne
 
 
 def test_names_are_mavlink_sized_ordered_and_indexed():

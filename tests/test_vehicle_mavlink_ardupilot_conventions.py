@@ -14,18 +14,9 @@ import threading
 import pytest
 from pymavlink import mavutil, mavwp
 
-from test_mavlink_support import InProcess, VehicleProcess, client, wait_msg
+from mavlink_support import VehicleProcess, client, wait_msg
 
 M = mavutil.mavlink
-
-
-@pytest.fixture
-def sim():
-    s = InProcess()
-    try:
-        yield s
-    finally:
-        s.close()
 
 
 def test_ekf_status_report_follows_estimator_and_prearm(sim):
