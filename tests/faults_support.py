@@ -19,8 +19,8 @@ from typing import Callable
 from pymavlink import mavutil
 
 from flightsim.geo import GeoOrigin
+from mavlink_support import VehicleProcess, client
 from protocol.lockstep import END, GRANT_CMD, Grant
-from test_mavlink_support import VehicleProcess, client
 
 M = mavutil.mavlink
 MODES = {name: number for number, name in mavutil.mode_mapping_acm.items()}  # ArduCopter name -> custom_mode
@@ -230,7 +230,7 @@ class Autotest:
 
         Returns (settle time: the last simulated time the error exceeded `tolerance`, or window_s if it
         never settled; overshoot past the target along the move; the error at the end), as
-        test_flight_support.fly_move measures in-process. Needs `watch_truth`.
+        flight_support.fly_move measures in-process. Needs `watch_truth`.
 
         The move runs in lockstep (the pilot's MAV_CMD_USER_1 grants, MOVE_GRANT_MS at a time): the target
         goes in while the clock is held, so the window starts at the instant the vehicle has it. Free-running
