@@ -11,6 +11,11 @@ they enter `learner.estimates.rollouts`. With one exact reading the mailbox coul
 cells and the estimate is honest about it; after a few readings from different cells it is
 usually pinned down.
 
+Beside the mean steps to the find it gives their 80 % interval (`steps_low`, `steps_high`): the
+weighted 10th and 90th percentiles of the simulated steps over the rollouts that found the mailbox,
+each rollout weighted by its candidate's posterior weight over the repeats, so the interval holds
+the spread across plausible mailboxes and across random outcomes.
+
 It is computed where the model is (the pilot, the fidelity audit) and travels in the decision
 message, so a station or a replay shows it without the model.
 """
@@ -22,8 +27,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from flightsim.world import WorldConfig
-from learner.estimates.rollouts import (Drones, action_outcomes, cell_centres, effective_size, mailbox_posterior,
-                              posterior_sample, standard_error)
+from learner.estimates.rollouts import (Drones, cell_centres, effective_size, mailbox_posterior, posterior_sample,
+                                        rollout, standard_error)
+from learner.task.observation import N_ACTIONS
+
+STEPS_INTERVAL = (0.1, 0.9)
+"""The quantiles of the steps to the find that `steps_low` and `steps_high` are: an 80 % interval."""
 
 
 @dataclass(frozen=True)
@@ -38,13 +47,45 @@ class RolloutSettings:
 
 @dataclass(frozen=True)
 class RolloutEstimate:
-    """Per state and action: success, expected steps to the find (NaN where none), standard error."""
+    """Per state and action: success, expected steps to the find (NaN where none), standard error, the steps' interval."""
 
     success: np.ndarray
     steps: np.ndarray
     spread: np.ndarray
     candidates: np.ndarray
     """Mailbox positions simulated per state."""
+    steps_low: np.ndarray
+    """The 10th percentile of the steps to the find over the weighted rollouts that found it (NaN where none did)."""
+    steps_high: np.ndarray
+    """The 90th percentile, likewise: with `steps_low` the 80 % interval of the steps to the find."""
+
+
+def weighted_quantiles(values: np.ndarray, weights: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
+    """Inverted-CDF quantiles of weighted values: per q the smallest value whose cumulative weight reaches q."""
+    order = np.argsort(values, kind="stable")
+    v = np.asarray(values, dtype=float)[order]
+    c = np.cumsum(np.asarray(weights, dtype=float)[order])
+    c /= c[-1]
+    # The tolerance keeps a cumulative 0.1 summed to 0.0999...9 from moving the quantile one value up.
+    at = np.searchsorted(c, np.asarray(qs) - 1e-9, side="left")
+    return v[np.minimum(at, len(v) - 1)]
+
+
+def _steps_interval(row_state: np.ndarray, w: np.ndarray, succ: np.ndarray, st: np.ndarray,
+                    n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per state and action, the STEPS_INTERVAL quantiles of the found rollouts' steps (rows: candidates)."""
+    low = np.full((n, N_ACTIONS), np.nan)
+    high = np.full((n, N_ACTIONS), np.nan)
+    repeats = succ.shape[2]
+    for i in range(n):
+        rows = np.flatnonzero(row_state == i)
+        # Each repeat of a candidate carries an equal share of the candidate's weight.
+        rw = np.repeat(w[rows], repeats)
+        for a in range(N_ACTIONS):
+            found = succ[rows, a].ravel()
+            if found.any() and rw[found].sum() > 0:
+                low[i, a], high[i, a] = weighted_quantiles(st[rows, a].ravel()[found], rw[found], STEPS_INTERVAL)
+    return low, high
 
 
 def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histories: list[np.ndarray],
@@ -68,8 +109,18 @@ def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histo
     w = np.concatenate(weights)
     sim = drones.take(row_state)
     sim.mailbox = cand[np.concatenate(owner)]
-    p, st = action_outcomes(layers, mode, config, sim, np.asarray(steps_left)[row_state], repeats, sigma,
-                            range_noise, rng)
+    # `rollouts.action_outcomes` step for step (the same batch, the same draws), keeping every rollout's steps
+    # for the interval where it keeps only their mean.
+    m = len(row_state)
+    idx = np.repeat(np.arange(m), N_ACTIONS * repeats)
+    first = np.tile(np.repeat(np.arange(N_ACTIONS), repeats), m)
+    left = np.asarray(steps_left)[row_state][idx]
+    out = rollout(layers, mode, config, sim.take(idx), first, left, sigma, range_noise, rng)
+    succ = out.success.reshape(m, N_ACTIONS, repeats)
+    all_st = out.steps.reshape(m, N_ACTIONS, repeats).astype(float)
+    p = succ.mean(axis=2)
+    with np.errstate(invalid="ignore"):
+        st = np.where(succ.any(axis=2), (all_st * succ).sum(axis=2) / np.maximum(succ.sum(axis=2), 1), np.nan)
     success = np.zeros((n, p.shape[1]))
     np.add.at(success, row_state, w[:, None] * p)
     found_w = w[:, None] * p
@@ -84,4 +135,5 @@ def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histo
             continue  # every plausible mailbox simulated once, outcomes deterministic: no sampling error
         n_eff = effective_size(w[row_state == i]) * repeats
         spread[i] = standard_error(success[i], n_eff)
-    return RolloutEstimate(np.clip(success, 0.0, 1.0), steps, spread, counts)
+    low, high = _steps_interval(row_state, w, succ, all_st, n)
+    return RolloutEstimate(np.clip(success, 0.0, 1.0), steps, spread, counts, low, high)

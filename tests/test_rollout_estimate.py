@@ -1,0 +1,203 @@
+"""The rollout estimate's own numbers: success, expected steps and their interval against the grid environment.
+
+The truth here is the Gymnasium task itself (`learner.task.search_env` on `flightsim.grid`) stepped
+with the model's own `predict`, not the batched rollouts the estimate runs, so a wrong count of
+steps, a wrong first move or a wrong weighting of the candidates fails these tests.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from stable_baselines3 import DQN
+
+from flightsim.grid import GridWorld
+from flightsim.world import WorldConfig
+from learner.estimates.rollout_estimate import RolloutSettings, estimate, weighted_quantiles
+from learner.estimates.rollouts import Drones, greedy_layers
+from learner.task.search_env import MailboxSearchEnv
+
+MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
+MODE = "history"
+LIMIT = 150
+
+
+@pytest.fixture(scope="module")
+def model() -> DQN:
+    """The shipped episodic agent with a memory of the last move."""
+    return DQN.load(MODELS / f"episodic-{MODE}" / "model.zip", device="cpu")
+
+
+class _FixedStart(GridWorld):
+    """The grid world with the drone's start cell given (the mailbox comes from the config)."""
+
+    def __init__(self, config: WorldConfig, start: tuple[int, int]) -> None:
+        self.start = start
+        super().__init__(config, seed=0)
+
+    def reset(self, seed: int | None = None, start: tuple[int, int] | None = None) -> None:
+        super().reset(seed, self.start)
+
+
+def _env(start: tuple[int, int], box: tuple[float, float], limit: int) -> tuple[MailboxSearchEnv, np.ndarray]:
+    # The non-episodic task takes any step limit; the search below ends at the first find either way.
+    cfg = WorldConfig(mailboxes=[box], respawn=True)
+    env = MailboxSearchEnv(_FixedStart(cfg, start), "non-episodic", MODE, max_episode_steps=limit)
+    obs, _ = env.reset(seed=0)
+    return env, obs
+
+
+def _decision_state(start, box, prefix, limit=LIMIT):
+    """Fly the prefix moves; the decision state as the pilot hands it to the estimate (drone, readings, steps left)."""
+    env, obs = _env(start, box, limit)
+    readings = [(*env.backend.position, env.backend.range)]
+    for a in prefix:
+        obs, _, _, _, info = env.step(a)
+        assert not info["found"]
+        readings.append((*env.backend.position, env.backend.range))
+    drones = Drones.at(env.builder.discrete, env.backend.range)
+    return drones, np.array(readings), limit - env.steps
+
+
+def _truth(model, start, box, prefix, action, limit=LIMIT) -> int | None:
+    """Steps to the find after the prefix, taking `action` first and then the agent's greedy choice; None: no find."""
+    env, obs = _env(start, box, limit)
+    for a in prefix:
+        obs, *_ = env.step(a)
+    a, t = action, 0
+    while True:
+        obs, _, _, truncated, info = env.step(a)
+        t += 1
+        if info["found"]:
+            return t
+        if truncated:
+            return None
+        a = int(model.predict(obs, deterministic=True)[0])
+
+
+def _estimate(model, drones, readings, steps_left, seed=0, **kw):
+    settings = kw.pop("settings", RolloutSettings())
+    return estimate(greedy_layers(model), MODE, WorldConfig(), drones, [readings], np.array([steps_left]),
+                    np.random.default_rng(seed), settings=settings, **kw)
+
+
+# (start cell, mailbox, prefix moves, step limit): three readings from cells not on one line pin the mailbox down.
+PINNED = [((5, 5), (20.5, 30.5), (1, 2), LIMIT),
+          ((30, 12), (9.5, 3.5), (0, 3), LIMIT),
+          ((20, 20), (23.5, 14.5), (2, 1), LIMIT),
+          ((10, 30), (2.5, 37.5), (3, 0), 22)]  # 20 steps left: only some first moves find it in time
+
+
+@pytest.mark.parametrize("start, box, prefix, limit", PINNED)
+def test_exact_posterior_equals_the_environment(model, start, box, prefix, limit) -> None:
+    """One plausible mailbox, exact sensor, no failures: success and steps per action are the env's, spread 0."""
+    drones, readings, left = _decision_state(start, box, prefix, limit)
+    e = _estimate(model, drones, readings, left)
+    assert e.candidates.tolist() == [1]
+    truth = [_truth(model, start, box, prefix, a, limit) for a in range(4)]
+    assert e.success[0].tolist() == [0.0 if t is None else 1.0 for t in truth]
+    want = [np.nan if t is None else float(t) for t in truth]
+    np.testing.assert_array_equal(e.steps[0], want)
+    # One deterministic rollout per action: its interval is the one value.
+    np.testing.assert_array_equal(e.steps_low[0], want)
+    np.testing.assert_array_equal(e.steps_high[0], want)
+    assert np.all(e.spread[0] == 0.0)
+
+
+def test_the_cases_differ_across_actions(model) -> None:
+    """The cases above test something: the first move changes the steps, and the tight limit fails some moves."""
+    steps = {c: [_truth(model, *c[:3], a, c[3]) for a in range(4)] for c in PINNED}
+    assert all(len(set(s)) > 1 for s in steps.values())
+    assert None in steps[PINNED[-1]] and any(t is not None for t in steps[PINNED[-1]])
+
+
+START, RING = (20, 20), 5.0
+"""One exact reading 5 m from the start cell's centre: 12 cell centres on the ring (3-4-5 and 5-0 offsets)."""
+
+
+def _ring_cells() -> list[tuple[float, float]]:
+    c = np.array([START[0] + 0.5, START[1] + 0.5])
+    offsets = {(dx, dy) for dx, dy in [(3, 4), (4, 3), (5, 0), (0, 5)] for dx in (dx, -dx) for dy in (dy, -dy)}
+    return [tuple(map(float, c + o)) for o in sorted(offsets)]
+
+
+def _ring_state(limit: int):
+    box = _ring_cells()[0]
+    drones, readings, left = _decision_state(START, box, (), limit)
+    assert readings[0, 2] == RING
+    return drones, readings, left
+
+
+@pytest.mark.parametrize("limit", [LIMIT, 12])
+def test_ring_posterior_weighs_every_candidate(model, limit) -> None:
+    """One reading: success, steps and their interval are the equal-weight mix of the 12 ring mailboxes' truths."""
+    drones, readings, left = _ring_state(limit)
+    e = _estimate(model, drones, readings, left)
+    ring = _ring_cells()
+    assert len(ring) == 12 and e.candidates.tolist() == [12]
+    for a in range(4):
+        t = [_truth(model, START, box, (), a, limit) for box in ring]
+        found = np.array([s for s in t if s is not None], dtype=float)
+        assert e.success[0, a] == pytest.approx(len(found) / len(ring))
+        if len(found) == 0:
+            assert np.isnan(e.steps[0, a]) and np.isnan(e.steps_low[0, a]) and np.isnan(e.steps_high[0, a])
+            continue
+        assert e.steps[0, a] == pytest.approx(found.mean())
+        assert e.steps_low[0, a] == np.quantile(found, 0.1, method="inverted_cdf")
+        assert e.steps_high[0, a] == np.quantile(found, 0.9, method="inverted_cdf")
+    # Every plausible mailbox simulated once, deterministic outcomes: no sampling error even on a ring.
+    assert np.all(e.spread == 0.0)
+
+
+def test_ring_interval_holds_the_spread_of_outcomes(model) -> None:
+    """Mailboxes all round the drone take different steps: low < high, and 80 % of the true steps lie within."""
+    drones, readings, left = _ring_state(LIMIT)
+    e = _estimate(model, drones, readings, left)
+    for a in range(4):
+        t = np.array([_truth(model, START, box, (), a) for box in _ring_cells()], dtype=float)
+        assert e.steps_low[0, a] < e.steps[0, a] < e.steps_high[0, a]
+        assert np.mean((t >= e.steps_low[0, a]) & (t <= e.steps_high[0, a])) >= 0.8
+
+
+def test_spread_is_positive_where_the_estimate_samples(model) -> None:
+    """A drawn subset of the ring, or random move failures, leave a sampling error where success is uncertain."""
+    drones, readings, left = _ring_state(9)  # 9 steps: about half the ring's mailboxes are found in time
+    drawn = _estimate(model, drones, readings, left, settings=RolloutSettings(max_candidates=6))
+    mixed = (drawn.success > 0) & (drawn.success < 1)
+    assert mixed.any() and np.all(drawn.spread[mixed] > 0)
+    failing = _estimate(model, drones, readings, left, sigma=0.2)
+    mixed = (failing.success > 0) & (failing.success < 1)
+    assert mixed.any() and np.all(failing.spread[mixed] > 0)
+
+
+def test_interval_from_random_moves_brackets_the_mean(model) -> None:
+    """Pinned mailbox but failing moves: the steps vary across repeats, low <= mean <= high and low < high somewhere."""
+    drones, readings, left = _decision_state(*PINNED[0][:3])
+    e = _estimate(model, drones, readings, left, sigma=0.3, settings=RolloutSettings(random_repeats=16))
+    assert np.all(e.steps_low <= e.steps) and np.all(e.steps <= e.steps_high)
+    assert np.any(e.steps_low < e.steps_high)
+
+
+def test_seeded_estimates_repeat_and_leave_the_stream_alike(model) -> None:
+    """The same seed gives the same numbers (interval included) and leaves the generator at the same draw."""
+    drones, readings, left = _ring_state(LIMIT)
+    runs = []
+    for _ in range(2):
+        rng = np.random.default_rng(11)
+        e = estimate(greedy_layers(model), MODE, WorldConfig(), drones, [readings], np.array([left]), rng, 0.1, 0.5,
+                     settings=RolloutSettings(max_candidates=6))
+        runs.append((e.success, e.steps, e.steps_low, e.steps_high, rng.random()))
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_weighted_quantiles_follow_the_weights() -> None:
+    """Inverted-CDF quantiles: the smallest value whose cumulative weight reaches q."""
+    v = np.array([30.0, 10.0, 20.0])
+    assert weighted_quantiles(v, np.array([1.0, 1.0, 1.0]), (0.1, 0.5, 0.9)).tolist() == [10.0, 20.0, 30.0]
+    assert weighted_quantiles(v, np.array([0.05, 0.9, 0.05]), (0.1, 0.9)).tolist() == [10.0, 10.0]
+    assert weighted_quantiles(v, np.array([0.8, 0.1, 0.1]), (0.1, 0.9)).tolist() == [10.0, 30.0]
+    np.testing.assert_array_equal(weighted_quantiles(np.arange(10.0), np.ones(10), (0.1, 0.9)),
+                                  np.quantile(np.arange(10.0), [0.1, 0.9], method="inverted_cdf"))
