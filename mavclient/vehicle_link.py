@@ -21,11 +21,12 @@ from typing import Callable
 from mavclient.heartbeats import Heartbeats
 from mavclient.errors import LinkError
 from mavclient.lockstep_client import LockstepClient
+from mavclient.takeover import COPTER_MODES, takeover
 from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink
 from protocol.mavlink import connect as open_connection
 from protocol.signing import apply_signing
 
-COPTER_MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17}
+
 POSITION_ONLY = 0x0DF8
 
 
@@ -78,6 +79,10 @@ class VehicleState:
     range_ms: int = -1
     """time_boot_ms of the newest DISTANCE_SENSOR."""
     texts: list[tuple[float, int, str]] = field(default_factory=list)
+    battery_consumed_mah: float = math.nan
+    """BATTERY_STATUS current_consumed (NaN until one came, or when the vehicle does not know it)."""
+    battery_remaining_pct: float = math.nan
+    battery_voltage_v: float = math.nan
 
 
 class VehicleLink:
@@ -148,6 +153,10 @@ class VehicleLink:
             # The station speaks as another component of system 1: its explanations are not the vehicle's reasons.
             s.texts.append((s.time_s, int(msg.severity), msg.text))
             del s.texts[:-50]
+        elif t == "BATTERY_STATUS":
+            s.battery_consumed_mah = float(msg.current_consumed) if msg.current_consumed >= 0 else math.nan
+            s.battery_remaining_pct = float(msg.battery_remaining) if msg.battery_remaining >= 0 else math.nan
+            s.battery_voltage_v = msg.voltages[0] / 1000.0 if msg.voltages[0] != 65535 else math.nan
         for fn in self.listeners:
             fn(msg)
         return msg
@@ -226,7 +235,8 @@ class VehicleLink:
             if time.monotonic() > deadline:
                 raise LinkError(f"the vehicle did not answer within {wall_timeout:g} s waiting for {what}")
 
-    PILOT_RATES_HZ = {"LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0, "POSITION_TARGET_LOCAL_NED": 10.0}
+    PILOT_RATES_HZ = {"LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0, "POSITION_TARGET_LOCAL_NED": 10.0,
+                      "BATTERY_STATUS": 1.0}
 
     def request_rates(self) -> None:
         """Ask for the telemetry the pilot flies by at useful simulated rates (SET_MESSAGE_INTERVAL).
@@ -325,6 +335,7 @@ class VehicleLink:
         a "Fence: ..." STATUSTEXT (docs/interfaces.md); only then is arrival awaited.
         """
         s = self.state
+        self.check_guided()
         n_texts = len(s.texts)
         sent_at = s.time_s
 
@@ -338,6 +349,7 @@ class VehicleLink:
             return self._goto_lockstep(send, north, east, n_texts, arrival)
 
         def decided() -> bool:
+            self.check_guided()
             for _, _, text in s.texts[n_texts:]:
                 if text.startswith("Fence"):
                     verdict.append(text)
@@ -391,6 +403,7 @@ class VehicleLink:
                                            arrival.timeout_s)
             if outcome == "arrived":
                 return True, ""  # the grant's snapshot is the settled instant: position and range of it
+            self.check_guided()
             refusal = next((text for _, _, text in s.texts[n_texts:] if text.startswith("Fence")), None)
             if refusal is not None:
                 return False, refusal
@@ -400,6 +413,12 @@ class VehicleLink:
             if time.monotonic() >= deadline:
                 raise LinkError(f"the vehicle did not take or refuse the target ({north:.1f}, {east:.1f}) "
                                 f"within {arrival.accept_timeout_s:g} s: {self.last_text()}")
+
+    def check_guided(self) -> None:
+        """ModeTakenOver when the vehicle left GUIDED on its own or by another's command (mavclient/takeover.py)."""
+        taken = takeover(self)
+        if taken is not None:
+            raise taken
 
     def last_text(self) -> str:
         """The vehicle's latest STATUSTEXT (the reason of a refusal)."""

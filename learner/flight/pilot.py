@@ -18,10 +18,15 @@ import numpy as np
 from flightsim.world import WorldConfig
 from learner.estimates.decision_estimates import EstimateSource
 from learner.flight.backend import FlightBackend, FlightSettings
+from learner.flight.ending import (EPISODES, FINDS, STEP_BUDGET, STEP_LIMIT, budget_sentence, end_line,
+                                   takeover_cause, takeover_sentence)
+from learner.flight.horizon import RESERVE_PARAMS, BatteryReserve, Horizon, MoveCosts, battery_steps_left, horizon
 from learner.task.observation import discretise
 from learner.policy import q_values
 from learner.estimates.rollouts import Drones
 from learner.task.search_env import EPISODE_LIMIT, MailboxSearchEnv
+from mavclient.errors import ModeTakenOver
+from mavclient.params import read_params, send_text
 from mavclient.vehicle_link import VehicleLink, VehicleState
 from protocol.actions import MOVES
 from protocol.decision import Decision, Estimates, state_fields
@@ -37,6 +42,8 @@ class FlightGoal:
     steps: int | None = None
     finds: int | None = None
     land: bool = True
+    step_budget: int | None = None
+    """The mission's step budget: the search ends there, and success is judged within it (the estimates' horizon)."""
 
 
 RANGE_SIGMA_M = 0.3
@@ -46,13 +53,15 @@ the drone settles within 0.1 m of the cell centre and GPS and the range sensor a
 
 def make_decision(env: MailboxSearchEnv, q: np.ndarray, vehicle: VehicleState, step: int, episode: int,
                   found: int, estimates: Estimates | None = None, sigma: float = 0.0, moves: int = 0,
-                  moves_failed: int = 0) -> Decision:
+                  moves_failed: int = 0, limit: Horizon | None = None, seconds_per_move: float = 0.0) -> Decision:
     """The greedy decision at the environment's current observation, with the vehicle's position and time."""
+    limit = limit or Horizon(0)
     return Decision(step=step, action=int(q.argmax()), q=tuple(float(v) for v in q), r_max=env.r_max,
                     task=TASKS.index(env.task), sigma=sigma, episode=episode, obs_mode=OBS_MODES.index(env.obs_mode),
                     **state_fields(env.builder.discrete), north=vehicle.north, east=vehicle.east, range_m=vehicle.range_m, found=found,
                     time_usec=int(vehicle.time_s * 1e6), estimates=estimates or Estimates(), moves=moves,
-                    moves_failed=moves_failed)
+                    moves_failed=moves_failed, seconds_per_move=seconds_per_move, steps_left=limit.steps_left,
+                    budget_limited=limit.budget_limited, battery_limited=limit.battery_limited)
 
 
 @dataclass
@@ -147,12 +156,23 @@ class FlightLog:
     the longest wall-clock hold between two grants."""
     error: str = ""
     """Why the flight ended early ("" when it reached its goal): a partial log keeps the steps flown until then."""
+    ended_by: str = ""
+    """What ended the search: "episodes", "step limit", "finds", "step budget", "battery failsafe", "GCS failsafe",
+    "EKF failsafe", "fence breach", "mode change to X by the operator" ("error" when the pilot failed)."""
+    end_line: str = ""
+    """The line the pilot printed and sent to the station when the budget or the vehicle ended the search."""
+    seconds_per_move: float = 0.0
+    mah_per_move: float = float("nan")
+    """Mean simulated seconds and consumed mAh per move flown (NaN: the vehicle did not report its battery)."""
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
         return {"task": self.task, "obs_mode": self.obs_mode, "steps": [rec.as_dict() for rec in self.steps],
                 "episodes": self.episodes, "finds": self.finds, "refusals": list(self.refusals),
-                "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep), "error": self.error}
+                "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep), "error": self.error,
+                "ended_by": self.ended_by, "end_line": self.end_line,
+                "seconds_per_move": round(self.seconds_per_move, 3),
+                "mah_per_move": None if self.mah_per_move != self.mah_per_move else round(self.mah_per_move, 3)}
 
     def save(self, path: Path) -> None:
         """Write the log as JSON."""
@@ -170,6 +190,8 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
     With an `EstimateSource`, every decision carries the success estimates that need the model.
     With `lockstep` the pilot holds the vehicle's clock while it decides (mavclient/lockstep_client.py);
     with `signing_key` every message is signed and only signed ones are taken (MAVLink 2 signing).
+    When the vehicle leaves GUIDED (a failsafe, an operator), or the step budget is spent, the search ends
+    there: `log.ended_by` says why and `log.end_line` is the line sent to the station as STATUSTEXT (NOTICE).
     """
     check_task(task)
     check_mode(obs_mode)
@@ -178,29 +200,79 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         backend = FlightBackend(link, world or WorldConfig(respawn=True), settings)
         env = MailboxSearchEnv(backend, task, obs_mode)
         log = log if log is not None else FlightLog(task, obs_mode)
+        search = Search(model, link, env, log, goal, estimates, on_step)
+        taken = False
+        try:
+            log.ended_by = search.run(seed)
+            if log.ended_by == STEP_BUDGET:
+                log.end_line = end_line(search.step, budget_sentence(goal.step_budget or 0))
+        except ModeTakenOver as exc:  # the vehicle took the flight: a search it ended, not a pilot's failure
+            taken = True
+            log.ended_by = takeover_cause(exc)
+            log.end_line = end_line(search.step, takeover_sentence(log.ended_by, exc.mode_name))
+        log.refusals = list(backend.refusals)
+        log.seconds_per_move, log.mah_per_move = search.costs.seconds_per_move, search.costs.mah_per_move
+        if log.end_line:
+            send_text(link, log.end_line)
+        if goal.land and not taken:
+            link.land()  # after a takeover the vehicle flies its failsafe (RTL, LAND): the pilot does not interfere
+        ls = link.lockstep
+        log.lockstep = {"active": ls.active, "repeatable": ls.repeatable, "grants": ls.grants,
+                        "resends": ls.resends, "lapses": ls.lapses, "longest_hold_s": round(ls.longest_hold_s, 3)}
+        return log
+    finally:
+        link.close()
+
+
+class Search:
+    """The search loop of one flight: decide, publish, fly, record, until the goal, the budget or a takeover."""
+
+    def __init__(self, model, link: VehicleLink, env: MailboxSearchEnv, log: FlightLog, goal: FlightGoal,
+                 estimates: EstimateSource | None, on_step: Callable[[StepRecord], None] | None) -> None:
+        self.model, self.link, self.env, self.log, self.goal = model, link, env, log, goal
+        self.estimates, self.on_step = estimates, on_step
+        self.step = self.episode_step = 0
+        self.failures = MoveFailures()
+        self.costs = MoveCosts()
+        self.reserve = BatteryReserve()
+        self.readings: list[tuple[float, float, float]] = []
+
+    def horizon(self) -> Horizon:
+        """The steps the search may still take: the episode's, the budget's and the battery's, whichever is least."""
+        episode_left = EPISODE_LIMIT - self.episode_step if self.env.task == "episodic" else EPISODE_LIMIT
+        budget = self.goal.step_budget
+        return horizon(episode_left, budget - self.step if budget else None,
+                       battery_steps_left(self.reserve, self.link.state.battery_consumed_mah, self.costs))
+
+    def run(self, seed: int) -> str:
+        """Fly until the search ends; returns what ended it (ModeTakenOver when the vehicle took the flight)."""
+        link, env, log, goal, task = self.link, self.env, self.log, self.goal, self.env.task
         obs, _ = env.reset(seed=seed)
-        step = episode_step = 0
-        failures = MoveFailures()
-        readings: list[tuple[float, float, float]] = []
+        self.reserve = BatteryReserve.from_params(read_params(link, RESERVE_PARAMS))
+        readings, failures = self.readings, self.failures
         while True:
+            link.check_guided()  # an operator or a failsafe may have taken the vehicle while it hovered
             s = link.state
             readings.append((s.north, s.east, s.range_m))
             # The posterior costs cells x readings per decision: a search that never finds would
             # grow it without bound (the soak, docs/faults/soak.md); the last horizon's readings
             # already pin the mailbox down.
             del readings[:-EPISODE_LIMIT]
+            limit = self.horizon()
             carried = None
-            if estimates is not None:
-                left = EPISODE_LIMIT - episode_step if task == "episodic" else EPISODE_LIMIT  # non-episodic: next find within 150
-                carried = flight_estimates(estimates, env, obs, readings, left, failures.sigma)
+            if self.estimates is not None:
+                carried = flight_estimates(self.estimates, env, obs, readings, limit.steps_left, failures.sigma)
             cell = (env.builder.discrete.x, env.builder.discrete.y)
-            decision = make_decision(env, q_values(model, obs[None])[0], s, step, log.episodes, log.finds, carried,
-                                     failures.sigma, failures.moves, failures.failed)
+            decision = make_decision(env, q_values(self.model, obs[None])[0], s, self.step, log.episodes, log.finds,
+                                     carried, failures.sigma, failures.moves, failures.failed, limit,
+                                     self.costs.seconds_per_move)
             decision.send(link.mav)
+            before_s, before_mah = s.time_s, s.battery_consumed_mah
             obs, reward, terminated, truncated, info = env.step(decision.action)
-            step += 1
-            episode_step += 1
+            self.step += 1
+            self.episode_step += 1
             s = link.state
+            self.costs.record(s.time_s - before_s, s.battery_consumed_mah - before_mah)
             failures.record(env.backend.config, cell, decision.action, info["refused"], (s.north, s.east))
             if info["found"]:
                 readings.clear()  # a new mailbox: the earlier ranges were to the old one
@@ -208,26 +280,19 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
             log.steps.append(rec)
             if info["found"]:
                 log.finds += 1
-                log.found_steps.append(episode_step)
-            if on_step:
-                on_step(rec)
+                log.found_steps.append(self.episode_step)
+            if self.on_step:
+                self.on_step(rec)
             if terminated or truncated:
                 log.episodes += 1
-                episode_step = 0
+                self.episode_step = 0
                 if task == "episodic" and log.episodes >= goal.episodes:
-                    break
+                    return EPISODES
                 obs, _ = env.reset(seed=seed + log.episodes)
                 readings.clear()
-            if goal.steps is not None and step >= goal.steps:
-                break
+            if goal.step_budget is not None and self.step >= goal.step_budget:
+                return STEP_BUDGET
+            if goal.steps is not None and self.step >= goal.steps:
+                return STEP_LIMIT
             if goal.finds is not None and log.finds >= goal.finds:
-                break
-        log.refusals = list(backend.refusals)
-        if goal.land:
-            link.land()
-        ls = link.lockstep
-        log.lockstep = {"active": ls.active, "repeatable": ls.repeatable, "grants": ls.grants,
-                        "resends": ls.resends, "lapses": ls.lapses, "longest_hold_s": round(ls.longest_hold_s, 3)}
-        return log
-    finally:
-        link.close()
+                return FINDS

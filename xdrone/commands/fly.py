@@ -19,6 +19,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, default=1, help="episodic: episodes to fly (default 1)")
     p.add_argument("--steps", type=int, default=None, help="stop after this many steps")
     p.add_argument("--finds", type=int, default=None, help="non-episodic: stop after this many finds")
+    p.add_argument("--step-budget", type=int, default=None,
+                   help="the search ends after this many steps, and the estimates judge success within what is left "
+                        "of them (default: no budget)")
     p.add_argument("--altitude", type=float, default=5.0, help="search height in metres (default 5)")
     p.add_argument("--tolerance", type=float, default=0.1, help="arrival tolerance in metres (default 0.1)")
     p.add_argument("--settle", type=float, default=0.3, help="seconds the drone must stay within tolerance")
@@ -57,10 +60,10 @@ def run(args: argparse.Namespace) -> int:
     from mavclient.vehicle_link import ArrivalSettings
     from protocol.actions import ACTIONS
 
-    for name in ("episodes", "steps", "finds"):
+    for name in ("episodes", "steps", "finds", "step_budget"):
         v = getattr(args, name)
         if v is not None and v < 1:
-            raise XdroneError(f"--{name} must be at least 1, got {v}")
+            raise XdroneError(f"--{name.replace('_', '-')} must be at least 1, got {v}")
     if not (0.5 <= args.altitude <= 100):
         raise XdroneError(f"--altitude must be between 0.5 and 100 m, got {args.altitude}")
     if not (0 < args.tolerance < 0.5):
@@ -69,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     key = signing_key(args)
     agent = load_agent(args.model, args.task)
     settings = FlightSettings(args.altitude, ArrivalSettings(args.tolerance, args.settle, timeout_s=args.move_timeout), start)
-    goal = FlightGoal(args.episodes, args.steps, args.finds, land=not args.no_land)
+    goal = FlightGoal(args.episodes, args.steps, args.finds, land=not args.no_land, step_budget=args.step_budget)
 
     def show(rec) -> None:
         tag = " REFUSED" if rec.refused else (" FOUND" if rec.found else "")
@@ -94,10 +97,13 @@ def run(args: argparse.Namespace) -> int:
     except BaseException as exc:  # a lost link, a refusal, Ctrl-C: the steps flown so far are not thrown away
         if args.log:
             log.error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            log.ended_by = "error"
             log.save(args.log)
             print(f"partial log ({len(log.steps)} steps): {args.log}", file=sys.stderr, flush=True)
         raise
-    print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves")
+    if log.end_line:
+        print(log.end_line, flush=True)  # the budget or the vehicle ended the search: one line that says so
+    print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves (ended by {log.ended_by})")
     if args.log:
         log.save(args.log)
         print(f"log: {args.log}")

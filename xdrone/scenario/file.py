@@ -13,7 +13,8 @@ A scenario is a handful of tables; every key has a default except `mission.model
     [flight]   altitude, start ([x, y] cell or "random"), tolerance, settle, move_timeout
     [wind]     speed, direction, gust
     [sensors]  gps_noise, baro_noise, range_noise, seed
-    [run]      episodes, steps, finds
+    [run]      episodes, steps, finds, step_budget (the search ends after this many steps, and success is
+               judged within it: the estimates' horizon; 0 = none)
     [expect]   found_within_steps, min_finds, never_outside_fence, min_explanations
     [faults]   loss, duplicate, reorder, corrupt (percent per datagram and direction), latency, jitter
                (a number of milliseconds, or "100ms" / "0.1s"), seed (default mission.seed): a relay
@@ -125,6 +126,8 @@ class RunTable:
     episodes: int = 1
     steps: int | None = None
     finds: int | None = None
+    step_budget: int = 0
+    """Steps the search may take in all (0: no budget); the estimates judge success within what is left of it."""
 
 
 @dataclass
@@ -360,8 +363,10 @@ def validate(s: Scenario) -> Scenario:
         v = getattr(r, name)
         if v is not None and v < 1:
             _fail(f, f"run.{name}", f"must be at least 1, got {v}")
-    if m.task == "non-episodic" and r.steps is None and r.finds is None:
-        _fail(f, "run.steps", "or run.finds is needed: a non-episodic search has no end of its own")
+    if r.step_budget < 0:
+        _fail(f, "run.step_budget", f"must be 0 (no budget) or a number of steps >= 1, got {r.step_budget}")
+    if m.task == "non-episodic" and r.steps is None and r.finds is None and not r.step_budget:
+        _fail(f, "run.steps", "or run.finds or run.step_budget is needed: a non-episodic search has no end of its own")
     e = s.expect
     for name in ("found_within_steps", "min_finds", "min_explanations"):
         v = getattr(e, name)

@@ -95,6 +95,8 @@ def pilot_args(s: Scenario, connect: str, flight_log: Path) -> list[str]:
         args += ["--steps", str(s.run.steps)]
     if s.run.finds is not None:
         args += ["--finds", str(s.run.finds)]
+    if s.run.step_budget:
+        args += ["--step-budget", str(s.run.step_budget)]
     return args + signing_args(s)
 
 

@@ -88,12 +88,20 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         "passed": all(c.passed for c in checks), "checks": [asdict(c) for c in checks],
         "pilot_error": run.pilot_error, "child_failure": run.child_failure, "wall_time_s": round(run.wall_time_s, 2),
         "steps": len(flight["steps"]), "finds": flight["finds"], "found_steps": flight["found_steps"],
+        "ended_by": ended_by(flight, run), "end_line": flight.get("end_line", ""),
         "refused_moves": len(flight["refusals"]), "explanations": explanations,
         "monitor_texts_seen": len(run.monitor_texts), "fence_excursion_m": round(excursion, 3),
         "replay": rep_summary, "decisions": decisions, "lost_decisions": decisions["lost"], "moves": moves,
         "links": run.relays, "gps_dropout": run.gps_dropout,
         "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out)},
     }
+
+
+def ended_by(flight: dict, run: ScenarioRun) -> str:
+    """What ended the search, as the pilot logged it ("error" when the pilot failed, "" when it never said)."""
+    if flight.get("ended_by"):
+        return flight["ended_by"]
+    return "error" if run.pilot_code != 0 or run.child_failure else ""
 
 
 def write_report(report: dict, path: Path) -> Path:
