@@ -1,4 +1,4 @@
-"""The fault campaign of issue 9, as ArduPilot's autotest runs one: every campaign, or the ones named.
+"""The fault campaigns, as ArduPilot's autotest runs them: every campaign, or the ones named.
 
     .venv/bin/python bench/faults.py                 # all campaigns, full size
     .venv/bin/python bench/faults.py links fuzz      # only these
@@ -8,7 +8,7 @@ Each campaign is its own script (`bench/faults_<name>.py`, runnable alone with i
 this runner starts each one as a separate process, so a crash or a hang in one (each has a wall
 clock limit) is reported and the others still run. It ends with one table: campaign, exit code,
 wall time, and the script's last summary line. Figures go to docs/figures/faults-<name>.png and
-the tables to docs/faults/<name>.md, which the README quotes.
+the tables to docs/faults/<name>.md (summary: docs/faults/README.md).
 """
 
 from __future__ import annotations

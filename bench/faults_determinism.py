@@ -1,4 +1,4 @@
-"""Campaign item 8, determinism with the agent in the loop: repeated seeded flights, identical or not.
+"""Determinism campaign, with the agent in the loop: repeated seeded flights, identical or not.
 
 Each run starts its own processes at --speedup max, with the default sensor noise:
 - a *mission*: a vehicle held from boot (`xdrone vehicle --lockstep`: the

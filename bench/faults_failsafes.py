@@ -1,4 +1,4 @@
-"""Campaign item 3, failsafes: how long the pack lasts, and what GPS dropouts of each length do.
+"""Failsafe campaign: how long the pack lasts, and what GPS dropouts of each length do.
 
 Part 1 (endurance): a vehicle hovers at 5 m on a full pack (default BATT_* parameters) until the
 battery failsafe's RTL lands it; records the voltage under load, the current, and when "Battery 1 is

@@ -1,4 +1,4 @@
-"""Campaign item 5, the fence under attack: 10 000 random and adversarial GUIDED targets in wind and gusts.
+"""Fence campaign, the fence under attack: 10 000 random and adversarial GUIDED targets in wind and gusts.
 
 Each run is one `xdrone vehicle --speedup max` in its own wind (speeds evenly 2-8 m/s, gusts 1-3 m/s,
 the last run 8 m/s with 3 m/s gusts, the direction drawn from the run's seed) taking `--per-run` targets

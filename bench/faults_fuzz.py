@@ -1,4 +1,4 @@
-"""Fuzz campaign (issue 9, item 6): 100 000 packets into the vehicle, a signed vehicle and the ground station.
+"""Fuzz campaign: 100 000 packets into the vehicle, a signed vehicle and the ground station.
 
 Run from the repository root:  .venv/bin/python bench/faults_fuzz.py [--packets 100000] [--seed 0] [--doc]
 

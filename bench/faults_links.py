@@ -1,4 +1,4 @@
-"""Issue 9, campaign item 1: seeded missions with link faults on every link, against the loss rate.
+"""Link-fault campaign: seeded missions with link faults on every link, against the loss rate.
 
     .venv/bin/python bench/faults_links.py                      # loss 0,5,10,20,30 %, 20 seeds each
     .venv/bin/python bench/faults_links.py --seeds 3 --losses 0,20

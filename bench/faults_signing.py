@@ -1,4 +1,4 @@
-"""Signing campaign (issue 9, item 2): unsigned, wrong-key, replayed, stale and right-key traffic, and its cost.
+"""Signing campaign: unsigned, wrong-key, replayed, stale and right-key traffic, and its cost.
 
 Run from the repository root:  .venv/bin/python bench/faults_signing.py [--per-kind 1000] [--rounds 3] [--doc]
 

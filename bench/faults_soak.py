@@ -1,4 +1,4 @@
-"""Issue 9, campaign item 7 (soak): two simulated hours of non-episodic flight at --speedup max.
+"""Soak campaign: two simulated hours of non-episodic flight at --speedup max.
 
     .venv/bin/python bench/faults_soak.py                 # 2 simulated hours
     .venv/bin/python bench/faults_soak.py --sim-minutes 5 # a short one
@@ -45,7 +45,7 @@ DOC = ROOT / "docs" / "faults" / "soak.md"
 SIM_S_PER_MOVE = 1.87
 """Simulated seconds one move takes in lockstep (measured: 560 s for 300 moves)."""
 WARMUP_S = 600.0
-"""Simulated seconds of flight before memory growth is judged (the issue's 10 minutes)."""
+"""Simulated seconds of flight before memory growth is judged (the campaign's 10 minutes)."""
 GROWTH_LIMIT = 0.10
 SAMPLE_S = 2.0
 PROCESSES = ("vehicle", "station", "pilot")

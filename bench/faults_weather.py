@@ -1,4 +1,4 @@
-"""Campaign item 4, weather: flights in steady wind from 8 directions with gusts, and the takeoff wind limit.
+"""Weather campaign: flights in steady wind from 8 directions with gusts, and the takeoff wind limit.
 
 Part 1 (the sweep) flies `xdrone vehicle --wind-speed S --wind-dir D --wind-gust G --speedup max` with
 pymavlink (tests/faults_plans.weather_flight: eight 1 m moves at the centre, then the downwind fence

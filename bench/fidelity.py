@@ -3,7 +3,7 @@
     .venv/bin/python bench/fidelity.py [--states 1000] [--out runs/bench-fidelity]
 
 Prints, per model, the time the ground truth took (1000 states x 4 actions, per set) and the
-estimators side by side; writes each model's fidelity artefacts and `table.md` (the README's table).
+estimators side by side; writes each model's fidelity artefacts and `table.md` (the table of docs/method.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Experiment (issue 10 items 3 and 4): does more memory in the observation fix the typical seed?
+"""Experiment: does more memory in the observation fix the typical seed?
 
 Two measurements on the grid backend, greedy agents, SB3's DQN (the project's policy and settings):
 - `--agents`: agents trained on the `history` observation stacked over the last K steps

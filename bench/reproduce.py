@@ -9,10 +9,10 @@ Both sides run the same protocol: 2 tasks x N agents x STEPS time steps. Ours is
 `--also-sb3` adds that as a line; the batched trainer's training alone (no evaluation, audit or
 figures, like the plain side) is a line too.
 
-Until `xdrone reproduce` has its `--trainer` option, the batched run calls the command's
+Ours is the command itself, `xdrone reproduce --trainer T`, run as a subprocess, start-up included.
+On a tree whose `xdrone reproduce` has no `--trainer` option, it falls back to calling the command's
 `reproduce()` in this process with `learner.experiments.reproduce.run_all` replaced by
-`learner.experiments.batched_reproduce.run_all_batched` (the same call the option will make); once the
-option exists, the command itself is run as a subprocess, start-up included.
+`learner.experiments.batched_reproduce.run_all_batched` (the call the option makes).
 
 Run: .venv/bin/python bench/reproduce.py [--steps 35000] [--seeds 0,1,2,3,4] [--trainer batched|sb3]
 """

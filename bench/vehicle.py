@@ -6,11 +6,11 @@ The whole vehicle is JSBSim at 240 Hz + sensors + estimator + controller + modes
 GUIDED moves at the default (maximum) speed, at `--speedup max`, stepped as the runner steps it
 (one control period, then the endpoint); with the MAVLink endpoint streaming its default
 telemetry to a UDP client, which reads in a thread of its own as a ground station would in its own
-process (until 2026-12-22 it read in the vehicle's thread, about 0.01 of the ratio). The bare loop is the same F450 model with only `run()` calls. The two
+process (reading in the vehicle's thread would cost about 0.01 of the ratio). The bare loop is the same F450 model with only `run()` calls. The two
 are measured in alternating rounds of the same run, so a busy machine slows both alike; the
 ratio is given on the wall clock and on this thread's CPU time (the fairer one when other
 processes share the cores: it leaves out the time the scheduler gave them). Prints figures; not
-a pass/fail test. Targets (issues 3 and 10): whole vehicle >= 100x real time and >= 0.7 of the
+a pass/fail test. Targets: whole vehicle >= 100x real time and >= 0.7 of the
 bare loop; a 1 m move settles within 0.1 m in <= 1.5 s with <= 0.1 m overshoot.
 """
 
