@@ -69,8 +69,10 @@ class ConsoleView:
         self._statustexts = Reassembler()
         self._by_step: dict[int, Explanation] = {}  # newest decision per step number, for "why" questions
         self.decisions = 0
-        self.chosen_not_best = 0
-        """Decisions whose move had a clearly lower estimated success than another move."""
+        self.flagged = 0
+        """Decisions another move beat clearly on success or expected steps (by the estimate itself)."""
+        self.with_claims = 0
+        """Decisions whose text states at least one checkable order."""
 
     # -- inputs ------------------------------------------------------------------------------
     def observe(self, msg: Any) -> None:
@@ -114,7 +116,8 @@ class ConsoleView:
         del self.readings[:-40]
         self.texts.append(explanation.long)
         self.decisions += 1
-        self.chosen_not_best += int(explanation.chosen_not_best)
+        self.flagged += int(explanation.flagged)
+        self.with_claims += int(bool(explanation.claims))
         self._by_step[d.step] = explanation
         if len(self._by_step) > 100_000:
             self._by_step.pop(next(iter(self._by_step)))
@@ -186,7 +189,7 @@ class ConsoleView:
             steps = e.steps[i] if e else float("nan")
             extra = f" {steps:3.0f}st" if steps == steps else "      "
             if e is not None and e.method != "paper" and e.paper is not None:
-                extra += f" paper{e.paper[i] * 100:4.0f}%"
+                extra += f" {e.paper[i] * 100:4.0f}%"
             table.add_row(Text(name, style=style), Text(bar(p), style=style or "dim"),
                           Text(f"{p * 100:5.1f} %{extra}", style=style))
         if self.armed is None:
@@ -198,7 +201,9 @@ class ConsoleView:
             rng = self.range_m if self.range_m is not None else d.range_m
             info.append(f"range {rng:.1f} m  found {self.found}\n")
             info.append(f"sigma {d.sigma:.2f} ({d.moves_failed} of {d.moves} moves off target)\n")
-            info.append(f"chosen move not the best: {self.chosen_not_best} of {self.decisions}")
+            if e is not None and e.method != "paper" and e.paper is not None:
+                info.append("last column: the paper's normalised Q-value\n")
+            info.append(f"flagged (another move clearly better): {self.flagged} of {self.decisions}")
         title = f"success ({e.method})" if e else "success probabilities"
         return Panel(Group(table, info), title=title, expand=False)
 

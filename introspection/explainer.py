@@ -1,21 +1,25 @@
 """The decision-processing core shared by the live station, the replay and `xdrone why`.
 
 decision -> the chosen success estimator (`introspection.estimators`, the `rollout` by default)
--> texts. The paper's per-state history is kept for every decision whatever the method, so its
-figure can stand beside the shown one and old logs (layout 1, no carried estimates) fall back to
-it. The live station and the replay both feed decoded decisions, in arrival order, through one
+-> texts and the claims they make (`introspection.contrast`). The paper's per-state history is kept
+for every decision whatever the method, so its figure (the paper's normalised Q-value) stands beside
+the shown one in the console and the records, and old logs (layout 1, no carried estimates) fall
+back to it. Seconds per move come from the decisions' own simulated timestamps. The live station and the replay both feed decoded decisions, in arrival order, through one
 `Explainer`, so their explanations cannot diverge.
 """
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import dataclass
 from typing import Any
 
+from introspection.contrast import Claim, contrast
 from introspection.estimators import DEFAULT, Estimate, check_method, make_estimator
 from introspection.estimators.paper import PaperEstimator
 from introspection.sentences import (explain_all, explain_why_not, honest_all, honest_short, honest_short_why_not,
-                                     honest_why_not, relation, runner_up, short_choice, short_why_not)
+                                     honest_why_not, short_choice, short_why_not)
 from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS, action_columns
 from protocol.decision import Decision
 
@@ -60,13 +64,27 @@ class Explanation:
         """Expected steps to the find per action (NaN where the method has none)."""
         return tuple(self.estimate.steps) if self.estimate is not None else (float("nan"),) * len(ACTIONS)
 
+    seconds_per_move: float | None = None
+    """Simulated seconds per move flown so far (None before the second decision)."""
+
+    @property
+    def claims(self) -> tuple[Claim, ...]:
+        """Every order the text states, as checkable claims (none for the paper's method)."""
+        if self.estimate is None or self.method == "paper":
+            return ()
+        return contrast(self.estimate, self.decision.action).claims
+
+    @property
+    def flagged(self) -> bool:
+        """Another move beats the chosen one clearly on success or expected steps, by this estimate."""
+        if self.estimate is None or self.method == "paper":
+            return False
+        return contrast(self.estimate, self.decision.action).flagged
+
     @property
     def chosen_not_best(self) -> bool:
-        """The agent's move has a clearly lower estimate than another move (an insight, counted by the console)."""
-        if self.estimate is None:
-            return False
-        c = self.decision.action
-        return relation(self.estimate, c, runner_up(self.estimate.success, c)) == "<"
+        """Same as `flagged`: the agent's move is clearly beaten by another (an insight, counted by the console)."""
+        return self.flagged
 
     def named_values(self) -> list[tuple[str, float]]:
         """(name, value) of the NAMED_VALUE_FLOAT per action."""
@@ -92,12 +110,21 @@ class Explanation:
         row.update(zip(Q_COLUMNS, d.q))
         row.update(zip(P_COLUMNS, self.probabilities))
         row.update(zip(STEP_COLUMNS, self.steps))
-        row.update({"method": self.method, "sigma": d.sigma, "chosen_not_best": self.chosen_not_best,
+        row.update(zip(PAPER_COLUMNS, self.paper or (math.nan,) * len(ACTIONS)))
+        row.update({"method": self.method, "sigma": d.sigma, "seconds_per_move": self.seconds_per_move,
+                    "flagged": self.flagged, "claims": [c.as_dict() for c in self.claims],
                     "degenerate": self.degenerate, "short": self.short, "long": self.long})
         return row
 
 
 STEP_COLUMNS = action_columns("steps")
+PAPER_COLUMNS = action_columns("paper_q_norm")
+"""Record columns of the paper's figure (its normalised Q-value as a success probability), beside the shown one."""
+
+
+def claims_json(row: dict[str, Any]) -> str:
+    """A record's claims as one JSON string (a CSV cell)."""
+    return json.dumps(row["claims"], separators=(",", ":"))
 
 
 class Explainer:
@@ -108,30 +135,49 @@ class Explainer:
         self.method = check_method(method)
         self.paper = PaperEstimator(b)
         self.estimator = self.paper if self.method == "paper" else make_estimator(self.method)
+        self._clock: dict[Source, tuple[int, int, int]] = {}
+        """Per pilot: (episode, step, time_usec) of its last decision."""
+        self._pace: dict[Source, tuple[float, int]] = {}
+        """Per pilot: (simulated seconds, moves) between consecutive decisions so far."""
+
+    def _seconds_per_move(self, decision: Decision, source: Source) -> float | None:
+        """Mean simulated seconds between consecutive decisions of this pilot (None until two were seen)."""
+        last = self._clock.get(source)
+        self._clock[source] = (decision.episode, decision.step, decision.time_usec)
+        total, moves = self._pace.get(source, (0.0, 0))
+        if last is not None and decision.time_usec > last[2] and decision.step > last[1]:
+            # a restart or a new episode has a gap that is no move; only consecutive steps count
+            if decision.step - last[1] == 1:
+                total, moves = total + (decision.time_usec - last[2]) / 1e6, moves + 1
+                self._pace[source] = (total, moves)
+        carried = getattr(decision, "seconds_per_move", None)
+        if carried is not None and math.isfinite(carried) and carried > 0:
+            return float(carried)
+        return total / moves if moves else None
 
     def explain(self, decision: Decision, source: Source = (0, 0)) -> Explanation:
         """Record the decision's Q-values in its state's history and explain it with the chosen method."""
         paper = self.paper.estimate(decision, source)
+        pace = self._seconds_per_move(decision, source)
         if self.method == "paper":
-            return self._paper_explanation(decision, source, paper)
+            return self._paper_explanation(decision, source, paper, pace)
         est = self.estimator.estimate(decision)
         if est is None:
-            e = self._paper_explanation(decision, source, paper)
+            e = self._paper_explanation(decision, source, paper, pace)
             return Explanation(decision, source, e.probabilities, e.degenerate, e.short,
-                               e.long + FALLBACK_NOTE.format(method=self.method), "paper", paper, e.probabilities)
-        beside = None
-        if any(abs(a - b) >= 0.005 for a, b in zip(paper.success, est.success)):
-            beside = ("paper's", paper.success)
-        long = honest_all(est, decision.action, step=decision.step, beside=beside)
+                               e.long + FALLBACK_NOTE.format(method=self.method), "paper", paper, e.probabilities,
+                               pace)
+        long = honest_all(est, decision.action, step=decision.step, seconds_per_move=pace)
         return Explanation(decision, source, tuple(est.success), est.degenerate,
                            honest_short(est, decision.action, step=decision.step), long, self.method, est,
-                           tuple(paper.success))
+                           tuple(paper.success), pace)
 
-    def _paper_explanation(self, decision: Decision, source: Source, paper: Estimate) -> Explanation:
+    def _paper_explanation(self, decision: Decision, source: Source, paper: Estimate,
+                           pace: float | None = None) -> Explanation:
         probs = tuple(paper.success)
         long = explain_all(probs, decision.action, step=decision.step) + (NO_SPREAD_NOTE if paper.degenerate else "")
         return Explanation(decision, source, probs, paper.degenerate,
-                           short_choice(probs, decision.action, step=decision.step), long, "paper", paper, probs)
+                           short_choice(probs, decision.action, step=decision.step), long, "paper", paper, probs, pace)
 
     def explain_message(self, msg: Any) -> Explanation:
         """Decode a DEBUG_FLOAT_ARRAY "xrl" and explain it; ValueError for a bad decision."""

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from introspection.explainer import STEP_COLUMNS, Explainer, Explanation
+from introspection.explainer import PAPER_COLUMNS, STEP_COLUMNS, Explainer, Explanation, claims_json
 from introspection.once import SeenDecisions
 from protocol.actions import P_COLUMNS, Q_COLUMNS
 from protocol.decision import Decision, is_decision
@@ -115,8 +115,8 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
 
 
 CSV_FIELDS = ["sysid", "compid", "time_usec", "task", "episode", "step", "action", "state", "north", "east",
-              "range_m", "found", *Q_COLUMNS, *P_COLUMNS, *STEP_COLUMNS, "method", "sigma", "chosen_not_best",
-              "degenerate", "short", "long"]
+              "range_m", "found", *Q_COLUMNS, *P_COLUMNS, *STEP_COLUMNS, *PAPER_COLUMNS, "method", "sigma",
+              "seconds_per_move", "flagged", "claims", "degenerate", "short", "long"]
 
 
 def write_csv(result: ReplayResult, path: str | Path) -> Path:
@@ -129,6 +129,7 @@ def write_csv(result: ReplayResult, path: str | Path) -> Path:
         for e in result.explanations:
             row = e.as_row()
             row["state"] = " ".join(map(str, row["state"]))
+            row["claims"] = claims_json(row)
             writer.writerow(row)
     return path
 
@@ -141,7 +142,8 @@ def summary(result: ReplayResult) -> dict[str, Any]:
         "decisions": len(result.explanations), "invalid_decisions": len(result.invalid_decisions),
         "duplicate_decisions": result.duplicate_decisions,
         "statustexts": len(result.texts), "live_station_texts": len(result.station_texts()),
-        "chosen_not_best": sum(e.chosen_not_best for e in result.explanations),
+        "flagged": sum(e.flagged for e in result.explanations),
+        "with_claims": sum(bool(e.claims) for e in result.explanations),
         "methods": sorted({e.method for e in result.explanations}),
         "live_match": result.live_match(),
     }

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from introspection.contrast import STEPS, SUCCESS, Contrast, compare, contrast
 from protocol.actions import ACTIONS, N_ACTIONS, action_index
 
 STATUSTEXT_LEN = 50
@@ -132,80 +133,166 @@ def short_why_not(probs: ArrayLike, chosen: int | str, instead: int | str, step:
     return _fit(f"{prefix}Why not {ACTIONS[o]}? {po}% {flipped} {ACTIONS[c]} {pc}%")
 
 
-# -- Honest sentences for any estimator ------------------------------------------------------------
+# -- Contrastive sentences for any estimator -------------------------------------------------------
 # The paper's template above orders two numbers. With an estimate that has an uncertainty (and an
 # agent whose greedy choice is not always its best move), a sentence must not claim more than the
-# estimate says: within the uncertainty the moves are "about as good"; where the chosen move has
-# the lower estimate, the sentence says so.
+# estimate says. `introspection.contrast` decides what differs (success first, then expected steps);
+# the text below says it, and every order it states is one of the contrast's claims.
+
+def plural(n: int, word: str) -> str:
+    """ "1 step", "2 steps"."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
 
 def _steps(steps: float) -> str:
-    return "" if not math.isfinite(steps) else f", about {int(round(steps))} steps"
+    return "" if not math.isfinite(steps) else f", about {plural(int(round(steps)), 'step')}"
+
+
+def _to_find(steps: float, seconds_per_move: float | None) -> str:
+    """ "about 16 steps (32 s) to the mailbox"; "" when the estimate has no steps."""
+    if not math.isfinite(steps):
+        return ""
+    n = int(round(steps))
+    secs = f" ({int(round(steps * seconds_per_move))} s)" if seconds_per_move and math.isfinite(seconds_per_move) else ""
+    return f"about {plural(n, 'step')}{secs} to the mailbox"
+
+
+def _names(idx: list[int]) -> str:
+    names = [ACTIONS[i] for i in idx]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
 
 
 def relation(est, c: int, o: int) -> str:
     """">" when the chosen move is honestly better than `o`, "~" about as good, "<" worse (by this estimate)."""
-    if est.about_equal(c, o):
-        return "~"
-    return ">" if est.success[c] > est.success[o] else "<"
+    return compare(est, c, o).relation
 
 
-def honest_choice(est, chosen: int | str) -> str:
-    """The chosen move against the best alternative, claiming no order the estimate does not support."""
+def _clauses(est, comparisons) -> tuple[list[str], list[tuple[str, bool, int]], list[str]]:
+    """(statements about the other moves, (moves, several, percent) of the less likely ones, "although" clauses)."""
+    groups: dict[tuple[str, str, int], list[int]] = {}
+    for cmp in comparisons:
+        size = max(int(round(cmp.difference)), 1) if cmp.measure == STEPS else percent(est.success[cmp.other])
+        key = (cmp.relation, cmp.measure, size if cmp.relation != "~" else 0)
+        groups.setdefault(key, []).append(cmp.other)
+    same, slower, lower, although = [], [], [], []
+    for (rel, measure, size), idx in groups.items():
+        who, many = _names(idx), len(idx) > 1
+        if rel == "~":
+            same.append(f"{who.replace(' or ', ' and ')} {'are' if many else 'is'} "
+                        f"{'as quick' if measure == STEPS else 'about as good'}")
+        elif rel == ">" and measure == STEPS:
+            slower.append((who, plural(size, "step")))
+        elif rel == ">":
+            lower.append((who.replace(" or ", " and "), many, size))
+        elif measure == STEPS:
+            although.append(f"moving {who} would have been about {plural(size, 'step')} quicker")
+        else:
+            although.append(f"moving {who} has a higher success probability ({size} %)")
+    said = list(same)
+    if slower:
+        (who, d), more = slower[0], "".join(f", {w} about {n}" for w, n in slower[1:])
+        said.append(f"{who} would take about {d} more{more}")
+    return said, lower, although
+
+
+def _listing(items: list[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def honest_choice(est, chosen: int | str, seconds_per_move: float | None = None) -> str:
+    """The chosen move against the best alternative and the others, claiming no order the estimate does not support."""
     c = action_index(chosen)
-    o = _runner_up(tuple(est.success), c)
-    pc, po = percent(est.success[c]), percent(est.success[o])
-    me, other = ACTIONS[c], ACTIONS[o]
-    rel = relation(est, c, o)
-    if rel == ">":
-        return (f"I moved {me} because it has a success probability of {pc} %{_steps(est.steps[c])}, "
-                f"whereas moving {other} only has a success probability of {po} %")
-    if rel == "~":
-        return f"I moved {me} ({pc} %{_steps(est.steps[c])}); moving {other} is about as good ({po} %)"
-    return f"I moved {me} ({pc} %{_steps(est.steps[c])}), although moving {other} had a higher estimated success ({po} %)"
+    k = contrast(est, c)
+    pc, me = percent(est.success[c]), ACTIONS[c]
+    to_find = _to_find(est.steps[c], seconds_per_move)
+    best = k.best
+    if best.measure == SUCCESS and best.relation == ">":
+        # the paper's sentence, with the foil's outcome beside the fact's
+        said, lower, although = _clauses(est, k.comparisons[1:])
+        head = (f"I moved {me} because it has a success probability of {pc} %{', ' + to_find if to_find else ''}, "
+                f"whereas moving {_listing([f'{ACTIONS[best.other]} only has {percent(est.success[best.other])} %', *(f'{w} {p} %' for w, _m, p in lower)])}")
+    else:
+        said, lower, although = _clauses(est, k.comparisons)
+        head = f"I moved {me}: {pc} % success" + (f", {to_find}" if to_find else "")
+        if lower:
+            (who, many, p), rest = lower[0], "".join(f", {w} {q} %" for w, _m, q in lower[1:])
+            said.append(f"{who} only {'have' if many else 'has'} {p} %{rest}")
+    text = "; ".join([head, *said])
+    return text + (", although " + " and ".join(although) if although else "")
 
 
-def honest_all(est, chosen: int | str, step: int | None = None, beside: tuple[str, tuple[float, ...]] | None = None) -> str:
-    """The long text: step, the honest sentence, the other moves with their steps, the paper's figure beside."""
-    c = action_index(chosen)
-    o = _runner_up(tuple(est.success), c)
-    rest = ", ".join(f"{ACTIONS[i]} {percent(est.success[i])} %{_steps(est.steps[i])}"
-                     for i in range(N_ACTIONS) if i not in (c, o))
+def honest_all(est, chosen: int | str, step: int | None = None, seconds_per_move: float | None = None) -> str:
+    """The long text: step and the contrastive sentence over every move."""
     prefix = "" if step is None else f"Step {int(step)}: "
-    text = f"{prefix}{honest_choice(est, c)} ({rest})."
-    if beside is not None:
-        name, probs = beside
-        text += f" The {name} method says {ACTIONS[c]} {percent(probs[c])} %, {ACTIONS[o]} {percent(probs[o])} %."
-    return text
+    return f"{prefix}{honest_choice(est, chosen, seconds_per_move)}."
 
 
 def honest_why_not(est, chosen: int | str, instead: int | str) -> str:
     """Counterfactual "why not <instead>?" from an estimate, as honest as `honest_choice`."""
     c, o = _other(chosen, instead)
     pc, po = percent(est.success[c]), percent(est.success[o])
-    rel = relation(est, c, o)
-    if rel == ">":
-        return (f"Moving {ACTIONS[o]} has a success probability of {po} %{_steps(est.steps[o])}, "
-                f"whereas moving {ACTIONS[c]}, which I chose, has {pc} %")
-    if rel == "~":
-        return f"Moving {ACTIONS[o]} would have been about as good: {po} % against {pc} % for {ACTIONS[c]}, which I chose"
-    return (f"Moving {ACTIONS[o]} had a higher estimated success: {po} %{_steps(est.steps[o])}, "
-            f"whereas moving {ACTIONS[c]}, which I chose, has {pc} %")
+    k = compare(est, c, o)
+    me, other = ACTIONS[c], ACTIONS[o]
+    if k.measure == STEPS and k.relation != "~":
+        d = plural(max(int(round(k.difference)), 1), "step")
+        if k.relation == ">":
+            return (f"Moving {other} would have taken about {d} more: {po} %{_steps(est.steps[o])}, "
+                    f"whereas moving {me}, which I chose, has {pc} %{_steps(est.steps[c])}")
+        return (f"Moving {other} would have been about {d} quicker: {po} %{_steps(est.steps[o])}, "
+                f"whereas moving {me}, which I chose, has {pc} %{_steps(est.steps[c])}")
+    if k.relation == ">":
+        return (f"Moving {other} has a success probability of {po} %{_steps(est.steps[o])}, "
+                f"whereas moving {me}, which I chose, has {pc} %")
+    if k.relation == "~":
+        return f"Moving {other} would have been about as good: {po} % against {pc} % for {me}, which I chose"
+    return (f"Moving {other} had a higher estimated success: {po} %{_steps(est.steps[o])}, "
+            f"whereas moving {me}, which I chose, has {pc} %")
+
+
+_SHORT_NAMES = {"left": "lt", "right": "rt", "forward": "fwd", "backward": "back"}
+
+
+def _short_parts(est, k: Contrast, names: dict[str, str]) -> list[str]:
+    parts = []
+    for cmp in k.comparisons:
+        name, d = names[ACTIONS[cmp.other]], cmp.difference
+        if cmp.relation == "~":
+            parts.append(f"{name} same")
+        elif cmp.measure == STEPS:
+            parts.append(f"{name} {'+' if cmp.relation == '>' else '-'}{max(int(round(d)), 1)}{'' if cmp.relation == '>' else '!'}")
+        else:
+            parts.append(f"{name} {percent(est.success[cmp.other])}%{'' if cmp.relation == '>' else '!'}")
+    return parts
 
 
 def honest_short(est, chosen: int | str, step: int | None = None) -> str:
-    """Short form within 50 characters: "#12 Left 97% > right 88% 11st", "~" about equal, "<" worse."""
+    """Short form within 50 characters, the same comparisons as the long text:
+    "#12 Forward 100% 16st: right same, left +2" ("+2": 2 steps slower, "-2!": 2 quicker, flagged)."""
     c = action_index(chosen)
-    o = _runner_up(tuple(est.success), c)
+    k = contrast(est, c)
     prefix = "" if step is None else f"#{int(step)} "
-    text = f"{prefix}{ACTIONS[c].capitalize()} {percent(est.success[c])}% {relation(est, c, o)} {ACTIONS[o]} {percent(est.success[o])}%"
     steps = est.steps[c]
-    with_steps = f"{text} {int(round(steps))}st" if math.isfinite(steps) else text
-    return _fit(with_steps if len(with_steps) <= STATUSTEXT_LEN else text)
+    st = f" {int(round(steps))}st" if math.isfinite(steps) else ""
+    head = f"{prefix}{ACTIONS[c].capitalize()} {percent(est.success[c])}%"
+    full = {a: a for a in ACTIONS}
+    for names, with_steps in ((full, True), (_SHORT_NAMES, True), (_SHORT_NAMES, False)):
+        text = f"{head}{st if with_steps else ''}: " + ", ".join(_short_parts(est, k, names))
+        if len(text) <= STATUSTEXT_LEN:
+            return text
+    best = k.best  # the best alternative alone
+    return _fit(f"{head}{st}: " + _short_parts(est, Contrast(c, (best,)), _SHORT_NAMES)[0])
 
 
 def honest_short_why_not(est, chosen: int | str, instead: int | str, step: int | None = None) -> str:
     """Short counterfactual within 50 characters: "#12 Why not right? 88% < left 97%"."""
     c, o = _other(chosen, instead)
-    flipped = {">": "<", "~": "~", "<": ">"}[relation(est, c, o)]
+    k = compare(est, c, o)
+    flipped = {">": "<", "~": "~", "<": ">"}[k.relation]
     prefix = "" if step is None else f"#{int(step)} "
+    if k.measure == STEPS and k.relation != "~":
+        # fewer steps is better: the quicker move gets the ">"
+        d = max(int(round(k.difference)), 1)
+        word, sign = ("slower", "+") if k.relation == ">" else ("quicker", "-")
+        text = f"{prefix}Why not {ACTIONS[o]}? {plural(d, 'step')} {word} than {ACTIONS[c]}"
+        return text if len(text) <= STATUSTEXT_LEN else _fit(f"{prefix}Why not {ACTIONS[o]}? {sign}{d}st vs {ACTIONS[c]}")
     return _fit(f"{prefix}Why not {ACTIONS[o]}? {percent(est.success[o])}% {flipped} {ACTIONS[c]} {percent(est.success[c])}%")

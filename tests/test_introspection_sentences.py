@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import pytest
 
 from introspection.sentences import (
@@ -95,36 +96,81 @@ from introspection.sentences import (honest_all, honest_choice, honest_short, ho
                                      honest_why_not)
 
 
+NAN = float("nan")
+
+
 def test_honest_sentence_orders_only_what_the_estimate_supports() -> None:
-    """Better: the paper's words plus steps; within the uncertainty: about as good; worse: says so."""
-    better = Estimate((0.97, 0.88, 0.5, 0.1), steps=(11.0, 20.0, 30.0, float("nan")))
-    assert honest_choice(better, 0) == ("I moved left because it has a success probability of 97 %, about 11 steps, "
-                                        "whereas moving right only has a success probability of 88 %")
+    """Better on success: the paper's words with the foils' outcomes; within the uncertainty: no order; worse: flagged."""
+    better = Estimate((0.97, 0.88, 0.5, 0.1), steps=(11.0, 20.0, 30.0, NAN))
+    assert honest_choice(better, 0) == ("I moved left because it has a success probability of 97 %, about 11 steps "
+                                        "to the mailbox, whereas moving right only has 88 %, forward 50 % and backward 10 %")
     close = Estimate((0.97, 0.96, 0.5, 0.1))
-    assert honest_choice(close, 0) == "I moved left (97 %); moving right is about as good (96 %)"
+    assert honest_choice(close, 0) == "I moved left: 97 % success; right is about as good; forward only has 50 %, backward 10 %"
     noisy = Estimate((0.90, 0.80, 0.5, 0.1), spread=(0.05, 0.05, 0.0, 0.0))
-    assert "about as good" in honest_choice(noisy, 0)
+    assert "right is about as good" in honest_choice(noisy, 0)
     worse = Estimate((0.94, 0.20, 0.96, 0.1))
-    assert honest_choice(worse, 0) == "I moved left (94 %), although moving forward had a higher estimated success (96 %)"
+    assert honest_choice(worse, 0) == ("I moved left: 94 % success; right only has 20 %, backward 10 %, "
+                                       "although moving forward has a higher success probability (96 %)")
 
 
-def test_honest_long_text_lists_steps_and_the_paper_beside() -> None:
-    """The long form names every move with its steps and, when asked, the paper's figure."""
-    e = Estimate((0.97, 0.88, 0.5, 0.1), steps=(11.0, 20.0, 30.0, float("nan")))
-    text = honest_all(e, 0, step=12, beside=("paper's", (1.0, 0.48, 0.2, 0.0)))
-    assert text.startswith("Step 12: I moved left")
-    assert "forward 50 %, about 30 steps, backward 10 %)" in text
-    assert text.endswith("The paper's method says left 100 %, right 48 %.")
+def test_equal_success_is_contrasted_on_steps_and_seconds() -> None:
+    """All moves certain: the text compares expected steps (and seconds), names the quick and the slow moves."""
+    e = Estimate((1.0, 1.0, 1.0, 1.0), steps=(18.0, 16.2, 16.4, 20.0))
+    assert honest_all(e, 2, step=97, seconds_per_move=2.0) == (
+        "Step 97: I moved forward: 100 % success, about 16 steps (33 s) to the mailbox; right is as quick; "
+        "left would take about 2 steps more, backward about 4 steps.")
+    same = Estimate((1.0, 1.0, 1.0, 1.0), steps=(5.0, 7.0, 3.0, 5.0))
+    assert honest_choice(same, 2) == "I moved forward: 100 % success, about 3 steps to the mailbox; left or backward would take about 2 steps more, right about 4 steps"
+
+
+def test_a_quicker_alternative_is_flagged_in_words() -> None:
+    """A move about 2 steps quicker is named with "although", in the long and the short form."""
+    e = Estimate((1.0, 1.0, 1.0, 1.0), steps=(18.0, 16.0, 17.6, 20.0))
+    text = honest_choice(e, 0)
+    assert text.endswith("although moving right would have been about 2 steps quicker")
+    assert "backward would take about 2 steps more" in text and "forward" not in text.split("although")[1]
+    assert honest_short(e, 0, step=5) == "#5 Left 100% 18st: rt -2!, fwd same, back +2"
+
+
+def test_numbers_and_plurals_read_right() -> None:
+    """1 step, 2 steps; one move "is", two "are"; never "about 1 steps"."""
+    e = Estimate((1.0, 1.0, 1.0, 1.0), steps=(1.0, 2.0, 1.2, 3.0))
+    text = honest_all(e, 0, seconds_per_move=1.5)
+    assert "about 1 step (2 s) to the mailbox" in text and "forward is as quick" in text
+    assert "right would take about 1 step more, backward about 2 steps" in text
+    assert "1 steps" not in text
+    two = Estimate((1.0, 1.0, 1.0, 1.0), steps=(4.0, 4.2, 4.1, 9.0))
+    assert "forward and right are as quick" in honest_choice(two, 0)
+
+
+def test_long_text_no_longer_carries_the_paper_figure() -> None:
+    """The paper's figure is shown beside the text (console, records), not appended to it."""
+    e = Estimate((0.97, 0.88, 0.5, 0.1), steps=(11.0, 20.0, 30.0, NAN))
+    text = honest_all(e, 0, step=12)
+    assert text.startswith("Step 12: I moved left") and "paper" not in text
 
 
 def test_honest_counterfactuals_and_short_forms() -> None:
-    """Why-not answers follow the same three cases; short forms stay within one STATUSTEXT."""
-    e = Estimate((0.94, 0.20, 0.96, 0.955), steps=(30.0, float("nan"), 12.0, 13.0))
+    """Why-not answers say the measure that differs; short forms stay within one STATUSTEXT and say the same."""
+    e = Estimate((0.94, 0.20, 0.96, 0.955), steps=(30.0, NAN, 12.0, 13.0))
     assert honest_why_not(e, 0, 2).startswith("Moving forward had a higher estimated success: 96 %, about 12 steps")
     assert honest_why_not(e, 0, 1).startswith("Moving right has a success probability of 20 %")
-    assert "about as good" in honest_why_not(e, 2, 3)
+    assert honest_why_not(e, 0, 3).startswith("Moving backward would have been about 17 steps quicker")
+    assert honest_why_not(e, 2, 3).startswith("Moving backward would have taken about 1 step more")
     short = honest_short(e, 0, step=123456)
-    assert short == "#123456 Left 94% < forward 96% 30st" and len(short) <= 50
+    assert short == "#123456 Left 94% 30st: fwd 96%!, rt 20%, back -17!" and len(short) <= 50
     assert honest_short_why_not(e, 0, 2, step=7) == "#7 Why not forward? 96% > left 94%"
+    assert honest_short_why_not(e, 0, 3, step=7) == "#7 Why not backward? 17 steps quicker than left"
     with pytest.raises(ValueError, match="did move"):
         honest_why_not(e, 1, 1)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_short_form_always_fits_one_statustext(seed: int) -> None:
+    """Any estimate and any step number: the short form fits 50 characters."""
+    rng = np.random.default_rng(seed)
+    p = rng.choice([0.0, 0.5, 0.97, 1.0], size=4) if seed % 2 else rng.random(4)
+    steps = np.where(rng.random(4) < 0.2, NAN, rng.integers(1, 150, size=4).astype(float))
+    e = Estimate(tuple(p), steps=tuple(steps), spread=tuple(rng.random(4) * 0.05))
+    for c in range(4):
+        assert len(honest_short(e, c, step=int(rng.integers(0, 10**9)))) <= 50

@@ -76,10 +76,10 @@ def run(args: argparse.Namespace) -> int:
                       "(a log that starts after the station did, or lost packets, gives the replay another history)"}[live]
     print(f"replay: {len(result.explanations)} decisions from {result.messages} messages"
           f"{describe_damage(result)}; {verdict}", file=sys.stderr)
-    worse = sum(e.chosen_not_best for e in result.explanations)
+    flagged = sum(e.flagged for e in result.explanations)
     shown = ", ".join(sorted({e.method for e in result.explanations}))
-    print(f"replay: method {shown}; the chosen move had a clearly lower estimated success than another in "
-          f"{worse} of {len(result.explanations)} decisions", file=sys.stderr)
+    print(f"replay: method {shown}; flagged (another move clearly better by the estimate itself): {flagged} of "
+          f"{len(result.explanations)} decisions", file=sys.stderr)
     for w in result.invalid_decisions:
         print(f"replay: ignored a bad decision from {w}", file=sys.stderr)
     for path in written:
