@@ -56,13 +56,13 @@ VALID_STEP0 = 1_000_000
 
 # (index or slice, bad values): each makes a decision invalid by docs/interfaces.md
 CORRUPTIONS: list[tuple[object, tuple[float, ...]]] = [
-    (I_VERSION, (0.0, 5.0, 2.5, NAN, INF, -1.0)), (I_TASK, (2.0, -1.0, 0.5, NAN)),
+    (I_VERSION, (0.0, 6.0, 2.5, NAN, INF, -1.0)), (I_TASK, (2.0, -1.0, 0.5, NAN)),
     (I_R_MAX, (0.0, -5.0, NAN, INF)), (I_SIGMA, (-0.1, 1.5, NAN, INF)), (I_STEP, (-1.0, 0.5, NAN, INF)),
     (I_EPISODE, (-1.0, 0.5, NAN, INF)), (I_ACTION, (4.0, -1.0, 1.5, NAN)), (I_Q, (NAN, INF, -INF)),
     (I_OBS_MODE, (4.0, -1.0, NAN)), (I_X, (-1.0, 0.5, NAN, INF)), (I_Y, (-1.0, 0.5, NAN, -INF)),
     (I_DIST, (-1.0, 0.5, NAN)), (I_CHANGE, (11.0, -11.0, 0.5, NAN)), (I_PREV, (-2.0, 4.0, 0.5, NAN)),
     (I_NORTH, (NAN, INF, -INF)), (I_EAST, (NAN, INF)), (I_RANGE, (NAN, INF, -1.0)), (I_FOUND, (-1.0, 0.5, NAN)),
-    (I_FLAGS, (16.0, -1.0, 0.5, NAN)), (I_MOVES, (-1.0, 0.5, NAN)), (I_MOVES_FAILED, (-1.0, 0.5, NAN)),
+    (I_FLAGS, (64.0, -1.0, 0.5, NAN)), (I_MOVES, (-1.0, 0.5, NAN)), (I_MOVES_FAILED, (-1.0, 0.5, NAN)),
     (I_CHANGE_BEFORE, (11.0, -11.0, 0.5, NAN)), (I_PREV_BEFORE, (-2.0, 4.0, 0.5, NAN)),
     (I_BELIEF, (-1.0, NAN, -INF)),  # invalid for every one of the six (shares 0..100, count and moves >= 0)
 ]

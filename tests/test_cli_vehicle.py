@@ -126,3 +126,18 @@ def test_control_rate_reaches_the_vehicle():
     assert cmd.build_config(parser.parse_args([])).control_rate_hz == 20.0
     config = cmd.build_config(parser.parse_args(["--control-rate", "60"]))
     assert Vehicle(config).ctrl_dt == 4 / 240  # the controller steps every 4th physics tick
+
+
+def test_start_puts_the_drone_inside_the_square_its_centre_by_default():
+    """`--start N,E` is a point strictly inside the square, not on the fence's corner where home is."""
+    import argparse
+
+    from xdrone.commands import vehicle as cmd
+
+    parser = argparse.ArgumentParser()
+    cmd.add_arguments(parser)
+    assert cmd.build_config(parser.parse_args([])).start_ne == (20.0, 20.0)
+    assert cmd.build_config(parser.parse_args(["--start", "5,7"])).start_ne == (5.0, 7.0)
+    for bad in ("0,5", "5,40", "-1,3", "5"):
+        with pytest.raises(Exception):
+            cmd.build_config(parser.parse_args([f"--start={bad}"]))

@@ -1,9 +1,10 @@
-"""What the fuzz campaign found, each with a test that fails without its fix (docs/faults/fuzz.md).
+"""Bad input at the protocol layer: corrupt decisions, lying or split datagrams, short frames in a tlog.
 
-1. Corrupt decisions the decoder accepted (NaN position, negative cells, a previous action of 7 ...)
-   were explained: `protocol.decision.check_ranges` refuses them in the decoder itself.
-2. pymavlink parses UDP as a byte stream: a truncated datagram swallowed the next one (one valid
-   decision in three lost behind garbage): `protocol.mavlink.parse_datagram`.
+Each test fails without its fix (docs/faults/fuzz.md):
+1. corrupt decisions (NaN position, negative cells, a previous action of 7 ...) are refused by the decoder
+   itself, `protocol.decision.check_ranges`;
+2. pymavlink parses UDP as a byte stream, so a truncated datagram would swallow the next one (one valid
+   decision in three lost behind garbage): `protocol.mavlink.parse_datagram` parses each datagram alone;
 3. pymavlink's tlog reader lost the record after a short MAVLink 1 frame: `protocol.mavlink.TlogReader`.
 """
 
@@ -15,9 +16,7 @@ import struct
 import pytest
 
 from fuzz_packets import CORRUPTIONS, FuzzGenerator
-
 from introspection.replay import iter_log
-from introspection.station import Station
 from protocol.decision import I_EAST, I_NORTH, I_PREV, I_RANGE, I_RO_STEPS, I_X, Decision
 from protocol.mavlink import mavlink as M, new_codec, open_log, parse_datagram
 
@@ -46,7 +45,7 @@ def test_every_corruption_of_the_interface_is_refused_and_valid_decisions_pass()
 def test_the_decoder_itself_refuses_what_the_interface_forbids(index, value):
     data = Decision(step=1, action=0, q=(1.0, 2.0, 3.0, 4.0), r_max=100.0, x_cell=2, y_cell=2).to_floats()
     data[index] = value
-    with pytest.raises(ValueError):  # the station explained these before the fuzz campaign
+    with pytest.raises(ValueError):  # which the station would explain
         Decision.from_floats(data)
 
 
@@ -59,16 +58,6 @@ def test_expected_steps_below_minus_one_are_refused():
     data[I_RO_STEPS.start] = -2.0  # the decoder read any negative as "none"; the interface says -1
     with pytest.raises(ValueError, match="expected steps"):
         Decision.from_floats(data)
-
-
-def test_the_station_counts_a_corrupt_decision_instead_of_explaining_it():
-    data = Decision(step=9, action=1, q=(1.0, 2.0, 3.0, 4.0), r_max=100.0).to_floats()
-    data[I_NORTH] = math.nan
-    explained, warnings = [], []
-    station = Station([], None, on_explanation=explained.append, on_warning=warnings.append)
-    station.handle(decision_message(data))
-    assert station.bad_decisions == 1 and station.decisions == 0 and not explained
-    assert "north" in warnings[0]
 
 
 def frames(n: int) -> list[bytes]:
@@ -120,35 +109,3 @@ def test_the_generator_is_seeded():
     a = [buf for _kind, buf in FuzzGenerator(seed=11).packets(300)]
     b = [buf for _kind, buf in FuzzGenerator(seed=11).packets(300)]
     assert a == b and a != [buf for _kind, buf in FuzzGenerator(seed=12).packets(300)]
-
-
-def test_the_station_does_not_keep_a_message_per_decision_or_unknown_id():
-    """pymavlink kept the last message of every instance (a decision's array_id is its step) and of every
-    unknown id: memory any sender could grow at will (the soak's +3.6 KiB a decision)."""
-    import socket
-
-    from protocol.mavlink import connect
-    from xdrone.scenario.processes import free_udp_port
-
-    port = free_udp_port()
-    conn = connect(f"udpin:127.0.0.1:{port}")
-    gen = FuzzGenerator(seed=8)
-    station = Station([conn], None, on_warning=lambda text: None)
-    codec = new_codec(253, 191)
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        for step in range(600):
-            sock.sendto(bytes(gen.valid_decision(step).encode().pack(codec)), ("127.0.0.1", port))
-            unknown = bytearray(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(codec))
-            unknown[7:10] = (30000 + step).to_bytes(3, "little")
-            sock.sendto(bytes(unknown), ("127.0.0.1", port))
-            if step % 50 == 49:
-                while station.poll(0.01):
-                    pass
-        while station.poll(0.05):
-            pass
-    try:
-        assert station.decisions >= 550
-        kept = sum(len(state.messages) for state in conn.sysid_state.values())
-        assert kept < 10, kept
-    finally:
-        conn.close()

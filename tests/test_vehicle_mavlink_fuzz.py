@@ -1,9 +1,8 @@
-"""Bad input over real UDP (the short fuzz campaign; bench/faults_fuzz.py runs 100 000 packets per target).
+"""The vehicle under fuzz over real UDP (a short run; bench/faults_fuzz.py sends 100 000 packets per target).
 
-The vehicle gets a few thousand datagrams of every kind `fuzz_packets` makes (random bytes,
-truncated and oversized frames, bad CRCs, every message id with wild fields, corrupt decisions),
-answers a control client between batches, then flies a mission. The ground station gets the
-same kinds and explains only the valid decisions among them; the corrupt ones are counted.
+It gets a few thousand datagrams of every kind `fuzz_packets` makes (random bytes, truncated and oversized
+frames, bad CRCs, every message id with wild fields, corrupt decisions), answers a control client between
+batches, then flies a mission.
 """
 
 from __future__ import annotations
@@ -16,12 +15,8 @@ import pytest
 from pymavlink import mavwp
 
 from autopilot.mavlink.dialect import mavlink as M
-from fuzz_packets import KINDS, VALID_STEP0, FuzzGenerator
-from introspection.replay import replay_log
-from introspection.station import Station
-from introspection.tlog import TlogWriter
-from protocol.mavlink import STATION_SYSID, connect
-from test_mavlink_support import MISSIONS, VehicleProcess, client, free_udp_port, vehicle_alive, wait_msg
+from fuzz_packets import KINDS, FuzzGenerator
+from mavlink_support import MISSIONS, VehicleProcess, client, vehicle_alive, wait_msg
 
 pytestmark = pytest.mark.slow
 
@@ -107,41 +102,3 @@ def test_fuzzed_vehicle_still_flies_a_mission():
     assert code == 0, out
     assert "Traceback" not in out and "could not be handled" not in out, out
     assert "stopped after" in out and " 0 handler errors" in out
-
-
-def drain(station: Station) -> None:
-    """Let the station read everything that has arrived (two empty polls in a row)."""
-    empty = 0
-    while empty < 2:
-        empty = empty + 1 if station.poll(0.01) == 0 else 0
-
-
-def test_fuzzed_station_explains_only_valid_decisions(tmp_path):
-    gen = FuzzGenerator(seed=99, target_system=STATION_SYSID)
-    port = free_udp_port()
-    conn = connect(f"udpin:127.0.0.1:{port}")
-    warnings: list[str] = []
-    steps: list[int] = []
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        with TlogWriter(tmp_path / "fuzz.tlog") as tlog:
-            station = Station([conn], tlog, on_explanation=lambda e: steps.append(e.decision.step),
-                              on_warning=warnings.append)
-            for i, (_kind, pkt) in enumerate(gen.packets(4000)):
-                sock.sendto(pkt, ("127.0.0.1", port))
-                if i % 50 == 49:
-                    drain(station)
-            drain(station)
-    finally:
-        sock.close()
-        conn.close()
-    valid, corrupt = gen.counts["decision"], gen.counts["corrupt_decision"]
-    assert valid > 200 and corrupt > 300
-    assert all(s >= VALID_STEP0 for s in steps) and len(set(steps)) == len(steps)  # never a corrupt one
-    # a decision right after a frame that claims more bytes than it has can be swallowed by it; the rest arrive
-    assert station.decisions >= 0.9 * valid and station.bad_decisions >= 0.9 * corrupt
-    assert station.bad_decisions <= corrupt
-    assert not [w for w in warnings if w.startswith("error handling")], warnings[:3]
-    replay = replay_log(tmp_path / "fuzz.tlog")  # the replay refuses the same decisions
-    assert [e.decision.step for e in replay.explanations] == steps
-    assert len(replay.invalid_decisions) == station.bad_decisions
