@@ -31,7 +31,7 @@ def takeover_cause(exc: ModeTakenOver) -> str:
         if m and m.group(1) == exc.mode_name:
             why = m.group(2)
             if why is None:
-                break
+                return f"mode change to {exc.mode_name} by the operator"
             return FAILSAFES.get(why.lower(), f"mode change to {exc.mode_name} ({why})")
     for text in reversed(exc.texts):
         for start, cause in FAILSAFE_TEXTS:

@@ -1,0 +1,100 @@
+"""The pilot ends its search cleanly when the vehicle takes the flight (a failsafe, an operator), and says why."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from introspection.replay import iter_log
+from learner.flight.ending import end_line, takeover_cause, takeover_sentence
+from mavclient.errors import ModeTakenOver
+from protocol.decision import Decision, is_decision
+from protocol.statustext import Reassembler
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "mission_files" / "models" / "non-episodic-history2" / "model.zip"
+XDRONE = [sys.executable, "-m", "xdrone.cli"]
+
+
+@pytest.mark.parametrize("mode, texts, cause, sentence", [
+    ("RTL", ["Battery 1 is low 14.58V used 2640 mAh", "Mode RTL (battery failsafe)"], "battery failsafe",
+     "the battery failsafe is bringing the vehicle home"),
+    ("LAND", ["Battery 1 is critical 14.10V used 3100 mAh", "Mode LAND (battery failsafe)"], "battery failsafe",
+     "the battery failsafe is landing the vehicle"),
+    ("LAND", ["EKF variance", "Mode LAND (EKF failsafe)", "EKF Failsafe: changed to LAND Mode"], "EKF failsafe",
+     "the EKF failsafe is landing the vehicle"),
+    ("BRAKE", ["GCS Failsafe: heartbeat lost, BRAKE then LAND", "Mode BRAKE (GCS failsafe)"], "GCS failsafe",
+     "the GCS failsafe has stopped the vehicle"),
+    ("RTL", ["Battery 1 is low 14.58V used 2640 mAh"], "battery failsafe",  # the mode's own text lost on the way
+     "the battery failsafe is bringing the vehicle home"),
+    ("LOITER", ["Battery 1 is low 14.58V used 2640 mAh", "Mode LOITER"], "mode change to LOITER by the operator",
+     "the operator switched the vehicle to LOITER"),  # an operator's change comes without a reason
+    ("LOITER", [], "mode change to LOITER by the operator", "the operator switched the vehicle to LOITER"),
+])
+def test_the_cause_of_a_takeover_comes_from_the_vehicles_texts(mode, texts, cause, sentence):
+    exc = ModeTakenOver({"RTL": 6, "LAND": 9, "BRAKE": 17, "LOITER": 5}[mode], mode, texts)
+    assert takeover_cause(exc) == cause
+    assert takeover_sentence(cause, mode) == sentence
+    assert end_line(399, sentence) == f"search ended at step 399: {sentence}"
+
+
+@pytest.mark.slow
+def test_a_battery_failsafe_mid_search_ends_the_flight_cleanly_and_says_why(tmp_path):
+    """A pack whose low-battery failsafe trips after 100 mAh: RTL mid-search, the pilot exits 0 and says so."""
+    (tmp_path / "batt.parm").write_text("# a 1000 mAh monitor whose failsafe keeps 900 mAh: trips 100 mAh in\n"
+                                        "BATT_CAPACITY 1000\nBATT_LOW_MAH 900\nBATT_LOW_VOLT 0\nBATT_CRT_VOLT 0\n")
+    (tmp_path / "m.toml").write_text(f"""
+[mission]
+name = "battery"
+task = "non-episodic"
+seed = 3
+model = "{MODEL}"
+timeout_s = 200
+[vehicle]
+params = "batt.parm"
+[world]
+mailboxes = [[30.5, 30.5]]
+[flight]
+start = [20, 20]
+[run]
+steps = 200
+""")
+    out = tmp_path / "out"
+    res = subprocess.run([*XDRONE, "mission", str(tmp_path / "m.toml"), "--out", str(out)], capture_output=True,
+                         text=True, timeout=300)
+    report = json.loads((out / "report.json").read_text())
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert report["ended_by"] == "battery failsafe" and report["pilot_error"] == ""
+    steps = report["steps"]
+    assert 3 < steps < 200  # the failsafe came mid-search, not before the first move nor at the goal
+    line = f"search ended at step {steps}: the battery failsafe is bringing the vehicle home"
+    assert report["end_line"] == line
+    pilot_log = (out / "pilot.log").read_text().splitlines()
+    assert line in pilot_log and not any("Traceback" in x or "error" in x.lower() for x in pilot_log)
+    # the station's link heard the pilot's end line (chunked, NOTICE) after the vehicle's failsafe texts
+    decisions, texts, assembler = [], [], Reassembler()
+    for msg in iter_log(out / "session.tlog"):
+        if is_decision(msg):
+            decisions.append(Decision.from_message(msg))
+        elif msg.get_type() == "STATUSTEXT":
+            whole = assembler.add(msg)
+            if whole is not None:
+                texts.append(whole)
+    vehicle = [t.text for t in texts if (t.sysid, t.compid) == (1, 1)]
+    assert "Mode RTL (battery failsafe)" in vehicle
+    pilot = [t for t in texts if t.sysid == 253]
+    assert [t.text for t in pilot] == [line] and pilot[0].severity == 5  # MAV_SEVERITY_NOTICE
+    # the horizon shrank with the pack: battery-limited, falling to the last decision, and success with it
+    limited = [d for d in decisions if d.battery_limited]
+    assert limited and limited[-1].step == decisions[-1].step
+    lefts = [d.steps_left for d in limited]
+    assert lefts == sorted(lefts, reverse=True) and lefts[-1] <= 2 and lefts[0] > lefts[-1]
+    assert decisions[0].steps_left == 150 and not decisions[0].battery_limited
+    assert max(limited[-1].estimates.rollout_success) < max(decisions[0].estimates.rollout_success)
+    assert all(1.0 < d.seconds_per_move < 5.0 for d in decisions[1:])  # measured simulated seconds per move
+    flight = json.loads((out / "flight.json").read_text())
+    assert flight["mah_per_move"] > 0 and flight["ended_by"] == "battery failsafe"
