@@ -28,6 +28,16 @@ def run_in_process(*args: str) -> SimpleNamespace:
     return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
+def one_line_error(res, *words: str) -> str:
+    """Assert `res` (a run's result) is exit 2 with one line on stderr holding every word, no traceback; that line."""
+    assert res.returncode == 2, res.stdout + res.stderr
+    err = res.stderr.strip()
+    assert err.count("\n") == 0 and "Traceback" not in res.stderr, res.stderr
+    for w in words:
+        assert w in err, err
+    return err
+
+
 def train_small(out: Path, *args: str) -> Path:
     """`xdrone train ARGS` as a real process, 2000 steps of the batched trainer, seed 1, 5 evaluation episodes."""
     res = subprocess.run([*XDRONE, "train", *args, "--steps", "2000", "--seed", "1", "--trainer", "batched",

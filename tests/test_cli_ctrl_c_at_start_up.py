@@ -2,7 +2,7 @@
 
 A launcher stopped just after starting its children sends them SIGINT during their imports.
 pymavlink's mavextra imports numpy under a bare `except:`, which swallowed such a SIGINT: the station
-then ran on until the launcher's SIGTERM 10 s later (6 of 25 start-up instants, 2026-12-22), and a
+then ran on until the launcher's SIGTERM 10 s later (6 of 25 start-up instants), and a
 SIGINT that landed before `xdrone.cli.main` printed a traceback.
 """
 
@@ -58,7 +58,7 @@ def test_ctrl_c_during_start_up_ends_the_command_at_once(tmp_path, command, inst
 
 
 def test_a_launcher_started_with_ctrl_c_ignored_still_stops_its_children_with_it(tmp_path, launched_from_a_script):
-    # Before the fix the station ran on at every instant (a 2026-12-22 fresh-clone run started in the background).
+    # Without the fix the station runs on at every instant (as in a fresh-clone run started in the background).
     _ctrl_c_at_instants(tmp_path, "station", 4)
 
 

@@ -1,14 +1,14 @@
-"""The learner's commands: exit codes on bad input, and a small real training run end to end."""
+"""The learner's commands (train, reproduce, explain): exit codes on bad input, and a small real training run end to end."""
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-from cli_support import run_in_process as run  # the trainings and one bad-model case stay real processes
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
+from cli_support import one_line_error, run_in_process as run  # trainings, one bad model: real processes
+from xdrone.scenario.processes import XDRONE
+
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 
@@ -31,11 +31,7 @@ def run_process(*args, timeout=240):
     (["explain", "--model", "/nonexistent/model.zip", "--x", "1", "--y", "1", "--distance", "3"], "does not exist"),
 ])
 def test_bad_arguments_give_one_line_and_exit_2(args, message):
-    res = run(*args)
-    assert res.returncode == 2
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and message in lines[0]
-    assert "Traceback" not in res.stderr
+    one_line_error(run(*args), message)
 
 
 def test_corrupt_model_file(tmp_path):

@@ -1,16 +1,14 @@
-"""Issue 9, defect 9: the vehicle listens on this machine only by default; beyond it is explicit, and it says so."""
+"""The vehicle and the station listen on this machine only by default; beyond it is explicit, and it says so."""
 
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import pytest
 
 from xdrone.commands.vehicle import DEFAULT_LINKS, listens_beyond_machine
-from xdrone.scenario.processes import free_udp_port
+from xdrone.scenario.processes import XDRONE, free_udp_port
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 WARNING = "open to the network without MAVLink signing"
 
 

@@ -1,4 +1,4 @@
-"""Issue 9, defect 6: messages that say what is wrong, help for every option, --version, a --help that says what xdrone does."""
+"""Command-line messages that say what is wrong, help for every option, --version, a --help that says what xdrone does."""
 
 from __future__ import annotations
 
@@ -6,22 +6,14 @@ import re
 
 import pytest
 
-from cli_support import run_in_process
+from cli_support import one_line_error, run_in_process
 from xdrone import __version__
 from xdrone.cli import build_parser
+
 
 def xdrone(*args: str):
     """`xdrone ARGS` in this process: each case here is refused (or answered) before anything starts."""
     return run_in_process(*args)
-
-
-def one_line_error(res, *words: str) -> str:
-    assert res.returncode == 2, res.stdout + res.stderr
-    err = res.stderr.strip()
-    assert err.count("\n") == 0 and "Traceback" not in res.stderr, res.stderr
-    for w in words:
-        assert w in err, err
-    return err
 
 
 def test_replay_of_a_folder_says_it_is_a_folder(tmp_path):

@@ -1,4 +1,4 @@
-"""Issue 9, defect 3: a stopped launcher ends all its children; a child that dies ends the mission."""
+"""A stopped `xdrone mission` launcher ends all its children; a child that dies ends the mission."""
 
 from __future__ import annotations
 
@@ -6,15 +6,15 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
+from xdrone.scenario.processes import XDRONE
+
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "mission_files" / "models" / "non-episodic-history" / "model.zip"
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 ROLES = {"vehicle": "vehicle", "station": "station", "pilot": "fly"}
 
 LONG_MISSION = f"""

@@ -1,4 +1,4 @@
-"""Issue 9, campaign item 1: missions through link faults (a relay on every link), and what the report counts.
+"""Missions through link faults (a relay on every link), and what the report counts.
 
 The full campaign (20 seeds, loss 0-30 %) is bench/faults_links.py; here a few seeded missions at
 20 % loss and 100 ms +- 20 ms, and fast tests of the accounting the report does.
@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import re
 import subprocess
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -19,11 +18,10 @@ from protocol.mavlink import connect, mavlink
 from xdrone.scenario import gps_dropout
 from xdrone.scenario.gps_dropout import GpsDropout
 from xdrone.scenario.link_report import check_moves, commanded_targets, decision_accounting
-from xdrone.scenario.processes import free_udp_port
+from xdrone.scenario.processes import XDRONE, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "mission_files" / "models" / "episodic-history" / "model.zip"
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 
 
 def step(n: int, north: float, east: float, action: int = 0, refused: bool = False, episode: int = 0) -> dict:

@@ -1,16 +1,15 @@
-"""Issue 9, defect 4: a mission whose model is not a trained agent is refused at validation (exit 2, one line)."""
+"""A mission whose model is not a trained agent is refused at validation (exit 2, one line)."""
 
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
 import zipfile
 from pathlib import Path
 
 import pytest
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
+from xdrone.scenario.processes import XDRONE
 
 MISSION = """
 [mission]

@@ -1,4 +1,4 @@
-"""Issue 9, campaign item 7 (soak), short: two simulated minutes of the soak mission with memory sampling.
+"""The soak, short: two simulated minutes of the soak mission with memory sampling.
 
 The two-hour run is bench/faults_soak.py. Here: the launcher samples the resident memory of the
 three processes against simulated time, no process's memory runs away after the first 45 simulated
@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -18,10 +17,10 @@ import pytest
 from xdrone.scenario.file import load_scenario
 from xdrone.scenario.launcher import run_scenario
 from xdrone.scenario.memory import memory_growth, rss_kb
+from xdrone.scenario.processes import XDRONE
 from xdrone.scenario.report import build_report
 
 ROOT = Path(__file__).resolve().parents[1]
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 
 
 def test_rss_of_this_process_and_of_none():

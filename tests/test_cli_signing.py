@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import re
 import subprocess
-import sys
 import time
 
 import pytest
@@ -17,10 +16,9 @@ from pymavlink import mavutil
 
 from mavlink_support import VehicleProcess
 from protocol.signing import key_from_passphrase
-from xdrone.scenario.processes import free_udp_port
+from xdrone.scenario.processes import XDRONE, free_udp_port
 
 M = mavutil.mavlink
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 PASSPHRASE = "mailbox-42"
 
 

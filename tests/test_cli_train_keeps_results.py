@@ -1,25 +1,17 @@
-"""Issue 9, defect 5: training never overwrites results without --force; a file where a folder is expected is one line."""
+"""`xdrone train` never overwrites results without --force; a file where a folder is expected is one line."""
 
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import pytest
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
+from cli_support import XDRONE, one_line_error
 
 
 def xdrone(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """`xdrone ARGS` as a real process: these runs train, or are refused before training starts."""
     return subprocess.run([*XDRONE, *args], capture_output=True, text=True, timeout=timeout)
-
-
-def one_line_error(res: subprocess.CompletedProcess, *words: str) -> None:
-    assert res.returncode == 2, res.stdout + res.stderr
-    err = res.stderr.strip()
-    assert err.count("\n") == 0 and "Traceback" not in res.stderr, res.stderr
-    for w in words:
-        assert w in err, err
 
 
 @pytest.mark.parametrize("name", ["model.zip", "qlog.csv", "problog.csv", "train.json"])

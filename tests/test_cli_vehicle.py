@@ -8,7 +8,7 @@ import time
 import pytest
 
 from autopilot.runner import parse_speedup
-from cli_support import run_in_process
+from cli_support import one_line_error, run_in_process
 from mavlink_support import VehicleProcess, client, free_udp_port, wait_msg
 
 
@@ -34,10 +34,7 @@ def run_cli(*args: str):
     (["--control-rate", "fast"], "--control-rate"),
 ])
 def test_bad_options_are_one_line_errors_with_exit_2(args, needle):
-    res = run_cli(*args)
-    assert res.returncode == 2, res.stderr
-    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in res.stderr, res.stderr
+    one_line_error(run_cli(*args), needle)
 
 
 def test_bad_parameter_file_names_the_line(tmp_path):

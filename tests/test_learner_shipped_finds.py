@@ -1,4 +1,4 @@
-"""The shipped agents' goals of issue 10 (items 3 and 4), measured on the grid (slow: about 20 s)."""
+"""The shipped agents meet their goals on the grid: finds per 1000 steps, success rate and path length (slow: about 20 s)."""
 
 from __future__ import annotations
 

@@ -17,7 +17,6 @@ from stable_baselines3 import DQN
 
 from learner.experiments.sweep_config import parse_sweep
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 TINY = {"sweep": {"tasks": ["non-episodic"], "obs": ["paper"], "seeds": [3], "steps": 400, "eval_episodes": 3,
                   "settings": [{"name": "paper"}, {"name": "g9-32", "gamma": 0.9, "net_arch": [32, 32]}]}}
 

@@ -7,7 +7,6 @@ import math
 import signal
 import socket
 import subprocess
-import sys
 import time
 
 import pytest
@@ -16,9 +15,8 @@ from protocol.errors import XdroneError
 from protocol.mavlink import connect, mavlink, new_codec
 from linkfaults.engine import Relay, parse_endpoint
 from linkfaults.model import REORDER_HOLD_S, DirectionFaults, FaultConfig, parse_duration, parse_percent
-from xdrone.scenario.processes import end_process, free_udp_port
+from xdrone.scenario.processes import XDRONE, end_process, free_udp_port
 
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 N = 10_000
 
 

@@ -1,4 +1,4 @@
-"""Issue 9, defect 8: the pilot flies through a slow or lossy link (a UDP relay adding latency or dropping packets).
+"""The pilot (mavclient) flies through a slow or lossy link (a UDP relay adding latency or dropping packets).
 
 Every wait for the vehicle's answer counts wall-clock time, and a resent command recognises its own earlier
 success (a resent NAV_TAKEOFF answered "already flying"). The pilot holds the vehicle's clock (lockstep, its
@@ -13,18 +13,16 @@ import random
 import select
 import socket
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from xdrone.scenario.processes import end_process, free_udp_ports
+from xdrone.scenario.processes import XDRONE, end_process, free_udp_ports
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "mission_files" / "models" / "episodic-history" / "model.zip"
-XDRONE = [sys.executable, "-m", "xdrone.cli"]
 
 
 class Relay(threading.Thread):
@@ -75,9 +73,8 @@ class Relay(threading.Thread):
         self.back.close()
 
 
-# Both defects at once, as one flight (the three separate cases took 50 s more of the suite): 100 ms latency
-# made the pilot give up on an ACK it waited for in simulated time, 20 % loss made it take the answer to its own
-# resend ("already flying") as fatal; this flight has both.
+# Latency and loss in one flight (cheaper than a flight each): 100 ms latency fails a pilot that waits for an
+# ACK in simulated time, 20 % loss one that takes the answer to its own resend ("already flying") as fatal.
 @pytest.mark.parametrize("latency_s, loss", [(0.1, 0.2)], ids=["100ms-loss20"])
 def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, latency_s, loss):
     vehicle_port, relay_port = free_udp_ports(2)

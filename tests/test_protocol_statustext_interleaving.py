@@ -1,5 +1,5 @@
 """STATUSTEXT reassembly when the vehicle (1/1) and the station (1/190) share system id 1 and their chunks interleave,
-and when a chunked text is cut short and its id comes round again (issue 9, defect 7)."""
+and when a chunked text is cut short and its id comes round again."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Campaign item 5, the fence under attack (short version: 500 targets; bench/faults_fence.py sends 10 000).
+"""The fence under attack (short version: 500 targets; bench/faults_fence.py sends 10 000).
 
 A real `xdrone vehicle --speedup max` in wind and gusts takes random and adversarial GUIDED targets over
 UDP (tests/faults_attack.py: every frame, NaN and infinite fields, ignore-masks, just outside, bursts in

@@ -1,4 +1,4 @@
-"""The ArduCopter conventions DroneKit-Python and pymavlink's mavutil helpers rely on (issue 11).
+"""The ArduCopter conventions DroneKit-Python and pymavlink's mavutil helpers rely on.
 
 In process (a Vehicle and its Endpoint stepped by the test, a pymavlink client on real UDP):
 EKF_STATUS_REPORT follows the estimator and its PRED_POS_HORIZ_ABS flag (DroneKit's is_armable)

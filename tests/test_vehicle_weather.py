@@ -1,4 +1,4 @@
-"""Campaign item 4, weather (short version; bench/faults_weather.py runs the whole sweep).
+"""The vehicle in wind and gusts (short version; bench/faults_weather.py runs the whole sweep).
 
 Real `xdrone vehicle --wind-speed S --wind-dir D --wind-gust G --speedup max` flown by pymavlink: in two
 wind cases the flight completes and the TRUE position (SIM_STATE) never leaves the fence by more than
