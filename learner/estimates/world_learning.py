@@ -1,0 +1,399 @@
+"""The world the drone flies in, learned from the flight: range noise, move failures, seconds per move.
+
+The rollout estimate (`learner.estimates.rollout_estimate`) simulates the agent in a grid world
+with three parameters: the share of moves that fail (`sigma`), the noise of the range the agent
+reads (`range_noise`), and the error of a reading that the mailbox posterior allows
+(`range_sigma`). Constants for them are right only where the world matches; here each comes from
+what the pilot saw, with its uncertainty:
+
+- Range noise from the readings' own consistency. Readings taken from several places can only
+  all be explained by one mailbox cell if they are consistent with each other; how far they
+  disagree is the noise. The posterior over a grid of sigmas marginalises the unknown mailbox
+  over the cell centres (uniform prior over the cells not stood on, as `mailbox_posterior`);
+  after a find the mailbox is known and the residuals against the true distance count directly.
+  Segments (the readings between finds) share one sigma and each has its own mailbox.
+- Move failures: a Beta posterior of the failure probability from moves flown and failed
+  (Jeffreys prior; the value used is the observed share, which is what the pilot flew with).
+- Seconds per move: a running mean with its standard error.
+
+Each gives a `Learned` value with an 80 % interval; `world_arguments` turns them into the
+estimate's (sigma, range_noise, range_sigma) and `parameter_spread` into how far the success
+estimate moves across those intervals, to add to the estimate's own spread.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from flightsim.world import WorldConfig
+from learner.estimates.rollout_estimate import RolloutSettings, estimate
+from learner.estimates.rollouts import Drones, cell_centres, mailbox_posterior
+
+INTERVAL = 0.8
+"""The probability every interval here holds (10th to 90th percentile)."""
+Z_INTERVAL = 1.2815515655446004
+"""The standard normal's 90th percentile: an 80 % interval is the mean +- this many standard errors."""
+SIGMA_GRID = np.geomspace(0.01, 5.0, 160)
+"""Range-noise values the posterior is computed on (metres): 4 % apart, from an exact sensor to a useless one."""
+PRIOR_SIGMA_M = 0.3
+"""The prior's centre: the noise the pilot assumes without learning."""
+PRIOR_LOG_SD = 1.0
+"""The prior's width in log-metres: a factor of e either way is one standard deviation, so 30 readings outweigh it."""
+EXACT_BELOW_M = 0.02
+"""Learned noise below this is simulated as none: far under the agent's 0.1 m range-change resolution."""
+
+
+@dataclass(frozen=True)
+class Learned:
+    """A learned parameter: the value to use, its 80 % interval, the evidence behind it, its standard error."""
+
+    value: float
+    low: float
+    high: float
+    count: int
+    """Readings, moves or timed moves it was learned from."""
+    stderr: float = math.nan
+
+
+@dataclass(frozen=True)
+class NoisePosterior:
+    """The posterior over `sigmas` of the range noise, its summary, and the mailbox cell the readings favour."""
+
+    sigmas: np.ndarray
+    weights: np.ndarray
+    estimate: Learned
+    """Posterior mean, 10th and 90th percentiles, readings, posterior standard deviation."""
+    ml: float
+    """The joint maximum-likelihood sigma (mailbox cell and sigma fitted together; biased low, for reference)."""
+    mailbox: tuple[float, float] | None
+    """The most likely mailbox of the last segment with an unknown one (cell centre), at the posterior-mean sigma."""
+
+
+def _grid_quantiles(values: np.ndarray, weights: np.ndarray, qs: Sequence[float]) -> list[float]:
+    c = np.cumsum(weights)
+    c /= c[-1]
+    return [float(values[min(int(np.searchsorted(c, q - 1e-12)), len(values) - 1)]) for q in qs]
+
+
+def _segment_loglik(readings: np.ndarray, config: WorldConfig, sigmas: np.ndarray,
+                    mailbox: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+    """(log evidence per sigma up to a constant, smallest sum of squared residuals over the cells (or at the mailbox))."""
+    h = np.asarray(readings, dtype=float).reshape(-1, 3)
+    k = len(h)
+    if mailbox is not None:
+        d = np.hypot(h[:, 0] - mailbox[0], h[:, 1] - mailbox[1])
+        ss = np.array([np.sum((d - h[:, 2]) ** 2)])
+    else:
+        cand = cell_centres(config)
+        # The cells the mailbox posterior allows at all (not stood on since): its own rule, at a noise so wide that
+        # every other cell keeps some weight.
+        allowed = mailbox_posterior(h, config, 1e6) > 0
+        cand = cand[allowed]
+        pred = np.hypot(cand[:, None, 0] - h[None, :, 0], cand[:, None, 1] - h[None, :, 1])
+        ss = np.sum((pred - h[None, :, 2]) ** 2, axis=1)
+    # Gaussian readings: log L(cell, s) = -ss / (2 s^2) - k log s (+ const); the cells are summed out (log-sum-exp).
+    a = -0.5 * ss[None, :] / sigmas[:, None] ** 2
+    top = a.max(axis=1, keepdims=True)
+    log_ev = top[:, 0] + np.log(np.exp(a - top).sum(axis=1)) - k * np.log(sigmas)
+    return log_ev, ss
+
+
+def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
+                mailboxes: Sequence[tuple[float, float] | None] | None = None, prior_sigma: float = PRIOR_SIGMA_M,
+                prior_log_sd: float | None = PRIOR_LOG_SD, sigmas: np.ndarray = SIGMA_GRID) -> NoisePosterior | None:
+    """The range noise's posterior from (north, east, range) readings per segment; None without any reading.
+
+    `mailboxes[j]` is segment j's mailbox (north, east) once it was found, None while unknown.
+    `prior_log_sd=None` gives the scale-invariant prior (flat in log sigma), under which a known
+    mailbox's interval is the chi-square interval of the residuals.
+    """
+    segs = [np.asarray(s, dtype=float).reshape(-1, 3) for s in segments]
+    boxes = list(mailboxes) if mailboxes is not None else [None] * len(segs)
+    if len(boxes) != len(segs):
+        raise ValueError(f"{len(segs)} segments but {len(boxes)} mailboxes")
+    used = [(s, b) for s, b in zip(segs, boxes) if len(s) and np.all(np.isfinite(s))]
+    if not used:
+        return None
+    sigmas = np.asarray(sigmas, dtype=float)
+    log_post = np.zeros(len(sigmas))
+    if prior_log_sd is not None:
+        log_post -= 0.5 * ((np.log(sigmas) - math.log(prior_sigma)) / prior_log_sd) ** 2
+    # The grid is geometric, so equal weights per point are a prior flat in log sigma: no Jacobian to add.
+    ss_min, count = 0.0, 0
+    for s, b in used:
+        log_ev, ss = _segment_loglik(s, config, sigmas, b)
+        log_post += log_ev
+        ss_min += float(ss.min())
+        count += len(s)
+    w = np.exp(log_post - log_post.max())
+    w /= w.sum()
+    mean = float(np.sum(w * sigmas))
+    sd = float(np.sqrt(max(np.sum(w * sigmas ** 2) - mean ** 2, 0.0)))
+    low, high = _grid_quantiles(sigmas, w, ((1 - INTERVAL) / 2, (1 + INTERVAL) / 2))
+    unknown = [s for s, b in used if b is None]
+    mailbox = None
+    if unknown:
+        post = mailbox_posterior(unknown[-1], config, mean)
+        mailbox = tuple(map(float, cell_centres(config)[int(np.argmax(post))]))
+    ml = math.sqrt(ss_min / count)
+    return NoisePosterior(sigmas, w, Learned(mean, low, high, count, sd), ml, mailbox)
+
+
+def known_mailbox_noise(readings: np.ndarray, mailbox: tuple[float, float]) -> Learned | None:
+    """Range noise from readings of a known mailbox: RMS residual and its 80 % chi-square interval; None without any."""
+    h = np.asarray(readings, dtype=float).reshape(-1, 3)
+    k = len(h)
+    if k == 0:
+        return None
+    e = h[:, 2] - np.hypot(h[:, 0] - mailbox[0], h[:, 1] - mailbox[1])
+    ss = float(np.sum(e ** 2))
+    rms = math.sqrt(ss / k)
+    lo_q, hi_q = (chi2_quantile(q, k) for q in ((1 - INTERVAL) / 2, (1 + INTERVAL) / 2))
+    return Learned(rms, math.sqrt(ss / hi_q), math.sqrt(ss / lo_q), k, rms / math.sqrt(2 * k))
+
+
+def _gamma_p(a: float, x: float) -> float:
+    """The regularised lower incomplete gamma function P(a, x) (series, or continued fraction beyond a + 1)."""
+    if x <= 0:
+        return 0.0
+    lead = a * math.log(x) - x - math.lgamma(a)
+    if x < a + 1:
+        term = total = 1.0 / a
+        n = a
+        while abs(term) > 1e-15 * abs(total):
+            n += 1
+            term *= x / n
+            total += term
+        return total * math.exp(lead)
+    # Lentz's continued fraction for Q(a, x).
+    tiny = 1e-300
+    b = x + 1 - a
+    c, d = 1 / tiny, 1 / b
+    h = d
+    for i in range(1, 1000):
+        an = -i * (i - a)
+        b += 2
+        d = an * d + b
+        d = 1 / (d if abs(d) > tiny else tiny)
+        c = b + an / c
+        c = c if abs(c) > tiny else tiny
+        h *= d * c
+        if abs(d * c - 1) < 1e-15:
+            break
+    return 1.0 - math.exp(lead) * h
+
+
+def chi2_quantile(q: float, k: int) -> float:
+    """The q-quantile of the chi-square distribution with k degrees of freedom (bisection on its CDF)."""
+    lo, hi = 0.0, max(10.0 * k, 100.0)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _gamma_p(k / 2, mid / 2) < q else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _beta_cf(a: float, b: float, x: float) -> float:
+    """The continued fraction of the incomplete beta function (modified Lentz)."""
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1)
+    d = 1.0 / (d if abs(d) > 1e-300 else 1e-300)
+    h = d
+    for m in range(1, 1000):
+        for num in (m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+                    -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))):
+            d = 1.0 + num * d
+            d = 1.0 / (d if abs(d) > 1e-300 else 1e-300)
+            c = 1.0 + num / c
+            c = c if abs(c) > 1e-300 else 1e-300
+            h *= d * c
+        if abs(d * c - 1) < 1e-15:
+            break
+    return h
+
+
+def beta_cdf(x: float, a: float, b: float) -> float:
+    """The regularised incomplete beta function I_x(a, b): the Beta(a, b) distribution's CDF at x."""
+    if x <= 0:
+        return 0.0
+    if x >= 1:
+        return 1.0
+    lead = math.exp(math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x))
+    if x < (a + 1) / (a + b + 2):
+        return lead * _beta_cf(a, b, x) / a
+    return 1.0 - lead * _beta_cf(b, a, 1 - x) / b
+
+
+def beta_quantile(q: float, a: float, b: float) -> float:
+    """The q-quantile of Beta(a, b) (bisection on its CDF)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if beta_cdf(mid, a, b) < q else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class FailurePosterior:
+    """Beta(alpha, beta) over the probability that a move fails, and its summary."""
+
+    alpha: float
+    beta: float
+    estimate: Learned
+    """Observed share (0 before the first move), the 80 % equal-tailed interval, moves, posterior sd."""
+
+    @property
+    def mean(self) -> float:
+        """The posterior mean."""
+        return self.alpha / (self.alpha + self.beta)
+
+
+def move_failures(moves: int, failed: int, prior: tuple[float, float] = (0.5, 0.5)) -> FailurePosterior:
+    """The failure probability's Beta posterior from moves flown and failed (Jeffreys prior by default)."""
+    if not 0 <= failed <= moves:
+        raise ValueError(f"failed moves must lie in 0..moves, got {failed} of {moves}")
+    a, b = prior[0] + failed, prior[1] + moves - failed
+    lo_q, hi_q = (1 - INTERVAL) / 2, (1 + INTERVAL) / 2
+    # The Jeffreys interval's usual ends: none failed, the low end is 0; all failed, the high end is 1.
+    low = 0.0 if failed == 0 and moves else beta_quantile(lo_q, a, b)
+    high = 1.0 if failed == moves and moves else beta_quantile(hi_q, a, b)
+    sd = math.sqrt(a * b / ((a + b) ** 2 * (a + b + 1)))
+    return FailurePosterior(a, b, Learned(failed / moves if moves else 0.0, low, high, moves, sd))
+
+
+@dataclass
+class RunningMean:
+    """Mean and standard error of a stream of values (Welford's update: one pass, no list kept)."""
+
+    count: int = 0
+    mean: float = 0.0
+    m2: float = 0.0
+    """Sum of squared deviations from the running mean."""
+
+    def add(self, value: float) -> None:
+        """Count one value (non-finite ones are skipped: a move the clock did not time)."""
+        if not math.isfinite(value):
+            return
+        self.count += 1
+        delta = value - self.mean
+        self.mean += delta / self.count
+        self.m2 += delta * (value - self.mean)
+
+    @property
+    def stderr(self) -> float:
+        """Standard error of the mean (NaN below two values)."""
+        return math.sqrt(self.m2 / (self.count - 1) / self.count) if self.count > 1 else math.nan
+
+    def learned(self) -> Learned | None:
+        """The mean with its 80 % normal interval; None before the first value."""
+        if not self.count:
+            return None
+        se = self.stderr
+        half = Z_INTERVAL * se if math.isfinite(se) else math.inf
+        return Learned(self.mean, self.mean - half, self.mean + half, self.count, se)
+
+
+class WorldArguments(NamedTuple):
+    """The world arguments of `rollout_estimate.estimate`, in its order."""
+
+    sigma: float
+    range_noise: float
+    range_sigma: float
+
+
+def world_arguments(noise: Learned | None, failures: Learned | None,
+                    default_range_sigma: float = PRIOR_SIGMA_M) -> WorldArguments:
+    """The estimate's (sigma, range_noise, range_sigma) from what was learned; the defaults where nothing was."""
+    sigma = failures.value if failures is not None else 0.0
+    if noise is None:
+        return WorldArguments(sigma, 0.0, default_range_sigma)
+    r_noise = noise.value if noise.value >= EXACT_BELOW_M else 0.0
+    # The posterior's readings error errs wide (the interval's top): too narrow a posterior rules the true cell
+    # out, too wide a one only spreads the candidates.
+    return WorldArguments(sigma, r_noise, max(noise.high, noise.value))
+
+
+def interval_ends(noise: Learned | None, failures: Learned | None,
+                  default_range_sigma: float = PRIOR_SIGMA_M) -> tuple[WorldArguments, WorldArguments]:
+    """The kind and the harsh world within the intervals: both parameters at their low ends, then at their high ends."""
+    lo = [Learned(v.low, v.low, v.low, v.count) if v is not None else None for v in (noise, failures)]
+    hi = [Learned(v.high, v.high, v.high, v.count) if v is not None else None for v in (noise, failures)]
+    kind = world_arguments(lo[0], lo[1], default_range_sigma)
+    harsh = world_arguments(hi[0], hi[1], default_range_sigma)
+    # Both ends keep the value's readings error: the posterior's width is the estimate's, not the world's.
+    keep = world_arguments(noise, failures, default_range_sigma).range_sigma
+    return kind._replace(range_sigma=keep), harsh._replace(range_sigma=keep)
+
+
+def parameter_spread(layers: list, mode: str, config: WorldConfig, drones: Drones, histories: list[np.ndarray],
+                     steps_left: np.ndarray, noise: Learned | None, failures: Learned | None, seed: int = 0,
+                     settings: RolloutSettings = RolloutSettings()) -> np.ndarray:
+    """Per state and action, the standard deviation the parameters' uncertainty adds to the success estimate.
+
+    The estimate at the kind and at the harsh end of the intervals, with the same random numbers (its own
+    generator from `seed`, so the caller's stream is untouched); their difference is an 80 % range,
+    i.e. 2 * Z_INTERVAL standard deviations of a normal.
+    """
+    kind, harsh = interval_ends(noise, failures)
+    if kind == harsh:
+        return np.zeros((len(drones.cell), 4))
+    ends = [estimate(layers, mode, config, drones, histories, steps_left, np.random.default_rng([seed, 0x3E7]), *w,
+                     settings=settings).success for w in (kind, harsh)]
+    return np.abs(ends[0] - ends[1]) / (2 * Z_INTERVAL)
+
+
+def combined_spread(spread: np.ndarray, contribution: np.ndarray) -> np.ndarray:
+    """The estimate's own standard error and the parameters' contribution together (independent: variances add)."""
+    return np.sqrt(np.square(spread) + np.square(contribution))
+
+
+@dataclass
+class WorldLearner:
+    """What a flight keeps to learn its world: readings per segment (closed by a find), moves, seconds per move."""
+
+    config: WorldConfig
+    prior_sigma: float = PRIOR_SIGMA_M
+    segments: list[list[tuple[float, float, float]]] = field(default_factory=lambda: [[]])
+    mailboxes: list[tuple[float, float] | None] = field(default_factory=lambda: [None])
+    moves: int = 0
+    failed: int = 0
+    seconds: RunningMean = field(default_factory=RunningMean)
+
+    def reading(self, north: float, east: float, range_m: float) -> None:
+        """One range reading, taken at (north, east)."""
+        self.segments[-1].append((float(north), float(east), float(range_m)))
+
+    def found(self, north: float, east: float) -> None:
+        """A find at (north, east): the segment's mailbox is the cell centre there, and a new segment starts."""
+        c = self.config.cell
+        box = tuple(float((math.floor(v / c) + 0.5) * c) for v in (north, east))
+        self.mailboxes[-1] = box  # type: ignore[assignment]
+        self.segments.append([])
+        self.mailboxes.append(None)
+
+    def move(self, failed: bool, seconds: float = math.nan) -> None:
+        """One flown move that counts for failures (see the pilot's MoveStats), with its duration."""
+        self.moves += 1
+        self.failed += int(failed)
+        self.seconds.add(seconds)
+
+    def noise(self) -> NoisePosterior | None:
+        """The range noise's posterior over all segments so far (None before the first reading)."""
+        return range_noise([np.array(s) for s in self.segments], self.config, self.mailboxes, self.prior_sigma)
+
+    def failures(self) -> FailurePosterior:
+        """The move failures' Beta posterior."""
+        return move_failures(self.moves, self.failed)
+
+    def arguments(self) -> WorldArguments:
+        """The estimate's world arguments from everything learned so far."""
+        noise = self.noise()
+        return world_arguments(noise.estimate if noise else None, self.failures().estimate, self.prior_sigma)
+
+
+__all__ = ["EXACT_BELOW_M", "FailurePosterior", "INTERVAL", "Learned", "NoisePosterior", "PRIOR_LOG_SD", "PRIOR_SIGMA_M",
+           "RunningMean", "SIGMA_GRID", "WorldArguments", "WorldLearner", "Z_INTERVAL", "beta_cdf", "beta_quantile",
+           "chi2_quantile", "combined_spread", "interval_ends", "known_mailbox_noise", "move_failures",
+           "parameter_spread", "range_noise", "world_arguments"]
