@@ -17,8 +17,8 @@ The per-step part (Q extremes, visit memory, success horizon) costs the recorder
 per agent and step, about a quarter of a batched run. Here the steps are logged in arrays (state
 key, action, find, episode end, the Q extremes of the greedy pass the trainer made anyway) and the
 recorder's tables are computed from that log when an agent is saved, by the recorder's own rules
-(`visit_outcomes`): a visit is settled by the first find or episode end at most HORIZON - 1 steps
-after it (a success if that is a find), expires as a failure HORIZON - 1 steps after it otherwise,
+(`visit_outcomes`): a visit is settled by the first find or episode end at most EPISODE_LIMIT - 1 steps
+after it (a success if that is a find), expires as a failure EPISODE_LIMIT - 1 steps after it otherwise,
 and is left out if training stops first. The tables are then handed to the recorder, whose
 `save` writes them, so `estimators.npz` is byte for byte what the per-step recorder wrote.
 """
@@ -33,7 +33,7 @@ from learner.batched.nets import Adam, Stack, backward
 from learner.batched.replay import StackedReplay
 from learner.task.observation import distance_bins
 from protocol.state import key_width
-from learner.dqn.training_estimates import (HORIZON, LEARNED_BATCH, LEARNED_LR, LEARNED_TARGET_EVERY,
+from learner.dqn.training_estimates import (EPISODE_LIMIT, LEARNED_BATCH, LEARNED_LR, LEARNED_TARGET_EVERY,
                                         TrainingEstimatesRecorder, state_keys)
 
 BLOCK = 4096
@@ -70,7 +70,7 @@ class BatchedEstimates:
         self.adam = Adam(self.net.flat)
         episodic = np.array([a.job.task == "episodic" for a in agents])
         self.found = np.array([[r.found_threshold] for r in self.recorders], dtype=np.float32)
-        self.gamma = np.where(episodic, 1.0, 1.0 - 1.0 / HORIZON).astype(np.float32)[:, None]
+        self.gamma = np.where(episodic, 1.0, 1.0 - 1.0 / EPISODE_LIMIT).astype(np.float32)[:, None]
         self.episodic = episodic.astype(np.float32)[:, None]
         self.updates = 0
         self._ar = np.arange(n)[:, None]
@@ -187,9 +187,9 @@ def visit_outcomes(finds: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.
     # The first find or episode end at or after each step (total where there is none).
     nxt = np.where(finds | ends, idx, total)
     nxt = np.minimum.accumulate(nxt[::-1])[::-1]
-    by_event = (nxt < total) & (nxt - idx <= HORIZON - 1)
+    by_event = (nxt < total) & (nxt - idx <= EPISODE_LIMIT - 1)
     success = by_event & finds[np.minimum(nxt, total - 1)]
-    return by_event | (idx + HORIZON - 1 <= total - 1), success
+    return by_event | (idx + EPISODE_LIMIT - 1 <= total - 1), success
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:

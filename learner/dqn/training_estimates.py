@@ -17,7 +17,6 @@ touches the training's random streams, so a seed trains the same agent with or w
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,59 +26,17 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from learner.policy import numpy_forward
+from flightsim.grid import EPISODE_LIMIT
+from learner.task.observation import state_key, state_keys
 from learner.task.rewards import REWARDS
 from protocol.actions import N_ACTIONS
-from protocol.state import CHANGE_STEPS, history_steps, key_width
+from protocol.state import key_width
 
 ESTIMATORS_FILE = "estimators.npz"
-HORIZON = 150
 LEARNED_HIDDEN = 64
 LEARNED_LR = 1e-3
 LEARNED_TARGET_EVERY = 1000
 LEARNED_BATCH = 32
-
-
-def _memory_columns(mode: str) -> range:
-    """Where each remembered (change, one-hot of the action) block starts in an encoded observation."""
-    return range(3, 3 + (1 + N_ACTIONS) * history_steps(mode), 1 + N_ACTIONS)
-
-
-def _belief_column(mode: str) -> int | None:
-    """Where the belief's values start in an encoded observation (None outside the belief mode)."""
-    return 3 + (1 + N_ACTIONS) * history_steps(mode) if mode == "belief" else None
-
-
-def state_keys(obs: np.ndarray, mode: str, cells: int, bins: int) -> np.ndarray:
-    """The discrete state keys (x, y, d[, delta, prev[, delta before, prev before]][, belief]) of encoded observations."""
-    obs = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)
-    last = max(cells - 1, 1)
-    cols = [np.rint(obs[:, 0] * last), np.rint(obs[:, 1] * last), np.rint(obs[:, 2] * max(bins, 1))]
-    for c in _memory_columns(mode):
-        onehot = obs[:, c + 1:c + 1 + N_ACTIONS]
-        prev = np.where(onehot.max(axis=1) > 0.5, onehot.argmax(axis=1), -1)
-        cols += [np.rint(obs[:, c] * CHANGE_STEPS), prev]
-    b = _belief_column(mode)
-    if b is not None:  # learner.task.belief.encode_belief, inverted
-        cols += [np.rint(obs[:, b + k] * 100.0) for k in range(4)]
-        cols += [np.rint(np.exp(obs[:, b + 4] * np.log(cells * cells))), np.rint(obs[:, b + 5] * 2.0 * last)]
-    return np.stack(cols, axis=1).astype(np.int64)
-
-
-def state_key(obs: np.ndarray, mode: str, cells: int, bins: int) -> tuple[int, ...]:
-    """`state_keys` of one observation in plain Python (called on every training step, where numpy's
-    per-call cost would be most of the recorder's time); the same rounding (half to even)."""
-    v = obs.reshape(-1).tolist()
-    last = max(cells - 1, 1)
-    key = (round(v[0] * last), round(v[1] * last), round(v[2] * max(bins, 1)))
-    for c in _memory_columns(mode):
-        onehot = v[c + 1:c + 1 + N_ACTIONS]
-        top = max(onehot)
-        key += (round(v[c] * CHANGE_STEPS), onehot.index(top) if top > 0.5 else -1)
-    b = _belief_column(mode)
-    if b is not None:
-        key += tuple(round(v[b + k] * 100.0) for k in range(4))
-        key += (round(math.exp(v[b + 4] * math.log(cells * cells))), round(v[b + 5] * 2.0 * last))
-    return key
 
 
 class _SuccessNet(torch.nn.Module):
@@ -175,11 +132,11 @@ class TrainingEstimatesRecorder(BaseCallback):
 
     def _settle(self, success: bool, now: int) -> None:
         for t, key, a in self.pending:
-            self._count(key, a, success and now - t < HORIZON)
+            self._count(key, a, success and now - t < EPISODE_LIMIT)
         self.pending.clear()
 
     def _expire(self, now: int) -> None:
-        while self.pending and now - self.pending[0][0] >= HORIZON - 1:
+        while self.pending and now - self.pending[0][0] >= EPISODE_LIMIT - 1:
             _, key, a = self.pending.popleft()
             self._count(key, a, False)
 
@@ -200,7 +157,7 @@ class TrainingEstimatesRecorder(BaseCallback):
         with torch.no_grad():
             greedy = self.model.q_net(nxt).argmax(dim=1)
             p_next = torch.sigmoid(self.target(nxt)).gather(1, greedy[:, None]).squeeze(1)
-            gamma = 1.0 if self.task == "episodic" else 1.0 - 1.0 / HORIZON
+            gamma = 1.0 if self.task == "episodic" else 1.0 - 1.0 / EPISODE_LIMIT
             # Episodic time limit (SB3 stores it as a timeout): the search failed there, no bootstrap.
             limit = torch.as_tensor(timeout.astype(np.float32)) if self.task == "episodic" else torch.zeros_like(found)
             target = found + (1 - found) * (1 - done_t) * (1 - limit) * gamma * p_next

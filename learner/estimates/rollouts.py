@@ -19,12 +19,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from flightsim.grid import MOVES
+from flightsim.grid import centre, centre_range, change_steps, move_batch, range_bins, searched_change
 from flightsim.world import WorldConfig
 from learner.task import belief as belief_filter
-from learner.task.observation import CHANGE_STEPS, N_ACTIONS, Discrete, distance_bins, history_steps
-
-_MOVES = np.array(MOVES, dtype=np.int64)
+from learner.task.observation import N_ACTIONS, Discrete, distance_bins, encode_rows, history_steps
 
 
 def greedy_layers(model) -> list:
@@ -96,14 +94,14 @@ class Drones:
     def ensure_belief(self, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
         """The filter's counts, started from the last reading where the batch has none yet."""
         if self.belief is None:
-            self.belief = belief_filter.start(self.cell, _range_bins(self.seen_range, config, distance_bin), config,
+            self.belief = belief_filter.start(self.cell, range_bins(self.seen_range, config, distance_bin), config,
                                               distance_bin)
         return self.belief
 
     def restart_belief(self, rows: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> None:
         """After a respawn: the rows' belief starts over from their last reading (a no-op outside the belief mode)."""
         if self.belief is not None and len(rows):
-            self.belief[rows] = belief_filter.start(self.cell[rows], _range_bins(self.seen_range[rows], config,
+            self.belief[rows] = belief_filter.start(self.cell[rows], range_bins(self.seen_range[rows], config,
                                                                                  distance_bin), config, distance_bin)
 
     def memory(self, mode: str) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -112,74 +110,57 @@ class Drones:
 
     def true_range(self, config: WorldConfig) -> np.ndarray:
         """Horizontal distance from each drone's cell centre to its mailbox."""
-        centre = (self.cell + 0.5) * config.cell
-        return np.hypot(centre[:, 0] - self.mailbox[:, 0], centre[:, 1] - self.mailbox[:, 1])
+        return centre_range(self.cell[:, 0], self.cell[:, 1], self.mailbox[:, 0], self.mailbox[:, 1], config.cell)
 
     def read_range(self, config: WorldConfig, range_noise: float, rng: np.random.Generator | None) -> np.ndarray:
         """What the range sensor reads (never below zero)."""
-        r = self.true_range(config)
-        if range_noise > 0:
-            r = np.maximum(r + rng.normal(0.0, range_noise, size=r.shape), 0.0)
-        return r
+        return _with_noise(self.true_range(config), range_noise, rng)
 
 
 FIELDS = tuple(f.name for f in fields(Drones))
 """The per-row arrays of a batch, in constructor order."""
 
 
-def _range_bins(seen_range: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
-    return np.clip(np.round(seen_range / distance_bin), 0, distance_bins(config, distance_bin))
+def _with_noise(r: np.ndarray, range_noise: float, rng: np.random.Generator | None) -> np.ndarray:
+    """What the range sensor reads of the true ranges `r` (never below zero)."""
+    if range_noise > 0:
+        r = np.maximum(r + rng.normal(0.0, range_noise, size=r.shape), 0.0)
+    return r
 
 
 def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
-    """The network inputs of a batch, as `learner.task.observation.encode` builds them one by one."""
-    last = max(config.cells - 1, 1)
-    bins = distance_bins(config, distance_bin)
-    dist = _range_bins(d.seen_range, config, distance_bin)
-    cols = [d.cell[:, 0] / last, d.cell[:, 1] / last, dist / max(bins, 1)]
-    for delta, prev in d.memory(mode):
-        cols.append(delta / CHANGE_STEPS)
-        onehot = np.zeros((len(prev), N_ACTIONS))
-        has = prev >= 0
-        onehot[np.flatnonzero(has), prev[has]] = 1.0
-        cols.extend(onehot.T)
+    """The network inputs of a batch (`learner.task.observation.encode_rows`, the encoding of one state too)."""
+    belief = None
     if mode == "belief":
-        f = belief_filter.features(d.ensure_belief(config, distance_bin), d.cell, config).astype(np.float64)
-        # learner.task.belief.encode_belief, column-wise: the same float64 arithmetic before the cast.
-        cols += [f[:, k] / 100.0 for k in range(4)]
-        cols += [belief_filter.log_counts(config.cells)[f[:, 4].astype(np.int64)], f[:, 5] / (2.0 * last)]
-    return np.stack(cols, axis=1).astype(np.float32)
+        belief = belief_filter.features(d.ensure_belief(config, distance_bin), d.cell, config)
+    return encode_rows(d.cell[:, 0], d.cell[:, 1], range_bins(d.seen_range, config, distance_bin), d.memory(mode),
+                       max(config.cells - 1, 1), distance_bins(config, distance_bin), belief)
 
 
 def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: float = 0.0,
          range_noise: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
-    """Move every drone one cell (in place); returns which rows found their mailbox."""
+    """Move every drone one cell (in place, by `flightsim.grid.move_batch`); returns which rows found their mailbox."""
     actions = np.asarray(actions, dtype=np.int64)
-    n = config.cells
-    target = d.cell + _MOVES[actions]
-    ok = np.all((target >= 0) & (target < n), axis=1)
-    if sigma > 0:
-        ok &= rng.random(len(actions)) >= sigma
+    failed = rng.random(len(actions)) < sigma if sigma > 0 else None
     before_seen = d.seen_range
     before_cell = d.cell
     if mode == "belief":
         d.ensure_belief(config)
-    d.cell = np.where(ok[:, None], target, d.cell)
-    found = ok & (d.true_range(config) < config.found_radius)
-    after = d.read_range(config, range_noise, rng)
-    # The env's rule: after a find the change is to the mailbox searched for, brought to about zero.
-    change = np.where(found, -before_seen, after - before_seen)
+    d.cell, m = move_batch(d.cell, d.mailbox, actions, config, failed)
+    after = _with_noise(m.after, range_noise, rng)
+    # The change the agent sees is between its readings (noise included), with the grid's rule after a find.
+    change = searched_change(before_seen, after, m.found)
     steps = history_steps(mode)
     if steps >= 2:
         d.delta_before, d.prev_before = d.delta, d.prev
     if steps >= 1:
-        d.delta = np.clip(np.round(change * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS).astype(np.int64)
+        d.delta = change_steps(change).astype(np.int64)
         d.prev = actions.copy()
     d.seen_range = after
     if mode == "belief":
         # A row that found its mailbox ends its search (or respawns: `restart_belief`); the rest count this reading.
-        belief_filter.update(d.belief, before_cell, d.cell, _range_bins(after, config), d.delta, config)
-    return found
+        belief_filter.update(d.belief, before_cell, d.cell, range_bins(after, config), d.delta, config)
+    return m.found
 
 
 @dataclass(frozen=True)
@@ -239,7 +220,7 @@ def action_outcomes(layers: list, mode: str, config: WorldConfig, d: Drones, ste
 
 def cell_centres(config: WorldConfig) -> np.ndarray:
     """Every cell centre of the square as (north, east) rows, north-major."""
-    c = (np.arange(config.cells) + 0.5) * config.cell
+    c = centre(np.arange(config.cells), config.cell)
     n, e = np.meshgrid(c, c, indexing="ij")
     return np.stack([n.ravel(), e.ravel()], axis=1)
 

@@ -23,10 +23,8 @@ import numpy as np
 from flightsim.world import WorldConfig
 from learner.task.belief import from_readings
 from learner.estimates.rollouts import FIELDS, Drones, action_outcomes, move, observe, q_forward
-from learner.task.search_env import EPISODE_LIMIT
+from flightsim.grid import EPISODE_LIMIT, centre
 
-SUCCESS_HORIZON = EPISODE_LIMIT
-"""Non-episodic success: a find within this many steps (the episodic task's own limit)."""
 RUN_STEPS = 300
 """Non-episodic on-policy runs: decisions are drawn from the first this many steps."""
 MAX_RANDOM_MOVES = 5
@@ -53,7 +51,7 @@ def _random_cells(n: int, config: WorldConfig, rng: np.random.Generator) -> np.n
 
 
 def _centres(cells: np.ndarray, config: WorldConfig) -> np.ndarray:
-    return (np.asarray(cells) + 0.5) * config.cell
+    return centre(np.asarray(cells), config.cell)
 
 
 def _starts(n: int, config: WorldConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -105,7 +103,7 @@ def on_policy(layers: list, task: str, mode: str, config: WorldConfig, n: int, r
     history = [reads[start[i]:pick[i] + 1, i].copy() for i in rows]
     if mode == "belief":
         state.belief = np.stack([from_readings(h, config) for h in history])
-    left = EPISODE_LIMIT - pick if episodic else np.full(n, SUCCESS_HORIZON)
+    left = EPISODE_LIMIT - pick if episodic else np.full(n, EPISODE_LIMIT)
     return States("on-policy", state, pick, left, history)
 
 
@@ -140,7 +138,7 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
                 reads[i] = [(*_centres(d.cell[i], config), d.seen_range[i])]
             k[redo] = 0
     step = np.array([len(r) - 1 for r in reads])
-    left = EPISODE_LIMIT - step if task == "episodic" else np.full(n, SUCCESS_HORIZON)
+    left = EPISODE_LIMIT - step if task == "episodic" else np.full(n, EPISODE_LIMIT)
     return States("off-policy", d, step, left, [np.array(r) for r in reads])
 
 

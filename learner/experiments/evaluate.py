@@ -6,10 +6,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from flightsim.grid import EPISODE_LIMIT, cell_index
 from learner.task.grid_env import make_grid_env
 from learner.policy import q_values
 from learner.estimates.rollouts import Drones, move, observe
-from learner.task.search_env import EPISODE_LIMIT
 
 EVAL_SEED = 1_000_000
 """Evaluation episodes use seeds EVAL_SEED + i, disjoint from the training seeds."""
@@ -77,5 +77,5 @@ def optimal_steps(env) -> int:
     """Moves on the shortest (Manhattan) path from the drone's cell to the mailbox's: the optimal path."""
     cfg = env.backend.config
     n, e = env.backend.cell
-    mn, me = (int(v // cfg.cell) for v in env.backend.world.mailbox)
+    mn, me = (int(cell_index(v, cfg)) for v in env.backend.world.mailbox)
     return abs(n - mn) + abs(e - me)

@@ -3,7 +3,8 @@
 Each seed is one run of the non-episodic task as `make_grid_env("non-episodic", ...)` plays it
 after `reset(seed=s)`: the same start cell, the same first mailbox and the same respawned
 mailboxes (the world's own random stream, a uniformly random cell centre after every find), the
-greedy action every step, no time limit. All seeds are stepped together in numpy with the
+greedy action every step, no time limit (each seed's start and respawns come from a
+`flightsim.grid.GridWorld` reset with it, as the env's). All seeds are stepped together in numpy with the
 batched grid engine of `learner.estimates.rollouts` (one Q-network call per step for all of them);
 `tests/test_finds.py` checks the counts against the Gymnasium environment.
 """
@@ -11,48 +12,23 @@ batched grid engine of `learner.estimates.rollouts` (one Q-network call per step
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import replace
 
 import numpy as np
 
-from flightsim.grid import random_cell
+from flightsim.grid import GridWorld
 from flightsim.world import WorldConfig
 from learner.estimates.rollouts import Drones, greedy_layers, move, observe, q_forward
 
-__all__ = ["MAILBOX_SEED_OFFSET", "finds_per_1000", "summarise"]
-
-MAILBOX_SEED_OFFSET = 1_000_003
-"""`flightsim.grid.GridWorld.reset(seed)` seeds the mailbox stream with seed + this."""
+__all__ = ["finds_per_1000", "summarise"]
 
 
-class _Mailboxes:
-    """One seed's mailbox stream, drawn exactly as `flightsim.world.MailboxWorld` draws it."""
-
-    def __init__(self, seed: int, config: WorldConfig) -> None:
-        self.rng = np.random.default_rng(seed + MAILBOX_SEED_OFFSET)
-        self.config = config
-
-    def next(self) -> tuple[float, float]:
-        """The next mailbox: a uniformly random cell centre."""
-        n, e = self.rng.integers(0, self.config.cells, size=2)
-        return self.config.cell_centre(int(n)), self.config.cell_centre(int(e))
-
-
-def _start(seeds: list[int], config: WorldConfig) -> tuple[Drones, list[_Mailboxes]]:
-    """Start cells and first mailboxes of every seed, as the grid world's reset draws them."""
-    streams = [_Mailboxes(s, config) for s in seeds]
-    cells, boxes = [], []
-    for s, stream in zip(seeds, streams):
-        box = stream.next()
-        cell = random_cell(np.random.default_rng(s), config.cells)
-        centre = (config.cell_centre(cell[0]), config.cell_centre(cell[1]))
-        # `MailboxWorld.spawn_away_from`: redraw while the mailbox is already found from the start.
-        for _ in range(1000):
-            if np.hypot(centre[0] - box[0], centre[1] - box[1]) >= config.found_radius:
-                break
-            box = stream.next()
-        cells.append(cell)
-        boxes.append(box)
-    return Drones.start(np.array(cells), np.array(boxes), config), streams
+def _start(seeds: list[int], config: WorldConfig) -> tuple[Drones, list[GridWorld]]:
+    """Start cells and first mailboxes of every seed: a grid world reset with the seed, as the env's reset does."""
+    worlds = [GridWorld(config, s) for s in seeds]
+    cells = np.array([w.cell for w in worlds])
+    boxes = np.array([w.world.mailbox for w in worlds], dtype=float)
+    return Drones.start(cells, boxes, config), worlds
 
 
 def finds_per_1000(model, obs_mode: str, seeds: Iterable[int] = range(20), steps: int = 1000,
@@ -61,7 +37,8 @@ def finds_per_1000(model, obs_mode: str, seeds: Iterable[int] = range(20), steps
     seeds = [int(s) for s in seeds]
     cfg = config or WorldConfig(respawn=True)
     layers = greedy_layers(model)
-    d, streams = _start(seeds, cfg)
+    # The world's own respawn after a find (the non-episodic task's), whatever the config given says.
+    d, worlds = _start(seeds, replace(cfg, respawn=True))
     finds = np.zeros(len(seeds), dtype=np.int64)
     for _ in range(steps):
         acts = q_forward(layers, observe(d, obs_mode, cfg)).argmax(axis=1)
@@ -70,7 +47,9 @@ def finds_per_1000(model, obs_mode: str, seeds: Iterable[int] = range(20), steps
             rows = np.flatnonzero(found)
             finds[rows] += 1
             # Respawn: the reading after the step is already to the new mailbox (the env's rule).
-            d.mailbox[rows] = [streams[i].next() for i in rows]
+            for i in rows:
+                worlds[i].world.register_find()
+            d.mailbox[rows] = [worlds[i].world.mailbox for i in rows]
             d.seen_range[rows] = d.true_range(cfg)[rows]
             d.restart_belief(rows, cfg)
     return [int(v) for v in finds]

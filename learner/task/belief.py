@@ -22,8 +22,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from flightsim.grid import cell_index, change_steps, max_bin, range_bins, round_bins
 from flightsim.world import WorldConfig
-from protocol.state import BELIEF_FIELDS, CHANGE_STEPS
+from protocol.state import BELIEF_FIELDS
 
 __all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "from_readings",
            "belief_values", "encode_belief", "log_counts"]
@@ -33,19 +34,19 @@ RULED_OUT = 1 << 20
 
 
 @lru_cache(maxsize=4)
-def _tables(cells: int, cell: float, distance_bin: float, max_bin: int) -> tuple[np.ndarray, np.ndarray]:
+def _tables(cells: int, cell: float, distance_bin: float, top: int) -> tuple[np.ndarray, np.ndarray]:
     """(C, C) metres between every two cell centres, and their range bins (as `learner.task.observation.discretise`
     rounds them, half to even): computed once (20 MB and 5 MB for the 40 x 40 square), then rows are looked up."""
     n, e = np.meshgrid(np.arange(cells), np.arange(cells), indexing="ij")
     n, e = n.ravel().astype(np.float64), e.ravel().astype(np.float64)
     dist = np.hypot(n[:, None] - n[None, :], e[:, None] - e[None, :]) * cell
-    bins = np.clip(np.round(dist / distance_bin), 0, max_bin).astype(np.int16)
+    bins = round_bins(dist, distance_bin, top).astype(np.int16)
     return dist, bins
 
 
 def _rows(cells: np.ndarray, config: WorldConfig, distance_bin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(flat cell indices (N,), metres (N, C) and range bins (N, C) from each drone's cell centre to every cell)."""
-    dist, bins = _tables(config.cells, config.cell, distance_bin, int(round(config.max_range / distance_bin)))
+    dist, bins = _tables(config.cells, config.cell, distance_bin, max_bin(config, distance_bin))
     own = _own(cells, config)
     return own, dist[own], bins[own]
 
@@ -69,7 +70,7 @@ def update(viol: np.ndarray, before: np.ndarray, cells: np.ndarray, d: np.ndarra
     (decimetres) seen after moving from the cells `before` to `cells` (the same cells when the move failed)."""
     own, now, bins = _rows(cells, config, distance_bin)
     _, then, _ = _rows(before, config, distance_bin)
-    change = np.clip(np.round((now - then) * CHANGE_STEPS), -CHANGE_STEPS, CHANGE_STEPS)
+    change = change_steps(now - then)
     viol += bins != np.asarray(d).reshape(-1, 1)
     viol += change != np.asarray(delta).reshape(-1, 1)
     viol[np.arange(len(viol)), own] = RULED_OUT
@@ -103,13 +104,12 @@ def from_readings(readings: np.ndarray, config: WorldConfig, distance_bin: float
     """(C,) contradiction counts of a run of (north, east, range) readings since the start or the last find, as the
     observation saw them (cell by floor, range bin and change rounded as `learner.task.observation` rounds them)."""
     r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
-    last = config.cells - 1
-    cells = np.clip(np.floor(r[:, :2] / config.cell), 0, last).astype(np.int64)
-    d = np.clip(np.round(r[:, 2] / distance_bin), 0, int(round(config.max_range / distance_bin)))
+    cells = cell_index(r[:, :2], config).astype(np.int64)
+    d = range_bins(r[:, 2], config, distance_bin)
+    delta = change_steps(np.diff(r[:, 2]))
     viol = start(cells[:1], d[:1], config, distance_bin)
     for t in range(1, len(r)):
-        delta = max(-CHANGE_STEPS, min(CHANGE_STEPS, round((r[t, 2] - r[t - 1, 2]) * CHANGE_STEPS)))
-        update(viol, cells[t - 1:t], cells[t:t + 1], d[t:t + 1], np.array([delta]), config, distance_bin)
+        update(viol, cells[t - 1:t], cells[t:t + 1], d[t:t + 1], delta[t - 1:t], config, distance_bin)
     return viol[0]
 
 
@@ -122,7 +122,8 @@ def log_counts(cells: int) -> np.ndarray:
 
 
 def encode_belief(values, cells: int) -> list[float]:
-    """The network inputs of the belief values: shares / 100, log(count) / log(cells^2), mean moves / (2 (cells - 1))."""
+    """The network inputs of the belief values (plain ints, or numpy columns of a batch): shares / 100,
+    log(count) / log(cells^2), mean moves / (2 (cells - 1))."""
     *shares, count, moves = values
-    return [s / 100.0 for s in shares] + [float(log_counts(cells)[count]), moves / (2.0 * max(cells - 1, 1))]
+    return [s / 100.0 for s in shares] + [log_counts(cells)[count], moves / (2.0 * max(cells - 1, 1))]
 

@@ -31,6 +31,8 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from flightsim.grid import cell_index, change_steps, range_bins
+from flightsim.grid import max_bin as distance_bins
 from flightsim.world import WorldConfig
 from protocol.actions import N_ACTIONS
 from learner.task.belief import BELIEF_FIELDS, belief_values, encode_belief
@@ -39,26 +41,14 @@ from learner.task.belief import update as belief_update
 from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode, history_steps
 
 __all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "history_steps", "change_steps",
-           "distance_bins", "discretise", "observation_space", "encode", "encode_values", "ObservationBuilder"]
-
-
-def change_steps(change_m: float) -> int:
-    """A range change in metres as whole 0.1 m steps, clipped to one move's worth."""
-    return int(max(-CHANGE_STEPS, min(CHANGE_STEPS, round(change_m * CHANGE_STEPS))))
-
-
-def distance_bins(config: WorldConfig, distance_bin: float = 1.0) -> int:
-    """Largest distance bin index inside the square."""
-    return int(round(config.max_range / distance_bin))
+           "distance_bins", "discretise", "observation_space", "encode", "encode_columns", "encode_rows",
+           "state_keys", "state_key", "ObservationBuilder"]
 
 
 def discretise(config: WorldConfig, north: float, east: float, range_m: float, distance_bin: float = 1.0) -> tuple[int, int, int]:
     """Cell indices of a position and the range rounded to the distance bin, clipped to the square."""
-    last = config.cells - 1
-    x = min(max(math.floor(north / config.cell), 0), last)
-    y = min(max(math.floor(east / config.cell), 0), last)
-    d = min(max(int(round(range_m / distance_bin)), 0), distance_bins(config, distance_bin))
-    return x, y, d
+    return (int(cell_index(north, config)), int(cell_index(east, config)),
+            int(range_bins(range_m, config, distance_bin)))
 
 
 def observation_space(mode: str, config: WorldConfig) -> spaces.Box:
@@ -68,28 +58,64 @@ def observation_space(mode: str, config: WorldConfig) -> spaces.Box:
     return spaces.Box(np.array(low, dtype=np.float32), np.ones(len(low), dtype=np.float32), dtype=np.float32)
 
 
-def encode_values(x: int, y: int, d: int, memory, last: int, bins: int, belief=()) -> list[float]:
-    """The network input as Python floats: the cell and range bin scaled to [0, 1], then for each (change in
+def encode_columns(x, y, d, memory, last: int, bins: int, belief=None) -> list:
+    """The network input, column by column: the cell and range bin scaled to [0, 1], then for each (change in
     decimetres, previous action) of `memory` (the latest first) the change / CHANGE_STEPS and the action's one-hot
-    (all zeros for -1), then the belief's values if any (`learner.task.belief.encode_belief`). `last` is the largest cell
-    index, `bins` the largest range bin. The one arithmetic of every
-    observation: `encode` and the batched trainer's grid step (`learner.batched.grid`) both call it."""
-    row = [x / last, y / last, d / max(bins, 1)]
+    (all zeros for -1), then the belief's values if any (`learner.task.belief.encode_belief`). `last` is the largest
+    cell index, `bins` the largest range bin. The values are plain numbers for one state or numpy columns for a
+    batch, with the same float64 arithmetic: the one encoding of every observation (`encode`, `encode_rows`)."""
+    cols = [x / last, y / last, d / max(bins, 1)]
     for delta, prev in memory:
-        onehot = [0.0] * N_ACTIONS
-        if prev >= 0:
-            onehot[prev] = 1.0
-        row.append(delta / CHANGE_STEPS)
-        row += onehot
-    if belief:
-        row += encode_belief(belief, last + 1)
-    return row
+        cols.append(delta / CHANGE_STEPS)
+        cols += [(prev == a) * 1.0 for a in range(N_ACTIONS)]
+    if belief is not None:
+        cols += encode_belief(belief, last + 1)
+    return cols
 
 
 def encode(mode: str, s: Discrete, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """The network input for a discrete state."""
-    return np.array(encode_values(s.x, s.y, s.d, s.memory(mode), max(config.cells - 1, 1),
-                                  distance_bins(config, distance_bin), s.belief_in(mode)), dtype=np.float32)
+    belief = s.belief_in(mode) or None
+    return np.array(encode_columns(s.x, s.y, s.d, s.memory(mode), max(config.cells - 1, 1),
+                                   distance_bins(config, distance_bin), belief), dtype=np.float32)
+
+
+def encode_rows(x: np.ndarray, y: np.ndarray, d: np.ndarray, memory, last: int, bins: int, belief=None) -> np.ndarray:
+    """`encode_columns` of a batch as (N, width) float32 rows; `belief` is the (N, 6) filter features or None."""
+    cols = encode_columns(x, y, d, memory, last, bins, None if belief is None else list(np.asarray(belief).T))
+    return np.stack(cols, axis=1).astype(np.float32)
+
+
+def _memory_columns(mode: str) -> range:
+    """Where each remembered (change, one-hot of the action) block starts in an encoded observation."""
+    return range(3, 3 + (1 + N_ACTIONS) * history_steps(mode), 1 + N_ACTIONS)
+
+
+def _decode_columns(v, mode: str, cells: int, bins: int, rint, exp) -> list:
+    """`encode_columns` inverted: the state key's values from the encoded columns `v` (plain numbers or numpy
+    columns; `rint` and `exp` the matching rounding, half to even, and exponential)."""
+    last = max(cells - 1, 1)
+    key = [rint(v[0] * last), rint(v[1] * last), rint(v[2] * max(bins, 1))]
+    for c in _memory_columns(mode):
+        # The action's one-hot back to its index (-1 for all zeros).
+        key += [rint(v[c] * CHANGE_STEPS), sum((a + 1) * (v[c + 1 + a] > 0.5) for a in range(N_ACTIONS)) - 1]
+    if mode == "belief":  # learner.task.belief.encode_belief, inverted
+        b = 3 + (1 + N_ACTIONS) * history_steps(mode)
+        key += [rint(v[b + k] * 100.0) for k in range(4)]
+        key += [rint(exp(v[b + 4] * math.log(cells * cells))), rint(v[b + 5] * 2.0 * last)]
+    return key
+
+
+def state_keys(obs: np.ndarray, mode: str, cells: int, bins: int) -> np.ndarray:
+    """The discrete state keys (x, y, d[, delta, prev[, delta before, prev before]][, belief]) of encoded observations."""
+    obs = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)
+    return np.stack(_decode_columns(list(obs.T), mode, cells, bins, np.rint, np.exp), axis=1).astype(np.int64)
+
+
+def state_key(obs: np.ndarray, mode: str, cells: int, bins: int) -> tuple[int, ...]:
+    """`state_keys` of one observation in plain Python (called on every training step, where numpy's per-call cost
+    would be most of the recorder's time); the same decoding."""
+    return tuple(_decode_columns(obs.reshape(-1).tolist(), mode, cells, bins, round, math.exp))
 
 
 class ObservationBuilder:
@@ -123,7 +149,7 @@ class ObservationBuilder:
         The builder remembers what the mode observes of the steps before (history2: the previous step's change
         and action; belief: what every reading since the start or the last find allows)."""
         x, y, d = discretise(self.config, north, east, range_m, self.distance_bin)
-        delta = change_steps(change_m)
+        delta = int(change_steps(change_m))
         belief = ()
         if self.mode == "belief" and found:
             belief = self._start_belief(x, y, d)

@@ -24,6 +24,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import product
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class RewardSpec:
@@ -74,27 +76,29 @@ def check_reward(task: str, reward: str | None = None) -> str:
     return name
 
 
-def outcome(refused: bool, range_before: float, range_after: float, found: bool, time_limit: bool = False) -> StepOutcome:
-    """Classify a step from the ranges before and after the move."""
-    if refused:
-        return StepOutcome(refused=True, time_limit=time_limit)
-    closer = found or range_after < range_before
-    return StepOutcome(closer=closer, farther=(not closer) and range_after > range_before, found=found,
-                       time_limit=time_limit and not found)
+def outcome(refused, range_before, range_after, found, time_limit=False) -> StepOutcome:
+    """Classify a step from the ranges before and after the move (plain values for one step, or numpy columns
+    for a batch of them)."""
+    moved = np.logical_not(refused)
+    closer = (found | (range_after < range_before)) & moved
+    farther = np.logical_not(closer) & (range_after > range_before) & moved
+    return StepOutcome(refused=refused, closer=closer, farther=farther, found=found,
+                       time_limit=time_limit & np.logical_not(found))
 
 
-def step_reward(spec: RewardSpec, o: StepOutcome) -> float:
-    """The reward of one step: the sum of the terms that apply (see the module docstring)."""
-    r = spec.step
-    if o.refused:
-        r += spec.outside
-    else:
-        r += spec.closer if o.closer else 0.0
-        r += spec.farther if o.farther else 0.0
-        r += spec.found if o.found else 0.0
-    if o.time_limit and not o.found:
-        r += spec.time_limit
-    return r
+def step_reward(spec: RewardSpec, o: StepOutcome):
+    """The reward of one step: the sum of the terms that apply (see the module docstring), in this order; a term
+    that does not apply adds a zero, which leaves the sum's bits as they are. `spec` may hold one column per agent
+    (`stacked`), `o` columns of outcomes."""
+    return (spec.step + spec.outside * o.refused + spec.closer * o.closer + spec.farther * o.farther
+            + spec.found * o.found + spec.time_limit * o.time_limit)
+
+
+def stacked(specs: list[RewardSpec]) -> RewardSpec:
+    """The rewards of several agents as one spec of (agents,) columns, for `step_reward` on a batch."""
+    cols = {name: np.array([getattr(s, name) for s in specs], dtype=np.float64)
+            for name in ("step", "time_limit", "outside", "closer", "farther", "found")}
+    return RewardSpec(**cols, task="", about="stacked")
 
 
 def feasible_outcomes() -> list[StepOutcome]:

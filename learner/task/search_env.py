@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from flightsim.grid import MoveResult
+from flightsim.grid import EPISODE_LIMIT, MoveResult, at_limit, searched_change
 from flightsim.world import WorldConfig
 from learner.task.observation import ObservationBuilder, check_mode
 from learner.task.rewards import REWARDS, check_reward, max_reward, outcome, step_reward
@@ -21,8 +21,6 @@ from protocol.actions import N_ACTIONS
 from protocol.tasks import TASKS, check_task
 
 __all__ = ["TASKS", "EPISODE_LIMIT", "Backend", "check_task", "MailboxSearchEnv"]
-
-EPISODE_LIMIT = 150
 
 
 class Backend(Protocol):
@@ -88,17 +86,15 @@ class MailboxSearchEnv(gym.Env):
             raise ValueError(f"action must be 0..{N_ACTIONS - 1}, got {action!r}")
         self.steps += 1
         res = self.backend.move(action)
-        at_limit = self.limit is not None and self.steps >= self.limit
+        limit = at_limit(self.steps, self.limit)
         o = outcome(res.refused, res.range_before, res.range_after, res.found,
-                    time_limit=at_limit and self.task == "episodic")
+                    time_limit=limit and self.task == "episodic")
         reward = step_reward(self.rewards, o)
         self.finds += int(res.found)
-        # After a find the backend may already report the next mailbox's range: the change that
-        # matters is to the mailbox that was searched for, which the find brought (about) to zero.
-        change = -res.range_before if res.found else res.range_after - res.range_before
+        change = float(searched_change(res.range_before, res.range_after, res.found))
         obs = self.builder.step(action, *self.backend.position, self.backend.range, change, res.found)
         terminated = self.task == "episodic" and res.found
-        truncated = at_limit and not terminated
+        truncated = limit and not terminated
         info = self._info()
         info.update(refused=res.refused, found=res.found)
         return obs, float(reward), terminated, truncated, info
