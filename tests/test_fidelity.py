@@ -37,7 +37,10 @@ def test_fidelity_cli_writes_json_csv_and_figures(tmp_path: Path) -> None:
         rows = list(csv.DictReader(f))
     assert len(rows) == 2 * 40 * 4 and {r["set"] for r in rows} == {"on-policy", "off-policy"}
     assert (out / "reliability.png").stat().st_size > 1000 and (out / "by_action.png").stat().st_size > 1000
-    assert "rollout" in res.stdout and "*" in res.stdout
+    assert "rollout" in res.stdout and "*" in res.stdout and "claim precision" in res.stdout
+    rollout = doc["methods"]["rollout"]
+    assert set(rollout["claim_precision"]) == {"all", "success", "steps"}
+    assert rollout["claims"]["decisions"] == 2 * 40 and "claim_precision" not in doc["methods"]["paper"]
 
 
 @pytest.mark.parametrize("args, match", [
@@ -86,3 +89,7 @@ def test_the_default_is_true_and_the_paper_is_not(name: str, tmp_path: Path) -> 
     assert d["brier"] <= doc["base_rate_brier"] + 1e-12
     assert d["ordering_agreement"] is None or d["ordering_agreement"] >= 0.9
     assert doc["methods"]["paper"]["brier"] > doc["base_rate_brier"]
+    # the texts' stated orders: nearly every decision makes one and the truth confirms them
+    claims = d["claims"]
+    print(name, d["claim_precision"], claims["share_with_claims"], claims["all"])
+    assert claims["all"]["claims"] > 0 and d["claim_precision"]["all"] >= 0.95

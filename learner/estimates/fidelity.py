@@ -20,6 +20,8 @@ import numpy as np
 
 from flightsim.world import WorldConfig
 from introspection import metrics
+from introspection.claim_check import claim_scores
+from introspection.contrast import contrast
 from introspection.estimators import DEFAULT, METHODS, make_estimator
 from learner.estimates.decision_estimates import EstimateSource
 from learner.task.rewards import max_reward
@@ -83,11 +85,12 @@ def obs_keys(obs: np.ndarray, mode: str, config: WorldConfig) -> np.ndarray:
     return state_keys(obs, mode, config.cells, distance_bins(config))
 
 
-def estimates_of(decisions: list[Decision], method: str) -> tuple[np.ndarray, np.ndarray, float, int]:
-    """(success (N, 4), steps (N, 4), seconds per decision, decisions it could not estimate) of one method."""
+def estimates_of(decisions: list[Decision], method: str) -> tuple[np.ndarray, np.ndarray, float, int, list]:
+    """(success (N, 4), steps (N, 4), seconds per decision, decisions it could not estimate, claims per decision)."""
     est = make_estimator(method)
     p = np.full((len(decisions), len(ACTIONS)), np.nan)
     steps = np.full_like(p, np.nan)
+    claims: list = []
     missing = 0
     t0 = time.perf_counter()
     for i, dec in enumerate(decisions):
@@ -95,10 +98,12 @@ def estimates_of(decisions: list[Decision], method: str) -> tuple[np.ndarray, np
         e = est.estimate(dec)
         if e is None:
             missing += 1
+            claims.append(())
             continue
         p[i] = e.success
         steps[i] = e.steps
-    return p, steps, (time.perf_counter() - t0) / max(len(decisions), 1), missing
+        claims.append(contrast(e, dec.action).claims if method != "paper" else ())
+    return p, steps, (time.perf_counter() - t0) / max(len(decisions), 1), missing, claims
 
 
 def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: FidelitySettings, out: Path,
@@ -145,6 +150,10 @@ def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: Fid
             entry |= metrics.scores(p, y_all, chosen_all)
             entry["steps_mae"] = metrics.steps_mae(st, np.where(y_all > 0, ys_all, np.nan))
             entry["chosen_not_best"] = float(np.mean(p[np.arange(n_all), chosen_all] < p.max(axis=1) - 1e-9))
+            if method != "paper":  # the paper's sentence orders two rounded numbers; it makes no contrast claims
+                checked = claim_scores([c for x in parts for c in x[4]], y_all, ys_all)
+                entry["claim_precision"] = {k: checked[k]["precision"] for k in ("all", "success", "steps")}
+                entry["claims"] = checked
             columns[method] = p
             off = 0
             for kind, states, y, _ys, q, _d in sets:

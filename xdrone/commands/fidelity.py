@@ -56,7 +56,7 @@ def format_table(result: dict) -> str:
 
     lines = [f"{result['task']} / {result['obs_mode']}: base rate {result['base_rate']:.3f} "
              f"(its Brier {result['base_rate_brier']:.4f}); truth from {result['truth_repeats']} rollout(s) per pair",
-             f"{'method':<15}{'Brier':>8}{'skill':>8}{'ECE':>7}{'AUROC':>7}{'rho':>7}{'order':>7}{'steps':>7}{'us/dec':>8}"]
+             f"{'method':<15}{'Brier':>8}{'skill':>8}{'ECE':>7}{'AUROC':>7}{'rho':>7}{'order':>7}{'steps':>7}{'claims':>8}{'us/dec':>8}"]
     for name, m in result["methods"].items():
         if not m["available"]:
             lines.append(f"{name:<15}  not carried by these decisions (model trained without the recorder)")
@@ -65,7 +65,9 @@ def format_table(result: dict) -> str:
         lines.append(f"{name:<15}{f(m['brier'], '{:.4f}'):>8}{f(m['brier_skill'], '{:.2f}'):>8}{f(m['ece']):>7}"
                      f"{f(m['auroc'], '{:.2f}'):>7}{f(m['spearman'], '{:.2f}'):>7}"
                      f"{f(m['ordering_agreement'], '{:.0%}'):>7}{f(m.get('steps_mae'), '{:.1f}'):>7}"
+                     f"{f(m.get('claim_precision', {}).get('all'), '{:.1%}'):>8}"
                      f"{m['seconds_per_decision'] * 1e6:>8.0f}{star}")
     lines.append("* the station's default; order = ordering agreement (true gap >= 10 points); "
-                 "steps = mean absolute error of expected steps")
+                 "steps = mean absolute error of expected steps; claims = claim precision (the share of the "
+                 "texts' stated orders the truth confirms, ties aside)")
     return "\n".join(lines)
