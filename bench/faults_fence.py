@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from faults_support import MODES  # noqa: E402
-from test_faults_fence_attack import attacked_vehicle  # noqa: E402
+from test_vehicle_fence_attack import attacked_vehicle  # noqa: E402
 
 FENCE_MARGIN_M = 1.0
 TARGET_TOLERANCE_M = 0.25

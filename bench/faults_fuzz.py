@@ -40,7 +40,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(1, str(ROOT / "tests"))  # the fuzz generator is a test helper, not product code
 
 from fuzz_packets import KINDS, NEVER_SENT, VALID_STEP0, FuzzGenerator  # noqa: E402
-from test_mavlink_support import vehicle_alive, wait_msg  # noqa: E402
+from mavlink_support import vehicle_alive, wait_msg  # noqa: E402
 from introspection.replay import iter_log, replay_log  # noqa: E402
 from protocol.decision import Decision, is_decision  # noqa: E402
 from protocol.mavlink import STATION_SYSID, mavlink as M, mavutil  # noqa: E402
