@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from gcs_support import MavProxy, Observer
-from mavlink_support import InProcess
+from mavlink_support import InProcess, VehicleProcess
 
 
 @pytest.fixture
@@ -18,6 +18,20 @@ def sim():
         yield s
     finally:
         s.close()
+
+
+@pytest.fixture
+def vehicle_process():
+    """Starts `VehicleProcess(*options, **kw)` (`xdrone vehicle` ready on free ports); every one stopped after the test."""
+    started: list[VehicleProcess] = []
+
+    def start(*options: str, **kw) -> VehicleProcess:
+        started.append(VehicleProcess(*options, **kw))
+        return started[-1]
+
+    yield start
+    for veh in started:
+        veh.stop()
 
 
 @pytest.fixture

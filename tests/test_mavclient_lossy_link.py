@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from xdrone.scenario.processes import XDRONE, end_process, free_udp_ports
+from xdrone.scenario.processes import XDRONE, free_udp_ports
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "mission_files" / "models" / "episodic-history" / "model.zip"
@@ -76,14 +76,11 @@ class Relay(threading.Thread):
 # Latency and loss in one flight (cheaper than a flight each): 100 ms latency fails a pilot that waits for an
 # ACK in simulated time, 20 % loss one that takes the answer to its own resend ("already flying") as fatal.
 @pytest.mark.parametrize("latency_s, loss", [(0.1, 0.2)], ids=["100ms-loss20"])
-def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, latency_s, loss):
-    vehicle_port, relay_port = free_udp_ports(2)
-    vehicle = subprocess.Popen([*XDRONE, "vehicle", "--speedup", "max", "--link", f"udpin:127.0.0.1:{vehicle_port}"],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, vehicle_process, latency_s, loss):
+    vehicle_port = vehicle_process().ports[0]
+    (relay_port,) = free_udp_ports(1)
     relay = None
     try:
-        line = vehicle.stdout.readline()  # blocks until the ready line (or EOF if it died): bounded by the fly timeout
-        assert "ready" in line, line
         relay = Relay(relay_port, vehicle_port, latency_s, loss)
         log = tmp_path / "flight.json"
         res = subprocess.run([*XDRONE, "fly", "--model", str(MODEL), "--connect", f"udpout:127.0.0.1:{relay_port}",
@@ -99,4 +96,3 @@ def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, latency_s, loss):
     finally:
         if relay is not None:
             relay.close()
-        end_process(vehicle, 10)

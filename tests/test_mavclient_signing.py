@@ -8,25 +8,13 @@ import pytest
 
 from mavclient.vehicle_link import LinkError, VehicleLink
 from protocol.signing import key_from_passphrase
-from xdrone.scenario.processes import XDRONE, end_process, free_udp_port
+from xdrone.scenario.processes import XDRONE
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture
-def signed_vehicle():
-    port = free_udp_port()
-    proc = subprocess.Popen([*XDRONE, "vehicle", "--speedup", "max", "--link", f"udpin:127.0.0.1:{port}",
-                             "--signing", "kestrel"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        line = proc.stdout.readline()  # the ready line, or '' if it died
-        assert "ready" in line, line
-        yield port
-    finally:
-        end_process(proc, 10)
-
-
-def test_the_pilot_flies_a_signing_vehicle_with_the_right_passphrase_only(signed_vehicle):
+def test_the_pilot_flies_a_signing_vehicle_with_the_right_passphrase_only(vehicle_process):
+    signed_vehicle = vehicle_process("--signing", "kestrel").ports[0]
     wrong = VehicleLink(f"udpout:127.0.0.1:{signed_vehicle}", wall_timeout_s=2.0, notice=lambda text: None,
                         signing_key=key_from_passphrase("sparrow"))
     try:

@@ -11,12 +11,8 @@ import pytest
 from autopilot.mavlink.dialect import mavlink as M, new_codec
 from autopilot.mavlink.links import open_link
 from autopilot.mavlink.router import Router
-
-
-def free_port(kind=socket.SOCK_DGRAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from mavlink_support import free_tcp_port
+from xdrone.scenario.processes import free_udp_port, free_udp_ports
 
 
 class Client:
@@ -70,7 +66,7 @@ def hb():
 
 
 def test_udpin_serves_several_peers_and_routes_between_links():
-    p1, p2 = free_port(), free_port()
+    p1, p2 = free_udp_ports(2)
     a = open_link(f"udpin:127.0.0.1:{p1}")
     b = open_link(f"udpin:127.0.0.1:{p2}")
     router = Router([a, b])
@@ -110,7 +106,7 @@ def test_udpin_serves_several_peers_and_routes_between_links():
 
 
 def test_garbage_does_not_break_the_link():
-    p = free_port()
+    p = free_udp_port()
     a = open_link(f"udpin:127.0.0.1:{p}")
     router = Router([a])
     bad, good = Client(p), Client(p, 252, 190)
@@ -132,7 +128,7 @@ def test_garbage_does_not_break_the_link():
 
 def test_udpout_and_tcp_links():
     # udpout: the vehicle sends to a listening client
-    lp = free_port()
+    lp = free_udp_port()
     listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     listener.bind(("127.0.0.1", lp))
     listener.settimeout(1.0)
@@ -150,7 +146,7 @@ def test_udpout_and_tcp_links():
         out.close()
 
     # tcpin: two clients, each a peer
-    tp = free_port(socket.SOCK_STREAM)
+    tp = free_tcp_port()
     server = open_link(f"tcpin:127.0.0.1:{tp}")
     clients = [socket.create_connection(("127.0.0.1", tp), timeout=1.0) for _ in range(2)]
     try:
@@ -201,7 +197,7 @@ def test_bad_link_strings_are_one_line_errors(bad):
 
 
 def test_udp_port_in_use_is_an_error():
-    p = free_port()
+    p = free_udp_port()
     a = open_link(f"udpin:127.0.0.1:{p}")
     try:
         with pytest.raises(ValueError) as err:
