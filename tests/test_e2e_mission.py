@@ -42,6 +42,7 @@ min_explanations = 5
     assert res.returncode == 0, res.stdout + res.stderr
     assert report["passed"] and report["finds"] == 1
     assert report["found_steps"][0] <= 30
+    assert report["ended_by"] == "episodes" and report["end_line"] == ""  # its goal, not the vehicle, ended it
     flight = json.loads((out / "flight.json").read_text())
     last = flight["steps"][-1]
     assert last["found"] and abs(last["north"] - 16.5) < 0.2 and abs(last["east"] - 14.5) < 0.2

@@ -98,3 +98,42 @@ steps = 200
     assert all(1.0 < d.seconds_per_move < 5.0 for d in decisions[1:])  # measured simulated seconds per move
     flight = json.loads((out / "flight.json").read_text())
     assert flight["mah_per_move"] > 0 and flight["ended_by"] == "battery failsafe"
+
+
+@pytest.mark.slow
+def test_an_operators_mode_change_ends_the_search_and_the_operator_hears_why():
+    """A ground station switches the vehicle to LOITER after three moves: the pilot ends there, exit-clean."""
+    from learner.dqn.model_io import load_agent
+    from learner.flight.backend import FlightSettings
+    from learner.flight.pilot import FlightGoal, fly
+    from lockstep_support import start_held_vehicle
+    from mavlink_support import client, wait_msg
+    from protocol.mavlink import mavlink
+    from xdrone.scenario.processes import end_process, free_udp_port
+
+    agent = load_agent(ROOT / "mission_files" / "models" / "episodic-history")
+    pilot_port, operator_port = free_udp_port(), free_udp_port()
+    proc = start_held_vehicle(pilot_port, "--link", f"udpin:127.0.0.1:{operator_port}", "--mailboxes", "35.5,35.5")
+    operator = client(operator_port)
+    answers = []
+
+    def switch_after_three(rec) -> None:
+        if rec.step == 3:  # the vehicle answers commands while the pilot holds its clock
+            operator.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0,
+                                           mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 5, 0, 0, 0, 0, 0)
+            answers.append(wait_msg(operator, "COMMAND_ACK", lambda m: m.command == mavlink.MAV_CMD_DO_SET_MODE))
+
+    try:
+        log = fly(agent.model, f"udpout:127.0.0.1:{pilot_port}", "episodic", agent.obs_mode, FlightGoal(),
+                  FlightSettings(start_cell=(5, 5)), on_step=switch_after_three)
+        assert answers and answers[0].result == mavlink.MAV_RESULT_ACCEPTED
+        assert len(log.steps) == 3 and log.error == ""
+        assert log.ended_by == "mode change to LOITER by the operator"
+        line = "search ended at step 3: the operator switched the vehicle to LOITER"
+        assert log.end_line == line
+        heard = wait_msg(operator, "STATUSTEXT", lambda m: m.get_srcSystem() == 253, timeout=10.0)
+        assert heard is not None and heard.severity == mavlink.MAV_SEVERITY_NOTICE
+        assert heard.text == line[:50]  # the first chunk of the end line, routed to every ground station
+    finally:
+        operator.close()
+        end_process(proc, 10)
