@@ -137,3 +137,32 @@ def test_an_operators_mode_change_ends_the_search_and_the_operator_hears_why():
     finally:
         operator.close()
         end_process(proc, 10)
+
+
+@pytest.mark.slow
+def test_an_ekf_failsafe_ends_the_search_and_the_cut_move_is_accounted_for(tmp_path):
+    """GPS off 10 s after take-off for 40 s: the estimator gives up the position, the vehicle lands on its own."""
+    (tmp_path / "m.toml").write_text(f"""
+[mission]
+name = "ekf"
+task = "episodic"
+seed = 5
+model = "{ROOT / 'mission_files' / 'models' / 'episodic-history' / 'model.zip'}"
+timeout_s = 200
+[world]
+mailboxes = [[35.5, 35.5]]
+[flight]
+start = [5, 5]
+[faults]
+gps_dropout = [10, 40]
+""")
+    out = tmp_path / "out"
+    res = subprocess.run([*XDRONE, "mission", str(tmp_path / "m.toml"), "--out", str(out)], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr  # every check passed, the decision accounting among them
+    report = json.loads((out / "report.json").read_text())
+    assert report["ended_by"] == "EKF failsafe"
+    assert report["end_line"] == f"search ended at step {report['steps']}: the EKF failsafe is landing the vehicle"
+    # the decision sent before the landing cut its move short is in the tlog, flown never: accounted as interrupted
+    d = report["decisions"]
+    assert d["interrupted"] == 1 and d["accounted"] and d["not_flown_in_tlog"] == 0

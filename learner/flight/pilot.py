@@ -161,6 +161,8 @@ class FlightLog:
     "EKF failsafe", "fence breach", "mode change to X by the operator" ("error" when the pilot failed)."""
     end_line: str = ""
     """The line the pilot printed and sent to the station when the budget or the vehicle ended the search."""
+    interrupted_step: int | None = None
+    """The decision sent whose move the vehicle's takeover cut short (in the telemetry log, never flown)."""
     seconds_per_move: float = 0.0
     mah_per_move: float = float("nan")
     """Mean simulated seconds and consumed mAh per move flown (NaN: the vehicle did not report its battery)."""
@@ -170,7 +172,7 @@ class FlightLog:
         return {"task": self.task, "obs_mode": self.obs_mode, "steps": [rec.as_dict() for rec in self.steps],
                 "episodes": self.episodes, "finds": self.finds, "refusals": list(self.refusals),
                 "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep), "error": self.error,
-                "ended_by": self.ended_by, "end_line": self.end_line,
+                "ended_by": self.ended_by, "end_line": self.end_line, "interrupted_step": self.interrupted_step,
                 "seconds_per_move": round(self.seconds_per_move, 3),
                 "mah_per_move": None if self.mah_per_move != self.mah_per_move else round(self.mah_per_move, 3)}
 
@@ -208,6 +210,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
                 log.end_line = end_line(search.step, budget_sentence(goal.step_budget or 0))
         except ModeTakenOver as exc:  # the vehicle took the flight: a search it ended, not a pilot's failure
             taken = True
+            log.interrupted_step = search.pending
             log.ended_by = takeover_cause(exc)
             log.end_line = end_line(search.step, takeover_sentence(log.ended_by, exc.mode_name))
         log.refusals = list(backend.refusals)
@@ -232,6 +235,8 @@ class Search:
         self.model, self.link, self.env, self.log, self.goal = model, link, env, log, goal
         self.estimates, self.on_step = estimates, on_step
         self.step = self.episode_step = 0
+        self.pending: int | None = None
+        """The step of the decision sent whose move is not flown yet."""
         self.failures = MoveFailures()
         self.costs = MoveCosts()
         self.reserve = BatteryReserve()
@@ -267,8 +272,10 @@ class Search:
                                      carried, failures.sigma, failures.moves, failures.failed, limit,
                                      self.costs.seconds_per_move)
             decision.send(link.mav)
+            self.pending = decision.step
             before_s, before_mah = s.time_s, s.battery_consumed_mah
             obs, reward, terminated, truncated, info = env.step(decision.action)
+            self.pending = None
             self.step += 1
             self.episode_step += 1
             s = link.state

@@ -70,6 +70,8 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
     onboard = run.onboard
     decisions = decision_accounting(flight["steps"], [x.decision.step for x in replay.explanations] if replay else [],
                                     onboard.decisions if onboard is not None else None)
+    interrupted_decision(decisions, flight.get("interrupted_step"),
+                         {x.decision.step for x in replay.explanations} if replay else set())
     moves = None
     if s.faults is not None:
         checks.append(Check("every decision in the tlog or counted as lost", True,
@@ -95,6 +97,17 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         "links": run.relays, "gps_dropout": run.gps_dropout,
         "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out)},
     }
+
+
+def interrupted_decision(decisions: dict, step: int | None, tlog_steps: set[int]) -> None:
+    """Account for the decision whose move the vehicle's takeover cut short: sent (so in the tlog), never flown."""
+    decisions["interrupted"] = 0
+    if step is None or step not in tlog_steps or decisions["not_flown_in_tlog"] < 1:
+        return
+    decisions["interrupted"] = 1
+    decisions["not_flown_in_tlog"] -= 1
+    decisions["accounted"] = (decisions["in_tlog"] + decisions["lost"] == decisions["flown"]
+                              and decisions["not_flown_in_tlog"] == 0)
 
 
 def ended_by(flight: dict, run: ScenarioRun) -> str:
