@@ -377,6 +377,7 @@ class VehicleLink:
         settled_since: list[float] = []
 
         def settled() -> bool:
+            self.check_guided()  # a failsafe mid-move: the vehicle will not arrive
             close = math.hypot(s.north - north, s.east - east) <= arrival.tolerance_m \
                 and math.hypot(s.vn, s.ve) <= arrival.max_speed_ms
             if not close:

@@ -44,4 +44,6 @@ def test_the_reserve_follows_the_failsafe_parameters():
     assert volt.reserve_mah == pytest.approx(VOLT_RESERVE_SHARE * 3300.0)
     both = BatteryReserve(capacity_mah=3300.0, low_mah=1000.0, low_volt=14.6)
     assert both.reserve_mah == 1000.0  # whichever trips first
+    reports_only = BatteryReserve.from_params({"BATT_CAPACITY": 3300.0, "BATT_LOW_MAH": 500.0, "BATT_FS_LOW_ACT": 0})
+    assert reports_only.reserve_mah == 0.0 and reports_only.above_reserve(300.0) == 3000.0
     assert math.isnan(BatteryReserve.from_params({}).above_reserve(100.0))  # a vehicle that did not answer

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-RESERVE_PARAMS = ("BATT_CAPACITY", "BATT_LOW_MAH", "BATT_LOW_VOLT")
+RESERVE_PARAMS = ("BATT_CAPACITY", "BATT_LOW_MAH", "BATT_LOW_VOLT", "BATT_FS_LOW_ACT")
 VOLT_RESERVE_SHARE = 0.2
 """Share of BATT_CAPACITY left when a voltage failsafe trips: the default BATT_LOW_VOLT (14.6 V on a 4S
 LiPo) trips with about 20 % left at hover current (a sagging pack trips it earlier, an idle one later)."""
@@ -27,16 +27,23 @@ class BatteryReserve:
     capacity_mah: float = math.nan
     low_mah: float = 0.0
     low_volt: float = 0.0
+    low_action: int = 2
+    """BATT_FS_LOW_ACT: 0 only reports the low level (the search goes on), 1 lands, 2 returns home."""
 
     @classmethod
     def from_params(cls, values: dict[str, float]) -> BatteryReserve:
         """From read parameters (missing ones: capacity unknown, failsafe levels off)."""
         return cls(values.get("BATT_CAPACITY", math.nan), values.get("BATT_LOW_MAH", 0.0),
-                   values.get("BATT_LOW_VOLT", 0.0))
+                   values.get("BATT_LOW_VOLT", 0.0), int(values.get("BATT_FS_LOW_ACT", 2)))
 
     @property
     def reserve_mah(self) -> float:
-        """The charge the failsafe keeps: BATT_LOW_MAH, or with a voltage failsafe a share of the capacity if more."""
+        """The charge the failsafe keeps: BATT_LOW_MAH, or with a voltage failsafe a share of the capacity if more.
+
+        A low level that only reports (BATT_FS_LOW_ACT 0) keeps nothing from the search: the pack's whole charge counts.
+        """
+        if self.low_action == 0:
+            return 0.0
         volt = VOLT_RESERVE_SHARE * self.capacity_mah if self.low_volt > 0 and math.isfinite(self.capacity_mah) else 0.0
         return max(self.low_mah, volt)
 

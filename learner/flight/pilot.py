@@ -244,6 +244,7 @@ class Search:
 
     def horizon(self) -> Horizon:
         """The steps the search may still take: the episode's, the budget's and the battery's, whichever is least."""
+        # non-episodic: success is the next find within EPISODE_LIMIT steps
         episode_left = EPISODE_LIMIT - self.episode_step if self.env.task == "episodic" else EPISODE_LIMIT
         budget = self.goal.step_budget
         return horizon(episode_left, budget - self.step if budget else None,
