@@ -7,6 +7,7 @@ import pytest
 
 from flightsim.grid import GridWorld
 from flightsim.world import WorldConfig
+from learner.flight.horizon import Horizon
 from learner.flight.pilot import FlightLog, StepRecord, make_decision
 from learner.dqn.probes import QLOG_HEADER
 from learner.task.search_env import MailboxSearchEnv
@@ -35,6 +36,12 @@ def test_decision_from_observation_q_values_and_vehicle_state(mode):
     # what goes on the wire decodes to the same decision (floats as float32)
     wire = Decision.from_floats(d.to_floats(), d.time_usec)
     assert wire.state_key == d.state_key and wire.action == d.action and wire.state == s
+    # the horizon and the measured seconds per move travel with it (layout 5)
+    assert (d.steps_left, d.seconds_per_move, d.budget_limited, d.battery_limited) == (0, 0.0, False, False)
+    limited = make_decision(env, q, vehicle, step=7, episode=2, found=1, limit=Horizon(9, battery_limited=True),
+                            seconds_per_move=2.5)
+    back = Decision.from_floats(limited.to_floats(), limited.time_usec)
+    assert (back.steps_left, back.seconds_per_move, back.budget_limited, back.battery_limited) == (9, 2.5, False, True)
 
 
 def test_step_record_is_the_decision_plus_what_the_move_did():
