@@ -20,6 +20,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=None,
                    help="truth rollouts per state and action (default 1 when deterministic, 16 when random)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/fidelity-<model>-<time>)")
+    p.add_argument("--flight", type=int, default=None, metavar="N",
+                   help="instead of the grid audit, fly N missions through the whole stack (vehicle, pilot, station) "
+                        "with random layouts and starts, and score what the station said against each flight")
+    p.add_argument("--wind", default=None, metavar="S,G", help="with --flight: mean wind S and gust G in m/s")
+    p.add_argument("--step-budget", type=int, default=0, metavar="K",
+                   help="with --flight: the missions' step budget (0 = none)")
+
+
+def _wind(text: str | None) -> tuple[float, float]:
+    """--wind "S,G" as two speeds in m/s."""
+    if text is None:
+        return (0.0, 0.0)
+    try:
+        speed, gust = (float(v) for v in text.split(","))
+    except ValueError:
+        raise XdroneError(f"--wind must be two numbers S,G in m/s (e.g. 8,3), got {text!r}") from None
+    if not (0.0 <= speed <= 20.0 and 0.0 <= gust <= 15.0):
+        raise XdroneError(f"--wind speed must lie in [0, 20] m/s and gust in [0, 15] m/s, got {text!r}")
+    return speed, gust
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,11 +53,28 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"--repeats must be at least 1, got {args.repeats}")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise XdroneError(f"--out {args.out} is a file; give a folder")
+    if args.flight is not None and args.flight < 1:
+        raise XdroneError(f"--flight must be at least 1 mission, got {args.flight}")
+    if args.step_budget < 0:
+        raise XdroneError(f"--step-budget must be 0 (none) or more steps, got {args.step_budget}")
+    if args.flight is None and (args.wind is not None or args.step_budget):
+        raise XdroneError("--wind and --step-budget apply to flights: add --flight N")
+    wind = _wind(args.wind)
     from learner.estimates.fidelity import FidelitySettings, run_fidelity
     from learner.dqn.model_io import load_agent
 
     agent = load_agent(args.model, args.task)
     out = args.out or Path("runs") / time.strftime(f"fidelity-{agent.path.parent.name}-%Y%m%d-%H%M%S", time.gmtime())
+    if args.flight is not None:
+        from xdrone.scenario.flight_fidelity import FlightSettings, fly_audit, format_flight
+
+        flight = FlightSettings(args.flight, args.seed, args.range_noise, wind, args.step_budget)
+        t0 = time.perf_counter()
+        result = fly_audit(agent.path, agent.task, agent.obs_mode, agent.model, flight, out,
+                           say=lambda msg: print(f"fidelity: {msg}", flush=True))
+        print(format_flight(result))
+        print(f"fidelity: {args.flight} flights in {time.perf_counter() - t0:.0f} s; output: {out}")
+        return 0
     settings = FidelitySettings(args.states, args.seed, args.sigma, args.range_noise, args.repeats)
     t0 = time.perf_counter()
     result = run_fidelity(agent.model, agent.path.parent, agent.task, agent.obs_mode, settings, out,

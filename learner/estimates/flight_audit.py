@@ -1,0 +1,180 @@
+"""What the station said in flight against what each flight then did.
+
+Per decision of a flown mission (the live explanation, regenerated from the flight's tlog), the chosen
+move's estimate is scored against the flight itself: the success estimate against whether the next
+find came within the decision's horizon (`Decision.steps_left`), the expected steps against the steps
+the flight then took, the 80 % interval against those steps. A decision whose horizon the flight did
+not live to see (the mission ended first, without a find) is censored, not a failure.
+
+The flight shows only the chosen move's outcome, so the texts' claims (which compare moves) are
+scored against the grid world's Monte-Carlo truth *at the flown state*: the true mailbox, the drone's
+own readings since the last find, and the sensor noise of the flight. That is as close to the flight
+as a counterfactual can get; it leaves out wind, which changes time, not the steps a move takes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from flightsim.grid import EPISODE_LIMIT
+from flightsim.world import WorldConfig
+from introspection import metrics
+from introspection.claim_check import claim_scores
+from introspection.contrast import STEPS, contrast
+from introspection.explainer import Explanation
+from learner.estimates.rollout_estimate import RolloutSettings, estimate
+from learner.estimates.rollouts import FIELDS, Drones, action_outcomes
+from learner.task.belief import from_readings
+
+QUICKER_FLAG = 2.0
+"""Steps: a decision whose own estimate says another move is at least this much quicker must be flagged."""
+TRUTH_REPEATS = 16
+"""Grid rollouts per (decision, move) for the claims' truth when outcomes are random."""
+
+
+@dataclass
+class Flight:
+    """One flown mission: its explanations in order, its flight log, the mailboxes in the order they spawned."""
+
+    explanations: list[Explanation]
+    log: dict[str, Any]
+    mailboxes: list[tuple[float, float]]
+    range_noise: float = 0.0
+    sigma: float = 0.0
+    name: str = ""
+
+
+@dataclass
+class Scored:
+    """Per decision: estimate, outcome, truth per move at the flown state, and the text's claims."""
+
+    p: list[float] = field(default_factory=list)
+    y: list[float] = field(default_factory=list)
+    """1 found within the horizon, 0 not; censored decisions are left out of p and y."""
+    steps_pred: list[float] = field(default_factory=list)
+    steps_flown: list[float] = field(default_factory=list)
+    steps_low: list[float] = field(default_factory=list)
+    steps_high: list[float] = field(default_factory=list)
+    claims: list[tuple] = field(default_factory=list)
+    truth_y: list[np.ndarray] = field(default_factory=list)
+    truth_steps: list[np.ndarray] = field(default_factory=list)
+    decisions: int = 0
+    censored: int = 0
+    flagged: int = 0
+    quicker_seen: int = 0
+    """Decisions whose own estimate says another move is >= QUICKER_FLAG steps quicker."""
+    quicker_flagged: int = 0
+
+
+def horizon(e: Explanation) -> int:
+    """The steps the decision's success is judged within: what it carried, else the episode's limit."""
+    d = e.decision
+    if d.steps_left > 0:
+        return int(d.steps_left)
+    return EPISODE_LIMIT - d.step if d.task_name == "episodic" else EPISODE_LIMIT
+
+
+def outcome(e: Explanation, found_steps: list[int], flown: int, ended_at_horizon: bool) -> tuple[float | None, float]:
+    """(1/0 found within the horizon or None if censored, steps to the next find or NaN)."""
+    s = e.decision.step
+    nxt = next((f for f in found_steps if f > s), None)
+    h = horizon(e)
+    if nxt is not None:
+        return float(nxt - s <= h), float(nxt - s)
+    if flown - s >= h or ended_at_horizon:
+        return 0.0, math.nan
+    return None, math.nan
+
+
+def _readings(expl: list[Explanation]) -> list[np.ndarray]:
+    """Per decision, the (north, east, range) readings since the start or the last find, its own last."""
+    out, run, found = [], [], None
+    for e in expl:
+        d = e.decision
+        if found is None or d.found != found or d.step == 0:
+            run = []
+        found = d.found
+        run.append((d.north, d.east, d.range_m))
+        out.append(np.array(run))
+    return out
+
+
+def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: Scored, rng: np.random.Generator,
+                 rollout: RolloutSettings = RolloutSettings()) -> None:
+    """Add one flight's decisions to `into`."""
+    if not f.explanations:
+        return
+    log = f.log
+    found_steps = list(log.get("found_steps", []))
+    flown = len(log.get("steps", []))
+    at_horizon = log.get("ended_by") in ("step budget", "step limit", "episodes")
+    readings = _readings(f.explanations)
+    n = len(f.explanations)
+    drones = _drones(f.explanations, readings, mode, config)
+    drones.mailbox = np.array([f.mailboxes[e.decision.found % len(f.mailboxes)] for e in f.explanations], float)
+    left = np.array([horizon(e) for e in f.explanations])
+    ro = estimate(layers, mode, config, drones, readings, left, rng, f.sigma, f.range_noise, None, rollout)
+    repeats = TRUTH_REPEATS if (f.sigma > 0 or f.range_noise > 0) else 1
+    ty, ts = action_outcomes(layers, mode, config, drones, left, repeats, f.sigma, f.range_noise, rng)
+    for i, e in enumerate(f.explanations):
+        into.decisions += 1
+        c = e.decision.action
+        into.flagged += int(e.flagged)
+        if e.estimate is not None and e.method != "paper":
+            k = contrast(e.estimate, c)
+            quicker = any(x.measure == STEPS and x.relation == "<" and x.difference >= QUICKER_FLAG
+                          for x in k.comparisons)
+            into.quicker_seen += int(quicker)
+            into.quicker_flagged += int(quicker and e.flagged)
+        into.claims.append(e.claims)
+        into.truth_y.append(ty[i])
+        into.truth_steps.append(ts[i])
+        y, steps = outcome(e, found_steps, flown, at_horizon)
+        if y is None:
+            into.censored += 1
+            continue
+        into.p.append(float(e.probabilities[c]))
+        into.y.append(y)
+        if math.isfinite(steps) and math.isfinite(e.steps[c]):
+            into.steps_pred.append(float(e.steps[c]))
+            into.steps_flown.append(steps)
+            into.steps_low.append(float(ro.steps_low[i, c]))
+            into.steps_high.append(float(ro.steps_high[i, c]))
+
+
+def _drones(expl: list[Explanation], readings: list[np.ndarray], mode: str, config: WorldConfig) -> Drones:
+    """The flown decision states as the rollouts' drones (the belief rebuilt from the readings)."""
+    parts = [Drones.at(e.decision.state, e.decision.range_m,
+                       from_readings(r, config) if mode == "belief" else None) for e, r in zip(expl, readings)]
+    stacked = [None if getattr(parts[0], name) is None else np.concatenate([getattr(d, name) for d in parts])
+               for name in FIELDS]
+    return Drones(*stacked)
+
+
+def summarise(s: Scored) -> dict[str, Any]:
+    """The flight-fidelity figures: success calibration, expected steps, interval coverage, claims and flags."""
+    p, y = np.array(s.p), np.array(s.y)
+    out: dict[str, Any] = {"decisions": s.decisions, "censored": s.censored, "scored": len(p)}
+    if len(p):
+        out["success"] = {"base_rate": float(y.mean()), "mean_estimate": float(p.mean()),
+                          "brier": metrics.brier(p, y), "base_rate_brier": metrics.base_rate_brier(y),
+                          "brier_skill": metrics.brier_skill(p, y), "ece": metrics.ece(p, y)}
+    pred, flown = np.array(s.steps_pred), np.array(s.steps_flown)
+    if len(pred):
+        lo, hi = np.array(s.steps_low), np.array(s.steps_high)
+        ok = np.isfinite(lo) & np.isfinite(hi)
+        inside = (flown[ok] >= lo[ok]) & (flown[ok] <= hi[ok])
+        mae = float(np.mean(np.abs(pred - flown)))
+        out["steps"] = {"decisions": len(pred), "mean_predicted": float(pred.mean()), "mean_flown": float(flown.mean()),
+                        "bias": float(np.mean(pred - flown)), "mae": mae, "mae_over_mean": mae / float(flown.mean()),
+                        "interval": "10th-90th percentile of the rollouts' steps (80 %)",
+                        "interval_coverage": float(inside.mean()) if ok.any() else None}
+    if s.claims:
+        out["claims"] = claim_scores(s.claims, np.array(s.truth_y), np.array(s.truth_steps))
+    out["flags"] = {"flagged": s.flagged, "share_flagged": s.flagged / s.decisions if s.decisions else None,
+                    "another_move_2_steps_quicker": s.quicker_seen, "of_those_flagged": s.quicker_flagged}
+    return out
