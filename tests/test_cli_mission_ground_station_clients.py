@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from introspection.replay import replay_log
-from test_station_clients import MAVSDK_CLIENT  # one MAVSDK client script for both client tests
+from station_support import MAVSDK_CLIENT  # one MAVSDK client script for both client tests
 from xdrone.scenario.processes import end_process, free_udp_ports
 
 pytestmark = pytest.mark.slow

@@ -1,4 +1,4 @@
-"""Campaign item 3: the failsafes ArduCopter users expect, tested as ArduPilot's autotest tests them.
+"""The failsafes ArduCopter users expect, tested as ArduPilot's autotest tests them.
 
 Each flight is `xdrone vehicle --speedup max` flown over real UDP by pymavlink (faults_support.Autotest):
 BatteryFailsafe's two-stage subtest (low -> RTL, critical -> LAND, with BATTERY_STATUS.charge_state),
@@ -17,7 +17,7 @@ from pymavlink import mavutil
 from autopilot.estimator import DEAD_RECKON_S
 from autopilot.sitl.battery import AVIONICS_A, MOTOR_V, Battery, resting_voltage
 from faults_support import MODES, Autotest
-from test_flight_support import airborne, ready
+from flight_support import airborne, ready
 
 M = mavutil.mavlink
 BATTERY_TEXT = re.compile(r"^Battery 1 is (low|critical) \d+\.\d\dV used \d+ mAh$")

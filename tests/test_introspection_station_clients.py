@@ -11,7 +11,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import textwrap
 import threading
 import time
 from pathlib import Path
@@ -22,7 +21,8 @@ from introspection.replay import replay_log
 from protocol.mavlink import connect, mavlink
 from synthetic import decisions
 from xdrone.scenario.processes import end_process
-from test_station_live import Pilot, free_udp_port
+from station_support import MAVSDK_CLIENT, Pilot
+from xdrone.scenario.processes import free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -66,30 +66,6 @@ def test_mavproxy_prints_the_explanations(tmp_path):
         assert text in out, f"MAVProxy did not print {text!r}"
 
 
-MAVSDK_CLIENT = textwrap.dedent('''
-    import asyncio, sys
-    from mavsdk import ComponentType
-    from mavsdk.asyncio import Mavsdk
-    from mavsdk.mavsdk import Configuration
-    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-
-    async def main(port, seconds):
-        cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-        async with Mavsdk(cfg) as m:
-            await m.add_any_connection(f"udpin://127.0.0.1:{port}")
-            print("LISTENING", flush=True)
-            system = await m.first_autopilot(timeout_s=60.0)
-            print("READY", flush=True)
-            async def collect():
-                async for s in TelemetryAsync(system).subscribe_status_text():
-                    print("TEXT " + s.text, flush=True)
-            try:
-                await asyncio.wait_for(collect(), seconds)
-            except asyncio.TimeoutError:
-                pass
-
-    asyncio.run(main(int(sys.argv[1]), float(sys.argv[2])))
-''')
 
 
 @pytest.mark.slow
