@@ -37,8 +37,9 @@ INTERVAL = 0.8
 """The probability every interval here holds (10th to 90th percentile)."""
 Z_INTERVAL = 1.2815515655446004
 """The standard normal's 90th percentile: an 80 % interval is the mean +- this many standard errors."""
-SIGMA_GRID = np.geomspace(0.01, 5.0, 160)
-"""Range-noise values the posterior is computed on (metres): 4 % apart, from an exact sensor to a useless one."""
+SIGMA_GRID = np.geomspace(0.01, 5.0, 320)
+"""Range-noise values the posterior is computed on (metres): 2 % apart (finer than the interval of a few hundred
+readings), from an exact sensor to a useless one."""
 PRIOR_SIGMA_M = 0.3
 """The prior's centre: the noise the pilot assumes without learning."""
 PRIOR_LOG_SD = 1.0
