@@ -120,6 +120,9 @@ def test_no_readings_give_no_estimate_and_the_defaults() -> None:
     """Nothing read: None, and the estimate runs with the pilot's constants (no failures, no noise, 0.3 m posterior)."""
     assert range_noise([], CFG) is None
     assert range_noise([np.empty((0, 3))], CFG) is None
+    assert range_noise([np.array([[1.5, 1.5, np.nan]])], CFG) is None  # a lost reading is no reading
+    h, _ = _flight(np.random.default_rng(4), 0.3, 10)
+    assert range_noise([np.vstack([h, [[2.5, 2.5, np.inf]]])], CFG).estimate == range_noise([h], CFG).estimate
     assert known_mailbox_noise(np.empty((0, 3)), (1.5, 1.5)) is None
     learner = WorldLearner(CFG)
     assert learner.noise() is None

@@ -116,7 +116,9 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
     boxes = list(mailboxes) if mailboxes is not None else [None] * len(segs)
     if len(boxes) != len(segs):
         raise ValueError(f"{len(segs)} segments but {len(boxes)} mailboxes")
-    used = [(s, b) for s, b in zip(segs, boxes) if len(s) and np.all(np.isfinite(s))]
+    # A reading with a non-finite number (a lost range message) says nothing; the segment's others still count.
+    segs = [s[np.all(np.isfinite(s), axis=1)] for s in segs]
+    used = [(s, b) for s, b in zip(segs, boxes) if len(s)]
     if not used:
         return None
     sigmas = np.asarray(sigmas, dtype=float)
