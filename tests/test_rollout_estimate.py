@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from stable_baselines3 import DQN
 
-from flightsim.grid import GridWorld
+from flightsim.grid import GridWorld, MoveResult
 from flightsim.world import WorldConfig
 from learner.estimates.rollout_estimate import RolloutSettings, estimate, weighted_quantiles
-from learner.estimates.rollouts import Drones, greedy_layers
+from learner.estimates.rollouts import Drones, cell_centres, greedy_layers, mailbox_posterior
 from learner.task.search_env import MailboxSearchEnv
 
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
@@ -31,20 +31,32 @@ def model() -> DQN:
 
 
 class _FixedStart(GridWorld):
-    """The grid world with the drone's start cell given (the mailbox comes from the config)."""
+    """The grid world with the drone's start cell given (the mailbox comes from the config), and optionally the
+    first reading: what the drone read at the start when that was not the true range (a noisy sensor)."""
 
-    def __init__(self, config: WorldConfig, start: tuple[int, int]) -> None:
-        self.start = start
+    def __init__(self, config: WorldConfig, start: tuple[int, int], first: float | None = None) -> None:
+        self.start, self.first = start, first
         super().__init__(config, seed=0)
 
     def reset(self, seed: int | None = None, start: tuple[int, int] | None = None) -> None:
         super().reset(seed, self.start)
 
+    @property
+    def range(self) -> float:
+        return self.first if self.first is not None else super().range
 
-def _env(start: tuple[int, int], box: tuple[float, float], limit: int) -> tuple[MailboxSearchEnv, np.ndarray]:
+    def move(self, action: int) -> MoveResult:
+        first, self.first = self.first, None
+        res = super().move(action)
+        # The change the agent then sees is from what it read, to the true range after the move.
+        return res if first is None else MoveResult(res.refused, first, res.range_after, res.found)
+
+
+def _env(start: tuple[int, int], box: tuple[float, float], limit: int,
+         first: float | None = None) -> tuple[MailboxSearchEnv, np.ndarray]:
     # The non-episodic task takes any step limit; the search below ends at the first find either way.
     cfg = WorldConfig(mailboxes=[box], respawn=True)
-    env = MailboxSearchEnv(_FixedStart(cfg, start), "non-episodic", MODE, max_episode_steps=limit)
+    env = MailboxSearchEnv(_FixedStart(cfg, start, first), "non-episodic", MODE, max_episode_steps=limit)
     obs, _ = env.reset(seed=0)
     return env, obs
 
@@ -61,9 +73,9 @@ def _decision_state(start, box, prefix, limit=LIMIT):
     return drones, np.array(readings), limit - env.steps
 
 
-def _truth(model, start, box, prefix, action, limit=LIMIT) -> int | None:
+def _truth(model, start, box, prefix, action, limit=LIMIT, first=None) -> int | None:
     """Steps to the find after the prefix, taking `action` first and then the agent's greedy choice; None: no find."""
-    env, obs = _env(start, box, limit)
+    env, obs = _env(start, box, limit, first)
     for a in prefix:
         obs, *_ = env.step(a)
     a, t = action, 0
@@ -149,6 +161,26 @@ def test_ring_posterior_weighs_every_candidate(model, limit) -> None:
         assert e.steps_high[0, a] == np.quantile(found, 0.9, method="inverted_cdf")
     # Every plausible mailbox simulated once, deterministic outcomes: no sampling error even on a ring.
     assert np.all(e.spread == 0.0)
+
+
+def test_an_uncertain_reading_weighs_candidates_by_their_posterior(model) -> None:
+    """A reading trusted to 0.3 m: the estimate is the posterior-weighted mix of every plausible mailbox's truth."""
+    drones, readings, left = _ring_state(12)
+    cfg = WorldConfig()
+    post = mailbox_posterior(readings, cfg, 0.3)
+    plausible = np.flatnonzero(post > 1e-9 * post.max())
+    e = _estimate(model, drones, readings, left, range_sigma=0.3, settings=RolloutSettings(max_candidates=10_000))
+    assert e.candidates.tolist() == [len(plausible)] and len(plausible) > 50
+    w = post[plausible] / post[plausible].sum()
+    assert w.max() > 3 * w.min()  # the weights differ, so an unweighted mean would not pass
+    boxes = [tuple(map(float, c)) for c in cell_centres(cfg)[plausible]]
+    for a in range(4):
+        # Each mailbox as the drone would meet it having read 5 m at the start, whatever its true range.
+        t = np.array([_truth(model, START, box, (), a, 12, first=RING) or 0 for box in boxes], dtype=float)
+        found = t > 0
+        assert e.success[0, a] == pytest.approx(w[found].sum())
+        assert e.steps[0, a] == pytest.approx(np.sum(w[found] * t[found]) / w[found].sum())
+        assert e.steps_low[0, a] == weighted_quantiles(t[found], w[found], (0.1,))[0]
 
 
 def test_ring_interval_holds_the_spread_of_outcomes(model) -> None:
