@@ -12,7 +12,6 @@ import time
 from collections import deque
 from typing import Any
 
-import numpy as np
 from rich.console import Group
 from rich.panel import Panel
 from rich.table import Table
@@ -26,21 +25,6 @@ from protocol.statustext import Reassembler
 BAR_WIDTH = 16
 GRID_COLS = 40
 GRID_ROWS = 20
-
-
-def estimate_mailbox(readings: list[tuple[float, float, float]]) -> tuple[float, float] | None:
-    """Least-squares position (north, east) from (north, east, range) readings; None if ill-posed."""
-    if len(readings) < 3:
-        return None
-    pts = np.asarray(readings, dtype=float)
-    x0, y0, r0 = pts[0]
-    # |p - x_i|^2 = r_i^2 minus the first equation is linear in p.
-    a = 2.0 * (pts[1:, :2] - pts[0, :2])
-    rhs = r0 ** 2 - pts[1:, 2] ** 2 + (pts[1:, :2] ** 2).sum(axis=1) - (x0 ** 2 + y0 ** 2)
-    if np.linalg.matrix_rank(a, tol=1e-6) < 2:
-        return None  # all readings on one line: mirror ambiguity
-    sol, *_ = np.linalg.lstsq(a, rhs, rcond=None)
-    return float(sol[0]), float(sol[1])
 
 
 def bar(p: float, width: int = BAR_WIDTH) -> str:
@@ -57,7 +41,6 @@ class ConsoleView:
         self.position: tuple[float, float] | None = None
         self.path: deque[tuple[float, float]] = deque(maxlen=5000)
         self.found_at: list[tuple[float, float]] = []
-        self.readings: list[tuple[float, float, float]] = []
         self.found = 0
         self.range_m: float | None = None
         self._finds_id: int | None = None
@@ -99,7 +82,6 @@ class ConsoleView:
         if self._finds_id is not None and finds_id != self._finds_id and self.position is not None:
             self.found += (finds_id - self._finds_id) % 256
             self.found_at.append(self.position)
-            self.readings.clear()
         self._finds_id = finds_id
 
     def add_explanation(self, explanation: Explanation) -> None:
@@ -110,10 +92,7 @@ class ConsoleView:
         self.path.append(self.position)
         if d.found > self.found:
             self.found_at.append(self.position)
-            self.readings.clear()  # a new mailbox: earlier ranges were to the old one
         self.found = max(self.found, d.found)
-        self.readings.append((d.north, d.east, d.range_m))
-        del self.readings[:-40]
         self.texts.append(explanation.long)
         self.decisions += 1
         self.flagged += int(explanation.flagged)
@@ -164,8 +143,9 @@ class ConsoleView:
 
         for p in self.path:
             put(p, "·", "blue")
-        estimate = estimate_mailbox(self.readings)
-        put(estimate, "?", "yellow")
+        belief = self.last.belief if self.last is not None else None
+        for p in (belief.region if belief is not None else ()):
+            put(p, "?", "yellow")
         for p in self.found_at:
             put(p, "M", "bold green")
         put(self.position, "@", "bold cyan")
@@ -175,7 +155,7 @@ class ConsoleView:
                 text.append(char, style=style)
             if r < GRID_ROWS - 1:
                 text.append("\n")
-        return Panel(text, title=f"{self.size:g} m square (north up)", subtitle="@ drone ·path M found ?est.",
+        return Panel(text, title=f"{self.size:g} m square (north up)", subtitle="@ drone ·path M found ? belief",
                      expand=False)
 
     def render_bars(self) -> Panel:
@@ -201,6 +181,8 @@ class ConsoleView:
             rng = self.range_m if self.range_m is not None else d.range_m
             info.append(f"range {rng:.1f} m  found {self.found}\n")
             info.append(f"sigma {d.sigma:.2f} ({d.moves_failed} of {d.moves} moves off target)\n")
+            if e is not None and e.belief is not None:
+                info.append(f"mailbox {e.belief.words()}\n")
             if e is not None and e.method != "paper" and e.paper is not None:
                 info.append("last column: the paper's normalised Q-value\n")
             info.append(f"flagged (another move clearly better): {self.flagged} of {self.decisions}")

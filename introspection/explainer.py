@@ -22,8 +22,11 @@ from introspection.sentences import (explain_all, explain_why_not, honest_all, h
                                      honest_why_not, short_choice, short_why_not)
 from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS, action_columns
 from protocol.decision import Decision
+from protocol.mailbox_posterior import Belief, belief_of
 
 NO_SPREAD_NOTE = " All Q-values seen at this state so far are equal, so no move is preferred yet."
+END_PREFIX = "search ended at step "
+"""How the pilot's closing STATUSTEXT begins ("search ended at step 399: the battery failsafe is ...")."""
 FALLBACK_NOTE = " (This decision carries no {method} estimate: the paper's method is shown.)"
 
 VALUE_NAMES = action_columns("P")
@@ -66,6 +69,8 @@ class Explanation:
 
     seconds_per_move: float | None = None
     """Simulated seconds per move flown so far (None before the second decision)."""
+    belief: Belief | None = None
+    """Where the readings since the last find put the mailbox (the posterior the rollout estimate weighs)."""
 
     @property
     def claims(self) -> tuple[Claim, ...]:
@@ -113,6 +118,7 @@ class Explanation:
         row.update(zip(PAPER_COLUMNS, self.paper or (math.nan,) * len(ACTIONS)))
         row.update({"method": self.method, "sigma": d.sigma, "seconds_per_move": self.seconds_per_move,
                     "flagged": self.flagged, "claims": [c.as_dict() for c in self.claims],
+                    "belief": self.belief.words() if self.belief else "",
                     "degenerate": self.degenerate, "short": self.short, "long": self.long})
         return row
 
@@ -139,6 +145,20 @@ class Explainer:
         """Per pilot: (episode, step, time_usec) of its last decision."""
         self._pace: dict[Source, tuple[float, int]] = {}
         """Per pilot: (simulated seconds, moves) between consecutive decisions so far."""
+        self.explained = 0
+        self.flagged = 0
+        """Decisions explained and flagged so far, for the closing text."""
+        self._readings: dict[Source, tuple[int, int, list]] = {}
+        """Per pilot: (episode, finds, readings since the start or the last find)."""
+
+    def _belief(self, decision: Decision, source: Source) -> Belief:
+        """Where the readings since this pilot's last find (or episode start) put the mailbox."""
+        episode, finds, readings = self._readings.get(source, (-1, -1, []))
+        if (episode, finds) != (decision.episode, decision.found) or decision.step == 0:
+            readings = []  # a find or a new episode: earlier ranges were to another mailbox
+        readings.append((decision.north, decision.east, decision.range_m))
+        self._readings[source] = (decision.episode, decision.found, readings)
+        return belief_of(readings)[0]
 
     def _seconds_per_move(self, decision: Decision, source: Source) -> float | None:
         """Mean simulated seconds between consecutive decisions of this pilot (None until two were seen)."""
@@ -155,29 +175,46 @@ class Explainer:
             return float(carried)
         return total / moves if moves else None
 
+    def closing(self, pilot_text: str) -> str | None:
+        """The station's last text when a pilot says its search ended (None for any other text)."""
+        if not pilot_text.startswith(END_PREFIX):
+            return None
+        flagged = (f" Flagged: {self.flagged} of {self.explained} decisions (another move clearly better)."
+                   if self.method != "paper" else "")
+        return f"S{pilot_text[1:].rstrip('.')}.{flagged}"
+
     def explain(self, decision: Decision, source: Source = (0, 0)) -> Explanation:
         """Record the decision's Q-values in its state's history and explain it with the chosen method."""
+        e = self._explain(decision, source)
+        self.explained += 1
+        self.flagged += int(e.flagged)
+        return e
+
+    def _explain(self, decision: Decision, source: Source) -> Explanation:
         paper = self.paper.estimate(decision, source)
         pace = self._seconds_per_move(decision, source)
-        if self.method == "paper":
-            return self._paper_explanation(decision, source, paper, pace)
+        belief = self._belief(decision, source)
+        if self.method == "paper":  # exactly the paper's text; the belief is shown on the map only
+            return self._paper_explanation(decision, source, paper, pace, belief)
         est = self.estimator.estimate(decision)
         if est is None:
-            e = self._paper_explanation(decision, source, paper, pace)
+            e = self._paper_explanation(decision, source, paper, pace, belief)
             return Explanation(decision, source, e.probabilities, e.degenerate, e.short,
                                e.long + FALLBACK_NOTE.format(method=self.method), "paper", paper, e.probabilities,
-                               pace)
+                               pace, belief)
         long = honest_all(est, decision.action, step=decision.step, seconds_per_move=pace)
+        long += f" The readings put the mailbox {belief.words()}."
         return Explanation(decision, source, tuple(est.success), est.degenerate,
                            honest_short(est, decision.action, step=decision.step), long, self.method, est,
-                           tuple(paper.success), pace)
+                           tuple(paper.success), pace, belief)
 
     def _paper_explanation(self, decision: Decision, source: Source, paper: Estimate,
-                           pace: float | None = None) -> Explanation:
+                           pace: float | None = None, belief: Belief | None = None) -> Explanation:
         probs = tuple(paper.success)
         long = explain_all(probs, decision.action, step=decision.step) + (NO_SPREAD_NOTE if paper.degenerate else "")
         return Explanation(decision, source, probs, paper.degenerate,
-                           short_choice(probs, decision.action, step=decision.step), long, "paper", paper, probs, pace)
+                           short_choice(probs, decision.action, step=decision.step), long, "paper", paper, probs, pace,
+                           belief)
 
     def explain_message(self, msg: Any) -> Explanation:
         """Decode a DEBUG_FLOAT_ARRAY "xrl" and explain it; ValueError for a bad decision."""

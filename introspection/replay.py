@@ -40,6 +40,8 @@ class ReplayResult:
     texts: list[StatusText] = field(default_factory=list)
     duplicate_decisions: int = 0
     """Repeats of a decision already explained (a duplicating link): recorded, explained once."""
+    closings: list[tuple[int, str]] = field(default_factory=list)
+    """(decisions explained before it, text): the station's closing texts on a pilot's end of search."""
 
     @property
     def bad_bytes(self) -> int:
@@ -48,7 +50,17 @@ class ReplayResult:
 
     def regenerated_texts(self) -> list[str]:
         """The station texts the replay regenerates, in the order the live station sends them."""
-        return [text for e in self.explanations for text in e.texts]
+        out, closing = [], iter(self.closings)
+        nxt = next(closing, None)
+        for i, e in enumerate(self.explanations):
+            while nxt is not None and nxt[0] == i:
+                out.append(nxt[1])
+                nxt = next(closing, None)
+            out.extend(e.texts)
+        while nxt is not None:
+            out.append(nxt[1])
+            nxt = next(closing, None)
+        return out
 
     def station_texts(self, sysid: int | None = None, compid: int = STATION_COMPID) -> list[str]:
         """The (reassembled) STATUSTEXTs a live station sent, as recorded in the log.
@@ -103,6 +115,9 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
             whole = texts.add(msg)
             if whole is not None:
                 result.texts.append(whole)
+                closing = explainer.closing(whole.text) if whole.compid != STATION_COMPID else None
+                if closing is not None:
+                    result.closings.append((len(result.explanations), closing))
         elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg) and seen.first_time(msg):  # as live: once each
             try:
                 decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
@@ -116,7 +131,7 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
 
 CSV_FIELDS = ["sysid", "compid", "time_usec", "task", "episode", "step", "action", "state", "north", "east",
               "range_m", "found", *Q_COLUMNS, *P_COLUMNS, *STEP_COLUMNS, *PAPER_COLUMNS, "method", "sigma",
-              "seconds_per_move", "flagged", "claims", "degenerate", "short", "long"]
+              "seconds_per_move", "flagged", "claims", "belief", "degenerate", "short", "long"]
 
 
 def write_csv(result: ReplayResult, path: str | Path) -> Path:

@@ -29,7 +29,7 @@ from introspection.tlog import TlogWriter
 from protocol.decision import Decision, is_decision
 from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil, recv_datagram
 from protocol.signing import REJECTED, rejection_kind
-from protocol.statustext import TextIds, statustext_messages
+from protocol.statustext import Reassembler, TextIds, statustext_messages
 
 HEARTBEAT_PERIOD = 1.0
 """Seconds between our heartbeats (wall clock: it tells other processes we are alive)."""
@@ -62,6 +62,8 @@ class Station:
         self.on_explanation = on_explanation
         self.on_warning = on_warning or (lambda text: print(f"station: {text}", file=sys.stderr, flush=True))
         self.text_ids = TextIds()
+        self._heard = Reassembler()
+        """Other components' STATUSTEXTs, reassembled: a pilot's end of search gets the station's closing text."""
         self.decisions = 0
         self.bad_decisions = 0
         self.seen = SeenDecisions()
@@ -121,6 +123,14 @@ class Station:
         self.last_message_time = time.monotonic()
         if self.tlog is not None:
             self.tlog.write(msg, getattr(msg, "_timestamp", None))
+        if mtype == "STATUSTEXT" and msg.get_srcComponent() != STATION_COMPID:
+            whole = self._heard.add(msg)
+            closing = self.explainer.closing(whole.text) if whole is not None else None
+            if closing is not None:
+                for out in statustext_messages(closing, self.text_ids, mavlink.MAV_SEVERITY_NOTICE):
+                    self.send(out)
+                if self.tlog is not None:
+                    self.tlog.flush()
         if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg) and self.seen.first_time(msg):
             try:
                 decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from rich.console import Console
 
-from introspection.console import ConsoleView, bar, estimate_mailbox
+from introspection.console import ConsoleView, bar
 from introspection.explainer import Explainer
 from protocol.mavlink import mavlink
 from synthetic import decisions
@@ -22,13 +22,17 @@ def _render(view) -> str:
     return console.export_text()
 
 
-def test_estimate_mailbox_from_ranges():
-    box = (12.0, 30.0)
-    readings = [(n, e, ((n - box[0]) ** 2 + (e - box[1]) ** 2) ** 0.5) for n, e in [(0, 0), (5, 1), (3, 9), (20, 4)]]
-    assert estimate_mailbox(readings) == pytest.approx(box, abs=1e-6)
-    assert estimate_mailbox(readings[:2]) is None
-    collinear = [(float(i), 0.0, 3.0) for i in range(5)]
-    assert estimate_mailbox(collinear) is None
+def test_map_marks_where_the_readings_put_the_mailbox():
+    """The '?' cells are the posterior's region the long text describes, and the panel says it in words."""
+    view = ConsoleView()
+    explainer = Explainer()
+    for d in decisions(3):
+        view.add_explanation(explainer.explain(d))
+    belief = view.last.belief
+    assert belief is not None and belief.region
+    text = _render(view)
+    assert "?" in view.render_square().renderable.plain
+    assert f"mailbox {belief.words()}" in text
 
 
 def test_view_shows_mode_bars_path_and_texts():

@@ -20,6 +20,7 @@ from introspection.station import Station
 from introspection.tlog import TlogWriter
 from protocol.decision import Decision
 from protocol.mavlink import connect, mavlink
+from protocol.statustext import TextIds, statustext_messages
 from station_support import Pilot
 from synthetic import decisions
 from xdrone.scenario.processes import end_process, free_udp_port
@@ -135,6 +136,26 @@ def test_live_tlog_replays_to_the_same_texts(station_thread):
     result = replay_once_logged(station, tlog_path)
     assert result.regenerated_texts() == pilot.whole
     assert result.live_match() is True
+
+
+def test_the_pilots_end_of_search_is_the_stations_last_text(station_thread):
+    """A pilot's "search ended at step N: why" (chunked, NOTICE) gets the station's closing text, live and in replay."""
+    station, pilot, tlog_path = station_thread
+    pilot.wait_for_station()
+    ds = list(decisions(6, seed=9))
+    pilot.explain(ds)
+    end = "search ended at step 6: the battery failsafe is bringing the vehicle home"
+    for msg in statustext_messages(end, TextIds(), mavlink.MAV_SEVERITY_NOTICE):
+        pilot.conn.mav.send(msg)
+    pilot.wait_texts(2 * len(ds) + 1)
+    last = pilot.whole[-1]
+    assert last.startswith("Search ended at step 6: the battery failsafe is bringing the vehicle home.")
+    assert f"of {len(ds)} decisions" in last
+    result = replay_once_logged(station, tlog_path)
+    assert result.regenerated_texts() == pilot.whole and result.live_match() is True
+    pilot.conn.mav.statustext_send(mavlink.MAV_SEVERITY_INFO, b"an ordinary text")  # no closing for others
+    pilot.pump(0.3)
+    assert pilot.whole[-1] == last
 
 
 # -- the real CLI, as a separate process ---------------------------------------------------------

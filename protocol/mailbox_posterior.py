@@ -1,0 +1,124 @@
+"""Where the range readings put the mailbox: the one posterior, and its description in words.
+
+The rollout estimate weighs every cell centre by how well it explains the (north, east, range)
+readings since the start or the last find: Gaussian range errors of `range_sigma` metres, uniform
+prior, and no mailbox on a cell the drone stood on (it would have been found). The station says the
+same posterior in words ("within 3 m of N31 E27, 80 %", "anywhere on a ring 12 m away") and marks it
+on the console map. It lives here, below the learner and the station, so that both use this one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+RANGE_SIGMA_M = 0.3
+"""The range reading's standard error the flight assumes where it has not learnt one (noise and position error)."""
+MASS = 0.8
+"""The share of the posterior a description covers."""
+SPOT_RADIUS_M = 6.0
+"""A region this tight is "within R m of" a point; wider ones are a ring or a spread."""
+RING_WIDTH_M = 3.0
+"""Candidates whose distances from the drone spread less than this lie "on a ring"."""
+ARC_CONCENTRATION = 0.7
+"""A ring whose candidates' mean direction vector is longer than this is an arc to one side (about 90 degrees)."""
+MAX_REGION = 400
+"""Region cells kept for the map (a 40 m square has 1600)."""
+COMPASS = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
+
+
+def compass(north: float, east: float) -> str:
+    """The eight-point compass name of a direction given as (north, east)."""
+    return COMPASS[int(round(math.degrees(math.atan2(east, north)) / 45.0)) % 8]
+
+
+def cell_centres(size: float, cell: float) -> np.ndarray:
+    """Every cell centre of the square as (north, east) rows, north-major."""
+    c = (np.arange(int(round(size / cell))) + 0.5) * cell
+    n, e = np.meshgrid(c, c, indexing="ij")
+    return np.stack([n.ravel(), e.ravel()], axis=1)
+
+
+def posterior(history: np.ndarray, centres: np.ndarray, found_radius: float, range_sigma: float) -> np.ndarray:
+    """P(mailbox at each centre | the (north, east, range) readings since the last find), uniform prior."""
+    h = np.asarray(history, dtype=float).reshape(-1, 3)
+    s = max(range_sigma, 1e-3)  # a floor keeps exact grid readings from dividing by zero
+    pred = np.hypot(centres[:, None, 0] - h[None, :, 0], centres[:, None, 1] - h[None, :, 1])
+    loglik = -0.5 * (((pred - h[None, :, 2]) / s) ** 2).sum(axis=1)
+    # the mailbox was not found at any cell the drone stood on since (the find would have ended the search)
+    visited = (pred < found_radius).any(axis=1)
+    loglik[visited] = -np.inf
+    if not np.isfinite(loglik).any():
+        loglik = np.zeros(len(centres))
+        loglik[visited] = -np.inf
+    w = np.exp(loglik - loglik.max())
+    return w / w.sum()
+
+
+@dataclass(frozen=True)
+class Belief:
+    """A posterior summed up: a spot (centre, radius), a ring (distance from the drone), or a spread."""
+
+    kind: str
+    """"spot", "ring", "arc" or "spread"."""
+    north: float
+    east: float
+    """Spot and spread: the centre; ring: the drone; arc: the arc's mean direction from the drone (a unit vector)."""
+    radius_m: float
+    """Spot: the radius holding `mass`; ring: its distance from the drone; spread: the region's mean distance."""
+    mass: float
+    cells: int
+    """Cells holding `mass` of the posterior."""
+    region: tuple[tuple[float, float], ...] = ()
+    """Those cells' centres (north, east), most likely first: what the console marks."""
+
+    def words(self) -> str:
+        """ "within 3 m of N31 E27 (80 %)", "anywhere on a ring 12 m away", "anywhere in 300 cells"."""
+        if self.kind == "spot":
+            return (f"within {max(1, round(self.radius_m))} m of N{round(self.north)} E{round(self.east)} "
+                    f"({round(self.mass * 100)} %)")
+        if self.kind == "ring":
+            return f"anywhere on a ring {round(self.radius_m)} m away"
+        if self.kind == "arc":
+            return f"on an arc {round(self.radius_m)} m away to the {compass(self.north, self.east)}"
+        return f"anywhere in {self.cells} cells ({round(self.mass * 100)} %)"
+
+    def as_dict(self) -> dict:
+        """The record form."""
+        return {"kind": self.kind, "north": round(self.north, 2), "east": round(self.east, 2),
+                "radius_m": round(self.radius_m, 2), "mass": round(self.mass, 3), "cells": self.cells,
+                "words": self.words()}
+
+
+def describe(weights: np.ndarray, centres: np.ndarray, drone: tuple[float, float]) -> Belief:
+    """The smallest set of cells holding MASS of the posterior, described as a spot, a ring or a spread."""
+    order = np.argsort(-weights, kind="stable")
+    cum = np.cumsum(weights[order])
+    k = int(np.searchsorted(cum, MASS - 1e-12) + 1)
+    top, w = centres[order[:k]], weights[order[:k]]
+    mass = float(cum[k - 1])
+    region = tuple((float(n), float(e)) for n, e in top[:MAX_REGION])
+    mean = (w[:, None] * top).sum(axis=0) / w.sum()
+    radius = float(np.max(np.hypot(top[:, 0] - mean[0], top[:, 1] - mean[1]))) if k > 1 else 0.5
+    if radius <= SPOT_RADIUS_M:
+        return Belief("spot", float(mean[0]), float(mean[1]), radius, mass, k, region)
+    dist = np.hypot(top[:, 0] - drone[0], top[:, 1] - drone[1])
+    if float(dist.max() - dist.min()) <= RING_WIDTH_M:
+        ang = np.arctan2(top[:, 1] - drone[1], top[:, 0] - drone[0])
+        vec = np.array([np.average(np.cos(ang), weights=w), np.average(np.sin(ang), weights=w)])
+        if np.hypot(*vec) > ARC_CONCENTRATION:  # the candidates lie to one side: say which
+            unit = vec / np.hypot(*vec)
+            return Belief("arc", float(unit[0]), float(unit[1]), float(np.average(dist, weights=w)), mass, k, region)
+        return Belief("ring", float(drone[0]), float(drone[1]), float(np.average(dist, weights=w)), mass, k, region)
+    return Belief("spread", float(mean[0]), float(mean[1]), float(np.average(dist, weights=w)), mass, k, region)
+
+
+def belief_of(readings: list[tuple[float, float, float]], size: float = 40.0, cell: float = 1.0,
+              found_radius: float = 0.5, range_sigma: float = RANGE_SIGMA_M) -> tuple[Belief, np.ndarray, np.ndarray]:
+    """(description, weights, centres) of the readings since the last find; the drone is at the last reading."""
+    centres = cell_centres(size, cell)
+    w = posterior(np.asarray(readings, dtype=float), centres, found_radius, range_sigma)
+    last = readings[-1]
+    return describe(w, centres, (float(last[0]), float(last[1]))), w, centres
