@@ -3,10 +3,8 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-# Two test processes (pytest-xdist): here the suite takes 5.7-7.2 min in two workers, 10.6 min with both
-# pinned to one core, and roughly 15 in one process (an interrupted run, 2026-12-22). CI behaves like one
-# core: it took 1141 s at stop 13 for a suite that took 9.5 min here in two workers. `make test WORKERS=1`
-# runs one process; every test picks its own ports and writes to its own tmp_path.
+# Two test processes (pytest-xdist): the suite takes several minutes in two workers and roughly twice as long
+# in one. `make test WORKERS=1` runs one process; every test picks its own ports and writes to its own tmp_path.
 WORKERS ?= 2
 
 .PHONY: demo test test-quick install clean

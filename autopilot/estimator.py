@@ -77,7 +77,7 @@ class AxisKalman:
     F, B, Q, H and R are all block-diagonal per axis (constant-acceleration model driven by the
     IMU, measurements of position and velocity on each axis, independent noises), and the
     covariance starts diagonal, so the 6-state filter never couples two axes: this is the same
-    filter written out per 2x2 block, Joseph-form update as filterpy's (tests/test_estimator_filter.py
+    filter written out per 2x2 block, Joseph-form update as filterpy's (tests/test_autopilot_estimator_filter.py
     holds it to filterpy's KalmanFilter to ~1e-12). Per axis the covariance is (a, b, c) =
     (var p, cov p v, var v). Plain floats: a GPS update costs a fraction of the numpy calls.
     """

@@ -53,7 +53,7 @@ def one_run(seed: int, per_run: int, runs: int) -> dict:
     at = None
     try:
         # the attack is on the fence, not the takeoff limit: 8 m/s with 3 m/s gusts (the last run) is over the
-        # default TKOFF_WIND_MAX of 10 m/s about one instant in four (tests/test_faults_weather.py does the same)
+        # default TKOFF_WIND_MAX of 10 m/s about one instant in four (tests/test_vehicle_weather.py does the same)
         at, res = attacked_vehicle(per_run, seed, speed, from_deg, gust, params={"TKOFF_WIND_MAX": 15})
         rec.update(res)
         hb = at.wait_message("HEARTBEAT")

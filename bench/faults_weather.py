@@ -54,7 +54,7 @@ def sweep(speeds, dirs, gusts, seed: int) -> list[dict]:
                     at = Autotest(*args)
                     at.set_param("SR_BUDGET_BPS", 0)  # SIM_STATE at 20 Hz simulated: no bandwidth cap on this link
                     # the sweep is about the flight, not the takeoff limit (part 2 keeps the real one): 8 m/s with
-                    # 3 m/s gusts is over the default 10 m/s about one instant in four (tests/test_faults_weather.py)
+                    # 3 m/s gusts is over the default 10 m/s about one instant in four (tests/test_vehicle_weather.py)
                     at.set_param("TKOFF_WIND_MAX", 15)
                     rec.update(weather_flight(at, d))
                     rec["completed"] = True

@@ -114,7 +114,7 @@ class Counts:
     """Held back for reordering, but nothing overtook it within REORDER_HOLD_S: delivered late instead."""
 
     def as_dict(self) -> dict:
-        """Plain dict for the stats JSON (the keys the issue names: in, out)."""
+        """Plain dict for the stats JSON: counts per direction under "in" and "out"."""
         d = asdict(self)
         received, sent = d.pop("received"), d.pop("sent")
         return {"in": received, **d, "out": sent}

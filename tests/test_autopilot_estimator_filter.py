@@ -20,7 +20,7 @@ TOL = 1e-12
 
 
 class FilterpyReference:
-    """The former filter: filterpy's 6-state KalmanFilter with the matrices the estimator used to build."""
+    """The reference filter: filterpy's 6-state KalmanFilter with the block-diagonal matrices."""
 
     def __init__(self, config: EstimatorConfig) -> None:
         self.config = config

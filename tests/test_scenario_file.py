@@ -25,7 +25,7 @@ found_within_steps = 50
 
 @pytest.fixture
 def folder(tmp_path):
-    # Validation loads the model (issue 9, defect 4): a real one, as the pilot would fly it.
+    # Validation loads the model: a real one, as the pilot would fly it.
     shutil.copy(Path(__file__).resolve().parents[1] / "mission_files/models/episodic-history/model.zip",
                 tmp_path / "model.zip")
     return tmp_path

@@ -3,7 +3,7 @@
 Locally the grid's units (`learner.experiments.sweep_ray.units`: with the batched trainer the seeds of one
 task, observation mode and setting train as one batch) go to a pool of worker processes; with
 `cluster="ray"` each unit is a Ray task. Both run the same worker code, so the same seeds give
-the same agents and numbers (tests/test_sweep.py compares the two).
+the same agents and numbers (tests/test_learner_sweep.py compares the two).
 
 Writes into the output folder: one folder per agent (`<setting>/<obs>/<task>/seed<N>`, as
 `xdrone reproduce` writes them), `sweep.csv` (one row per agent), `sweep.md` (per setting, task

@@ -17,7 +17,7 @@ Modes:
 - `belief`: `history` plus what a filter over every reading since the start (or the last find) makes of
   them (`learner.task.belief`): the share of the mailbox cells still possible in each move's direction, how
   many are possible and their mean Manhattan distance (14 floats). `history2` remembers two steps; the
-  belief summarises all of them, which is what the shortest search needs (issue 10 item 4).
+  belief summarises all of them, which is what the shortest search needs.
 
 Each component is divided by its range so the network sees values in [0, 1] (the sign in
 [-1, 1]); the discrete values themselves are kept in `ObservationBuilder.discrete` for logs and
