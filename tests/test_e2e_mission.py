@@ -1,5 +1,6 @@
 """End to end: vehicle, ground station and pilot as processes over UDP, as `xdrone mission` runs them."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -63,6 +64,14 @@ min_explanations = 5
     regenerated = [text for d in doc["decisions"] for text in (d["short"], d["long"])]
     assert len(live) == 2 * report["steps"] and live == regenerated
     assert doc["summary"]["live_match"] is True
+    # the mission's decisions.csv: one record per decision, with the claims its text makes
+    with (out / "decisions.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["step"]) for r in rows] == [d["step"] for d in doc["decisions"]]
+    claims = [json.loads(r["claims"]) for r in rows]
+    assert claims == [d["claims"] for d in doc["decisions"]] and sum(map(bool, claims)) >= 0.9 * len(rows)
+    assert all(set(c) == {"better", "worse", "measure", "difference", "stderr"} for row in claims for c in row)
+    assert all(r["belief"] for r in rows) and report["artefacts"]["decisions_csv"] == str(out / "decisions.csv")
 
 
 def test_pilot_against_a_vehicle_that_refuses_a_move(tmp_path):

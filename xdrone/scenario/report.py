@@ -7,7 +7,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from introspection.replay import iter_log, replay_log, summary
+from introspection.replay import iter_log, replay_log, summary, write_csv
 from protocol.mavlink import VEHICLE_SYSID
 from xdrone.scenario.file import Scenario
 from xdrone.scenario.launcher import ScenarioRun
@@ -45,6 +45,8 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
                                                                                        "found_steps": [], "refusals": []}
     replay = replay_log(run.tlog) if run.tlog.exists() else None
     rep_summary = summary(replay) if replay else {}
+    # every decision's record (texts, estimates, claims, flag, belief), as `xdrone replay --csv` writes it
+    decisions_csv = write_csv(replay, run.out / "decisions.csv") if replay else None
     explanations = len(replay.station_texts(sysid=s.station.sysid)) // 2 if replay else 0
     excursion, breaches = fence_excursion(run.tlog, s.world.size) if run.tlog.exists() else (math.nan, [])
     checks: list[Check] = [Check("pilot finished", 0, run.pilot_code, run.pilot_code == 0)]
@@ -95,7 +97,8 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         "monitor_texts_seen": len(run.monitor_texts), "fence_excursion_m": round(excursion, 3),
         "replay": rep_summary, "decisions": decisions, "lost_decisions": decisions["lost"], "moves": moves,
         "links": run.relays, "gps_dropout": run.gps_dropout,
-        "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out)},
+        "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out),
+                      "decisions_csv": str(decisions_csv) if decisions_csv else None},
     }
 
 
