@@ -1,9 +1,11 @@
 """The kinematic grid world used for training: 1 m moves in the four directions inside the square.
 
 The rules of a grid step are written once here, as functions of columns: each takes plain Python numbers (one
-drone, `GridWorld` under the Gymnasium env) or numpy columns (N drones: the rollouts, evaluation, finds and the
-batched trainer), with the same float64 arithmetic in the same order either way, so one drone and a batch of them
-give the same bits.
+drone: `GridWorld` under the Gymnasium env, and the batched trainer's agents one by one) or numpy columns (N drones:
+the rollouts, evaluation, finds and truth), with the same float64 arithmetic in the same order either way, so one
+drone and a batch of them give the same bits. For plain numbers they use math and Python's round (numpy costs about
+a microsecond per call on a scalar, several times the arithmetic); both round half to even and take IEEE square
+roots.
 
 - `inside`: the border rule (a move whose target leaves the square is refused, the drone stays);
 - `centre_range`: the range from a cell centre to a mailbox, sqrt(dn^2 + de^2) (on the grid's cell-centre
@@ -19,7 +21,9 @@ give the same bits.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,14 +60,17 @@ def centre(index, cell: float):
 
 def cell_index(metres, config: WorldConfig):
     """The cell index (along one axis) of a position in metres, clipped to the square."""
-    return np.minimum(np.maximum(np.floor(np.divide(metres, config.cell)), 0), config.cells - 1)
+    if isinstance(metres, (int, float)):
+        return min(max(math.floor(metres / config.cell), 0), config.cells - 1)
+    return np.minimum(np.maximum(np.floor(metres / config.cell), 0), config.cells - 1)
 
 
 def centre_range(north, east, box_north, box_east, cell: float):
     """Horizontal range from the centre of cell (north, east) to the mailbox at (box_north, box_east) metres."""
-    dn = centre(north, cell) - box_north
-    de = centre(east, cell) - box_east
-    return np.sqrt(dn * dn + de * de)
+    dn = (north + 0.5) * cell - box_north  # `centre`, inline: this runs several times per step and agent
+    de = (east + 0.5) * cell - box_east
+    # IEEE square roots, math's and numpy's alike: correctly rounded, so one drone and a batch agree.
+    return math.sqrt(dn * dn + de * de) if isinstance(dn, float) else np.sqrt(dn * dn + de * de)
 
 
 def is_found(range_m, config: WorldConfig):
@@ -73,6 +80,8 @@ def is_found(range_m, config: WorldConfig):
 
 def searched_change(before, after, found):
     """The range change of a step: after - before, or -before after a find (see the module docstring)."""
+    if isinstance(before, float):
+        return -before if found else after - before
     return np.where(found, -before, after - before)
 
 
@@ -88,12 +97,17 @@ def range_bins(range_m, config: WorldConfig, distance_bin: float = 1.0):
 
 def round_bins(range_m, distance_bin: float, top: int):
     """`range_bins` with the largest bin given (for tables built before a config is at hand)."""
-    return np.minimum(np.maximum(np.rint(np.divide(range_m, distance_bin)), 0), top)
+    # Python's round and numpy's rint both round half to even.
+    if isinstance(range_m, (int, float)):
+        return min(max(round(range_m / distance_bin), 0), top)
+    return np.minimum(np.maximum(np.rint(range_m / distance_bin), 0), top)
 
 
 def change_steps(change_m):
     """A range change in metres as whole 0.1 m steps (half to even), clipped to one move's worth."""
-    return np.minimum(np.maximum(np.rint(np.multiply(change_m, CHANGE_STEPS)), -CHANGE_STEPS), CHANGE_STEPS)
+    if isinstance(change_m, (int, float)):
+        return min(max(round(change_m * CHANGE_STEPS), -CHANGE_STEPS), CHANGE_STEPS)
+    return np.minimum(np.maximum(np.rint(change_m * CHANGE_STEPS), -CHANGE_STEPS), CHANGE_STEPS)
 
 
 def at_limit(steps, limit: int | None):
@@ -132,9 +146,9 @@ def random_cell(rng: np.random.Generator, cells: int) -> tuple[int, int]:
     return int(rng.integers(0, cells)), int(rng.integers(0, cells))
 
 
-@dataclass(frozen=True)
-class MoveResult:
-    """What one move did: refused at the border or not, the range before and after, a find."""
+class MoveResult(NamedTuple):
+    """What one move did: refused at the border or not, the range before and after, a find (a named tuple: one is
+    made on every step of every agent)."""
 
     refused: bool
     range_before: float
@@ -170,8 +184,8 @@ class GridWorld:
     @property
     def range(self) -> float:
         """Horizontal distance to the current mailbox in metres."""
-        box = self.world.mailbox
-        return float(centre_range(self.cell[0], self.cell[1], box[0], box[1], self.config.cell))
+        (n, e), (box_n, box_e) = self.cell, self.world.mailbox
+        return centre_range(n, e, box_n, box_e, self.config.cell)
 
     def move(self, action: int) -> MoveResult:
         """Move one cell; a move out of the square is refused and the drone stays."""
@@ -182,7 +196,7 @@ class GridWorld:
             return MoveResult(True, before, before, False)
         self.cell = (n, e)
         after = self.range
-        found = bool(is_found(after, self.config))
+        found = is_found(after, self.config)
         if found:
             self.world.register_find()
         return MoveResult(False, before, after, found)

@@ -21,17 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from flightsim.grid import GridWorld, at_limit, centre_range, change_steps, move_batch, range_bins, searched_change
-from learner.task.observation import distance_bins, encode_rows
-from learner.task.rewards import outcome, stacked, step_reward
+from flightsim.grid import GridWorld, change_steps, round_bins
+from learner.task.observation import distance_bins, encode_columns
+from learner.task.search_env import task_step
 from protocol.state import history_steps
-
-NO_LIMIT = np.iinfo(np.int64).max
-"""The step limit of an agent without one (the non-episodic task)."""
 
 
 class GridBatch:
-    """The state the step needs (cells, mailboxes, step counts, memory), kept beside the agents' environments."""
+    """The state the step needs (step counts, remembered changes and actions), kept beside the agents' environments."""
 
     def __init__(self, envs: list) -> None:
         self.envs = envs
@@ -41,19 +38,14 @@ class GridBatch:
         self.mode = e0.obs_mode
         self.history = history_steps(e0.obs_mode)
         """(range change, previous action) pairs the observation holds (0, 1 or 2)."""
-        n = len(envs)
-        self.episodic = np.array([e.task == "episodic" for e in envs])
-        self.limit = np.array([e.limit if e.limit is not None else NO_LIMIT for e in envs], dtype=np.int64)
+        # Plain Python lists and ints: the step works per agent in Python numbers.
+        self.episodic = [e.task == "episodic" for e in envs]
         self.last = max(cfg.cells - 1, 1)
         self.bins = distance_bins(cfg, e0.builder.distance_bin)
-        self.spec = stacked([e.rewards for e in envs])
-        self.cell = np.zeros((n, 2), dtype=np.int64)
-        self.mailbox = np.zeros((n, 2))
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.delta = np.zeros((n, self.history), dtype=np.int64)
-        """Per agent, the range changes (decimetres) its observation holds, the latest first; `prev` the actions."""
-        self.prev = np.full((n, self.history), -1, dtype=np.int64)
-        for k in range(n):
+        self.steps = [0] * len(envs)
+        self.memory: list[tuple[tuple[int, int], ...]] = [()] * len(envs)
+        """Per agent, the (change, action) pairs its observation holds, the latest first."""
+        for k in range(len(envs)):
             self._read(k)
 
     @staticmethod
@@ -66,36 +58,30 @@ class GridBatch:
     def _read(self, k: int) -> None:
         """Take agent k's state from its environment (after a reset)."""
         e = self.envs[k]
-        self.cell[k] = e.backend.cell
-        self.mailbox[k] = e.backend.world.mailbox
-        self.steps[k] = e.steps
-        for h, (delta, prev) in enumerate(e.builder.discrete.memory(self.mode)):
-            self.delta[k, h], self.prev[k, h] = delta, prev
+        self.steps[k] = int(e.steps)
+        self.memory[k] = e.builder.discrete.memory(self.mode)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every agent's move: (next observations, rewards, terminated, truncated, found), as env.step returns them."""
-        cfg = self.cfg
-        actions = np.asarray(actions, dtype=np.int64)
-        self.steps += 1
-        self.cell, m = move_batch(self.cell, self.mailbox, actions, cfg)
-        for k in np.flatnonzero(m.found):
-            world = self.envs[k].backend.world
-            world.register_find()  # the world's own respawn (non-episodic)
-            self.mailbox[k] = world.mailbox
-        limit = at_limit(self.steps, self.limit)
-        rewards = step_reward(self.spec, outcome(m.refused, m.before, m.after, m.found, limit & self.episodic))
-        # The observation, with the range now reported (after a find, to the next mailbox).
-        now = centre_range(self.cell[:, 0], self.cell[:, 1], self.mailbox[:, 0], self.mailbox[:, 1], cfg.cell)
-        if self.history:
-            # ObservationBuilder.step: this step's (change, action) first, then what is kept of the steps before.
-            delta = change_steps(searched_change(m.before, m.after, m.found)).astype(np.int64)
-            self.delta = np.concatenate([delta[:, None], self.delta[:, :-1]], axis=1)
-            self.prev = np.concatenate([actions[:, None], self.prev[:, :-1]], axis=1)
-        memory = [(self.delta[:, h], self.prev[:, h]) for h in range(self.history)]
-        obs = encode_rows(self.cell[:, 0], self.cell[:, 1], range_bins(now, cfg), memory, self.last, self.bins)
-        terminated = self.episodic & m.found
-        truncated = limit & ~terminated
-        return obs, rewards, terminated, truncated, m.found
+        last, bins, history = self.last, self.bins, self.history
+        n = len(self.envs)
+        rows, rewards, terminated, truncated, found = [], [0.0] * n, [False] * n, [False] * n, [False] * n
+        for k, a in enumerate(actions.tolist()):
+            e = self.envs[k]
+            self.steps[k] += 1
+            # The env's own task step on its own backend (move, reward, range change, ends).
+            res, rewards[k], change, terminated[k], truncated[k] = task_step(e.backend, a, self.steps[k], e.limit,
+                                                                             self.episodic[k], e.rewards)
+            found[k] = res.found
+            # The observation as ObservationBuilder.step makes it (the cell, the range now reported: after a find,
+            # to the next mailbox), without its Discrete states.
+            x, y = e.backend.cell
+            if history:
+                self.memory[k] = ((change_steps(change), a), *self.memory[k])[:history]
+            now = e.backend.range if res.found else res.range_after  # a respawn moved the mailbox
+            rows.append(encode_columns(x, y, round_bins(now, 1.0, bins), self.memory[k], last, bins))
+        return (np.array(rows, dtype=np.float32), np.array(rewards), np.array(terminated), np.array(truncated),
+                np.array(found))
 
     def reset(self, k: int) -> np.ndarray:
         """Agent k's auto-reset (DummyVecEnv's: no seed, the env's own stream); its first observation."""

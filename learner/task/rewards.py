@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import product
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,9 +44,8 @@ class RewardSpec:
     """Where it comes from, in one line."""
 
 
-@dataclass(frozen=True)
-class StepOutcome:
-    """What happened on one step, as far as the reward is concerned."""
+class StepOutcome(NamedTuple):
+    """What happened on one step, as far as the reward is concerned (a named tuple: one is made on every step)."""
 
     refused: bool = False
     closer: bool = False
@@ -79,11 +79,15 @@ def check_reward(task: str, reward: str | None = None) -> str:
 def outcome(refused, range_before, range_after, found, time_limit=False) -> StepOutcome:
     """Classify a step from the ranges before and after the move (plain values for one step, or numpy columns
     for a batch of them)."""
-    moved = np.logical_not(refused)
+    moved = _not(refused)
     closer = (found | (range_after < range_before)) & moved
-    farther = np.logical_not(closer) & (range_after > range_before) & moved
-    return StepOutcome(refused=refused, closer=closer, farther=farther, found=found,
-                       time_limit=time_limit & np.logical_not(found))
+    farther = _not(closer) & (range_after > range_before) & moved
+    return StepOutcome(refused, closer, farther, found, time_limit & _not(found))
+
+
+def _not(flag):
+    # `not` for one step's bool (numpy's logical_not costs a microsecond on a scalar), `~` for a column of them.
+    return ~flag if isinstance(flag, np.ndarray) else not flag
 
 
 def step_reward(spec: RewardSpec, o: StepOutcome):

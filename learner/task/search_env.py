@@ -16,11 +16,11 @@ from gymnasium import spaces
 from flightsim.grid import EPISODE_LIMIT, MoveResult, at_limit, searched_change
 from flightsim.world import WorldConfig
 from learner.task.observation import ObservationBuilder, check_mode
-from learner.task.rewards import REWARDS, check_reward, max_reward, outcome, step_reward
+from learner.task.rewards import REWARDS, RewardSpec, check_reward, max_reward, outcome, step_reward
 from protocol.actions import N_ACTIONS
 from protocol.tasks import TASKS, check_task
 
-__all__ = ["TASKS", "EPISODE_LIMIT", "Backend", "check_task", "MailboxSearchEnv"]
+__all__ = ["TASKS", "EPISODE_LIMIT", "Backend", "check_task", "task_step", "MailboxSearchEnv"]
 
 
 class Backend(Protocol):
@@ -41,6 +41,18 @@ class Backend(Protocol):
 
     def move(self, action: int) -> MoveResult:
         """Execute one move."""
+
+
+def task_step(backend: Backend, action: int, steps: int, limit: int | None, episodic: bool,
+              rewards: RewardSpec) -> tuple[MoveResult, float, float, bool, bool]:
+    """Step `steps` of the task on one backend: (what the move did, the reward, the range change the observation
+    reports, terminated, truncated). The env's step, and the batched trainer's for each of its agents."""
+    res = backend.move(action)
+    reached = at_limit(steps, limit)
+    o = outcome(res.refused, res.range_before, res.range_after, res.found, time_limit=reached and episodic)
+    terminated = episodic and res.found
+    return (res, float(step_reward(rewards, o)), float(searched_change(res.range_before, res.range_after, res.found)),
+            terminated, reached and not terminated)
 
 
 class MailboxSearchEnv(gym.Env):
@@ -85,19 +97,13 @@ class MailboxSearchEnv(gym.Env):
         if not 0 <= action < N_ACTIONS:  # Discrete.contains, without its numpy conversions
             raise ValueError(f"action must be 0..{N_ACTIONS - 1}, got {action!r}")
         self.steps += 1
-        res = self.backend.move(action)
-        limit = at_limit(self.steps, self.limit)
-        o = outcome(res.refused, res.range_before, res.range_after, res.found,
-                    time_limit=limit and self.task == "episodic")
-        reward = step_reward(self.rewards, o)
+        res, reward, change, terminated, truncated = task_step(self.backend, action, self.steps, self.limit,
+                                                               self.task == "episodic", self.rewards)
         self.finds += int(res.found)
-        change = float(searched_change(res.range_before, res.range_after, res.found))
         obs = self.builder.step(action, *self.backend.position, self.backend.range, change, res.found)
-        terminated = self.task == "episodic" and res.found
-        truncated = limit and not terminated
         info = self._info()
         info.update(refused=res.refused, found=res.found)
-        return obs, float(reward), terminated, truncated, info
+        return obs, reward, terminated, truncated, info
 
     def _info(self) -> dict:
         # Kept to plain numbers (SB3's DummyVecEnv deep-copies the info of every step) and to
