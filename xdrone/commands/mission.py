@@ -38,16 +38,16 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
     report = build_report(scenario, run)
     import json
 
+    from introspection.sentences import plural
+
     flown = json.loads(run.flight_log.read_text())["steps"] if run.flight_log.exists() else None
     fig = mission_figure(run.tlog, scenario.world.size, out / "path.png",
-                         f"{scenario.mission.name}: {report['steps']} steps, {report['finds']} finds",
+                         f"{scenario.mission.name}: {plural(report['steps'], 'step')}, {plural(report['finds'], 'find')}",
                          scenario.mailbox_list(), flown) if run.tlog.exists() else None
     report["artefacts"]["figure"] = str(fig) if fig else None
     report["drawn"] = list(scenario.drawn)
     path = write_report(report, out / "report.json")
-    lost = f", {report['lost_decisions']} decisions lost on the links" if scenario.faults is not None else ""
-    print(f"{report['steps']} steps, {report['finds']} finds, {report['refused_moves']} refused moves, "
-          f"{report['explanations']} explanations{lost}, {report['wall_time_s']:.1f} s")
+    print(summary_line(report, scenario.faults is not None))
     for c in report["checks"]:
         print(f"  [{'PASS' if c['passed'] else 'FAIL'}] {c['name']}: expected {c['expected']}, got {c['actual']}")
     if report["child_failure"]:
@@ -57,3 +57,18 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
     print(f"report: {path}")
     print(f"output: {out}")
     return report
+
+
+def summary_line(report: dict, faults: bool = False) -> str:
+    """The report in one line: "38 steps, 1 find, 0 refused moves, 12 explanations, 4.1 s; ended by episodes"."""
+    from introspection.sentences import plural
+
+    lost = f", {plural(report['lost_decisions'], 'decision')} lost on the links" if faults else ""
+    line = (f"{plural(report['steps'], 'step')}, {plural(report['finds'], 'find')}, "
+            f"{plural(report['refused_moves'], 'refused move')}, {plural(report['explanations'], 'explanation')}"
+            f"{lost}, {report['wall_time_s']:.1f} s")
+    if report.get("ended_by"):
+        line += f"; ended by {report['ended_by']}"
+    if report.get("end_line"):
+        line += f" ({report['end_line']})"
+    return line
