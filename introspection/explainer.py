@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from introspection.contrast import Claim, contrast
@@ -22,6 +22,7 @@ from introspection.sentences import (explain_all, explain_why_not, honest_all, h
                                      honest_why_not, short_choice, short_why_not)
 from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS, action_columns
 from protocol.decision import Decision
+from protocol.decision_extension import DecisionExtension
 from protocol.mailbox_posterior import Belief, belief_of
 
 NO_SPREAD_NOTE = " All Q-values seen at this state so far are equal, so no move is preferred yet."
@@ -71,6 +72,8 @@ class Explanation:
     """Simulated seconds per move flown so far (None before the second decision)."""
     belief: Belief | None = None
     """Where the readings since the last find put the mailbox (the posterior the rollout estimate weighs)."""
+    extension: DecisionExtension | None = None
+    """The decision's companion message, when it came: the steps' 80 % intervals, the learnt range noise."""
 
     @property
     def claims(self) -> tuple[Claim, ...]:
@@ -115,6 +118,10 @@ class Explanation:
         row.update(zip(Q_COLUMNS, d.q))
         row.update(zip(P_COLUMNS, self.probabilities))
         row.update(zip(STEP_COLUMNS, self.steps))
+        ext = self.extension
+        row.update(zip(LOW_COLUMNS, ext.steps_low if ext else (math.nan,) * len(ACTIONS)))
+        row.update(zip(HIGH_COLUMNS, ext.steps_high if ext else (math.nan,) * len(ACTIONS)))
+        row["range_sigma_learnt"] = ext.range_sigma[0] if ext else math.nan
         row.update(zip(PAPER_COLUMNS, self.paper or (math.nan,) * len(ACTIONS)))
         row.update({"method": self.method, "sigma": d.sigma, "seconds_per_move": self.seconds_per_move,
                     "flagged": self.flagged, "claims": [c.as_dict() for c in self.claims],
@@ -124,6 +131,8 @@ class Explanation:
 
 
 STEP_COLUMNS = action_columns("steps")
+LOW_COLUMNS, HIGH_COLUMNS = action_columns("steps_low"), action_columns("steps_high")
+"""The 80 % interval of the steps to the find per action (the decision's companion message)."""
 PAPER_COLUMNS = action_columns("paper_q_norm")
 """Record columns of the paper's figure (its normalised Q-value as a success probability), beside the shown one."""
 
@@ -148,6 +157,8 @@ class Explainer:
         self.explained = 0
         self.flagged = 0
         """Decisions explained and flagged so far, for the closing text."""
+        self._extensions: dict[tuple[Source, int, int], DecisionExtension] = {}
+        """Companions received before their decisions, by (pilot, episode, step)."""
         self._readings: dict[Source, tuple[int, int, list]] = {}
         """Per pilot: (episode, finds, readings since the start or the last find)."""
 
@@ -175,6 +186,12 @@ class Explainer:
             return float(carried)
         return total / moves if moves else None
 
+    def note_extension(self, ext: DecisionExtension, source: Source = (0, 0)) -> None:
+        """Keep a decision's companion until its decision comes (the pilot sends it just before)."""
+        self._extensions[(source, ext.episode, ext.step)] = ext
+        if len(self._extensions) > 64:  # companions whose decision was lost: forget the oldest
+            self._extensions.pop(next(iter(self._extensions)))
+
     def closing(self, pilot_text: str) -> str | None:
         """The station's last text when a pilot says its search ended (None for any other text)."""
         if not pilot_text.startswith(END_PREFIX):
@@ -194,19 +211,22 @@ class Explainer:
         paper = self.paper.estimate(decision, source)
         pace = self._seconds_per_move(decision, source)
         belief = self._belief(decision, source)
+        ext = self._extensions.pop((source, decision.episode, decision.step), None)
         if self.method == "paper":  # exactly the paper's text; the belief is shown on the map only
-            return self._paper_explanation(decision, source, paper, pace, belief)
+            return replace(self._paper_explanation(decision, source, paper, pace, belief), extension=ext)
         est = self.estimator.estimate(decision)
         if est is None:
             e = self._paper_explanation(decision, source, paper, pace, belief)
             return Explanation(decision, source, e.probabilities, e.degenerate, e.short,
                                e.long + FALLBACK_NOTE.format(method=self.method), "paper", paper, e.probabilities,
-                               pace, belief)
-        long = honest_all(est, decision.action, step=decision.step, seconds_per_move=pace)
+                               pace, belief, ext)
+        c = decision.action
+        interval = (ext.steps_low[c], ext.steps_high[c]) if ext is not None else None
+        long = honest_all(est, c, step=decision.step, seconds_per_move=pace, interval=interval)
         long += f" The readings put the mailbox {belief.words()}."
         return Explanation(decision, source, tuple(est.success), est.degenerate,
-                           honest_short(est, decision.action, step=decision.step), long, self.method, est,
-                           tuple(paper.success), pace, belief)
+                           honest_short(est, c, step=decision.step), long, self.method, est,
+                           tuple(paper.success), pace, belief, ext)
 
     def _paper_explanation(self, decision: Decision, source: Source, paper: Estimate,
                            pace: float | None = None, belief: Belief | None = None) -> Explanation:

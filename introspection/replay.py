@@ -16,10 +16,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from introspection.explainer import PAPER_COLUMNS, STEP_COLUMNS, Explainer, Explanation, claims_json
+from introspection.explainer import HIGH_COLUMNS, LOW_COLUMNS, PAPER_COLUMNS, STEP_COLUMNS, Explainer, Explanation, claims_json
 from introspection.once import SeenDecisions
 from protocol.actions import P_COLUMNS, Q_COLUMNS
 from protocol.decision import Decision, is_decision
+from protocol.decision_extension import DecisionExtension, is_extension
 from protocol.mavlink import STATION_COMPID, open_log
 from protocol.statustext import Reassembler, StatusText
 
@@ -118,6 +119,11 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
                 closing = explainer.closing(whole.text) if whole.compid != STATION_COMPID else None
                 if closing is not None:
                     result.closings.append((len(result.explanations), closing))
+        elif is_extension(msg):
+            try:
+                explainer.note_extension(DecisionExtension.from_message(msg), (msg.get_srcSystem(), msg.get_srcComponent()))
+            except ValueError:
+                pass  # as live: a bad companion is ignored, its decision explained without it
         elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg) and seen.first_time(msg):  # as live: once each
             try:
                 decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
@@ -130,7 +136,7 @@ def replay_log(path: str | Path, explainer: Explainer | None = None) -> ReplayRe
 
 
 CSV_FIELDS = ["sysid", "compid", "time_usec", "task", "episode", "step", "action", "state", "north", "east",
-              "range_m", "found", *Q_COLUMNS, *P_COLUMNS, *STEP_COLUMNS, *PAPER_COLUMNS, "method", "sigma",
+              "range_m", "found", *Q_COLUMNS, *P_COLUMNS, *STEP_COLUMNS, *LOW_COLUMNS, *HIGH_COLUMNS, "range_sigma_learnt", *PAPER_COLUMNS, "method", "sigma",
               "seconds_per_move", "flagged", "claims", "belief", "degenerate", "short", "long"]
 
 

@@ -148,13 +148,17 @@ def _steps(steps: float) -> str:
     return "" if not math.isfinite(steps) else f", about {plural(int(round(steps)), 'step')}"
 
 
-def _to_find(steps: float, seconds_per_move: float | None) -> str:
-    """ "about 16 steps (32 s) to the mailbox"; "" when the estimate has no steps."""
+def _to_find(steps: float, seconds_per_move: float | None, interval: tuple[float, float] | None = None) -> str:
+    """ "about 16 steps (32 s; 80 %: 12-21) to the mailbox"; "" when the estimate has no steps."""
     if not math.isfinite(steps):
         return ""
     n = int(round(steps))
-    secs = f" ({int(round(steps * seconds_per_move))} s)" if seconds_per_move and math.isfinite(seconds_per_move) else ""
-    return f"about {plural(n, 'step')}{secs} to the mailbox"
+    notes = []
+    if seconds_per_move and math.isfinite(seconds_per_move):
+        notes.append(f"{int(round(steps * seconds_per_move))} s")
+    if interval is not None and all(math.isfinite(v) for v in interval) and interval[1] > interval[0]:
+        notes.append(f"80 %: {int(round(interval[0]))}-{int(round(interval[1]))}")
+    return f"about {plural(n, 'step')}{' (' + '; '.join(notes) + ')' if notes else ''} to the mailbox"
 
 
 def _names(idx: list[int]) -> str:
@@ -199,12 +203,13 @@ def _listing(items: list[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
-def honest_choice(est, chosen: int | str, seconds_per_move: float | None = None) -> str:
+def honest_choice(est, chosen: int | str, seconds_per_move: float | None = None,
+                  interval: tuple[float, float] | None = None) -> str:
     """The chosen move against the best alternative and the others, claiming no order the estimate does not support."""
     c = action_index(chosen)
     k = contrast(est, c)
     pc, me = percent(est.success[c]), ACTIONS[c]
-    to_find = _to_find(est.steps[c], seconds_per_move)
+    to_find = _to_find(est.steps[c], seconds_per_move, interval)
     best = k.best
     if best.measure == SUCCESS and best.relation == ">":
         # the paper's sentence, with the foil's outcome beside the fact's
@@ -221,10 +226,11 @@ def honest_choice(est, chosen: int | str, seconds_per_move: float | None = None)
     return text + (", although " + " and ".join(although) if although else "")
 
 
-def honest_all(est, chosen: int | str, step: int | None = None, seconds_per_move: float | None = None) -> str:
+def honest_all(est, chosen: int | str, step: int | None = None, seconds_per_move: float | None = None,
+               interval: tuple[float, float] | None = None) -> str:
     """The long text: step and the contrastive sentence over every move."""
     prefix = "" if step is None else f"Step {int(step)}: "
-    return f"{prefix}{honest_choice(est, chosen, seconds_per_move)}."
+    return f"{prefix}{honest_choice(est, chosen, seconds_per_move, interval)}."
 
 
 def honest_why_not(est, chosen: int | str, instead: int | str) -> str:

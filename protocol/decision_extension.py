@@ -1,0 +1,88 @@
+"""What a decision carries beyond the 58 floats of its message: DEBUG_FLOAT_ARRAY "xrl+" (docs/interfaces.md).
+
+The decision message is full (layout 5 uses all 58 floats). The pilot sends this companion just before
+the decision it belongs to, with the same array_id (step mod 65536): the 80 % interval of the expected
+steps per move (`steps_low`, `steps_high`) and the range noise it learnt in flight (value and 80 %
+interval). A station or replay that misses it still explains the decision, without them.
+
+    data[0]      version (1)
+    data[1]      step
+    data[2]      episode
+    data[3:7]    steps_low per action (NaN: none)
+    data[7:11]   steps_high per action (NaN: none)
+    data[11:14]  learnt range sigma: value, low, high in metres (NaN: not learnt)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from protocol.actions import N_ACTIONS
+from protocol.mavlink import mavlink
+
+EXTENSION_NAME = "xrl+"
+EXTENSION_VERSION = 1
+N_FLOATS = 58
+NAN4 = (math.nan,) * N_ACTIONS
+
+
+def _name(msg: Any) -> str:
+    name = msg.name
+    if isinstance(name, bytes):
+        name = name.split(b"\0", 1)[0].decode("ascii", "replace")
+    return name
+
+
+def is_extension(msg: Any) -> bool:
+    """True for a DEBUG_FLOAT_ARRAY named "xrl+"."""
+    return msg is not None and msg.get_type() == "DEBUG_FLOAT_ARRAY" and _name(msg) == EXTENSION_NAME
+
+
+@dataclass(frozen=True)
+class DecisionExtension:
+    """The companion of the decision at (episode, step)."""
+
+    step: int
+    episode: int = 0
+    steps_low: tuple[float, ...] = NAN4
+    steps_high: tuple[float, ...] = NAN4
+    range_sigma: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+
+    def __post_init__(self) -> None:
+        for what, vals in (("steps_low", self.steps_low), ("steps_high", self.steps_high)):
+            if len(vals) != N_ACTIONS or any(not math.isnan(v) and not (0 <= v < math.inf) for v in vals):
+                raise ValueError(f"extension {what} must be {N_ACTIONS} numbers >= 0 or NaN, got {list(vals)!r}")
+        if len(self.range_sigma) != 3 or any(not math.isnan(v) and not (0 <= v < math.inf) for v in self.range_sigma):
+            raise ValueError(f"extension range sigma must be 3 numbers >= 0 or NaN, got {list(self.range_sigma)!r}")
+
+    def to_floats(self) -> list[float]:
+        """The 58 floats of the message."""
+        data = [0.0] * N_FLOATS
+        data[0], data[1], data[2] = float(EXTENSION_VERSION), float(self.step), float(self.episode)
+        data[3:7], data[7:11], data[11:14] = self.steps_low, self.steps_high, self.range_sigma
+        return [float(v) for v in data]
+
+    def encode(self, mav: Any = None) -> Any:
+        """The DEBUG_FLOAT_ARRAY message; `mav` is a MAVLink or mavfile, optional."""
+        args = (0, EXTENSION_NAME.encode(), int(self.step) % 65536, self.to_floats())
+        mav = getattr(mav, "mav", mav)
+        return mav.debug_float_array_encode(*args) if mav is not None else mavlink.MAVLink_debug_float_array_message(*args)
+
+    def send(self, mav: Any) -> None:
+        """Send on a pymavlink connection (mavfile) or MAVLink object."""
+        mav = getattr(mav, "mav", mav)
+        mav.send(self.encode(mav))
+
+    @classmethod
+    def from_message(cls, msg: Any) -> DecisionExtension:
+        """Decode a received "xrl+"; ValueError for anything else or a bad payload."""
+        if not is_extension(msg):
+            raise ValueError(f"not a decision extension: {msg.get_type()}")
+        data = [float(v) for v in msg.data]
+        if len(data) != N_FLOATS or data[0] != EXTENSION_VERSION:
+            raise ValueError(f"unsupported decision extension version {data[0] if data else None!r}")
+        if not (data[1].is_integer() and data[2].is_integer() and data[1] >= 0 and data[2] >= 0):
+            raise ValueError(f"decision extension step and episode must be whole numbers >= 0, got {data[1:3]!r}")
+        return cls(int(data[1]), int(data[2]), tuple(data[3:7]), tuple(data[7:11]), tuple(data[11:14]))
