@@ -22,7 +22,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from flightsim.grid import cell_index, change_steps, max_bin, range_bins, round_bins
+from flightsim.grid import cell_index, centre, centre_range, change_steps, max_bin, range_bins, round_bins
 from flightsim.world import WorldConfig
 from protocol.state import BELIEF_FIELDS
 
@@ -35,11 +35,11 @@ RULED_OUT = 1 << 20
 
 @lru_cache(maxsize=4)
 def _tables(cells: int, cell: float, distance_bin: float, top: int) -> tuple[np.ndarray, np.ndarray]:
-    """(C, C) metres between every two cell centres, and their range bins (as `learner.task.observation.discretise`
-    rounds them, half to even): computed once (20 MB and 5 MB for the 40 x 40 square), then rows are looked up."""
+    """(C, C) metres between every two cell centres (the grid's range, `flightsim.grid.centre_range`), and their range
+    bins (`flightsim.grid.round_bins`): computed once (20 MB and 5 MB for the 40 x 40 square), then rows are looked up."""
     n, e = np.meshgrid(np.arange(cells), np.arange(cells), indexing="ij")
     n, e = n.ravel().astype(np.float64), e.ravel().astype(np.float64)
-    dist = np.hypot(n[:, None] - n[None, :], e[:, None] - e[None, :]) * cell
+    dist = centre_range(n[:, None], e[:, None], centre(n, cell)[None, :], centre(e, cell)[None, :], cell)
     bins = round_bins(dist, distance_bin, top).astype(np.int16)
     return dist, bins
 
