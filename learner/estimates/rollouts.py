@@ -19,10 +19,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from flightsim.grid import centre, centre_range, change_steps, move_batch, range_bins, searched_change
+from flightsim.grid import centre_range, change_steps, move_batch, range_bins, searched_change
 from flightsim.world import WorldConfig
 from learner.task import belief as belief_filter
 from learner.task.observation import N_ACTIONS, Discrete, distance_bins, encode_rows, history_steps
+from protocol.mailbox_posterior import cell_centres as posterior_centres
+from protocol.mailbox_posterior import posterior
 
 
 def greedy_layers(model) -> list:
@@ -220,30 +222,17 @@ def action_outcomes(layers: list, mode: str, config: WorldConfig, d: Drones, ste
 
 def cell_centres(config: WorldConfig) -> np.ndarray:
     """Every cell centre of the square as (north, east) rows, north-major."""
-    c = centre(np.arange(config.cells), config.cell)
-    n, e = np.meshgrid(c, c, indexing="ij")
-    return np.stack([n.ravel(), e.ravel()], axis=1)
+    return posterior_centres(config.size, config.cell)
 
 
 def mailbox_posterior(history: np.ndarray, config: WorldConfig, range_sigma: float) -> np.ndarray:
-    """P(mailbox at each cell centre | the (north, east, range) readings since the last find), uniform prior.
+    """P(mailbox at each cell centre | the (north, east, range) readings since the last find), uniform prior: the one
+    posterior (`protocol.mailbox_posterior.posterior`) on this square's cell centres.
 
     `range_sigma` is the reading's standard error in metres (range noise and position error
     together); a small floor keeps exact grid readings from dividing by zero.
     """
-    cand = cell_centres(config)
-    h = np.asarray(history, dtype=float).reshape(-1, 3)
-    s = max(range_sigma, 1e-3)
-    pred = np.hypot(cand[:, None, 0] - h[None, :, 0], cand[:, None, 1] - h[None, :, 1])
-    loglik = -0.5 * (((pred - h[None, :, 2]) / s) ** 2).sum(axis=1)
-    # The mailbox was not found at any cell the drone stood on since (the find would have ended it).
-    visited = (pred < config.found_radius).any(axis=1)
-    loglik[visited] = -np.inf
-    if not np.isfinite(loglik).any():
-        loglik = np.zeros(len(cand))
-        loglik[visited] = -np.inf
-    w = np.exp(loglik - loglik.max())
-    return w / w.sum()
+    return posterior(history, cell_centres(config), config.found_radius, range_sigma)
 
 
 def posterior_sample(weights: np.ndarray, max_candidates: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
