@@ -29,6 +29,7 @@ from introspection.explainer import Explanation
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import FIELDS, Drones, action_outcomes
 from learner.task.belief import from_readings
+from protocol.mailbox_posterior import RANGE_SIGMA_M
 
 QUICKER_FLAG = 2.0
 """Steps: a decision whose own estimate says another move is at least this much quicker must be flagged."""
@@ -117,7 +118,10 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
     drones = _drones(f.explanations, readings, mode, config)
     drones.mailbox = np.array([f.mailboxes[e.decision.found % len(f.mailboxes)] for e in f.explanations], float)
     left = np.array([horizon(e) for e in f.explanations])
-    ro = estimate(layers, mode, config, drones, readings, left, rng, f.sigma, f.range_noise, None, rollout)
+    # the pilot's own interval where its companion message carried one; else what the pilot computes without
+    # a learnt world (the flight's move-failure share, exact simulated readings, RANGE_SIGMA_M for the posterior)
+    pilot_sigma = float(f.explanations[-1].decision.sigma)
+    ro = estimate(layers, mode, config, drones, readings, left, rng, pilot_sigma, 0.0, RANGE_SIGMA_M, rollout)
     repeats = TRUTH_REPEATS if (f.sigma > 0 or f.range_noise > 0) else 1
     ty, ts = action_outcomes(layers, mode, config, drones, left, repeats, f.sigma, f.range_noise, rng)
     for i, e in enumerate(f.explanations):
@@ -142,8 +146,9 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
         if math.isfinite(steps) and math.isfinite(e.steps[c]):
             into.steps_pred.append(float(e.steps[c]))
             into.steps_flown.append(steps)
-            into.steps_low.append(float(ro.steps_low[i, c]))
-            into.steps_high.append(float(ro.steps_high[i, c]))
+            ext = e.extension
+            into.steps_low.append(float(ext.steps_low[c] if ext is not None else ro.steps_low[i, c]))
+            into.steps_high.append(float(ext.steps_high[c] if ext is not None else ro.steps_high[i, c]))
 
 
 def _drones(expl: list[Explanation], readings: list[np.ndarray], mode: str, config: WorldConfig) -> Drones:
