@@ -21,6 +21,7 @@ from learner.flight.backend import FlightBackend, FlightSettings
 from learner.flight.ending import (EPISODES, FINDS, STEP_BUDGET, STEP_LIMIT, budget_sentence, end_line,
                                    takeover_cause, takeover_sentence)
 from learner.flight.horizon import RESERVE_PARAMS, BatteryReserve, Horizon, MoveCosts, battery_steps_left, horizon
+from learner.flight.world import FlightWorld
 from learner.task.observation import discretise
 from learner.policy import q_values
 from learner.estimates.rollouts import Drones
@@ -30,6 +31,7 @@ from mavclient.params import read_params, send_text
 from mavclient.vehicle_link import VehicleLink, VehicleState
 from protocol.actions import MOVES
 from protocol.decision import Decision, Estimates, state_fields
+from protocol.mailbox_posterior import RANGE_SIGMA_M
 from protocol.state import OBS_MODES, check_mode
 from protocol.tasks import TASKS, check_task
 
@@ -44,11 +46,6 @@ class FlightGoal:
     land: bool = True
     step_budget: int | None = None
     """The mission's step budget: the search ends there, and success is judged within it (the estimates' horizon)."""
-
-
-RANGE_SIGMA_M = 0.3
-"""Standard error of one (position, range) reading in flight, for the rollout estimate's mailbox posterior:
-the drone settles within 0.1 m of the cell centre and GPS and the range sensor add their noise."""
 
 
 def make_decision(env: MailboxSearchEnv, q: np.ndarray, vehicle: VehicleState, step: int, episode: int,
@@ -82,23 +79,30 @@ class MoveFailures:
         return self.failed / self.moves if self.moves else 0.0
 
     def record(self, config: WorldConfig, before: tuple[int, int], action: int, refused: bool,
-               after: tuple[float, float]) -> None:
-        """Count one flown move."""
+               after: tuple[float, float]) -> bool | None:
+        """Count one flown move; whether it failed (None: a refused attempt to leave the square, not counted)."""
         dn, de = MOVES[action]
         target = (before[0] + dn, before[1] + de)
         inside = 0 <= target[0] < config.cells and 0 <= target[1] < config.cells
         if not inside:
-            return
+            return None
         self.moves += 1
         x, y, _ = discretise(config, after[0], after[1], 0.0)
-        if refused or (x, y) != target:
-            self.failed += 1
+        failed = refused or (x, y) != target
+        self.failed += int(failed)
+        return failed
 
 
 def flight_estimates(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndarray, readings: list,
-                     steps_left: int, sigma: float) -> Estimates:
-    """The carried estimates at the current state of a flight (readings since the episode began or the last find)."""
+                     steps_left: int, sigma: float, world: FlightWorld | None = None) -> Estimates:
+    """The carried estimates at the current state of a flight (readings since the episode began or the last find).
+
+    With `world`, the range noise, move failures and posterior error are the ones the flight learned and their
+    uncertainty widens the spread; without, the measured failure share, an exact sensor and `RANGE_SIGMA_M`.
+    """
     drones = Drones.at(env.builder.discrete, readings[-1][2], env.builder.belief)
+    if world is not None:
+        return world.estimates(source, drones, obs, readings, steps_left)
     return source.compute(obs[None], drones, [np.array(readings)], np.array([steps_left]), sigma=sigma,
                           range_sigma=RANGE_SIGMA_M)[0]
 
@@ -166,6 +170,11 @@ class FlightLog:
     seconds_per_move: float = 0.0
     mah_per_move: float = float("nan")
     """Mean simulated seconds and consumed mAh per move flown (NaN: the vehicle did not report its battery)."""
+    learned: dict = field(default_factory=dict)
+    """The world the flight learned (`FlightWorld.as_dict`): range_sigma, move_failures, seconds_per_move as
+    [value, low, high] (80 % intervals), and the estimate's arguments (sigma, range_noise, range_sigma)."""
+    estimate_timing: dict = field(default_factory=dict)
+    """Wall-clock seconds per decision spent on the carried estimates, per part."""
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
@@ -174,7 +183,8 @@ class FlightLog:
                 "found_steps": list(self.found_steps), "lockstep": dict(self.lockstep), "error": self.error,
                 "ended_by": self.ended_by, "end_line": self.end_line, "interrupted_step": self.interrupted_step,
                 "seconds_per_move": round(self.seconds_per_move, 3),
-                "mah_per_move": None if self.mah_per_move != self.mah_per_move else round(self.mah_per_move, 3)}
+                "mah_per_move": None if self.mah_per_move != self.mah_per_move else round(self.mah_per_move, 3),
+                "learned": dict(self.learned), "estimate_timing": dict(self.estimate_timing)}
 
     def save(self, path: Path) -> None:
         """Write the log as JSON."""
@@ -215,6 +225,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
             log.end_line = end_line(search.step, takeover_sentence(log.ended_by, exc.mode_name))
         log.refusals = list(backend.refusals)
         log.seconds_per_move, log.mah_per_move = search.costs.seconds_per_move, search.costs.mah_per_move
+        log.learned, log.estimate_timing = search.world.as_dict(), search.world.timing(estimates)
         if log.end_line:
             send_text(link, log.end_line)
         if goal.land and not taken:
@@ -241,6 +252,7 @@ class Search:
         self.costs = MoveCosts()
         self.reserve = BatteryReserve()
         self.readings: list[tuple[float, float, float]] = []
+        self.world = FlightWorld(env.backend.config)
 
     def horizon(self) -> Horizon:
         """The steps the search may still take: the episode's, the budget's and the battery's, whichever is least."""
@@ -260,6 +272,7 @@ class Search:
             link.check_guided()  # an operator or a failsafe may have taken the vehicle while it hovered
             s = link.state
             readings.append((s.north, s.east, s.range_m))
+            self.world.reading(s.north, s.east, s.range_m)
             # The posterior costs cells x readings per decision: a search that never finds would
             # grow it without bound (the soak, docs/faults/soak.md); the last horizon's readings
             # already pin the mailbox down.
@@ -267,7 +280,8 @@ class Search:
             limit = self.horizon()
             carried = None
             if self.estimates is not None:
-                carried = flight_estimates(self.estimates, env, obs, readings, limit.steps_left, failures.sigma)
+                carried = flight_estimates(self.estimates, env, obs, readings, limit.steps_left, failures.sigma,
+                                           self.world)
             cell = (env.builder.discrete.x, env.builder.discrete.y)
             decision = make_decision(env, q_values(self.model, obs[None])[0], s, self.step, log.episodes, log.finds,
                                      carried, failures.sigma, failures.moves, failures.failed, limit,
@@ -281,9 +295,12 @@ class Search:
             self.episode_step += 1
             s = link.state
             self.costs.record(s.time_s - before_s, s.battery_consumed_mah - before_mah)
-            failures.record(env.backend.config, cell, decision.action, info["refused"], (s.north, s.east))
+            failed = failures.record(env.backend.config, cell, decision.action, info["refused"], (s.north, s.east))
+            if failed is not None:
+                self.world.move(failed, s.time_s - before_s)
             if info["found"]:
                 readings.clear()  # a new mailbox: the earlier ranges were to the old one
+                self.world.found(s.north, s.east)
             rec = StepRecord(decision, reward, info["refused"], info["found"], s.north, s.east, s.range_m, s.time_s)
             log.steps.append(rec)
             if info["found"]:
@@ -298,6 +315,7 @@ class Search:
                     return EPISODES
                 obs, _ = env.reset(seed=seed + log.episodes)
                 readings.clear()
+                self.world.new_episode()
             if goal.step_budget is not None and self.step >= goal.step_budget:
                 return STEP_BUDGET
             if goal.steps is not None and self.step >= goal.steps:
