@@ -176,3 +176,26 @@ def test_a_flight_with_a_noisy_range_sensor_learns_its_noise(agent):
     calls.clear()
     exact = fly_noisy(agent, 0.0, 25, calls)["learned"]
     assert exact["range_sigma"][0] < RANGE_SIGMA_M and calls[-1][0]["range_sigma"] < RANGE_SIGMA_M
+
+
+def test_the_companion_carries_the_estimates_intervals_and_the_learned_noise(agent):
+    from protocol.decision_extension import DecisionExtension
+
+    source = spied_source(agent, [])
+    env, obs = decision_state(agent)
+    world = FlightWorld(WorldConfig())
+    assert world.extension(3, 1, source).range_sigma == pytest.approx((np.nan,) * 3, nan_ok=True)
+    readings = noisy_readings(40, 1.0)
+    for r in readings:
+        world.reading(*r)
+    drones = Drones.at(env.builder.discrete, readings[-1][2], env.builder.belief)
+    world.estimates(source, drones, obs, readings, 60)
+    ext = world.extension(7, 2, source)
+    noise = world.learner.noise().estimate
+    assert (ext.step, ext.episode) == (7, 2)
+    assert ext.range_sigma == pytest.approx((noise.value, noise.low, noise.high))
+    low, high = source.intervals
+    assert ext.steps_low == pytest.approx(tuple(low[0]), nan_ok=True)
+    assert ext.steps_high == pytest.approx(tuple(high[0]), nan_ok=True)
+    back = DecisionExtension.from_message(ext.encode())
+    assert back.range_sigma == pytest.approx(ext.range_sigma, rel=1e-6)

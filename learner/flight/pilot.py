@@ -286,6 +286,8 @@ class Search:
             decision = make_decision(env, q_values(self.model, obs[None])[0], s, self.step, log.episodes, log.finds,
                                      carried, failures.sigma, failures.moves, failures.failed, limit,
                                      self.costs.seconds_per_move)
+            if carried is not None:  # its companion first: a station pairs it with the decision that follows
+                self.world.extension(decision.step, decision.episode, self.estimates).send(link.mav)
             decision.send(link.mav)
             self.pending = decision.step
             before_s, before_mah = s.time_s, s.battery_consumed_mah

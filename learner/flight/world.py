@@ -22,6 +22,7 @@ from learner.estimates.rollouts import Drones
 from learner.estimates.world_learning import (Learned, WorldArguments, WorldLearner, combined_spread,
                                               parameter_spread, world_arguments)
 from protocol.decision import Estimates
+from protocol.decision_extension import DecisionExtension
 from protocol.mailbox_posterior import RANGE_SIGMA_M
 
 MIN_MOVES_FOR_FAILURES = 10
@@ -58,6 +59,8 @@ class FlightWorld:
         self.seconds = {"world": 0.0, "parameter_spread": 0.0}
         """Wall-clock seconds spent learning (the noise posterior) and on the parameters' spread."""
         self.spread_runs = 0
+        self.noise: Learned | None = None
+        """The range noise the last estimate was computed with (None before the first reading)."""
 
     def reading(self, north: float, east: float, range_m: float) -> None:
         """The reading taken at a decision."""
@@ -86,7 +89,7 @@ class FlightWorld:
         t0 = time.perf_counter()
         noise = self.learner.noise()  # once: the posterior costs cells x readings (`arguments()` would redo it)
         failures = self.learner.failures()
-        learned_noise = noise.estimate if noise else None
+        learned_noise = self.noise = noise.estimate if noise else None
         learned_failures = failures.estimate if self.learner.moves >= MIN_MOVES_FOR_FAILURES else None
         args = self.arguments(learned_noise, failures.estimate)
         self.seconds["world"] += time.perf_counter() - t0
@@ -107,6 +110,15 @@ class FlightWorld:
         self.decisions += 1
         spread = combined_spread(np.array(est.rollout_spread), self.extra)
         return dataclasses.replace(est, rollout_spread=tuple(float(min(v, 1.0)) for v in spread))
+
+    def extension(self, step: int, episode: int, source: EstimateSource) -> DecisionExtension:
+        """The decision's companion: the last estimate's 80 % steps intervals and the range noise it used."""
+        low = high = (math.nan,) * 4
+        if source.intervals is not None:
+            low, high = (tuple(float(v) if math.isfinite(v) and v >= 0 else math.nan for v in a[0])
+                         for a in source.intervals)
+        sigma = tuple(map(float, (self.noise.value, self.noise.low, self.noise.high))) if self.noise else (math.nan,) * 3
+        return DecisionExtension(step, episode, low, high, sigma)  # type: ignore[arg-type]
 
     def as_dict(self) -> dict:
         """What was learned, for the flight log: each parameter as [value, low, high] (80 % interval)."""
