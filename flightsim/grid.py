@@ -31,8 +31,9 @@ from flightsim.world import MailboxWorld, WorldConfig
 from protocol.actions import MOVES
 from protocol.state import CHANGE_STEPS
 
-__all__ = ["MOVES", "MOVE_ARRAY", "EPISODE_LIMIT", "MAILBOX_SEED_OFFSET", "mailbox_seed", "inside", "cell_index", "centre",
-           "centre_range", "is_found", "searched_change", "max_bin", "range_bins", "round_bins", "change_steps", "at_limit",
+__all__ = ["MOVES", "MOVE_ARRAY", "EPISODE_LIMIT", "MAILBOX_SEED_OFFSET", "mailbox_seed", "inside", "cell_index",
+           "centre", "centre_range", "is_found", "searched_change", "max_bin", "range_bins", "round_bins", "change_steps",
+           "at_limit",
            "Moves", "move_batch", "MoveResult", "GridWorld", "random_cell"]
 
 EPISODE_LIMIT = 150
@@ -189,14 +190,15 @@ class GridWorld:
 
     def move(self, action: int) -> MoveResult:
         """Move one cell; a move out of the square is refused and the drone stays."""
+        cfg, (i, j), (box_n, box_e) = self.config, self.cell, self.world.mailbox
         dn, de = MOVES[action]
-        before = self.range
-        n, e = self.cell[0] + dn, self.cell[1] + de
-        if not inside(n, e, self.config.cells):
+        before = centre_range(i, j, box_n, box_e, cfg.cell)
+        n, e = i + dn, j + de
+        if not inside(n, e, cfg.cells):
             return MoveResult(True, before, before, False)
         self.cell = (n, e)
-        after = self.range
-        found = is_found(after, self.config)
+        after = centre_range(n, e, box_n, box_e, cfg.cell)
+        found = is_found(after, cfg)
         if found:
             self.world.register_find()
         return MoveResult(False, before, after, found)

@@ -2,10 +2,12 @@
 
 Stepping the agents' Gymnasium environments one by one costs about 23 us an agent and step in
 Python (the env, the backend, the world, the observation builder, the reward classes): about a
-sixth of a batched run. Here the common step is done for all agents together by the grid's own
-rules in numpy (`flightsim.grid.move_batch`, the range change and rounding of `flightsim.grid`, the
-reward of `learner.task.rewards` on stacked specs, the encoding of `learner.task.observation`), the
-same functions the env calls for one agent, with the same float64 arithmetic. The agents' own
+sixth of a batched run. Here the step is done agent by agent in plain Python numbers with the grid's
+own rules (`flightsim.grid`: the border rule, the range, the find, the range change after a find,
+its rounding, the step limit), the reward of `learner.task.rewards` and the encoding of
+`learner.task.observation`: the functions `search_env.task_step` and `GridWorld.move` call, without
+their layers (numpy over 4-10 agents costs more than the arithmetic: 110-200 us a step against 30).
+The agents' own
 environments are called for what draws random numbers: a find's respawn
 (`MailboxWorld.register_find`, the world's stream) and the auto-reset after an episode
 (`env.reset()`, the env's stream). So every random stream stays the environment's.
@@ -21,9 +23,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from flightsim.grid import GridWorld, change_steps, round_bins
+from flightsim.grid import (MOVES, GridWorld, at_limit, centre_range, change_steps, inside, is_found, round_bins,
+                            searched_change)
 from learner.task.observation import distance_bins, encode_columns
-from learner.task.search_env import task_step
+from learner.task.rewards import outcome, step_reward
 from protocol.state import history_steps
 
 
@@ -63,23 +66,41 @@ class GridBatch:
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every agent's move: (next observations, rewards, terminated, truncated, found), as env.step returns them."""
-        last, bins, history = self.last, self.bins, self.history
+        # `task_step` on each agent's GridWorld, with its layers (the backend's method and result, the ends) taken
+        # apart: the grid's rules are called directly, which keeps this within a few microseconds of the
+        # arithmetic written out per agent (a batch of 4-10 agents is too small for numpy to pay).
+        cfg, last, bins, history = self.cfg, self.last, self.bins, self.history
+        c, cells = cfg.cell, cfg.cells
         n = len(self.envs)
         rows, rewards, terminated, truncated, found = [], [0.0] * n, [False] * n, [False] * n, [False] * n
         for k, a in enumerate(actions.tolist()):
             e = self.envs[k]
+            grid, world = e.backend, e.backend.world
             self.steps[k] += 1
-            # The env's own task step on its own backend (move, reward, range change, ends).
-            res, rewards[k], change, terminated[k], truncated[k] = task_step(e.backend, a, self.steps[k], e.limit,
-                                                                             self.episodic[k], e.rewards)
-            found[k] = res.found
-            # The observation as ObservationBuilder.step makes it (the cell, the range now reported: after a find,
-            # to the next mailbox), without its Discrete states.
-            x, y = e.backend.cell
+            (i, j), (box_n, box_e) = grid.cell, world.mailbox
+            dn, de = MOVES[a]
+            before = centre_range(i, j, box_n, box_e, c)
+            refused = not inside(i + dn, j + de, cells)
+            if refused:
+                after, hit = before, False
+            else:
+                i, j = i + dn, j + de
+                grid.cell = (i, j)
+                after = centre_range(i, j, box_n, box_e, c)
+                hit = is_found(after, cfg)
+                if hit:
+                    world.register_find()  # the world's own respawn (non-episodic)
+            reached = at_limit(self.steps[k], e.limit)
+            rewards[k] = step_reward(e.rewards, outcome(refused, before, after, hit, reached and self.episodic[k]))
+            terminated[k] = self.episodic[k] and hit
+            truncated[k] = reached and not terminated[k]
+            found[k] = hit
+            # The observation as ObservationBuilder.step makes it (the range now reported: after a find, to the
+            # next mailbox), without its Discrete states.
             if history:
-                self.memory[k] = ((change_steps(change), a), *self.memory[k])[:history]
-            now = e.backend.range if res.found else res.range_after  # a respawn moved the mailbox
-            rows.append(encode_columns(x, y, round_bins(now, 1.0, bins), self.memory[k], last, bins))
+                self.memory[k] = ((change_steps(searched_change(before, after, hit)), a), *self.memory[k])[:history]
+            now = grid.range if hit else after
+            rows.append(encode_columns(i, j, round_bins(now, 1.0, bins), self.memory[k], last, bins))
         return (np.array(rows, dtype=np.float32), np.array(rewards), np.array(terminated), np.array(truncated),
                 np.array(found))
 

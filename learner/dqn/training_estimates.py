@@ -27,7 +27,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from learner.policy import numpy_forward
 from flightsim.grid import EPISODE_LIMIT
-from learner.task.observation import state_key, state_keys
+from learner.task.observation import state_key, state_keys  # noqa: F401  (state_keys re-exported)
 from learner.task.rewards import REWARDS
 from protocol.actions import N_ACTIONS
 from protocol.state import key_width

@@ -45,6 +45,10 @@ __all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "
            "state_keys", "state_key", "ObservationBuilder"]
 
 
+_ONE_HOT = [[0.0] * N_ACTIONS] + [[float(a == b) for b in range(N_ACTIONS)] for a in range(N_ACTIONS)]
+"""The one-hot of no action (-1) and of each action, by action + 1."""
+
+
 def discretise(config: WorldConfig, north: float, east: float, range_m: float, distance_bin: float = 1.0) -> tuple[int, int, int]:
     """Cell indices of a position and the range rounded to the distance bin, clipped to the square."""
     return (int(cell_index(north, config)), int(cell_index(east, config)),
@@ -67,7 +71,8 @@ def encode_columns(x, y, d, memory, last: int, bins: int, belief=None) -> list:
     cols = [x / last, y / last, d / max(bins, 1)]
     for delta, prev in memory:
         cols.append(delta / CHANGE_STEPS)
-        cols += [(prev == a) * 1.0 for a in range(N_ACTIONS)]
+        # The action's one-hot: a row of the table for one state (the cheapest in Python), compared for a batch.
+        cols += _ONE_HOT[prev + 1] if isinstance(prev, int) else [(prev == a) * 1.0 for a in range(N_ACTIONS)]
     if belief is not None:
         cols += encode_belief(belief, last + 1)
     return cols

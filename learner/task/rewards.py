@@ -78,16 +78,16 @@ def check_reward(task: str, reward: str | None = None) -> str:
 
 def outcome(refused, range_before, range_after, found, time_limit=False) -> StepOutcome:
     """Classify a step from the ranges before and after the move (plain values for one step, or numpy columns
-    for a batch of them)."""
-    moved = _not(refused)
-    closer = (found | (range_after < range_before)) & moved
-    farther = _not(closer) & (range_after > range_before) & moved
-    return StepOutcome(refused, closer, farther, found, time_limit & _not(found))
-
-
-def _not(flag):
-    # `not` for one step's bool (numpy's logical_not costs a microsecond on a scalar), `~` for a column of them.
-    return ~flag if isinstance(flag, np.ndarray) else not flag
+    for a batch of them: the same rule, written for each because numpy on a scalar costs more than the rule)."""
+    if isinstance(refused, np.ndarray):
+        moved = ~refused
+        closer = (found | (range_after < range_before)) & moved
+        farther = ~closer & (range_after > range_before) & moved
+        return StepOutcome(refused, closer, farther, found, time_limit & ~found)
+    if refused:
+        return StepOutcome(True, False, False, False, time_limit)
+    closer = found or range_after < range_before
+    return StepOutcome(False, closer, not closer and range_after > range_before, found, time_limit and not found)
 
 
 def step_reward(spec: RewardSpec, o: StepOutcome):
