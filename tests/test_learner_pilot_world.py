@@ -135,9 +135,10 @@ def test_the_flight_log_carries_what_was_learned():
     assert doc["learned"]["range_sigma"] == [1.0, 0.9, 1.1] and doc["estimate_timing"]["decisions"] == 3
 
 
-def fly_noisy(agent, range_noise: float, steps: int, calls: list) -> dict:
+def fly_noisy(agent, range_noise: float, steps: int, calls: list) -> tuple[dict, list]:
     """Fly the shipped belief agent for `steps` decisions through a held vehicle with that range noise; `calls`
-    receives the world arguments and spread of every estimate the pilot computed."""
+    receives the world arguments and spread of every estimate the pilot computed. Returns the flight log's dict and
+    the decisions sent."""
     from lockstep_support import start_held_vehicle
     from learner.flight.backend import FlightSettings
     from learner.flight.pilot import FlightGoal, fly
@@ -153,13 +154,13 @@ def fly_noisy(agent, range_noise: float, steps: int, calls: list) -> dict:
                   seed=1, estimates=source)
     finally:
         end_process(proc, 10)
-    return log.as_dict()
+    return log.as_dict(), [rec.decision for rec in log.steps]
 
 
 @pytest.mark.slow
 def test_a_flight_with_a_noisy_range_sensor_learns_its_noise(agent):
     calls: list = []
-    noisy = fly_noisy(agent, 1.0, 60, calls)
+    noisy, _ = fly_noisy(agent, 1.0, 60, calls)
     learned = noisy["learned"]
     value, low, high = learned["range_sigma"]
     assert learned["range_readings"] >= 50
@@ -174,8 +175,12 @@ def test_a_flight_with_a_noisy_range_sensor_learns_its_noise(agent):
     assert noisy["estimate_timing"]["decisions"] == len(noisy["steps"])
     # The same vehicle with an exact sensor: what is learned is well under the assumed 0.3 m.
     calls.clear()
-    exact = fly_noisy(agent, 0.0, 25, calls)["learned"]
-    assert exact["range_sigma"][0] < RANGE_SIGMA_M and calls[-1][0]["range_sigma"] < RANGE_SIGMA_M
+    exact, decisions = fly_noisy(agent, 0.0, 25, calls)
+    assert exact["learned"]["range_sigma"][0] < RANGE_SIGMA_M and calls[-1][0]["range_sigma"] < RANGE_SIGMA_M
+    # Seeded and in lockstep, the flight and every estimate it carried repeat exactly.
+    again, repeated = fly_noisy(agent, 0.0, 25, [])
+    assert len(decisions) == len(repeated) == 25 and again["learned"] == exact["learned"]
+    np.testing.assert_array_equal([d.to_floats() for d in repeated], [d.to_floats() for d in decisions])  # NaN = NaN
 
 
 def test_the_companion_carries_the_estimates_intervals_and_the_learned_noise(agent):
