@@ -22,7 +22,7 @@ from introspection.explainer import Explainer
 from learner.task.grid_env import make_grid_env
 from learner.task.observation import ObservationBuilder, encode, observation_space
 from learner.estimates.rollouts import Drones, observe
-from protocol.decision import Decision
+from protocol.decision import LAYOUT_VERSION, Decision
 from protocol.state import OBS_MODES, Discrete, key_width
 
 CFG = WorldConfig()
@@ -86,7 +86,7 @@ def test_decision_round_trip_with_the_step_before():
                  distance_bin=28, last_change=-7, prev_action=2, last_change_before=10, prev_action_before=0,
                  north=39.5, east=0.5, range_m=28.25, time_usec=5_000)
     data = d.to_floats()
-    assert data[0] == 4.0 and data[11] == 2.0 and data[48:50] == [10.0, 0.0]
+    assert data[0] == LAYOUT_VERSION and data[11] == 2.0 and data[48:50] == [10.0, 0.0]
     buf = mavlink2.MAVLink(None, srcSystem=253, srcComponent=191)
     msg = mavlink2.MAVLink(None).parse_buffer(d.encode().pack(buf))[0]
     back = Decision.from_message(msg)
