@@ -203,7 +203,7 @@ class BatchedDQN:
             inds[k] = a.rng.randint(0, upper, size=self.batch_size)
             # SB3 then draws the env index with randint(0, high=1): with one env a range of one
             # value, for which numpy's legacy generator returns the low end without drawing, so
-            # the stream stays SB3's without the call (tests/test_batched_trainer.py checks it).
+            # the stream stays SB3's without the call (tests/test_learner_batched_trainer.py checks it).
         return inds
 
     def gradient_step(self, inds: np.ndarray, lr: float) -> None:

@@ -10,7 +10,7 @@ and would be paid once per agent. Those networks are stacked and updated togethe
 recorder's own rule: its random stream and batch size, a found reward above half the find
 reward, a target of 1 on a find and otherwise P_target(s', greedy(s')) discounted by its
 horizon (0 at the episodic time limit), BCE with logits, Adam, and a target copy every
-`LEARNED_TARGET_EVERY` updates. `tests/test_batched_trainer.py` compares the resulting
+`LEARNED_TARGET_EVERY` updates. `tests/test_learner_batched_trainer.py` compares the resulting
 `estimators.npz` with train_agent's, so a change to the recorder's rule shows up there.
 
 The per-step part (Q extremes, visit memory, success horizon) costs the recorder a Python call

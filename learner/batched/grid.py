@@ -11,7 +11,7 @@ The agents' own
 environments are called for what draws random numbers: a find's respawn
 (`MailboxWorld.register_find`, the world's stream) and the auto-reset after an episode
 (`env.reset()`, the env's stream). So every random stream stays the environment's.
-`tests/test_batched_trainer.py` steps both side by side and compares observations, rewards, ends
+`tests/test_learner_batched_trainer.py` steps both side by side and compares observations, rewards, ends
 and finds exactly; the step-for-step comparisons with SB3's DQN then cover the rest.
 
 Only the grid backend (`learner.task.grid_env.make_grid_env`) with the observation builder's default

@@ -49,7 +49,7 @@ def one_blas_thread():
     Each worker's matrices are small (a few hundred rows), and the workers already fill the cores:
     OpenBLAS's own threads only fight the other workers for them. On this 2-core machine, with two
     workers, that made the fidelity audit's numpy passes 4 to 50 times slower (the more so the
-    busier the machine); one thread gives the same numbers (`tests/test_batched_trainer.py`).
+    busier the machine); one thread gives the same numbers (`tests/test_learner_batched_trainer.py`).
     """
     old = os.environ.get("OPENBLAS_NUM_THREADS")
     if old is None:

@@ -5,7 +5,7 @@ one drone with its own mailbox, previous action, last range change and steps lef
 Q-network call per step serves all rows. It is what the fidelity audit measures the truth with
 (take an action, then follow the agent's own greedy policy) and what the `rollout` success
 estimator runs at decision time over the mailbox positions the range readings still allow.
-`tests/test_rollouts.py` checks it step for step against the Gymnasium environment.
+`tests/test_learner_rollouts.py` checks it step for step against the Gymnasium environment.
 
 Move failures: with probability `sigma` a move is not executed (the drone stays where it is,
 as after a refused target or a move that drifted back); the observation then shows no change

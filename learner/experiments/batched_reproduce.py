@@ -7,7 +7,7 @@ train.json (from `learner.batched.dqn`), problog.csv and the fidelity audit. The
 into `n_jobs` contiguous chunks, one worker process each (2 cores: one chunk per core); a worker
 trains its chunk as one batch per compatible group, then evaluates and audits each agent as
 `run_job` does. An agent's result does not depend on the chunk it lands in
-(`tests/test_batched_trainer.py`).
+(`tests/test_learner_batched_trainer.py`).
 """
 
 from __future__ import annotations

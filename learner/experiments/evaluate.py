@@ -40,7 +40,7 @@ def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = E
     An episode ends at the first find or after `limit` steps; in the non-episodic task this
     measures the search for one mailbox from a fresh start. Each episode starts as the
     environment seeded with `seed + i` starts; the moves are then made for all episodes at once
-    by `learner.estimates.rollouts` (the same task, step for step: `tests/test_rollouts.py`), with the
+    by `learner.estimates.rollouts` (the same task, step for step: `tests/test_learner_rollouts.py`), with the
     model's own (torch) Q-values on the same batch of still-searching episodes each step.
     """
     # A seeded reset re-seeds the whole environment, so one env reset with each seed gives the starts.

@@ -6,7 +6,7 @@ mailboxes (the world's own random stream, a uniformly random cell centre after e
 greedy action every step, no time limit (each seed's start and respawns come from a
 `flightsim.grid.GridWorld` reset with it, as the env's). All seeds are stepped together in numpy with the
 batched grid engine of `learner.estimates.rollouts` (one Q-network call per step for all of them);
-`tests/test_finds.py` checks the counts against the Gymnasium environment.
+`tests/test_learner_finds.py` checks the counts against the Gymnasium environment.
 """
 
 from __future__ import annotations

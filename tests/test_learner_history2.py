@@ -1,9 +1,9 @@
 """The `history2` observation mode end to end: encoding, the builder's two steps, the wire, the station's
 key, the batched engines, a real training and the explanation of one of its states.
 
-(Also extended for history2, where they enumerate the modes: tests/test_grid_env.py (Gymnasium's and
-SB3's env checkers), tests/test_batched_trainer.py (the batched trainer's grid step against the env),
-tests/test_rollouts.py (the numpy rollouts against the env), tests/test_training_estimates.py and
+(Also extended for history2, where they enumerate the modes: tests/test_learner_grid_env.py (Gymnasium's and
+SB3's env checkers), tests/test_learner_batched_trainer.py (the batched trainer's grid step against the env),
+tests/test_learner_rollouts.py (the numpy rollouts against the env), tests/test_learner_training_estimates.py and
 tests/test_learner_pilot.py.)
 """
 

@@ -1,8 +1,8 @@
 """The `belief` observation mode: the filter, its encoding, the wire, the station's key, training, explaining and
 flying with it.
 
-(Also extended for belief, where they enumerate the modes: tests/test_rollouts.py (the numpy rollouts against the
-env), tests/test_grid_env.py (the env checkers) and tests/test_introspection_decision.py (decision layout 4).)
+(Also extended for belief, where they enumerate the modes: tests/test_learner_rollouts.py (the numpy rollouts against the
+env), tests/test_learner_grid_env.py (the env checkers) and tests/test_protocol_decision.py (the decision layout).)
 """
 
 from __future__ import annotations
