@@ -19,6 +19,9 @@ from protocol.actions import ACTIONS, N_ACTIONS
 
 STEP_MARGIN = 1.0
 """Expected steps closer than this are "as quick": the estimate rarely resolves a smaller difference."""
+ORDER_CONFIDENCE = 0.9
+"""Where outcomes are random, a move is "quicker" only if it finds sooner in at least this share of the paired
+simulated outcomes (`Estimate.steps_order`): a mean 2 steps lower says little when the outcomes spread over 30."""
 SUCCESS, STEPS = "success", "steps"
 MEASURES = (SUCCESS, STEPS)
 
@@ -74,6 +77,10 @@ def compare(est, c: int, o: int) -> Comparison:
         err = None if ec is None or eo is None else float(math.hypot(ec, eo))
         margin = max(STEP_MARGIN, 2.0 * err) if err is not None else STEP_MARGIN
         rel = "~" if abs(sc - so) < margin else ">" if sc < so else "<"
+        order = getattr(est, "steps_order", None)
+        if rel != "~" and order is not None:
+            sure = order[c][o] if rel == ">" else order[o][c]
+            rel = rel if sure >= ORDER_CONFIDENCE else "~"
         return Comparison(o, STEPS, rel, abs(sc - so), err)
     return Comparison(o, SUCCESS, "~", abs(pc - po), float(math.hypot(est.spread[c], est.spread[o])))
 

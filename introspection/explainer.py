@@ -23,7 +23,7 @@ from introspection.sentences import (explain_all, explain_why_not, honest_all, h
 from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS, action_columns
 from protocol.decision import Decision
 from protocol.decision_extension import DecisionExtension
-from protocol.mailbox_posterior import Belief, belief_of
+from protocol.mailbox_posterior import RANGE_SIGMA_M, Belief, belief_of
 
 NO_SPREAD_NOTE = " All Q-values seen at this state so far are equal, so no move is preferred yet."
 END_PREFIX = "search ended at step "
@@ -162,14 +162,14 @@ class Explainer:
         self._readings: dict[Source, tuple[int, int, list]] = {}
         """Per pilot: (episode, finds, readings since the start or the last find)."""
 
-    def _belief(self, decision: Decision, source: Source) -> Belief:
+    def _belief(self, decision: Decision, source: Source, range_sigma: float | None = None) -> Belief:
         """Where the readings since this pilot's last find (or episode start) put the mailbox."""
         episode, finds, readings = self._readings.get(source, (-1, -1, []))
         if (episode, finds) != (decision.episode, decision.found) or decision.step == 0:
             readings = []  # a find or a new episode: earlier ranges were to another mailbox
         readings.append((decision.north, decision.east, decision.range_m))
         self._readings[source] = (decision.episode, decision.found, readings)
-        return belief_of(readings)[0]
+        return belief_of(readings, range_sigma=RANGE_SIGMA_M if range_sigma is None else range_sigma)[0]
 
     def _seconds_per_move(self, decision: Decision, source: Source) -> float | None:
         """Mean simulated seconds between consecutive decisions of this pilot (None until two were seen)."""
@@ -210,8 +210,11 @@ class Explainer:
     def _explain(self, decision: Decision, source: Source) -> Explanation:
         paper = self.paper.estimate(decision, source)
         pace = self._seconds_per_move(decision, source)
-        belief = self._belief(decision, source)
         ext = self._extensions.pop((source, decision.episode, decision.step), None)
+        # the posterior the pilot's estimate used: its learnt range noise (the interval's top), else the default
+        carried = ext.range_sigma if ext is not None else (math.nan,) * 3
+        learnt = max(carried[0], carried[2]) if all(map(math.isfinite, carried)) else None
+        belief = self._belief(decision, source, learnt)
         if self.method == "paper":  # exactly the paper's text; the belief is shown on the map only
             return replace(self._paper_explanation(decision, source, paper, pace, belief), extension=ext)
         est = self.estimator.estimate(decision)
@@ -221,6 +224,8 @@ class Explainer:
                                e.long + FALLBACK_NOTE.format(method=self.method), "paper", paper, e.probabilities,
                                pace, belief, ext)
         c = decision.action
+        if ext is not None and ext.order_matrix() is not None:
+            est = replace(est, steps_order=ext.order_matrix())
         interval = (ext.steps_low[c], ext.steps_high[c]) if ext is not None else None
         long = honest_all(est, c, step=decision.step, seconds_per_move=pace, interval=interval)
         long += f" The readings put the mailbox {belief.words()}."

@@ -11,6 +11,8 @@ interval). A station or replay that misses it still explains the decision, witho
     data[3:7]    steps_low per action (NaN: none)
     data[7:11]   steps_high per action (NaN: none)
     data[11:14]  learnt range sigma: value, low, high in metres (NaN: not learnt)
+    data[14:20]  per pair (a, b) of PAIRS, the share of the simulated rollouts in which a finds the mailbox sooner
+                 than b (NaN: none): how sure the estimate is of a "quicker" claim
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ EXTENSION_NAME = "xrl+"
 EXTENSION_VERSION = 1
 N_FLOATS = 58
 NAN4 = (math.nan,) * N_ACTIONS
+PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+"""The action pairs of `steps_order`, in wire order."""
+PAIRS_NAN = (math.nan,) * len(PAIRS)
 
 
 def _name(msg: Any) -> str:
@@ -49,6 +54,17 @@ class DecisionExtension:
     steps_low: tuple[float, ...] = NAN4
     steps_high: tuple[float, ...] = NAN4
     range_sigma: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    steps_order: tuple[float, ...] = PAIRS_NAN
+    """P(a finds sooner than b) for each (a, b) of PAIRS."""
+
+    def order_matrix(self) -> tuple[tuple[float, ...], ...] | None:
+        """The 4 x 4 P(row action finds sooner than column action), or None when not carried."""
+        if any(math.isnan(v) for v in self.steps_order):
+            return None
+        m = [[0.5] * N_ACTIONS for _ in range(N_ACTIONS)]
+        for (a, b), p in zip(PAIRS, self.steps_order):
+            m[a][b], m[b][a] = p, 1.0 - p
+        return tuple(tuple(row) for row in m)
 
     def __post_init__(self) -> None:
         for what, vals in (("steps_low", self.steps_low), ("steps_high", self.steps_high)):
@@ -56,12 +72,16 @@ class DecisionExtension:
                 raise ValueError(f"extension {what} must be {N_ACTIONS} numbers >= 0 or NaN, got {list(vals)!r}")
         if len(self.range_sigma) != 3 or any(not math.isnan(v) and not (0 <= v < math.inf) for v in self.range_sigma):
             raise ValueError(f"extension range sigma must be 3 numbers >= 0 or NaN, got {list(self.range_sigma)!r}")
+        if len(self.steps_order) != len(PAIRS) or any(not math.isnan(v) and not 0 <= v <= 1 for v in self.steps_order):
+            raise ValueError(f"extension steps order must be {len(PAIRS)} shares in [0, 1] or NaN, "
+                             f"got {list(self.steps_order)!r}")
 
     def to_floats(self) -> list[float]:
         """The 58 floats of the message."""
         data = [0.0] * N_FLOATS
         data[0], data[1], data[2] = float(EXTENSION_VERSION), float(self.step), float(self.episode)
         data[3:7], data[7:11], data[11:14] = self.steps_low, self.steps_high, self.range_sigma
+        data[14:20] = self.steps_order
         return [float(v) for v in data]
 
     def encode(self, mav: Any = None) -> Any:
@@ -85,4 +105,5 @@ class DecisionExtension:
             raise ValueError(f"unsupported decision extension version {data[0] if data else None!r}")
         if not (data[1].is_integer() and data[2].is_integer() and data[1] >= 0 and data[2] >= 0):
             raise ValueError(f"decision extension step and episode must be whole numbers >= 0, got {data[1:3]!r}")
-        return cls(int(data[1]), int(data[2]), tuple(data[3:7]), tuple(data[7:11]), tuple(data[11:14]))
+        return cls(int(data[1]), int(data[2]), tuple(data[3:7]), tuple(data[7:11]), tuple(data[11:14]),
+                   tuple(min(max(v, 0.0), 1.0) if not math.isnan(v) else v for v in data[14:20]))

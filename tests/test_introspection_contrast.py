@@ -83,3 +83,17 @@ def test_steps_unknown_falls_back_to_no_order() -> None:
     assert contrast(e, 0).claims == ()
     assert not contrast(e, 0).flagged
     assert compare(Estimate((1.0, 1.0, 0.2, 0.2), steps=(3.0, NAN, 5.0, 5.0)), 0, 1).relation == "~"
+
+
+def test_random_outcomes_need_a_sure_order_for_a_quicker_claim() -> None:
+    """2 steps quicker on average, but sooner in only 60 % of the paired outcomes: no claim; in 95 %: a claim."""
+    steps = (18.0, 16.0, 18.0, 18.0)
+    unsure = [[0.5] * 4 for _ in range(4)]
+    unsure[1][0], unsure[0][1] = 0.6, 0.4
+    e = Estimate((1.0,) * 4, steps=steps, steps_order=tuple(map(tuple, unsure)))
+    assert compare(e, 0, 1).relation == "~" and not contrast(e, 0).flagged
+    sure = [row[:] for row in unsure]
+    sure[1][0], sure[0][1] = 0.95, 0.05
+    e2 = Estimate((1.0,) * 4, steps=steps, steps_order=tuple(map(tuple, sure)))
+    assert compare(e2, 0, 1).relation == "<" and contrast(e2, 0).flagged
+    assert compare(e2, 1, 0).relation == ">"

@@ -233,3 +233,20 @@ def test_weighted_quantiles_follow_the_weights() -> None:
     assert weighted_quantiles(v, np.array([0.8, 0.1, 0.1]), (0.1, 0.9)).tolist() == [10.0, 30.0]
     np.testing.assert_array_equal(weighted_quantiles(np.arange(10.0), np.ones(10), (0.1, 0.9)),
                                   np.quantile(np.arange(10.0), [0.1, 0.9], method="inverted_cdf"))
+
+
+@pytest.mark.parametrize("limit", [LIMIT, 12])
+def test_steps_order_is_the_share_of_mailboxes_where_a_move_finds_sooner(model, limit) -> None:
+    """On the ring: P(a sooner than b) = the share of the 12 mailboxes where a's find comes first (ties half)."""
+    drones, readings, left = _ring_state(limit)
+    e = _estimate(model, drones, readings, left)
+    ring = _ring_cells()
+    steps = [[_truth(model, START, box, (), a, limit) for a in range(4)] for box in ring]
+    inf = float("inf")
+    for a in range(4):
+        for b in range(4):
+            wins = [(sa if sa is not None else inf) < (sb if sb is not None else inf)
+                    for sa, sb in ((row[a], row[b]) for row in steps)]
+            ties = [(row[a] if row[a] is not None else inf) == (row[b] if row[b] is not None else inf) for row in steps]
+            assert e.steps_order[0, a, b] == pytest.approx((sum(wins) + 0.5 * sum(ties)) / len(ring))
+    assert np.allclose(e.steps_order[0] + e.steps_order[0].T, 1.0)

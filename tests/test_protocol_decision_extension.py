@@ -30,6 +30,10 @@ def test_round_trip_as_float32() -> None:
     assert (back.step, back.episode) == (17, 2) and back.steps_low[:2] == (3.0, 5.0) and math.isnan(back.steps_low[2])
     assert back.range_sigma == pytest.approx((0.9, 0.7, 1.2), rel=1e-6)
     assert is_extension(_wire(ext.encode()))
+    assert back.order_matrix() is None  # not carried
+    ordered = DecisionExtension(3, steps_order=(0.9, 0.2, 0.5, 1.0, 0.0, 0.75))
+    m = DecisionExtension.from_message(_wire(ordered.encode())).order_matrix()
+    assert m[0][1] == pytest.approx(0.9) and m[1][0] == pytest.approx(0.1) and m[3][2] == pytest.approx(0.25)
     assert not is_extension(_wire(Decision(step=1, action=0, q=(1, 2, 3, 4), r_max=100.0).encode()))
 
 
@@ -37,6 +41,7 @@ def test_round_trip_as_float32() -> None:
     ({"steps_low": (1.0, -2.0, 3.0, 4.0)}, "steps_low must be 4 numbers"),
     ({"steps_high": (1.0, 2.0, 3.0)}, "steps_high must be 4 numbers"),
     ({"range_sigma": (math.inf, 0.0, 1.0)}, "range sigma must be 3 numbers"),
+    ({"steps_order": (0.5,) * 5 + (1.5,)}, "steps order must be 6 shares"),
 ])
 def test_bad_values_are_refused(kw, match) -> None:
     with pytest.raises(ValueError, match=match):

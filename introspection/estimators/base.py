@@ -30,6 +30,8 @@ class Estimate:
     spread: tuple[float, ...] = field(default=(0.0,) * 4)
     degenerate: bool = False
     """The estimator cannot tell the actions apart at all here (e.g. eq. 3 with no spread seen yet)."""
+    steps_order: tuple[tuple[float, ...], ...] | None = None
+    """4 x 4, where known: P(row action finds the mailbox sooner than column action) over the simulated outcomes."""
 
     def __post_init__(self) -> None:
         p = np.asarray(self.success, dtype=float)

@@ -39,6 +39,8 @@ class EstimateSource:
         self.rng = np.random.default_rng([self.seed, 0xE57])
         self.intervals: tuple[np.ndarray, np.ndarray] | None = None
         """(steps_low, steps_high) per state and action of the last `compute`: the 80 % interval."""
+        self.orders: np.ndarray | None = None
+        """(N, 4, 4) of the last `compute`: P(action a finds sooner than action b), `RolloutEstimate.steps_order`."""
 
     @classmethod
     def for_model(cls, model, folder: Path | None, mode: str, config: WorldConfig, seed: int = 0,
@@ -59,7 +61,9 @@ class EstimateSource:
         t0 = time.perf_counter()
         ro = estimate(self.layers, self.mode, self.config, drones, histories, np.asarray(steps_left), self.rng,
                       sigma, range_noise, range_sigma, self.settings)
-        self.intervals = (ro.steps_low, ro.steps_high)  # the decision message has no room: its companion's
+        # the decision message has no room for these: its companion carries them
+        self.intervals = (ro.steps_low, ro.steps_high)
+        self.orders = ro.steps_order
         t0 = self._tick("rollout", t0)
         bounds: list = [None] * n
         seen = [0] * n

@@ -58,6 +58,9 @@ class RolloutEstimate:
     """The 10th percentile of the steps to the find over the weighted rollouts that found it (NaN where none did)."""
     steps_high: np.ndarray
     """The 90th percentile, likewise: with `steps_low` the 80 % interval of the steps to the find."""
+    steps_order: np.ndarray | None = None
+    """(N, 4, 4): the weighted share of paired rollouts (same candidate, same repeat) in which action a finds the
+    mailbox sooner than action b (ties and both failing count half; a find beats none)."""
 
 
 def weighted_quantiles(values: np.ndarray, weights: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
@@ -86,6 +89,18 @@ def _steps_interval(row_state: np.ndarray, w: np.ndarray, succ: np.ndarray, st: 
             if found.any() and rw[found].sum() > 0:
                 low[i, a], high[i, a] = weighted_quantiles(st[rows, a].ravel()[found], rw[found], STEPS_INTERVAL)
     return low, high
+
+
+def _steps_order(row_state: np.ndarray, w: np.ndarray, succ: np.ndarray, st: np.ndarray, n: int) -> np.ndarray:
+    """Per state, P(action a's rollout finds sooner than action b's) over paired rollouts, weighted."""
+    t = np.where(succ, st, np.inf)  # (rows, actions, repeats)
+    a, b = t[:, :, None, :], t[:, None, :, :]
+    wins = (a < b) + 0.5 * (a == b)  # inf == inf: both failed, a tie
+    per_row = wins.mean(axis=3)
+    out = np.zeros((n, N_ACTIONS, N_ACTIONS))
+    np.add.at(out, row_state, w[:, None, None] * per_row)
+    total = np.bincount(row_state, weights=w, minlength=n)
+    return out / np.where(total > 0, total, 1.0)[:, None, None]
 
 
 def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histories: list[np.ndarray],
@@ -136,4 +151,5 @@ def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histo
         n_eff = effective_size(w[row_state == i]) * repeats
         spread[i] = standard_error(success[i], n_eff)
     low, high = _steps_interval(row_state, w, succ, all_st, n)
-    return RolloutEstimate(np.clip(success, 0.0, 1.0), steps, spread, counts, low, high)
+    order = _steps_order(row_state, w, succ, all_st, n)
+    return RolloutEstimate(np.clip(success, 0.0, 1.0), steps, spread, counts, low, high, order)

@@ -22,7 +22,7 @@ from learner.estimates.rollouts import Drones
 from learner.estimates.world_learning import (Learned, WorldArguments, WorldLearner, combined_spread,
                                               parameter_spread, world_arguments)
 from protocol.decision import Estimates
-from protocol.decision_extension import DecisionExtension
+from protocol.decision_extension import PAIRS, PAIRS_NAN, DecisionExtension
 from protocol.mailbox_posterior import RANGE_SIGMA_M
 
 MIN_MOVES_FOR_FAILURES = 10
@@ -118,7 +118,8 @@ class FlightWorld:
             low, high = (tuple(float(v) if math.isfinite(v) and v >= 0 else math.nan for v in a[0])
                          for a in source.intervals)
         sigma = tuple(map(float, (self.noise.value, self.noise.low, self.noise.high))) if self.noise else (math.nan,) * 3
-        return DecisionExtension(step, episode, low, high, sigma)  # type: ignore[arg-type]
+        order = PAIRS_NAN if source.orders is None else tuple(float(source.orders[0][a, b]) for a, b in PAIRS)
+        return DecisionExtension(step, episode, low, high, sigma, order)  # type: ignore[arg-type]
 
     def as_dict(self) -> dict:
         """What was learned, for the flight log: each parameter as [value, low, high] (80 % interval)."""
