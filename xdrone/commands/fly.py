@@ -103,7 +103,10 @@ def run(args: argparse.Namespace) -> int:
         raise
     if log.end_line:
         print(log.end_line, flush=True)  # the budget or the vehicle ended the search: one line that says so
-    print(f"{len(log.steps)} steps, {log.finds} finds, {len(log.refusals)} refused moves (ended by {log.ended_by})")
+    from introspection.sentences import plural
+
+    print(f"{plural(len(log.steps), 'step')}, {plural(log.finds, 'find')}, "
+          f"{plural(len(log.refusals), 'refused move')} (ended by {log.ended_by})")
     if args.log:
         log.save(args.log)
         print(f"log: {args.log}")
