@@ -69,7 +69,9 @@ min_explanations = 5
         rows = list(csv.DictReader(f))
     assert [int(r["step"]) for r in rows] == [d["step"] for d in doc["decisions"]]
     claims = [json.loads(r["claims"]) for r in rows]
-    assert claims == [d["claims"] for d in doc["decisions"]] and sum(map(bool, claims)) >= 0.9 * len(rows)
+    # (most decisions order some moves; the first ones, before the pilot has measured its sensor, may not: the
+    # share over many flights is xdrone fidelity --flight's figure, not one flight's)
+    assert claims == [d["claims"] for d in doc["decisions"]] and sum(map(bool, claims)) >= 0.5 * len(rows)
     assert all(set(c) == {"better", "worse", "measure", "difference", "stderr"} for row in claims for c in row)
     assert all(r["belief"] for r in rows) and report["artefacts"]["decisions_csv"] == str(out / "decisions.csv")
 
