@@ -25,6 +25,7 @@ from introspection.explainer import Explainer  # noqa: E402
 from introspection.once import SeenDecisions  # noqa: E402
 from introspection.replay import iter_log  # noqa: E402
 from protocol.decision import Decision, is_decision  # noqa: E402
+from protocol.decision_extension import DecisionExtension, is_extension  # noqa: E402
 from protocol.mavlink import STATION_COMPID  # noqa: E402
 
 
@@ -35,7 +36,9 @@ def frame(tlog: Path, step: int, width: int = 110) -> tuple[ConsoleView, Console
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
             continue
-        if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
+        if is_extension(msg):  # the decision's companion, kept for its decision as the station keeps it
+            explainer.note_extension(DecisionExtension.from_message(msg), (msg.get_srcSystem(), msg.get_srcComponent()))
+        elif mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg):
             if seen.first_time(msg):
                 decision = Decision.from_message(msg)
                 view.add_explanation(explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent())))

@@ -19,7 +19,7 @@ from protocol.actions import ACTIONS, N_ACTIONS
 
 STEP_MARGIN = 1.0
 """Expected steps closer than this are "as quick": the estimate rarely resolves a smaller difference."""
-ORDER_CONFIDENCE = 0.9
+ORDER_CONFIDENCE = 0.8
 """Where outcomes are random, a move is "quicker" only if it finds sooner in at least this share of the paired
 simulated outcomes (`Estimate.steps_order`): a mean 2 steps lower says little when the outcomes spread over 30."""
 SUCCESS, STEPS = "success", "steps"
