@@ -63,6 +63,17 @@ class MavProxy:
             time.sleep(0.05)
         raise AssertionError(f"MAVProxy did not print {pattern!r} within {timeout} s; output:\n{self.out[-3000:]}")
 
+    def arm(self, timeout: float = 30.0) -> str:
+        """"arm throttle" until the vehicle accepts (its pre-arm checks pass once GPS and the estimator have
+        settled) or `timeout` wall seconds pass; returns the last COMPONENT_ARM_DISARM result."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self.send("arm throttle")
+            m = self.expect(r"COMPONENT_ARM_DISARM: (ACCEPTED|FAILED)")
+            if m.group(1) == "ACCEPTED" or time.monotonic() > deadline:
+                return m.group(1)
+            time.sleep(0.5)
+
     def close(self) -> int:
         """Close stdin (which ends MAVProxy); kill it if it lingers."""
         try:

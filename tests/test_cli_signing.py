@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import re
 import subprocess
-import time
 
 import pytest
 from pymavlink import mavutil
@@ -60,14 +59,7 @@ def test_mavproxy_signing_setup_then_commands_work(tmp_path, observer, mavproxy)
         mp.expect(r"Received \d+ parameters", timeout=30)
         mp.send("param set FENCE_ALT_MAX 31")
         obs.wait(lambda _: ("FENCE_ALT_MAX", 31.0) in obs.params, 20, "the signed PARAM_SET's echo")
-        deadline = time.monotonic() + 30
-        while True:  # the pre-arm checks pass once GPS and the estimator have settled
-            mp.send("arm throttle")
-            m = mp.expect(r"COMPONENT_ARM_DISARM: (ACCEPTED|FAILED)")
-            if m.group(1) == "ACCEPTED" or time.monotonic() > deadline:
-                break
-            time.sleep(0.5)
-        assert m.group(1) == "ACCEPTED"
+        assert mp.arm() == "ACCEPTED"
         assert obs.rejected == 0  # everything the vehicle sent carried a valid signature
         assert obs.texts.count("Signing: rejected unsigned message on link 1") == 1
         assert mp.out.count("Signing: rejected unsigned message on link 1") == 1

@@ -37,14 +37,7 @@ def test_mavproxy_guided_mission_rtl_and_landing(tmp_path, observer, mavproxy):
         mp.send("mode GUIDED")
         mp.expect(r"DO_SET_MODE: ACCEPTED")
         mp.expect(r"GUIDED>")
-        deadline = time.monotonic() + 30
-        while True:  # the pre-arm checks pass once GPS and the estimator have settled
-            mp.send("arm throttle")
-            m = mp.expect(r"COMPONENT_ARM_DISARM: (ACCEPTED|FAILED)")
-            if m.group(1) == "ACCEPTED" or time.monotonic() > deadline:
-                break
-            time.sleep(0.5)
-        assert m.group(1) == "ACCEPTED"
+        assert mp.arm() == "ACCEPTED"
         mp.expect(r"\bARMED")
         mp.send("takeoff 5")
         mp.expect(r"NAV_TAKEOFF: ACCEPTED")
