@@ -12,7 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -85,8 +85,12 @@ def obs_keys(obs: np.ndarray, mode: str, config: WorldConfig) -> np.ndarray:
     return state_keys(obs, mode, config.cells, distance_bins(config))
 
 
-def estimates_of(decisions: list[Decision], method: str) -> tuple[np.ndarray, np.ndarray, float, int, list]:
-    """(success (N, 4), steps (N, 4), seconds per decision, decisions it could not estimate, claims per decision)."""
+def estimates_of(decisions: list[Decision], method: str,
+                 orders: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float, int, list]:
+    """(success (N, 4), steps (N, 4), seconds per decision, decisions it could not estimate, claims per decision).
+
+    `orders`: the rollout estimate's steps order per state, which a flight's companion message carries to the
+    station, so that the claims are the ones the station would state."""
     est = make_estimator(method)
     p = np.full((len(decisions), len(ACTIONS)), np.nan)
     steps = np.full_like(p, np.nan)
@@ -102,6 +106,8 @@ def estimates_of(decisions: list[Decision], method: str) -> tuple[np.ndarray, np
             continue
         p[i] = e.success
         steps[i] = e.steps
+        if orders is not None and method == "rollout":
+            e = replace(e, steps_order=tuple(map(tuple, orders[i])))
         claims.append(contrast(e, dec.action).claims if method != "paper" else ())
     return p, steps, (time.perf_counter() - t0) / max(len(decisions), 1), missing, claims
 
@@ -128,7 +134,7 @@ def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: Fid
         say(f"{kind}: truth from {repeats} rollout(s) per state and action; estimating")
         q = q_forward(layers, observe(states.drones, mode, config))
         decisions = decisions_of(states, q, task, mode, config, settings.sigma, source, settings.range_noise)
-        sets.append((kind, states, y, ys, q, decisions))
+        sets.append((kind, states, y, ys, q, decisions, source.orders))
     n_all = sum(len(s[1]) for s in sets)
     y_all = np.concatenate([s[2] for s in sets])
     ys_all = np.concatenate([s[3] for s in sets])
@@ -139,7 +145,7 @@ def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: Fid
                     "default": DEFAULT, "methods": {}, "sets": {}}
     columns: dict[str, np.ndarray] = {}
     for method in METHODS:
-        parts = [estimates_of(s[5], method) for s in sets]
+        parts = [estimates_of(s[5], method, s[6]) for s in sets]
         p = np.concatenate([x[0] for x in parts])
         st = np.concatenate([x[1] for x in parts])
         missing = sum(x[3] for x in parts)
@@ -156,7 +162,7 @@ def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: Fid
                 entry["claims"] = checked
             columns[method] = p
             off = 0
-            for kind, states, y, _ys, q, _d in sets:
+            for kind, states, y, _ys, q, _d, _o in sets:
                 n = len(states)
                 result["sets"].setdefault(kind, {"base_rate": float(y.mean()), "states": n,
                                                  "base_rate_brier": metrics.base_rate_brier(y), "methods": {}})
@@ -187,7 +193,7 @@ def _write_csv(path: Path, sets, y_all: np.ndarray, ys_all: np.ndarray, columns:
         w.writerow(["set", "state", "step", "steps_left", "north_cell", "east_cell", "mailbox_north", "mailbox_east",
                     "action", "chosen", "true_success", "true_steps", *[f"p_{m}" for m in columns]])
         row = 0
-        for kind, states, _y, _ys, q, _d in sets:
+        for kind, states, _y, _ys, q, _d, _o in sets:
             for i in range(len(states)):
                 for a, name in enumerate(ACTIONS):
                     w.writerow([kind, i, int(states.step[i]), int(states.steps_left[i]), int(states.drones.cell[i, 0]),
