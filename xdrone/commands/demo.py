@@ -13,7 +13,7 @@ DEFAULT = ("demo-episodic.toml", "demo-non-episodic.toml")
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `xdrone demo`."""
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/demo-<time>)")
-    p.add_argument("--no-console", action="store_true", help="print the explanations as lines instead of the live view")
+    p.add_argument("--no-console", action="store_true", help="no live view: the explanations go as lines into each mission's station.log")
 
 
 def run(args: argparse.Namespace) -> int:
