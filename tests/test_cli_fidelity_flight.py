@@ -33,15 +33,14 @@ def test_outcome_is_the_next_find_within_the_horizon() -> None:
     """Found 5 steps later within 10: success in 5 steps; after the horizon: failure with its steps; none: censored."""
     e = _explained(step=3, steps_left=10)
     assert horizon(e) == 10
-    assert outcome(e, [8, 30], flown=40, ended_at_horizon=False) == (1.0, 5.0)
-    y, steps = outcome(e, [20], flown=40, ended_at_horizon=False)
-    assert (y, steps) == (0.0, 17.0)
-    y, steps = outcome(e, [], flown=40, ended_at_horizon=False)  # lived through the whole horizon, no find
+    assert outcome(e, [8, 30], flown=40) == (1.0, 5.0)
+    assert outcome(e, [20], flown=40) == (0.0, 17.0)
+    y, steps = outcome(e, [], flown=40)  # lived through the whole horizon, no find
     assert y == 0.0 and math.isnan(steps)
-    y, _ = outcome(e, [], flown=6, ended_at_horizon=False)  # the mission stopped after 3 more steps
-    assert y is None
-    y, _ = outcome(e, [], flown=6, ended_at_horizon=True)  # ...at its step budget: that is the horizon
+    y, _ = outcome(e, [], flown=13)  # a budget of 13 steps: the horizon was 10, all flown
     assert y == 0.0
+    y, _ = outcome(e, [], flown=6)  # the mission stopped at its own step count 3 steps later: says nothing
+    assert y is None
 
 
 def test_horizon_without_a_carried_one_is_the_episode_limit() -> None:

@@ -79,14 +79,18 @@ def horizon(e: Explanation) -> int:
     return EPISODE_LIMIT - d.step if d.task_name == "episodic" else EPISODE_LIMIT
 
 
-def outcome(e: Explanation, found_steps: list[int], flown: int, ended_at_horizon: bool) -> tuple[float | None, float]:
-    """(1/0 found within the horizon or None if censored, steps to the next find or NaN)."""
+def outcome(e: Explanation, found_steps: list[int], flown: int) -> tuple[float | None, float]:
+    """(1/0 found within the horizon or None if censored, steps to the next find or NaN).
+
+    A failure only where the flight lived through the whole horizon without a find; a mission that stopped at
+    its own step count first (a non-episodic run of 200 steps, a decision at step 120 with 150 to go) says
+    nothing about that decision. A step budget is part of the horizon, so a search it ended is judged."""
     s = e.decision.step
     nxt = next((f for f in found_steps if f > s), None)
     h = horizon(e)
     if nxt is not None:
         return float(nxt - s <= h), float(nxt - s)
-    if flown - s >= h or ended_at_horizon:
+    if flown - s >= h:
         return 0.0, math.nan
     return None, math.nan
 
@@ -112,7 +116,6 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
     log = f.log
     found_steps = list(log.get("found_steps", []))
     flown = len(log.get("steps", []))
-    at_horizon = log.get("ended_by") in ("step budget", "step limit", "episodes")
     readings = _readings(f.explanations)
     n = len(f.explanations)
     drones = _drones(f.explanations, readings, mode, config)
@@ -137,7 +140,7 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
         into.claims.append(e.claims)
         into.truth_y.append(ty[i])
         into.truth_steps.append(ts[i])
-        y, steps = outcome(e, found_steps, flown, at_horizon)
+        y, steps = outcome(e, found_steps, flown)
         if y is None:
             into.censored += 1
             continue
