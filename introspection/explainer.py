@@ -13,9 +13,10 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
-from introspection.contrast import Claim, contrast
+from introspection.contrast import Claim, Contrast, contrast
 from introspection.estimators import DEFAULT, Estimate, check_method, make_estimator
 from introspection.estimators.paper import PaperEstimator
 from introspection.sentences import (explain_all, explain_why_not, honest_all, honest_short, honest_short_why_not,
@@ -23,7 +24,7 @@ from introspection.sentences import (explain_all, explain_why_not, honest_all, h
 from protocol.actions import ACTIONS, P_COLUMNS, Q_COLUMNS, action_columns
 from protocol.decision import Decision
 from protocol.decision_extension import DecisionExtension
-from protocol.mailbox_posterior import RANGE_SIGMA_M, Belief, belief_of
+from protocol.mailbox_posterior import RANGE_SIGMA_M, Belief, ReadingRun, belief_of
 
 NO_SPREAD_NOTE = " All Q-values seen at this state so far are equal, so no move is preferred yet."
 END_PREFIX = "search ended at step "
@@ -75,24 +76,22 @@ class Explanation:
     extension: DecisionExtension | None = None
     """The decision's companion message, when it came: the steps' 80 % intervals, the learnt range noise."""
 
+    @cached_property
+    def contrast(self) -> Contrast | None:
+        """The chosen move against every other (computed once; None for the paper's method, which claims no order)."""
+        if self.estimate is None or self.method == "paper":
+            return None
+        return contrast(self.estimate, self.decision.action)
+
     @property
     def claims(self) -> tuple[Claim, ...]:
         """Every order the text states, as checkable claims (none for the paper's method)."""
-        if self.estimate is None or self.method == "paper":
-            return ()
-        return contrast(self.estimate, self.decision.action).claims
+        return self.contrast.claims if self.contrast is not None else ()
 
     @property
     def flagged(self) -> bool:
         """Another move beats the chosen one clearly on success or expected steps, by this estimate."""
-        if self.estimate is None or self.method == "paper":
-            return False
-        return contrast(self.estimate, self.decision.action).flagged
-
-    @property
-    def chosen_not_best(self) -> bool:
-        """Same as `flagged`: the agent's move is clearly beaten by another (an insight, counted by the console)."""
-        return self.flagged
+        return self.contrast is not None and self.contrast.flagged
 
     def named_values(self) -> list[tuple[str, float]]:
         """(name, value) of the NAMED_VALUE_FLOAT per action."""
@@ -159,16 +158,12 @@ class Explainer:
         """Decisions explained and flagged so far, for the closing text."""
         self._extensions: dict[tuple[Source, int, int], DecisionExtension] = {}
         """Companions received before their decisions, by (pilot, episode, step)."""
-        self._readings: dict[Source, tuple[int, int, list]] = {}
-        """Per pilot: (episode, finds, readings since the start or the last find)."""
+        self._readings: dict[Source, ReadingRun] = {}
+        """Per pilot: the readings since the start or the last find."""
 
     def _belief(self, decision: Decision, source: Source, range_sigma: float | None = None) -> Belief:
         """Where the readings since this pilot's last find (or episode start) put the mailbox."""
-        episode, finds, readings = self._readings.get(source, (-1, -1, []))
-        if (episode, finds) != (decision.episode, decision.found) or decision.step == 0:
-            readings = []  # a find or a new episode: earlier ranges were to another mailbox
-        readings.append((decision.north, decision.east, decision.range_m))
-        self._readings[source] = (decision.episode, decision.found, readings)
+        readings = self._readings.setdefault(source, ReadingRun()).add(decision)
         return belief_of(readings, range_sigma=RANGE_SIGMA_M if range_sigma is None else range_sigma)[0]
 
     def _seconds_per_move(self, decision: Decision, source: Source) -> float | None:

@@ -34,6 +34,23 @@ def compass(north: float, east: float) -> str:
     return COMPASS[int(round(math.degrees(math.atan2(east, north)) / 45.0)) % 8]
 
 
+class ReadingRun:
+    """The (north, east, range) readings since the start of the episode or the last find, decision by decision."""
+
+    def __init__(self) -> None:
+        self._key: tuple[int, int] | None = None
+        self.readings: list[tuple[float, float, float]] = []
+
+    def add(self, decision) -> list[tuple[float, float, float]]:
+        """Add a decision's reading (a new episode or a find starts a new run); the run, this reading last."""
+        key = (decision.episode, decision.found)
+        if key != self._key or decision.step == 0:
+            self.readings = []  # earlier ranges were to another mailbox
+            self._key = key
+        self.readings.append((decision.north, decision.east, decision.range_m))
+        return self.readings
+
+
 def cell_centres(size: float, cell: float) -> np.ndarray:
     """Every cell centre of the square as (north, east) rows, north-major."""
     c = (np.arange(int(round(size / cell))) + 0.5) * cell

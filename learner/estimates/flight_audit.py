@@ -29,7 +29,7 @@ from introspection.explainer import Explanation
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import FIELDS, Drones, action_outcomes
 from learner.task.belief import from_readings
-from protocol.mailbox_posterior import RANGE_SIGMA_M
+from protocol.mailbox_posterior import RANGE_SIGMA_M, ReadingRun
 
 QUICKER_FLAG = 2.0
 """Steps: a decision whose own estimate says another move is at least this much quicker must be flagged."""
@@ -97,15 +97,8 @@ def outcome(e: Explanation, found_steps: list[int], flown: int) -> tuple[float |
 
 def _readings(expl: list[Explanation]) -> list[np.ndarray]:
     """Per decision, the (north, east, range) readings since the start or the last find, its own last."""
-    out, run, found = [], [], None
-    for e in expl:
-        d = e.decision
-        if found is None or d.found != found or d.step == 0:
-            run = []
-        found = d.found
-        run.append((d.north, d.east, d.range_m))
-        out.append(np.array(run))
-    return out
+    run = ReadingRun()
+    return [np.array(run.add(e.decision)) for e in expl]
 
 
 def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: Scored, rng: np.random.Generator,
