@@ -176,9 +176,8 @@ class Explainer:
             if decision.step - last[1] == 1:
                 total, moves = total + (decision.time_usec - last[2]) / 1e6, moves + 1
                 self._pace[source] = (total, moves)
-        carried = getattr(decision, "seconds_per_move", None)
-        if carried is not None and math.isfinite(carried) and carried > 0:
-            return float(carried)
+        if decision.seconds_per_move > 0:  # carried (layout 5); 0 = not known, as in older logs
+            return float(decision.seconds_per_move)
         return total / moves if moves else None
 
     def note_extension(self, ext: DecisionExtension, source: Source = (0, 0)) -> None:
@@ -219,8 +218,9 @@ class Explainer:
                                e.long + FALLBACK_NOTE.format(method=self.method), "paper", paper, e.probabilities,
                                pace, belief, ext)
         c = decision.action
-        if ext is not None and ext.order_matrix() is not None:
-            est = replace(est, steps_order=ext.order_matrix())
+        order = ext.order_matrix() if ext is not None else None
+        if order is not None:
+            est = replace(est, steps_order=order)
         interval = (ext.steps_low[c], ext.steps_high[c]) if ext is not None else None
         long = honest_all(est, c, step=decision.step, seconds_per_move=pace, interval=interval)
         long += f" The readings put the mailbox {belief.words()}."

@@ -166,11 +166,6 @@ def _names(idx: list[int]) -> str:
     return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
 
 
-def relation(est, c: int, o: int) -> str:
-    """">" when the chosen move is honestly better than `o`, "~" about as good, "<" worse (by this estimate)."""
-    return compare(est, c, o).relation
-
-
 def _clauses(est, comparisons) -> tuple[list[str], list[tuple[str, bool, int]], list[str]]:
     """(statements about the other moves, (moves, several, percent) of the less likely ones, "although" clauses)."""
     groups: dict[tuple[str, str, int], list[int]] = {}

@@ -406,11 +406,16 @@ class Decision:
         return cls.from_floats(list(msg.data), int(msg.time_usec))
 
 
-def is_decision(msg: Any) -> bool:
-    """True for a DEBUG_FLOAT_ARRAY named "xrl" (whatever its payload)."""
+def array_name(msg: Any) -> str | None:
+    """The name of a DEBUG_FLOAT_ARRAY ("xrl", "xrl+"), or None for any other message."""
     if msg is None or msg.get_type() != "DEBUG_FLOAT_ARRAY":
-        return False
+        return None
     name = msg.name
     if isinstance(name, bytes):
         name = name.split(b"\0", 1)[0].decode("ascii", "replace")
-    return name == DECISION_NAME
+    return name
+
+
+def is_decision(msg: Any) -> bool:
+    """True for a DEBUG_FLOAT_ARRAY named "xrl" (whatever its payload)."""
+    return array_name(msg) == DECISION_NAME

@@ -22,27 +22,20 @@ from dataclasses import dataclass
 from typing import Any
 
 from protocol.actions import N_ACTIONS
+from protocol.decision import N_FLOATS, array_name
 from protocol.mavlink import mavlink
 
 EXTENSION_NAME = "xrl+"
 EXTENSION_VERSION = 1
-N_FLOATS = 58
 NAN4 = (math.nan,) * N_ACTIONS
 PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 """The action pairs of `steps_order`, in wire order."""
 PAIRS_NAN = (math.nan,) * len(PAIRS)
 
 
-def _name(msg: Any) -> str:
-    name = msg.name
-    if isinstance(name, bytes):
-        name = name.split(b"\0", 1)[0].decode("ascii", "replace")
-    return name
-
-
 def is_extension(msg: Any) -> bool:
     """True for a DEBUG_FLOAT_ARRAY named "xrl+"."""
-    return msg is not None and msg.get_type() == "DEBUG_FLOAT_ARRAY" and _name(msg) == EXTENSION_NAME
+    return array_name(msg) == EXTENSION_NAME
 
 
 @dataclass(frozen=True)

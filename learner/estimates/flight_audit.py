@@ -24,7 +24,7 @@ from flightsim.grid import EPISODE_LIMIT
 from flightsim.world import WorldConfig
 from introspection import metrics
 from introspection.claim_check import claim_scores
-from introspection.contrast import STEPS, contrast
+from introspection.contrast import STEPS
 from introspection.explainer import Explanation
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import FIELDS, Drones, action_outcomes
@@ -107,8 +107,10 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
     if not f.explanations:
         return
     log = f.log
-    found_steps = list(log.get("found_steps", []))
-    flown = len(log.get("steps", []))
+    # counted over the whole flight, as decisions are (the log's found_steps restart with each episode)
+    flown_steps = log.get("steps", [])
+    found_steps = [i + 1 for i, rec in enumerate(flown_steps) if rec.get("found")]
+    flown = len(flown_steps)
     readings = _readings(f.explanations)
     n = len(f.explanations)
     drones = _drones(f.explanations, readings, mode, config)
@@ -117,17 +119,18 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
     # the pilot's own interval where its companion message carried one; else what the pilot computes without
     # a learnt world (the flight's move-failure share, exact simulated readings, RANGE_SIGMA_M for the posterior)
     pilot_sigma = float(f.explanations[-1].decision.sigma)
-    ro = estimate(layers, mode, config, drones, readings, left, rng, pilot_sigma, 0.0, RANGE_SIGMA_M, rollout)
+    carried = all(e.extension is not None for e in f.explanations)
+    ro = None if carried else estimate(layers, mode, config, drones, readings, left, rng, pilot_sigma, 0.0,
+                                       RANGE_SIGMA_M, rollout)
     repeats = TRUTH_REPEATS if (f.sigma > 0 or f.range_noise > 0) else 1
     ty, ts = action_outcomes(layers, mode, config, drones, left, repeats, f.sigma, f.range_noise, rng)
     for i, e in enumerate(f.explanations):
         into.decisions += 1
         c = e.decision.action
         into.flagged += int(e.flagged)
-        if e.estimate is not None and e.method != "paper":
-            k = contrast(e.estimate, c)
+        if e.contrast is not None:
             quicker = any(x.measure == STEPS and x.relation == "<" and x.difference >= QUICKER_FLAG
-                          for x in k.comparisons)
+                          for x in e.contrast.comparisons)
             into.quicker_seen += int(quicker)
             into.quicker_flagged += int(quicker and e.flagged)
         into.claims.append(e.claims)

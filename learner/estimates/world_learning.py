@@ -32,6 +32,7 @@ import numpy as np
 from flightsim.world import WorldConfig
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import Drones, cell_centres, mailbox_posterior
+from protocol.mailbox_posterior import RANGE_SIGMA_M
 
 INTERVAL = 0.8
 """The probability every interval here holds (10th to 90th percentile)."""
@@ -40,8 +41,8 @@ Z_INTERVAL = 1.2815515655446004
 SIGMA_GRID = np.geomspace(0.01, 5.0, 320)
 """Range-noise values the posterior is computed on (metres): 2 % apart (finer than the interval of a few hundred
 readings), from an exact sensor to a useless one."""
-PRIOR_SIGMA_M = 0.3
-"""The prior's centre: the noise the pilot assumes without learning."""
+PRIOR_SIGMA_M = RANGE_SIGMA_M
+"""The prior's centre: the noise the pilot assumes without learning (the station's default too)."""
 PRIOR_LOG_SD = 1.0
 """The prior's width in log-metres: a factor of e either way is one standard deviation, so 30 readings outweigh it."""
 EXACT_BELOW_M = 0.02
