@@ -26,8 +26,8 @@ from typing import Any
 from introspection.explainer import Explainer, Explanation
 from introspection.once import SeenDecisions
 from introspection.tlog import TlogWriter
-from protocol.decision import Decision, is_decision
-from protocol.decision_extension import DecisionExtension, is_extension
+from protocol.decision import DECISION_NAME, Decision, array_name
+from protocol.decision_extension import EXTENSION_NAME, DecisionExtension
 from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil, recv_datagram
 from protocol.signing import REJECTED, rejection_kind
 from protocol.statustext import Reassembler, TextIds, statustext_messages
@@ -132,14 +132,15 @@ class Station:
                     self.send(out)
                 if self.tlog is not None:
                     self.tlog.flush()
-        if is_extension(msg):
+        name = array_name(msg)  # None for every message but DEBUG_FLOAT_ARRAY
+        if name == EXTENSION_NAME:
             try:
                 self.explainer.note_extension(DecisionExtension.from_message(msg),
                                               (msg.get_srcSystem(), msg.get_srcComponent()))
             except ValueError as exc:
                 self.on_warning(f"ignored a bad decision extension from {msg.get_srcSystem()}/"
                                 f"{msg.get_srcComponent()}: {exc}")
-        if mtype == "DEBUG_FLOAT_ARRAY" and is_decision(msg) and self.seen.first_time(msg):
+        if name == DECISION_NAME and self.seen.first_time(msg):
             try:
                 decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
                 explanation = self.explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent()))
