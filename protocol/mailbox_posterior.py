@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -51,11 +52,15 @@ class ReadingRun:
         return self.readings
 
 
+@lru_cache(maxsize=8)
 def cell_centres(size: float, cell: float) -> np.ndarray:
-    """Every cell centre of the square as (north, east) rows, north-major."""
+    """Every cell centre of the square as (north, east) rows, north-major (one read-only array per geometry:
+    every decision's posterior and rollout estimate asks for it)."""
     c = (np.arange(int(round(size / cell))) + 0.5) * cell
     n, e = np.meshgrid(c, c, indexing="ij")
-    return np.stack([n.ravel(), e.ravel()], axis=1)
+    out = np.stack([n.ravel(), e.ravel()], axis=1)
+    out.flags.writeable = False
+    return out
 
 
 def posterior(history: np.ndarray, centres: np.ndarray, found_radius: float, range_sigma: float) -> np.ndarray:
