@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flightsim.world import MailboxWorld, WorldConfig
+from flightsim.world import MailboxWorld, WorldConfig, centre, is_found  # noqa: F401  (centre, is_found: the rules, re-exported)
 from protocol.actions import MOVES
 from protocol.state import CHANGE_STEPS
 
@@ -54,11 +54,6 @@ def inside(north, east, cells: int):
     return (0 <= north) & (north < cells) & (0 <= east) & (east < cells)
 
 
-def centre(index, cell: float):
-    """Metres of the centre of cell `index` along one axis."""
-    return (index + 0.5) * cell
-
-
 def cell_index(metres, config: WorldConfig):
     """The cell index (along one axis) of a position in metres, clipped to the square."""
     if isinstance(metres, (int, float)):
@@ -72,11 +67,6 @@ def centre_range(north, east, box_north, box_east, cell: float):
     de = (east + 0.5) * cell - box_east
     # IEEE square roots, math's and numpy's alike: correctly rounded, so one drone and a batch agree.
     return math.sqrt(dn * dn + de * de) if isinstance(dn, float) else np.sqrt(dn * dn + de * de)
-
-
-def is_found(range_m, config: WorldConfig):
-    """True where a drone at range `range_m` of its mailbox has found it."""
-    return range_m < config.found_radius
 
 
 def searched_change(before, after, found):

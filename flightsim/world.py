@@ -13,6 +13,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+
+def centre(index, cell: float):
+    """Metres of the centre of cell `index` along one axis (one index or an array of them)."""
+    return (index + 0.5) * cell
+
+
+def is_found(range_m, config: "WorldConfig"):
+    """True where a drone at range `range_m` of its mailbox has found it (the grid's and the vehicle's rule)."""
+    return range_m < config.found_radius
+
 @dataclass
 class WorldConfig:
     """Geometry of the search square and how mailboxes are placed."""
@@ -51,7 +61,7 @@ class WorldConfig:
 
     def cell_centre(self, index: int) -> float:
         """Coordinate in metres of the centre of cell `index` along one axis."""
-        return (index + 0.5) * self.cell
+        return centre(index, self.cell)
 
     def inside(self, north: float, east: float) -> bool:
         """True when the point lies in the square (borders included)."""
@@ -91,7 +101,7 @@ class MailboxWorld:
 
     def found_at(self, range_m: float) -> bool:
         """True when a drone at horizontal range `range_m` of the current mailbox has found it."""
-        return range_m < self.config.found_radius
+        return is_found(range_m, self.config)
 
     def register_find(self) -> None:
         """Count a find; in the non-episodic task the mailbox is removed and a new one spawns."""
