@@ -43,6 +43,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("xdrone.commands.demo", "the default demo with the shipped models"),
     "relay": ("xdrone.commands.relay", "MAVLink relay that injects link faults (loss, latency, jitter, duplicates, reordering, corruption)"),
     "sweep": ("xdrone.commands.sweep", "train a grid of tasks x observations x seeds x DQN settings (locally or on Ray)"),
+    "evaluate": ("xdrone.commands.evaluate", "evaluate an agent in flight: success, moves, finds, time and energy per find"),
+    "review": ("xdrone.commands.review", "a flight review page (HTML, offline) for a .tlog: path, decisions, telemetry"),
 }
 
 
