@@ -21,6 +21,7 @@ from typing import Callable
 from mavclient.heartbeats import Heartbeats
 from mavclient.errors import LinkError
 from mavclient.lockstep_client import LockstepClient
+from mavclient.prearm import wait_armable
 from mavclient.takeover import COPTER_MODES, takeover
 from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink
 from protocol.mavlink import connect as open_connection
@@ -285,7 +286,8 @@ class VehicleLink:
         self.sync_until(lambda: self.state.mode == mode, wall_timeout=5.0, what=f"mode {name}")
 
     def arm(self, sim_timeout: float = 30.0) -> None:
-        """Arm, retrying while pre-arm checks fail (GPS fix, estimator) until `sim_timeout`."""
+        """Arm once the vehicle reports itself armable (mavclient/prearm.py); a refusal is retried until `sim_timeout`."""
+        wait_armable(self, sim_timeout)
         start = self.state.time_s
         while True:
             res = self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
