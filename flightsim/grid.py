@@ -17,6 +17,11 @@ roots.
 - `range_bins` and `change_steps`: the range rounded to its bin and the change to whole 0.1 m steps;
 - `at_limit`: the episodic task's step limit (`EPISODE_LIMIT`), also the non-episodic success horizon;
 - `mailbox_seed`: the mailbox stream's seed from an episode's seed (`MAILBOX_SEED_OFFSET`).
+
+`Noise` makes the world the drone flies in: a range reading with a Gaussian error (metres, 1 sigma, clipped at
+0, as `learner.estimates.rollouts` reads it) and moves that fail (the drone stays; not a refusal), each level drawn
+per episode from a (low, high) range (domain randomization) from a stream of its own, so the start cells and the
+mailboxes of a seed are the same with or without noise. Without `Noise` every rule and stream is as before.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from protocol.state import CHANGE_STEPS
 __all__ = ["MOVES", "MOVE_ARRAY", "EPISODE_LIMIT", "MAILBOX_SEED_OFFSET", "mailbox_seed", "inside", "cell_index",
            "centre", "centre_range", "is_found", "searched_change", "max_bin", "range_bins", "round_bins", "change_steps",
            "at_limit",
-           "Moves", "move_batch", "MoveResult", "GridWorld", "random_cell"]
+           "Moves", "move_batch", "MoveResult", "Noise", "noise_seed", "GridWorld", "random_cell"]
 
 EPISODE_LIMIT = 150
 """Steps of an episodic episode (the paper's limit); also the non-episodic success horizon (a find within it)."""
@@ -42,6 +47,15 @@ MAILBOX_SEED_OFFSET = 1_000_003
 """A seeded reset seeds the mailbox stream with the episode's seed plus this (the start cell draws from the seed)."""
 MOVE_ARRAY = np.array(MOVES, dtype=np.int64)
 """`MOVES` as an (actions, 2) array of (north, east) cell steps."""
+
+
+NOISE_SEED_OFFSET = 2_000_029
+"""A seeded reset seeds the noise stream (episode levels, move failures, range errors) with the seed plus this."""
+
+
+def noise_seed(seed: int) -> int:
+    """The seed of the noise stream of an episode seeded with `seed`."""
+    return seed + NOISE_SEED_OFFSET
 
 
 def mailbox_seed(seed: int) -> int:
@@ -146,15 +160,53 @@ class MoveResult(NamedTuple):
     range_after: float
     """Range to the mailbox that was searched for (before any respawn)."""
     found: bool
+    change: float | None = None
+    """The range change the agent reads (between its noisy readings; after a find, minus the reading before),
+    where it differs from the true one; None on an exact sensor (then it is `searched_change` of the two ranges)."""
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Range-sensor noise (metres, 1 sigma) and move-failure rate, each drawn per episode uniformly from
+    (low, high); low == high is a fixed level."""
+
+    range_noise: tuple[float, float] = (0.0, 0.0)
+    move_failure: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name, (low, high), top in (("range_noise", self.range_noise, math.inf),
+                                       ("move_failure", self.move_failure, 1.0)):
+            if not (math.isfinite(low) and 0.0 <= low <= high <= top and not math.isnan(high)):
+                raise ValueError(f"{name} must be a range 0 <= low <= high{' <= 1' if top == 1.0 else ''}, "
+                                 f"got {low}:{high}")
+
+    def draw(self, rng: np.random.Generator) -> tuple[float, float]:
+        """This episode's (range noise, move-failure rate)."""
+        return tuple(float(lo if lo == hi else rng.uniform(lo, hi))  # type: ignore[return-value]
+                     for lo, hi in (self.range_noise, self.move_failure))
+
+    def as_dict(self) -> dict:
+        """The record form (train.json, results)."""
+        return {"range_noise": list(self.range_noise), "move_failure": list(self.move_failure)}
 
 
 class GridWorld:
-    """Drone on the cell centres of the square, moved exactly one cell per step (one drone of the rules above)."""
+    """Drone on the cell centres of the square, moved exactly one cell per step (one drone of the rules above).
 
-    def __init__(self, config: WorldConfig | None = None, seed: int | None = None) -> None:
+    With `noise` the drone reads its range with an error and some moves fail (see the module docstring); `range`
+    is then the reading, drawn once per step, and `true_range` the exact one."""
+
+    def __init__(self, config: WorldConfig | None = None, seed: int | None = None, noise: Noise | None = None) -> None:
         self.config = config or WorldConfig()
         self.world = MailboxWorld(self.config, seed)
         self.rng = np.random.default_rng(seed)
+        self.noise = noise
+        self.noise_rng = np.random.default_rng(None if seed is None else noise_seed(seed))
+        self.range_noise = 0.0
+        """This episode's range noise (metres, 1 sigma)."""
+        self.move_failure = 0.0
+        """This episode's move-failure rate."""
+        self._reading: float | None = None
         self.reset(seed)
 
     def reset(self, seed: int | None = None, start: tuple[int, int] | None = None) -> None:
@@ -166,6 +218,11 @@ class GridWorld:
             self.world.reset()
         self.cell = start if start is not None else random_cell(self.rng, self.config.cells)
         self.world.spawn_away_from(*self.position)
+        if self.noise is not None:
+            if seed is not None:
+                self.noise_rng = np.random.default_rng(noise_seed(seed))
+            self.range_noise, self.move_failure = self.noise.draw(self.noise_rng)
+            self._reading = self._read()
 
     @property
     def position(self) -> tuple[float, float]:
@@ -173,13 +230,25 @@ class GridWorld:
         return (self.config.cell_centre(self.cell[0]), self.config.cell_centre(self.cell[1]))
 
     @property
-    def range(self) -> float:
+    def true_range(self) -> float:
         """Horizontal distance to the current mailbox in metres."""
         (n, e), (box_n, box_e) = self.cell, self.world.mailbox
         return centre_range(n, e, box_n, box_e, self.config.cell)
 
+    @property
+    def range(self) -> float:
+        """The range the drone reads: the true one, or with noise this step's reading."""
+        return self.true_range if self._reading is None else self._reading
+
+    def _read(self) -> float:
+        """A new reading of the range (noise drawn from the noise stream; none at level 0)."""
+        r = self.true_range
+        return max(r + float(self.noise_rng.normal(0.0, self.range_noise)), 0.0) if self.range_noise > 0 else r
+
     def move(self, action: int) -> MoveResult:
         """Move one cell; a move out of the square is refused and the drone stays."""
+        if self.noise is not None:
+            return self._noisy_move(action)
         cfg, (i, j), (box_n, box_e) = self.config, self.cell, self.world.mailbox
         dn, de = MOVES[action]
         before = centre_range(i, j, box_n, box_e, cfg.cell)
@@ -192,3 +261,24 @@ class GridWorld:
         if found:
             self.world.register_find()
         return MoveResult(False, before, after, found)
+
+    def _noisy_move(self, action: int) -> MoveResult:
+        """`move` with this episode's move failures and range noise: ranges true (the reward's), change as read."""
+        cfg, (i, j), (box_n, box_e) = self.config, self.cell, self.world.mailbox
+        read_before = self.range
+        dn, de = MOVES[action]
+        before = centre_range(i, j, box_n, box_e, cfg.cell)
+        n, e = i + dn, j + de
+        refused = not inside(n, e, cfg.cells)
+        # A refused move is refused before it is tried, so it cannot also fail: one draw per attempted move.
+        failed = not refused and self.move_failure > 0 and float(self.noise_rng.random()) < self.move_failure
+        after, found = before, False
+        if not refused and not failed:
+            self.cell = (n, e)
+            after = centre_range(n, e, box_n, box_e, cfg.cell)
+            found = is_found(after, cfg)
+            if found:
+                self.world.register_find()
+        self._reading = self._read()  # after a find: to the next mailbox
+        change = -read_before if found else self._reading - read_before
+        return MoveResult(refused, before, after, found, change)

@@ -149,7 +149,8 @@ class BatchedDQN:
             check_mode(job.obs_mode)
             # Built exactly as train_agent builds it: the same seeded initial weights, action space
             # and environment state, and every DQN default read from the object itself.
-            env = make_grid_env(job.task, job.obs_mode, reward=getattr(job, "reward", None))
+            env = make_grid_env(job.task, job.obs_mode, reward=getattr(job, "reward", None),
+                                noise=getattr(job, "noise", None))
             env.reset(seed=job.seed)
             kwargs = job.settings.dqn_kwargs() | {"learning_starts": self.learning_starts}
             model = DQN(DQNMlpPolicy, env, seed=job.seed, verbose=0, device="cpu", **kwargs)
@@ -401,5 +402,7 @@ class BatchedDQN:
                 "total_timesteps": self.total,
                 "learning_starts": self.learning_starts, "settings": job.settings.as_dict(),
                 "probes": [p.__dict__ for p in a.probes], "cpu": cpu_model(), "trainer": TRAINER_NAME}
+        if getattr(job, "noise", None) is not None:
+            meta["noise"] = job.noise.as_dict()  # the belief then weighs readings by their likelihood
         (out / "train.json").write_text(json.dumps(meta, indent=2))
         return TrainResult(model_path, out / "qlog.csv", a.rows)

@@ -78,18 +78,26 @@ class GridBatch:
             grid, world = e.backend, e.backend.world
             self.steps[k] += 1
             (i, j), (box_n, box_e) = grid.cell, world.mailbox
-            dn, de = MOVES[a]
-            before = centre_range(i, j, box_n, box_e, c)
-            refused = not inside(i + dn, j + de, cells)
-            if refused:
-                after, hit = before, False
+            if grid.noise is not None:
+                # A noisy world draws its failures and readings from its own stream: its own move, ranges true
+                # (the reward's), the change as read.
+                res = grid.move(a)
+                refused, before, after, hit, seen = res.refused, res.range_before, res.range_after, res.found, res.change
+                i, j = grid.cell
             else:
-                i, j = i + dn, j + de
-                grid.cell = (i, j)
-                after = centre_range(i, j, box_n, box_e, c)
-                hit = is_found(after, cfg)
-                if hit:
-                    world.register_find()  # the world's own respawn (non-episodic)
+                seen = None
+                dn, de = MOVES[a]
+                before = centre_range(i, j, box_n, box_e, c)
+                refused = not inside(i + dn, j + de, cells)
+                if refused:
+                    after, hit = before, False
+                else:
+                    i, j = i + dn, j + de
+                    grid.cell = (i, j)
+                    after = centre_range(i, j, box_n, box_e, c)
+                    hit = is_found(after, cfg)
+                    if hit:
+                        world.register_find()  # the world's own respawn (non-episodic)
             reached = at_limit(self.steps[k], e.limit)
             rewards[k] = step_reward(e.rewards, outcome(refused, before, after, hit, reached and self.episodic[k]))
             terminated[k] = self.episodic[k] and hit
@@ -98,8 +106,9 @@ class GridBatch:
             # The observation as ObservationBuilder.step makes it (the range now reported: after a find, to the
             # next mailbox), without its Discrete states.
             if history:
-                self.memory[k] = ((change_steps(searched_change(before, after, hit)), a), *self.memory[k])[:history]
-            now = grid.range if hit else after
+                change = searched_change(before, after, hit) if seen is None else seen
+                self.memory[k] = ((change_steps(change), a), *self.memory[k])[:history]
+            now = grid.range if hit or seen is not None else after
             rows.append(encode_columns(i, j, round_bins(now, 1.0, bins), self.memory[k], last, bins))
         return (np.array(rows, dtype=np.float32), np.array(rewards), np.array(terminated), np.array(truncated),
                 np.array(found))

@@ -8,6 +8,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from flightsim.grid import Noise
 from learner.dqn.config import PAPER, DQNSettings
 
 
@@ -25,6 +26,8 @@ class Job:
     """A `learner.task.rewards.REWARDS` name (default: the task's paper reward)."""
     tensorboard: Path | None = None
     """The agent's TensorBoard run folder (`learner.dqn.tensorboard_log`), or None for no curves."""
+    noise: Noise | None = None
+    """Range-sensor noise and move failures of the training world (`flightsim.grid.Noise`), or None: exact."""
 
 
 _progress_queue = None

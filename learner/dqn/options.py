@@ -114,3 +114,53 @@ def option_args(settings: DQNSettings) -> list[str]:
         text = ",".join(map(str, value)) if isinstance(value, (list, tuple)) else repr(value)
         args += ["--dqn", f"{key}={text}"]
     return args
+
+
+def parse_span(raw: object, name: str, top: float | None = None) -> tuple[float, float]:
+    """A level (`0.5`) or a range drawn from per episode (`0:1.5`, or a TOML [low, high]) as (low, high);
+    ValueError naming `name` and the value unless 0 <= low <= high (<= top)."""
+    limit = "" if top is None else f" <= {top:g}"
+    bad = ValueError(f"{name} {_span_text(raw)}: expected a number or a range LOW:HIGH with 0 <= LOW <= HIGH{limit}")
+    try:
+        if isinstance(raw, (list, tuple)):
+            parts = list(raw)
+        elif isinstance(raw, (int, float)) and not isinstance(raw, bool):
+            parts = [raw]
+        elif isinstance(raw, str):
+            parts = raw.split(":")
+        else:
+            raise ValueError
+        if not 1 <= len(parts) <= 2 or any(isinstance(v, bool) for v in parts):
+            raise ValueError
+        values = [float(v) for v in parts]
+    except (TypeError, ValueError):
+        raise bad from None
+    low, high = values[0], values[-1]
+    if not (0.0 <= low <= high < float("inf")) or (top is not None and high > top):
+        raise bad
+    return low, high
+
+
+def _span_text(raw: object) -> str:
+    return ":".join(map(str, raw)) if isinstance(raw, (list, tuple)) else str(raw)
+
+
+def noise_from(range_noise: object = None, move_failure: object = None, where: str = "--"):
+    """The training world's `flightsim.grid.Noise` from `--range-noise` and `--move-failure` (None when neither is
+    given: the exact world); ValueError naming a bad one. `where` prefixes the keys (`--` for the command line)."""
+    from flightsim.grid import Noise
+
+    if range_noise is None and move_failure is None:
+        return None
+    sep = "-" if where == "--" else "_"  # a flag's spelling, or a TOML key's
+    rn = (0.0, 0.0) if range_noise is None else parse_span(range_noise, f"{where}range{sep}noise")
+    mf = (0.0, 0.0) if move_failure is None else parse_span(move_failure, f"{where}move{sep}failure", top=1.0)
+    return Noise(rn, mf)
+
+
+def noise_args(noise) -> list[str]:
+    """The `--range-noise` / `--move-failure` arguments that give `noise` (for the recorded command)."""
+    if noise is None:
+        return []
+    span = lambda lo, hi: f"{lo:g}" if lo == hi else f"{lo:g}:{hi:g}"  # noqa: E731
+    return ["--range-noise", span(*noise.range_noise), "--move-failure", span(*noise.move_failure)]

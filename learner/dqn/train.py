@@ -11,6 +11,7 @@ import torch
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import CallbackList
 
+from flightsim.grid import Noise
 from learner.dqn.config import PAPER, PROBE_INTERVAL, DQNSettings, learning_starts_for
 from learner.task.grid_env import make_grid_env
 from learner.policy import DQNMlpPolicy
@@ -32,10 +33,12 @@ class TrainResult:
 
 def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSettings = PAPER,
                 steps: int | None = None, progress: Callable[[int], None] | None = None,
-                threads: int = 1, reward: str | None = None, tensorboard: Path | None = None) -> TrainResult:
+                threads: int = 1, reward: str | None = None, tensorboard: Path | None = None,
+                noise: Noise | None = None) -> TrainResult:
     """Train one agent (the paper's settings and reward unless given); save the model, the probe log and the settings.
 
-    `tensorboard`: a run folder for SB3's scalars and our finds rate (`learner.dqn.tensorboard_log`)."""
+    `tensorboard`: a run folder for SB3's scalars and our finds rate (`learner.dqn.tensorboard_log`); `noise`: the
+    training world's range noise and move failures (`flightsim.grid.Noise`; default exact)."""
     check_task(task)
     check_mode(obs_mode)
     # One thread per agent: the 64x64 network is far too small to gain from intra-op threads,
@@ -43,7 +46,7 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     torch.set_num_threads(threads)
     total = steps if steps is not None else settings.total_timesteps
     learning_starts = learning_starts_for(settings, steps)
-    env = make_grid_env(task, obs_mode, reward=reward)
+    env = make_grid_env(task, obs_mode, reward=reward, noise=noise)
     env.reset(seed=seed)
     kwargs = settings.dqn_kwargs() | {"learning_starts": learning_starts}
     # Not Adam's fused kernel: it would be about a tenth faster per gradient step, but its floating
@@ -71,6 +74,8 @@ def train_agent(task: str, obs_mode: str, seed: int, out: Path, settings: DQNSet
     meta = {"task": task, "obs_mode": obs_mode, "reward": env.reward, "seed": seed, "total_timesteps": total,
             "learning_starts": learning_starts, "settings": settings.as_dict(),
             "probes": [p.__dict__ for p in probes], "cpu": cpu_model()}
+    if noise is not None:
+        meta["noise"] = noise.as_dict()
     (out / "train.json").write_text(json.dumps(meta, indent=2))
     return TrainResult(model_path, out / "qlog.csv", cb.rows)
 

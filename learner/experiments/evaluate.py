@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from flightsim.grid import EPISODE_LIMIT, cell_index
+from flightsim.grid import EPISODE_LIMIT, Noise, cell_index
 from learner.task.grid_env import make_grid_env
 from learner.policy import q_values
 from learner.estimates.rollouts import Drones, move, observe
@@ -34,7 +34,7 @@ class EvalResult:
 
 
 def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = EVAL_SEED,
-             limit: int = EPISODE_LIMIT) -> EvalResult:
+             limit: int = EPISODE_LIMIT, noise: Noise | None = None) -> EvalResult:
     """Run `episodes` greedy episodes side by side (one batched Q-network call per step).
 
     An episode ends at the first find or after `limit` steps; in the non-episodic task this
@@ -42,7 +42,12 @@ def evaluate(model, task: str, obs_mode: str, episodes: int = 200, seed: int = E
     environment seeded with `seed + i` starts; the moves are then made for all episodes at once
     by `learner.estimates.rollouts` (the same task, step for step: `tests/test_learner_rollouts.py`), with the
     model's own (torch) Q-values on the same batch of still-searching episodes each step.
+
+    `noise` (`flightsim.grid.Noise`): the episodes are flown in that world instead, by the Gymnasium envs
+    themselves (`evaluate_noisy`), on the same starts and mailboxes.
     """
+    if noise is not None:
+        return evaluate_noisy(model, task, obs_mode, noise, episodes, seed, limit)
     # A seeded reset re-seeds the whole environment, so one env reset with each seed gives the starts.
     env = make_grid_env(task, obs_mode, max_episode_steps=limit)
     config = env.backend.config
@@ -79,3 +84,36 @@ def optimal_steps(env) -> int:
     n, e = env.backend.cell
     mn, me = (int(cell_index(v, cfg)) for v in env.backend.world.mailbox)
     return abs(n - mn) + abs(e - me)
+
+
+def evaluate_noisy(model, task: str, obs_mode: str, noise: Noise, episodes: int = 200, seed: int = EVAL_SEED,
+                   limit: int = EPISODE_LIMIT) -> EvalResult:
+    """`evaluate` in a noisy world: one env per episode seeded with `seed + i` (the same starts and mailboxes as
+    the exact world's; the noise from its own stream), stepped side by side with one Q-network call per step."""
+    envs = [make_grid_env(task, obs_mode, max_episode_steps=limit, noise=noise) for _ in range(episodes)]
+    obs, optimal = [], []
+    for i, env in enumerate(envs):
+        obs.append(env.reset(seed=seed + i)[0])
+        optimal.append(optimal_steps(env))
+    optimal = np.array(optimal, dtype=float)
+    steps = np.full(episodes, -1)
+    live = list(range(episodes))
+    cur = np.array(obs)
+    for t in range(1, limit + 1):
+        if not live:
+            break
+        actions = q_values(model, cur).argmax(axis=1)
+        keep, nxt = [], []
+        for k, a in zip(live, actions.tolist()):
+            o, _, term, trunc, info = envs[k].step(a)
+            if info["found"]:
+                steps[k] = t
+            elif not trunc:
+                keep.append(k)
+                nxt.append(o)
+        live, cur = keep, np.array(nxt)
+    ok = steps > 0
+    if ok.any():
+        return EvalResult(episodes, float(ok.mean()), float(steps[ok].mean()), float(optimal[ok].mean()),
+                          float((steps[ok] / np.maximum(optimal[ok], 1)).mean()))
+    return EvalResult(episodes, 0.0, float("nan"), float("nan"), float("nan"))

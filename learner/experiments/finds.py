@@ -16,11 +16,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from flightsim.grid import GridWorld
+from flightsim.grid import GridWorld, Noise
 from flightsim.world import WorldConfig
 from learner.estimates.rollouts import Drones, greedy_layers, move, observe, q_forward
 
-__all__ = ["finds_per_1000", "summarise"]
+__all__ = ["finds_per_1000", "finds_noisy", "summarise"]
 
 
 def _start(seeds: list[int], config: WorldConfig) -> tuple[Drones, list[GridWorld]]:
@@ -32,9 +32,12 @@ def _start(seeds: list[int], config: WorldConfig) -> tuple[Drones, list[GridWorl
 
 
 def finds_per_1000(model, obs_mode: str, seeds: Iterable[int] = range(20), steps: int = 1000,
-                   config: WorldConfig | None = None) -> list[int]:
-    """Mailboxes the greedy agent finds in `steps` steps of the non-episodic task, one count per seed."""
+                   config: WorldConfig | None = None, noise: Noise | None = None) -> list[int]:
+    """Mailboxes the greedy agent finds in `steps` steps of the non-episodic task, one count per seed
+    (`noise`: in that world, by the Gymnasium envs themselves, `finds_noisy`)."""
     seeds = [int(s) for s in seeds]
+    if noise is not None:
+        return finds_noisy(model, obs_mode, seeds, steps, noise)
     cfg = config or WorldConfig(respawn=True)
     layers = greedy_layers(model)
     # The world's own respawn after a find (the non-episodic task's), whatever the config given says.
@@ -60,3 +63,17 @@ def summarise(finds: list[int]) -> dict:
     a = np.asarray(finds, dtype=float)
     return {"finds": [int(v) for v in finds], "mean": float(a.mean()), "min": int(a.min()), "max": int(a.max()),
             "std": float(a.std(ddof=1)) if len(a) > 1 else 0.0}
+
+
+def finds_noisy(model, obs_mode: str, seeds: list[int], steps: int, noise: Noise) -> list[int]:
+    """`finds_per_1000` in a noisy world: one non-episodic env per seed (the same start and mailbox streams as
+    the exact world's, the noise from its own stream), stepped side by side with one Q-network call per step."""
+    from learner.policy import q_values
+    from learner.task.grid_env import make_grid_env
+
+    envs = [make_grid_env("non-episodic", obs_mode, noise=noise) for _ in seeds]
+    obs = np.array([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
+    for _ in range(steps):
+        actions = q_values(model, obs).argmax(axis=1)
+        obs = np.array([env.step(a)[0] for env, a in zip(envs, actions.tolist())])
+    return [int(env.finds) for env in envs]

@@ -16,6 +16,8 @@
     learning_rate = 3e-4                   # any key of learner.dqn.options.OPTIONS
     net_arch = [128, 128]
     reward = "non-episodic-away"           # optional: a learner.task.rewards name (its task only)
+    range_noise = "0:1.5"                  # optional: range-sensor noise, metres (1 sigma), a level or LOW:HIGH
+    move_failure = "0:0.1"                 # optional: share of failed moves, a level or LOW:HIGH (batched only)
 
 Every error names the field (and the setting) it is about.
 """
@@ -28,11 +30,14 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from learner.dqn.config import DQNSettings
-from learner.dqn.options import settings_from
+from flightsim.grid import Noise
+from learner.dqn.options import noise_from, settings_from
 from protocol.state import OBS_MODES
 from protocol.tasks import TASKS
 
 FIELDS = ("tasks", "obs", "seeds", "steps", "eval_episodes", "trainer", "settings")
+WORLD_KEYS = ("range_noise", "move_failure")
+"""A setting's keys for the training world (the rest are DQN settings)."""
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,39}$")
 
 
@@ -43,6 +48,8 @@ class Setting:
     name: str
     settings: DQNSettings
     reward: str | None = None
+    noise: Noise | None = None
+    """The training world's range noise and move failures (`xdrone train --range-noise/--move-failure`)."""
 
 
 @dataclass(frozen=True)
@@ -110,7 +117,10 @@ def parse_sweep(doc: dict, source: str = "sweep") -> SweepConfig:
             where = f"{source}: [[sweep.settings]] {name!r}"
             if any(x.name == name for x in settings):
                 raise ValueError(f"{where}: the name is used twice")
-            values = {k: v for k, v in table.items() if k not in ("name", "reward")}
+            values = {k: v for k, v in table.items() if k not in ("name", "reward", *WORLD_KEYS)}
+            noise = noise_from(table.get("range_noise"), table.get("move_failure"), where=f"{where}: ")
+            if noise is not None and trainer != "batched":
+                raise ValueError(f"{where}: range_noise and move_failure need trainer = \"batched\"")
             reward = table.get("reward")
             if reward is not None:
                 if reward not in REWARDS:
@@ -119,7 +129,7 @@ def parse_sweep(doc: dict, source: str = "sweep") -> SweepConfig:
                 if other:
                     raise ValueError(f"{where}: reward {reward!r} is for the {REWARDS[reward].task} task; "
                                      f"the sweep also has {', '.join(other)} (give tasks = [\"{REWARDS[reward].task}\"])")
-            settings.append(Setting(name, settings_from(values, where=where), reward))
+            settings.append(Setting(name, settings_from(values, where=where), reward, noise))
         settings = tuple(settings)
     return SweepConfig(tasks, obs, seeds, steps, episodes, trainer, settings)
 
@@ -146,7 +156,7 @@ def sweep_jobs(cfg: SweepConfig, out: Path, tensorboard: Path | None = None) -> 
             for task in cfg.tasks:
                 for seed in cfg.seeds:
                     job = Job(task, mode, seed, out / st.name / mode / task / f"seed{seed}", cfg.steps, st.settings,
-                              st.reward)
+                              st.reward, noise=st.noise)
                     if tensorboard is not None:
                         job = replace(job, tensorboard=tensorboard / run_name(task, mode, seed, st.name))
                     jobs.append(job)

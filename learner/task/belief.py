@@ -11,7 +11,14 @@ The filter reads only what the observation itself holds (cell indices, range bin
 grid backend, the flight backend, the numpy rollouts and a replay of logged readings all give the same belief
 for the same observations. What the agent sees of it (`BELIEF_FIELDS`): the share of the possible cells in each
 move's direction (moving that way brings the drone closer to exactly those), how many cells are possible, and
-their mean Manhattan distance. A Bayes policy that moves towards the largest share flies 1.08x the optimal path
+their mean Manhattan distance.
+
+On a noisy sensor (a world whose range noise is known: `flightsim.grid.Noise` in training, or learnt in flight)
+a reading one bin off is no contradiction, it is likely. `GaussianFilter` then weighs every candidate cell by the
+Gaussian range likelihood of `protocol.mailbox_posterior.posterior` (the one the station and the rollout estimate
+use), of the range bin seen from the drone's cell centre, with the noise plus the bin's rounding
+(sigma^2 + bin^2 / 12); the cells whose log-likelihood lies within `POSSIBLE_NATS` of the best are the possible
+ones, and the agent sees the same six fields of them. A Bayes policy that moves towards the largest share flies 1.08x the optimal path
 (mission_files/models/README.md); the DQN learns its Q-values on top of it.
 """
 
@@ -24,10 +31,11 @@ import numpy as np
 
 from flightsim.grid import cell_index, centre, centre_range, change_steps, max_bin, range_bins, round_bins
 from flightsim.world import WorldConfig
+from protocol.mailbox_posterior import cell_centres, posterior
 from protocol.state import BELIEF_FIELDS
 
 __all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "from_readings",
-           "belief_values", "encode_belief", "log_counts"]
+           "belief_values", "encode_belief", "log_counts", "POSSIBLE_NATS", "reading_sigma", "GaussianFilter"]
 
 RULED_OUT = 1 << 20
 """Contradiction count of a cell the drone has stood on: more than any run of readings can give another cell."""
@@ -127,3 +135,36 @@ def encode_belief(values, cells: int) -> list[float]:
     *shares, count, moves = values
     return [s / 100.0 for s in shares] + [log_counts(cells)[count], moves / (2.0 * max(cells - 1, 1))]
 
+
+
+POSSIBLE_NATS = 2.0
+"""A cell is possible where its log-likelihood is within this of the best cell's (a likelihood ratio of e^-2, about
+0.14): on an exact sensor about the cells in the reading's bin, as the contradiction count keeps them."""
+
+
+def reading_sigma(range_noise: float, distance_bin: float = 1.0) -> float:
+    """The standard error of a range bin as a reading: the sensor's noise and the bin's rounding (bin^2 / 12)."""
+    return math.sqrt(range_noise * range_noise + distance_bin * distance_bin / 12.0)
+
+
+class GaussianFilter:
+    """The belief of a noisy sensor: per cell, the summed Gaussian log-likelihood of the readings since the start
+    or the last find (one reading added per step, each by `protocol.mailbox_posterior.posterior` of that reading:
+    with a uniform prior the log of one reading's posterior is its log-likelihood up to a constant, and the cells
+    stood on are ruled out as there)."""
+
+    def __init__(self, config: WorldConfig, range_noise: float, distance_bin: float = 1.0) -> None:
+        self.config = config
+        self.distance_bin = distance_bin
+        self.sigma = reading_sigma(range_noise, distance_bin)
+        self.centres = cell_centres(config.size, config.cell)
+        self.log_lik = np.zeros(len(self.centres))
+
+    def add(self, x: int, y: int, d: int) -> np.ndarray:
+        """Count the range bin `d` read at cell (x, y); the (1, C) contradiction-style mask (0 possible, 1 not)
+        that `features` reads."""
+        reading = np.array([[centre(x, self.config.cell), centre(y, self.config.cell), d * self.distance_bin]])
+        w = posterior(reading, self.centres, self.config.found_radius, self.sigma)
+        with np.errstate(divide="ignore"):  # a cell stood on (or one far beyond the float range) has weight 0
+            self.log_lik += np.log(w)
+        return (self.log_lik < self.log_lik.max() - POSSIBLE_NATS).astype(np.int32)[None, :]

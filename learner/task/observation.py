@@ -35,7 +35,7 @@ from flightsim.grid import cell_index, change_steps, range_bins
 from flightsim.grid import max_bin as distance_bins
 from flightsim.world import WorldConfig
 from protocol.actions import N_ACTIONS
-from learner.task.belief import BELIEF_FIELDS, belief_values, encode_belief
+from learner.task.belief import BELIEF_FIELDS, GaussianFilter, belief_values, encode_belief
 from learner.task.belief import start as belief_start
 from learner.task.belief import update as belief_update
 from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode, history_steps
@@ -134,6 +134,10 @@ class ObservationBuilder:
         self.discrete = Discrete(0, 0, 0)
         self.belief: np.ndarray | None = None
         """belief: the filter's contradiction counts per cell (`learner.task.belief`), (1, cells^2); None otherwise."""
+        self.range_sigma: float | None = None
+        """belief: the range noise (metres) the readings are weighed with (`learner.task.belief.GaussianFilter`);
+        None: an exact sensor, the contradiction count (set before a reset; the env sets its episode's noise)."""
+        self._gauss: GaussianFilter | None = None
 
     def reset(self, north: float, east: float, range_m: float) -> np.ndarray:
         """First observation of an episode (or of the search after a find): no distance change, no previous action."""
@@ -143,6 +147,11 @@ class ObservationBuilder:
 
     def _start_belief(self, x: int, y: int, d: int) -> tuple[int, ...]:
         """The belief of a first reading (the start, or the next mailbox after a find): its values."""
+        if self.range_sigma is not None:
+            self._gauss = GaussianFilter(self.config, self.range_sigma, self.distance_bin)
+            self.belief = self._gauss.add(x, y, d)
+            return belief_values(self.belief, (x, y), self.config)
+        self._gauss = None
         self.belief = belief_start(np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
         return belief_values(self.belief, (x, y), self.config)
 
@@ -158,6 +167,9 @@ class ObservationBuilder:
         belief = ()
         if self.mode == "belief" and found:
             belief = self._start_belief(x, y, d)
+        elif self.mode == "belief" and self._gauss is not None:
+            self.belief = self._gauss.add(x, y, d)
+            belief = belief_values(self.belief, (x, y), self.config)
         elif self.mode == "belief":
             before = self.discrete
             belief_update(self.belief, np.array([[before.x, before.y]]), np.array([[x, y]]), np.array([d]),

@@ -51,8 +51,9 @@ def task_step(backend: Backend, action: int, steps: int, limit: int | None, epis
     reached = at_limit(steps, limit)
     o = outcome(res.refused, res.range_before, res.range_after, res.found, time_limit=reached and episodic)
     terminated = episodic and res.found
-    return (res, float(step_reward(rewards, o)), float(searched_change(res.range_before, res.range_after, res.found)),
-            terminated, reached and not terminated)
+    # A noisy sensor's change is between its readings (the backend's); the reward is judged on the true ranges.
+    change = searched_change(res.range_before, res.range_after, res.found) if res.change is None else res.change
+    return res, float(step_reward(rewards, o)), float(change), terminated, reached and not terminated
 
 
 class MailboxSearchEnv(gym.Env):
@@ -88,6 +89,9 @@ class MailboxSearchEnv(gym.Env):
         self.backend.reset(seed)
         self.steps = 0
         self.finds = 0
+        if getattr(self.backend, "noise", None) is not None:
+            # The belief weighs the readings with this episode's noise (the env knows it; in flight it is learnt).
+            self.builder.range_sigma = self.backend.range_noise
         obs = self.builder.reset(*self.backend.position, self.backend.range)
         return obs, self._info()
 

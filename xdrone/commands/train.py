@@ -31,8 +31,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="greedy episodes flown on the grid after training to measure the success rate (default 200)")
     p.add_argument("--force", action="store_true", help="overwrite the model and logs already in --out")
     p.add_argument("--trainer", choices=("sb3", "batched"), default="sb3",
-                   help="sb3 = Stable-Baselines3's own DQN (default); batched = the reproduction's batched trainer "
-                        "(the same DQN semantics, several times faster; docs/batched-trainer.md)")
+                   help="sb3 = Stable-Baselines3's own DQN (default: the shipped episodic models' commands omit it "
+                        "and remake them byte for byte with it); batched = the batched trainer (the same DQN "
+                        "semantics, several times faster, not bit-identical; docs/batched-trainer.md). xdrone "
+                        "reproduce defaults to batched because it trains ten agents, where the speed matters more")
+    p.add_argument("--range-noise", default=None, metavar="M or LOW:HIGH",
+                   help="range-sensor noise of the training grid, metres (1 sigma), or a range drawn from per "
+                        "episode (domain randomization), e.g. 0:1.5; the belief then weighs readings by their "
+                        "likelihood (default: an exact sensor)")
+    p.add_argument("--move-failure", default=None, metavar="P or LOW:HIGH",
+                   help="share of moves that fail (the drone stays), or a range drawn from per episode, e.g. 0:0.1 "
+                        "(default: none)")
 
 
 RESULTS = ("model.zip", "qlog.csv", "problog.csv", "train.json")
@@ -71,7 +80,7 @@ def training_command(args: argparse.Namespace, settings) -> str:
     """The `xdrone train` command line that remakes this run (seed, steps, reward and settings explicit)."""
     import shlex
 
-    from learner.dqn.options import option_args
+    from learner.dqn.options import noise_args, option_args
 
     argv = ["xdrone", "train", "--task", args.task, "--obs", args.obs, "--seed", str(args.seed)]
     if args.steps is not None:
@@ -80,7 +89,7 @@ def training_command(args: argparse.Namespace, settings) -> str:
         argv += ["--reward", args.reward]
     if args.trainer != "sb3":
         argv += ["--trainer", args.trainer]
-    return shlex.join(argv + option_args(settings))
+    return shlex.join(argv + noise_args(getattr(args, "noise", None)) + option_args(settings))
 
 
 def record_command(meta_path: Path, args: argparse.Namespace, settings) -> None:
@@ -90,6 +99,16 @@ def record_command(meta_path: Path, args: argparse.Namespace, settings) -> None:
     meta = json.loads(meta_path.read_text())
     meta["command"] = training_command(args, settings)
     meta_path.write_text(json.dumps(meta, indent=2))
+
+
+def train_in_process(job, eval_episodes: int) -> dict:
+    """One SB3 agent in a noisy world, trained here (the reproduction's worker trains exact worlds only)."""
+    from learner.dqn.train import train_agent
+    from learner.experiments.reproduce import finish_job
+
+    res = train_agent(job.task, job.obs_mode, job.seed, job.out, job.settings, job.steps, reward=job.reward,
+                      tensorboard=job.tensorboard, noise=job.noise)
+    return finish_job(job, res.model_path, res.rows, eval_episodes)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -110,6 +129,12 @@ def run(args: argparse.Namespace) -> int:
     if args.eval_episodes < 1:
         raise XdroneError("--eval-episodes must be at least 1")
     settings = dqn_settings(args.lr, args.dqn)
+    from learner.dqn.options import noise_from
+
+    try:
+        args.noise = noise_from(args.range_noise, args.move_failure)
+    except ValueError as exc:
+        raise XdroneError(str(exc)) from None
     out = args.out or Path("runs/train") / f"{args.task}-{args.obs}-seed{args.seed}"
     check_out(out, args.force)
     from learner.experiments.reproduce import Job, run_all
@@ -121,11 +146,13 @@ def run(args: argparse.Namespace) -> int:
 
         check_tensorboard(args.tensorboard)
         board = args.tensorboard / run_name(args.task, args.obs, args.seed)
-    job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward, board)
+    job = Job(args.task, args.obs, args.seed, out, args.steps, settings, args.reward, board, args.noise)
     if args.trainer == "batched":
         from learner.experiments.batched_reproduce import run_all_batched
 
         results = run_all_batched([job], n_jobs=1, eval_episodes=args.eval_episodes)
+    elif args.noise is not None:
+        results = [train_in_process(job, args.eval_episodes)]
     else:
         results = run_all([job], n_jobs=1, eval_episodes=args.eval_episodes)
     record_command(out / "train.json", args, settings)
