@@ -18,7 +18,8 @@ from rich.table import Table
 from rich.text import Text
 
 from introspection.explainer import Explanation
-from protocol.actions import ACTIONS, action_index
+from introspection.questions import Questions
+from protocol.actions import ACTIONS
 from protocol.mavlink import VEHICLE_COMPID, mavutil
 from protocol.statustext import Reassembler
 
@@ -50,7 +51,8 @@ class ConsoleView:
         self.last: Explanation | None = None
         self.texts: deque[str] = deque(maxlen=max_texts)
         self._statustexts = Reassembler()
-        self._by_step: dict[int, Explanation] = {}  # newest decision per step number, for "why" questions
+        self.questions = Questions()
+        """The newest decision per step number, for "why" questions."""
         self.decisions = 0
         self.flagged = 0
         """Decisions another move beat clearly on success or expected steps (by the estimate itself)."""
@@ -97,32 +99,11 @@ class ConsoleView:
         self.decisions += 1
         self.flagged += int(explanation.flagged)
         self.with_claims += int(bool(explanation.claims))
-        self._by_step[d.step] = explanation
-        if len(self._by_step) > 100_000:
-            self._by_step.pop(next(iter(self._by_step)))
+        self.questions.add(explanation)
 
     def answer(self, question: str) -> str:
         """Answer a typed counterfactual question: "why [STEP] ACTION" (STEP defaults to the last decision)."""
-        words = question.strip().lower().replace("?", " ").split()
-        if words and words[0] == "why":
-            words = words[1:]
-        if words[:1] == ["not"]:
-            words = words[1:]
-        if not words or len(words) > 2:
-            return "ask: why [STEP] ACTION   e.g. why 12 right"
-        if self.last is None:
-            return "no decision yet"
-        try:
-            step = int(words[0]) if len(words) == 2 else self.last.decision.step
-            instead = action_index(words[-1])
-        except ValueError as exc:
-            return str(exc) if "action" in str(exc) else "ask: why [STEP] ACTION   e.g. why 12 right"
-        explanation = self._by_step.get(step)
-        if explanation is None:
-            return f"no decision at step {step} in this session"
-        if explanation.decision.action == instead:
-            return f"at step {step} I did move {ACTIONS[instead]}"
-        return f"Step {step}, why not {ACTIONS[instead]}? {explanation.why_not(instead)[1]}."
+        return self.questions.answer_typed(question)
 
     # -- rendering ---------------------------------------------------------------------------
     def _cell(self, north: float, east: float) -> tuple[int, int] | None:

@@ -25,6 +25,7 @@ from typing import Any
 
 from introspection.explainer import Explainer, Explanation
 from introspection.once import SeenDecisions
+from introspection.questions import Questions
 from introspection.tlog import TlogWriter
 from protocol.decision import DECISION_NAME, Decision, array_name
 from protocol.decision_extension import EXTENSION_NAME, DecisionExtension
@@ -67,6 +68,8 @@ class Station:
         """Other components' STATUSTEXTs, reassembled: a pilot's end of search gets the station's closing text."""
         self.decisions = 0
         self.bad_decisions = 0
+        self.questions = Questions()
+        """Explanations by step, answering "why not" COMMAND_LONGs (introspection/questions.py)."""
         self.seen = SeenDecisions()
         """Decisions already explained; `seen.repeats` counts the duplicates ignored."""
         self.messages = 0
@@ -132,6 +135,8 @@ class Station:
                     self.send(out)
                 if self.tlog is not None:
                     self.tlog.flush()
+        if mtype == "COMMAND_LONG" and Questions.addressed(msg, self.sysid, self.compid):
+            self._reply(self.questions.command_reply(msg, self.text_ids))
         name = array_name(msg)  # None for every message but DEBUG_FLOAT_ARRAY
         if name == EXTENSION_NAME:
             try:
@@ -149,11 +154,18 @@ class Station:
                 self.on_warning(f"ignored a bad decision from {msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")
                 return
             self.decisions += 1
+            self.questions.add(explanation)
             self.emit(explanation)
             if self.on_explanation is not None:
                 self.on_explanation(explanation)
         if self.on_message is not None:
             self.on_message(msg)
+
+    def _reply(self, msgs: list[Any]) -> None:
+        for out in msgs:
+            self.send(out)
+        if self.tlog is not None:
+            self.tlog.flush()
 
     def poll(self, timeout: float) -> int:
         """Wait up to `timeout` s for input, process everything available; return the messages handled."""
