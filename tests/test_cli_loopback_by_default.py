@@ -13,7 +13,7 @@ WARNING = "open to the network without MAVLink signing"
 
 
 def test_default_links_are_loopback_only():
-    assert DEFAULT_LINKS and all(link.startswith("udpin:127.0.0.1:") for link in DEFAULT_LINKS)
+    assert DEFAULT_LINKS and all(link.split(":")[1] == "127.0.0.1" for link in DEFAULT_LINKS)
     assert not any(listens_beyond_machine(link) for link in DEFAULT_LINKS)
 
 

@@ -1,4 +1,4 @@
-"""Checks of the output-folder options the training commands share (--out, --tensorboard)."""
+"""Checks of the output-folder options the commands share (--out, --tensorboard)."""
 
 from __future__ import annotations
 
@@ -23,3 +23,13 @@ def check_tensorboard(folder: Path) -> None:
         check_available()
     except ValueError as exc:
         raise XdroneError(str(exc)) from None
+
+
+def check_run_folder(path: Path, force: bool, results: tuple[str, ...], what: str) -> None:
+    """--out of a command that writes `results` into a folder: a folder (or none yet), and one holding an earlier
+    run only with --force, so a mistyped --out does not overwrite that run's logs."""
+    check_folder(path, "--out", what)
+    present = [name for name in results if (path / name).exists()]
+    if present and not force:
+        raise XdroneError(f"--out {path} already holds a run ({', '.join(present)}); "
+                          "use --force to overwrite it or choose another folder")

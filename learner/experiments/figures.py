@@ -27,9 +27,18 @@ def read_problog(path: Path, probe: str) -> tuple[np.ndarray, np.ndarray]:
 
 def probability_figure(problogs: list[Path], probe: str, title: str, path: Path, points: int = 200) -> Path:
     """Plot the agents' probabilities at a probe on a common step grid (linear interpolation)."""
-    curves = [read_problog(p, probe) for p in problogs]
+    fig = draw_probabilities([read_problog(p, probe) for p in problogs], title, points)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def draw_probabilities(curves: list[tuple[np.ndarray, np.ndarray]], title: str, points: int = 200):
+    """The figure of `probability_figure` from (steps, probabilities) per agent; its legend stands beside the
+    axes, so it never covers the lines' ends, where the final values are read."""
     curves = [(s, p) for s, p in curves if len(s) >= 2]
-    fig, ax = plt.subplots(figsize=(8, 4.2), dpi=110)
+    fig, ax = plt.subplots(figsize=(9.5, 4.2), dpi=110)
     if curves:
         lo = max(s[0] for s, _ in curves)
         hi = min(s[-1] for s, _ in curves)
@@ -45,12 +54,9 @@ def probability_figure(problogs: list[Path], probe: str, title: str, path: Path,
     ax.set_title(f"{title}  ({len(curves)} agents, mean ± 1 std)")
     ax.grid(alpha=0.3)
     if curves:
-        ax.legend(loc="lower right")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=9)
     else:  # a run shorter than its learning start logged no probe values: say so rather than draw blank axes
         ax.text(0.5, 0.5, "no probe values logged (the run ended before learning started)", ha="center",
                 va="center", transform=ax.transAxes)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return fig

@@ -6,28 +6,46 @@ import argparse
 import time
 from pathlib import Path
 
-MISSIONS = Path(__file__).resolve().parents[2] / "mission_files"
 DEFAULT = ("demo-episodic.toml", "demo-non-episodic.toml")
+
+
+def mission_files() -> Path:
+    """The shipped mission files and models: package data of xdrone, so an installed wheel finds them too."""
+    from importlib.resources import files
+
+    return Path(str(files("xdrone") / "mission_files"))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `xdrone demo`."""
-    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/demo-<time>)")
-    p.add_argument("--no-console", action="store_true", help="no live view: the explanations go as lines into each mission's station.log")
+    from xdrone.commands.mission import add_output_arguments
+
+    add_output_arguments(p, "runs/demo-<time>")
+    p.set_defaults(console=True)
+    p.epilog = ("With --no-console the explanations are printed one short line per decision, and each mission's "
+                "station.log and decisions.csv hold the full sentences.")
 
 
 def run(args: argparse.Namespace) -> int:
     """Fly the episodic search, then the short non-episodic run; print where the outputs are."""
-    from xdrone.commands.mission import fly_scenario
+    from xdrone.commands.mission import RESULTS, fly_scenario
+    from xdrone.folder_options import check_run_folder
     from xdrone.scenario.file import load_scenario
 
     out = args.out or Path("runs") / f"demo-{time.strftime('%Y%m%d-%H%M%S')}"
+    from xdrone.folder_options import check_folder
+
+    check_folder(out, "--out", "the demo's missions")
+    scenarios = [load_scenario(mission_files() / name) for name in DEFAULT]
+    for s in scenarios:
+        check_run_folder(out / s.mission.name, args.force, RESULTS, "the demo's missions")
     t0 = time.monotonic()
     passed = True
-    for name in DEFAULT:
-        scenario = load_scenario(MISSIONS / name)
-        report = fly_scenario(scenario, out / scenario.mission.name, console=not args.no_console)
+    for scenario in scenarios:
+        report = fly_scenario(scenario, out / scenario.mission.name, console=args.console is not False,
+                              quiet=args.quiet)
         passed &= report["passed"]
     print(f"demo finished in {time.monotonic() - t0:.0f} s; outputs: {out}  "
-          f"(report.json, path.png and session.tlog per mission; `xdrone replay {out}/demo-episodic/session.tlog`)")
+          f"(report.json, decisions.csv, path.png and session.tlog per mission; "
+          f"`xdrone replay {out}/demo-episodic/session.tlog`)")
     return 0 if passed else 1

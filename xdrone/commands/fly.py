@@ -8,35 +8,47 @@ from pathlib import Path
 
 from protocol.errors import XdroneError
 from protocol.signing import add_signing_argument, signing_key
+from xdrone.help_text import note_default
+
+DEFAULT_CONNECT = "udpout:127.0.0.1:14540"
+"""The pilot's link of `xdrone vehicle`'s defaults (14550 is left to QGroundControl)."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `xdrone fly`."""
-    p.add_argument("--model", required=True, help="trained model (model.zip or its folder)")
-    p.add_argument("--connect", default="udpout:127.0.0.1:14550",
-                   help="pymavlink connection string of the vehicle (default udpout:127.0.0.1:14550)")
+    p.add_argument("--model", required=True, metavar="PATH", help="trained model (model.zip or its folder; required)")
+    p.add_argument("--connect", "--link", dest="connect", default=DEFAULT_CONNECT, metavar="CONN",
+                   help=f"pymavlink connection string of the vehicle (default {DEFAULT_CONNECT}, the pilot's link "
+                        "of `xdrone vehicle`)")
     p.add_argument("--task", default=None, help="episodic or non-episodic (default: the model's)")
-    p.add_argument("--episodes", type=int, default=1, help="episodic: episodes to fly (default 1)")
-    p.add_argument("--steps", type=int, default=None, help="stop after this many steps")
-    p.add_argument("--finds", type=int, default=None, help="non-episodic: stop after this many finds")
-    p.add_argument("--step-budget", type=int, default=None,
+    p.add_argument("--episodes", type=int, default=1, metavar="N", help="episodic: episodes to fly (default 1)")
+    p.add_argument("--steps", type=int, default=None, metavar="N", help="stop after this many steps (default: no limit)")
+    p.add_argument("--finds", type=int, default=None, metavar="N",
+                   help="non-episodic: stop after this many finds (default: no limit)")
+    p.add_argument("--step-budget", type=int, default=None, metavar="N",
                    help="the search ends after this many steps, and the estimates judge success within what is left "
                         "of them (default: no budget)")
-    p.add_argument("--altitude", type=float, default=5.0, help="search height in metres (default 5)")
-    p.add_argument("--tolerance", type=float, default=0.1, help="arrival tolerance in metres (default 0.1)")
-    p.add_argument("--settle", type=float, default=0.3, help="seconds the drone must stay within tolerance")
-    p.add_argument("--move-timeout", type=float, default=15.0, help="simulated seconds allowed per move")
-    p.add_argument("--start", default=None, help="start cell 'x,y' (default: random from --seed)")
-    p.add_argument("--seed", type=int, default=0, help="start cells and the estimates' random draws (default 0)")
-    p.add_argument("--no-land", action="store_true", help="stay in the air at the end")
-    p.add_argument("--log", type=Path, default=None, help="write the flight log (JSON) here")
+    p.add_argument("--altitude", type=float, default=5.0, metavar="M", help="search height in metres (default 5)")
+    p.add_argument("--tolerance", type=float, default=0.1, metavar="M", help="arrival tolerance in metres (default 0.1)")
+    p.add_argument("--settle", type=float, default=0.3, metavar="S",
+                   help="simulated seconds the drone must stay within tolerance to have arrived (default 0.3)")
+    p.add_argument("--move-timeout", type=float, default=15.0, metavar="S",
+                   help="simulated seconds allowed per move (default 15)")
+    p.add_argument("--start", default=None, metavar="X,Y", help="start cell 'x,y' (default: random from --seed)")
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="start cells and the estimates' random draws (default 0)")
+    p.add_argument("--no-land", action="store_true", help="stay in the air at the end (default: land)")
+    p.add_argument("--log", type=Path, default=None, metavar="FILE", help="write the flight log (JSON) here (default: none)")
     p.add_argument("--no-estimates", action="store_true",
-                   help="send decisions without the carried success estimates (the station then shows the paper's method)")
-    p.add_argument("--wall-timeout", type=float, default=30.0, help="give up on a silent vehicle after this many seconds")
+                   help="send decisions without the carried success estimates (the station then shows the paper's "
+                        "method; default: send them)")
+    p.add_argument("--wall-timeout", type=float, default=30.0, metavar="S",
+                   help="give up on a silent vehicle after this many wall-clock seconds (default 30)")
     p.add_argument("--lockstep", action=argparse.BooleanOptionalAction, default=True,
                    help="hold the vehicle's simulated time while the agent decides, so a seeded flight repeats "
                         "exactly (default on; a vehicle that cannot, such as ArduPilot SITL, is flown free-running)")
     add_signing_argument(p)
+    note_default(p, "--signing", "none: unsigned")
 
 
 def parse_cell(text: str | None, cells: int = 40) -> tuple[int, int] | None:
@@ -75,8 +87,9 @@ def run(args: argparse.Namespace) -> int:
     goal = FlightGoal(args.episodes, args.steps, args.finds, land=not args.no_land, step_budget=args.step_budget)
 
     def show(rec) -> None:
+        # the decision's step number, as the station, replay and `why` number it (docs/steps.md)
         tag = " REFUSED" if rec.refused else (" FOUND" if rec.found else "")
-        print(f"step {rec.step:3d}: {ACTIONS[rec.action]:<8} at ({rec.north:5.1f}, {rec.east:5.1f}) "
+        print(f"step {rec.decision.step:3d}: {ACTIONS[rec.action]:<8} to ({rec.north:5.1f}, {rec.east:5.1f}) "
               f"range {rec.range_m:5.1f} m reward {rec.reward:+7.1f}{tag}", flush=True)
 
     print(f"flying {agent.path} ({agent.task}, {agent.obs_mode} observation) via {args.connect}")
@@ -90,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     from learner.flight.pilot import FlightLog
 
     log = FlightLog(agent.task, agent.obs_mode)
+    print(f"waiting for a heartbeat on {args.connect} (up to {args.wall_timeout:g} s) ...", flush=True)
     try:
         fly(agent.model, args.connect, agent.task, agent.obs_mode, goal, settings, args.seed,
             on_step=show, wall_timeout_s=args.wall_timeout, estimates=source, lockstep=args.lockstep,

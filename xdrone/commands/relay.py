@@ -12,19 +12,19 @@ from pathlib import Path
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `xdrone relay`."""
     p.add_argument("--listen", required=True, metavar="udpin:HOST:PORT",
-                   help="where clients send (e.g. a ground station's udpout), answers go back to the last sender")
-    p.add_argument("--to", required=True, metavar="udpout:HOST:PORT",
-                   help="where their datagrams go (e.g. a vehicle's udpin link)")
+                   help="where clients send (e.g. a ground station's udpout), answers go back to the last sender (required)")
+    p.add_argument("--connect", "--to", dest="to", required=True, metavar="udpout:HOST:PORT",
+                   help="the vehicle side: where their datagrams go (e.g. a vehicle's udpin link; required)")
     p.add_argument("--loss", default="0", metavar="PCT", help="datagrams lost, percent per direction (default 0)")
-    p.add_argument("--latency", default="0", metavar="T", help="delay per datagram, e.g. 100ms or 0.1s (a bare number is ms)")
+    p.add_argument("--latency", default="0", metavar="T", help="delay per datagram, e.g. 100ms or 0.1s (a bare number is ms; default 0)")
     p.add_argument("--jitter", default="0", metavar="T", help="uniform jitter +- T on the delay (default 0; never reorders)")
     p.add_argument("--duplicate", default="0", metavar="PCT", help="datagrams delivered twice, percent (default 0)")
     p.add_argument("--reorder", default="0", metavar="PCT",
                    help="datagrams held back until the next one has passed, percent (default 0)")
-    p.add_argument("--corrupt", default="0", metavar="PCT", help="datagrams with 1-3 random bytes flipped, percent")
+    p.add_argument("--corrupt", default="0", metavar="PCT", help="datagrams with 1-3 random bytes flipped, percent (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the fault pattern (default 0)")
-    p.add_argument("--stats", type=Path, default=None, metavar="FILE", help="write the counts as JSON here at exit")
-    p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S wall-clock seconds")
+    p.add_argument("--stats", type=Path, default=None, metavar="FILE", help="write the counts as JSON here at exit (default: none)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S wall-clock seconds (default: run until stopped)")
 
 
 def faults_from_args(args: argparse.Namespace):
@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
     faults = faults_from_args(args)
     listen = parse_endpoint(args.listen, "udpin:", "--listen")
-    to = parse_endpoint(args.to, "udpout:", "--to")
+    to = parse_endpoint(args.to, "udpout:", "--connect/--to")
     if args.duration is not None and not args.duration > 0:
         raise XdroneError(f"--duration must be a positive number of seconds, got {args.duration:g}")
     stop = StopFlag()

@@ -13,10 +13,17 @@ from xdrone.method_option import add_method_argument
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of `xdrone replay`."""
     parser.add_argument("log", type=Path, metavar="FILE.tlog", help="telemetry log (MAVProxy / xdrone station format)")
-    parser.add_argument("--csv", type=Path, metavar="OUT", help="write one row per decision to this CSV file")
-    parser.add_argument("--json", type=Path, metavar="OUT", help="write the summary, decisions and texts to this JSON file")
-    parser.add_argument("--short", action="store_true", help="print the 50-character short forms instead of the sentences")
-    parser.add_argument("--texts", action="store_true", help="also print every (reassembled) STATUSTEXT found in the log")
+    parser.add_argument("--csv", type=Path, metavar="OUT",
+                        help="write one row per decision to this CSV file (default: none; docs/python.md explains "
+                             "its columns)")
+    parser.add_argument("--json", type=Path, metavar="OUT",
+                        help="write the summary, decisions and texts to this JSON file (default: none)")
+    parser.add_argument("--force", action="store_true",
+                        help="let --csv / --json overwrite an existing file (default: refuse)")
+    parser.add_argument("--short", action="store_true",
+                        help="print the 50-character short forms instead of the sentences (default: sentences)")
+    parser.add_argument("--texts", action="store_true",
+                        help="also print every (reassembled) STATUSTEXT found in the log (default off)")
     add_method_argument(parser)
 
 
@@ -50,10 +57,29 @@ def require_decisions(result) -> None:
         raise XdroneError(f"{result.path}: no agent decisions (DEBUG_FLOAT_ARRAY \"xrl\") in this log ({what})")
 
 
+def check_output(path: Path | None, option: str, log: Path, force: bool, other: Path | None = None) -> None:
+    """Refuse an output that is the log being read, the other output, an existing file without --force, or one
+    whose folder does not exist: one line, before anything is read or written."""
+    if path is None:
+        return
+    if path.exists() and log.exists() and path.resolve() == log.resolve():
+        raise XdroneError(f"{option} {path} is the log being read; give another file")
+    if other is not None and path.resolve() == other.resolve():
+        raise XdroneError(f"{option} {path} is also the other output; give two different files")
+    if path.is_dir():
+        raise XdroneError(f"{option} {path} is a folder; give a file name")
+    if path.exists() and not force:
+        raise XdroneError(f"{option} {path} already exists; use --force to overwrite it")
+    if not path.parent.is_dir():
+        raise XdroneError(f"{option} {path}: the folder {path.parent} does not exist")
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the regenerated explanations; write CSV/JSON; report bad bytes and the match with the live texts."""
     from introspection.replay import write_csv, write_json
 
+    check_output(args.csv, "--csv", args.log, args.force)
+    check_output(args.json, "--json", args.log, args.force, args.csv)
     result = load(args.log, args.method)
     require_decisions(result)
     for e in result.explanations:

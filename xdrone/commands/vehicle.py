@@ -16,43 +16,50 @@ import time
 from protocol.errors import XdroneError
 from protocol.mavlink import listens_beyond_machine  # noqa: F401  (re-exported: tests and the station use it)
 from protocol.signing import add_signing_argument, signing_key
+from xdrone.help_text import note_default
 
 LOCKSTEP_BOOT_S = 120.0
 """With --lockstep, wall-clock seconds the vehicle waits at boot for the first grant (a pilot loads its model meanwhile)."""
 
-DEFAULT_LINKS = ("udpin:127.0.0.1:14550", "udpin:127.0.0.1:14540")
-"""This machine only: listening beyond it is the operator's explicit choice (a --link on another address)."""
+DEFAULT_LINKS = ("udpout:127.0.0.1:14550", "udpin:127.0.0.1:14540")
+"""This machine only: as ArduPilot's SITL does, the vehicle sends to UDP 14550, where QGroundControl (and
+MAVProxy's `--master=udpin:127.0.0.1:14550`) listen, and it listens on 14540 for the pilot (`xdrone fly`'s
+default). Listening beyond this machine is the operator's explicit choice (a --connect on another address)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of `xdrone vehicle`."""
+    from flightsim.sensors import SensorConfig
+
+    sensors = SensorConfig()
     parser.add_argument("--home", default=None, metavar="LAT,LON,ALT",
                         help="home = the square's south-west corner: latitude, longitude (deg), ground altitude "
                              "MSL (m); default 47.397742,8.545594,488")
-    parser.add_argument("--link", action="append", metavar="CONN",
+    parser.add_argument("--connect", "--link", dest="link", action="append", metavar="CONN",
                         help="pymavlink connection string, repeatable (udpin:HOST:PORT serves any number of "
                              "clients, udpout:HOST:PORT, tcpin:HOST:PORT, tcp:HOST:PORT, serial device); "
-                             f"default {' and '.join(DEFAULT_LINKS)} (this machine only; a listening link on another "
-                             "address, e.g. udpin:0.0.0.0:14550, is open to the network)")
+                             f"default {' and '.join(DEFAULT_LINKS)} (QGroundControl on UDP 14550 connects by itself; "
+                             "this machine only: a listening link on another address, e.g. udpin:0.0.0.0:14550, is "
+                             "open to the network)")
     parser.add_argument("--speedup", default="1", metavar="N|max",
                         help="simulation speed: 1 = real time, N times real time, or max (default 1)")
-    parser.add_argument("--params", metavar="FILE", help="parameter file (MAVProxy `param save` format)")
-    parser.add_argument("--mailbox-seed", type=_int, default=0, metavar="N", help="seed of random mailbox positions")
-    parser.add_argument("--mailboxes", metavar="N,E;N,E", help="fixed mailbox positions in metres from home, in order")
+    parser.add_argument("--params", metavar="FILE", help="parameter file (MAVProxy `param save` format; default: none, ArduCopter's defaults)")
+    parser.add_argument("--mailbox-seed", type=_int, default=0, metavar="N", help="seed of random mailbox positions (default 0)")
+    parser.add_argument("--mailboxes", metavar="N,E;N,E", help="fixed mailbox positions in metres from home, in order (default: random from --mailbox-seed)")
     parser.add_argument("--respawn", action="store_true",
-                        help="non-episodic task: a found mailbox is replaced by a new one")
-    parser.add_argument("--square", type=float, default=40.0, metavar="M", help="side of the search square (m)")
+                        help="non-episodic task: a found mailbox is replaced by a new one (default off: episodic)")
+    parser.add_argument("--square", type=float, default=40.0, metavar="M", help="side of the search square in metres (default 40)")
     parser.add_argument("--start", default=None, metavar="N,E",
                         help="where the drone stands at boot, metres north,east of home, strictly inside the square "
                              "(home, the south-west corner, is on the fence); default the square's centre")
-    parser.add_argument("--gps-noise", type=float, metavar="M", help="GPS horizontal noise, 1 sigma (m)")
-    parser.add_argument("--baro-noise", type=float, metavar="M", help="barometer noise, 1 sigma (m)")
-    parser.add_argument("--range-noise", type=float, metavar="M", help="mailbox range sensor noise, 1 sigma (m)")
-    parser.add_argument("--sensor-seed", type=_int, default=0, metavar="N", help="seed of the sensor noise")
-    parser.add_argument("--wind-speed", type=float, default=0.0, metavar="M/S", help="steady wind speed")
-    parser.add_argument("--wind-dir", type=float, default=0.0, metavar="DEG", help="direction the wind blows from")
-    parser.add_argument("--wind-gust", type=float, default=0.0, metavar="M/S", help="gust strength, 1 sigma")
-    parser.add_argument("--wind-seed", type=_int, default=1, metavar="N", help="seed of the gusts")
+    parser.add_argument("--gps-noise", type=float, metavar="M", help=f"GPS horizontal noise, 1 sigma in metres (default {sensors.gps_noise_m:g})")
+    parser.add_argument("--baro-noise", type=float, metavar="M", help=f"barometer noise, 1 sigma in metres (default {sensors.baro_noise_m:g})")
+    parser.add_argument("--range-noise", type=float, metavar="M", help=f"mailbox range sensor noise, 1 sigma in metres (default {sensors.range_noise_m:g})")
+    parser.add_argument("--sensor-seed", type=_int, default=0, metavar="N", help="seed of the sensor noise (default 0)")
+    parser.add_argument("--wind-speed", type=float, default=0.0, metavar="M/S", help="steady wind speed in m/s (default 0: calm)")
+    parser.add_argument("--wind-dir", type=float, default=0.0, metavar="DEG", help="direction the wind blows from, degrees from north (default 0)")
+    parser.add_argument("--wind-gust", type=float, default=0.0, metavar="M/S", help="gust strength, 1 sigma in m/s (default 0: no gusts)")
+    parser.add_argument("--wind-seed", type=_int, default=1, metavar="N", help="seed of the gusts (default 1)")
     parser.add_argument("--control-rate", type=float, default=None, metavar="HZ",
                         help="rate of the estimator's predictor, the modes and the position/velocity/attitude loops: "
                              "10, 20 (default), 30, 40, 60, 80, 120 or 240 Hz (a divisor of the 240 Hz physics and a "
@@ -62,11 +69,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "high speedups, so slow clients are not flooded)")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after this many simulated seconds (default: run until stopped)")
-    parser.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages")
+    parser.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages (default off)")
     parser.add_argument("--lockstep", action="store_true",
                         help="hold simulated time at boot until a pilot grants it (MAV_CMD_USER_1, docs/interfaces.md), "
-                             f"at most {LOCKSTEP_BOOT_S:g} wall-clock s: a seeded flight then repeats exactly")
+                             f"at most {LOCKSTEP_BOOT_S:g} wall-clock s: a seeded flight then repeats exactly (default off)")
     add_signing_argument(parser)
+    note_default(parser, "--signing", "none: unsigned")
 
 
 def _int(text: str) -> int:

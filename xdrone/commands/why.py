@@ -11,11 +11,17 @@ from xdrone.method_option import add_method_argument
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of `xdrone why`."""
-    parser.add_argument("--log", type=Path, required=True, metavar="FILE", help="telemetry log (.tlog) holding decisions")
-    parser.add_argument("--step", type=int, required=True, metavar="N", help="step number of the decision")
-    parser.add_argument("--instead", required=True, metavar="ACTION", help="the move asked about: left, right, forward or backward")
-    parser.add_argument("--episode", type=int, help="episode of the decision, when several have step N")
-    parser.add_argument("--short", action="store_true", help="answer in the 50-character short form")
+    parser.add_argument("log", type=Path, nargs="?", metavar="FILE.tlog", help="telemetry log holding decisions (required, here or as --log)")
+    parser.add_argument("--log", type=Path, dest="log_option", metavar="FILE.tlog",
+                        help="the same log, as an option (default: the positional FILE.tlog)")
+    parser.add_argument("--step", type=int, required=True, metavar="N",
+                        help="step number of the decision, as the station and replay number it: from 0 "
+                             "(docs/steps.md; required)")
+    parser.add_argument("--instead", required=True, metavar="ACTION",
+                        help="the move asked about: left, right, forward or backward (required)")
+    parser.add_argument("--episode", type=int, metavar="N",
+                        help="episode of the decision, when several have step N (default: the only one)")
+    parser.add_argument("--short", action="store_true", help="answer in the 50-character short form (default: sentence)")
     add_method_argument(parser)
 
 
@@ -25,6 +31,11 @@ def run(args: argparse.Namespace) -> int:
     from protocol.actions import ACTIONS, action_index
     from xdrone.commands.replay import load, require_decisions
 
+    if args.log is not None and args.log_option is not None and args.log != args.log_option:
+        raise XdroneError(f"two logs given ({args.log} and --log {args.log_option}); give one")
+    args.log = args.log or args.log_option
+    if args.log is None:
+        raise XdroneError("no log given: xdrone why FILE.tlog --step N --instead ACTION")
     try:
         instead = action_index(args.instead)
     except ValueError as exc:

@@ -118,13 +118,19 @@ def wait_for_pilot(pilot: Child, others: list[Child], timeout_s: float) -> tuple
 
 
 def run_scenario(s: Scenario, out: Path, console: bool = False, extra_links: list[str] | None = None,
-                 memory_period_s: float | None = None) -> ScenarioRun:
+                 memory_period_s: float | None = None, show_texts: bool = False) -> ScenarioRun:
     """Start the three processes, fly the scenario, stop everything; return where the artefacts are.
 
     With `memory_period_s`, the resident memory of each process is sampled that often (wall clock).
+    With `show_texts`, each decision's short explanation is printed as the station sends it.
     """
     with stop_signals():
-        return _run(s, out, console, extra_links, memory_period_s)
+        return _run(s, out, console, extra_links, memory_period_s, show_texts)
+
+
+def print_text(text: str) -> None:
+    """Print one explanation line at once (the monitor's thread calls it while the mission flies)."""
+    print(f"  {text}", flush=True)
 
 
 def _start_relays(s: Scenario, vehicle_ports: dict[str, int]) -> dict[str, Relay]:
@@ -137,7 +143,7 @@ def _start_relays(s: Scenario, vehicle_ports: dict[str, int]) -> dict[str, Relay
 
 
 def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None,
-         memory_period_s: float | None = None) -> ScenarioRun:
+         memory_period_s: float | None = None, show_texts: bool = False) -> ScenarioRun:
     out.mkdir(parents=True, exist_ok=True)
     faulted = s.faults is not None
     ports = free_udp_ports(len(LINK_NAMES) + (1 if faulted else 0))
@@ -163,7 +169,8 @@ def _run(s: Scenario, out: Path, console: bool, extra_links: list[str] | None,
         station = Child("station", station_cmd + ([] if console else ["--no-console"]), out / "station.log",
                         passthrough=console)
         children.append(station)
-        monitor = Monitor(f"udpout:127.0.0.1:{client_ports['monitor']}", s.station.sysid, s.passphrase, s.gps_dropout)
+        monitor = Monitor(f"udpout:127.0.0.1:{client_ports['monitor']}", s.station.sysid, s.passphrase, s.gps_dropout,
+                          show=print_text if show_texts else None)
         pilot = Child("pilot", pilot_args(s, f"udpout:127.0.0.1:{client_ports['pilot']}", flight_log), out / "pilot.log")
         children.append(pilot)
         if memory_period_s:

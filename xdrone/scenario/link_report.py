@@ -28,7 +28,9 @@ SAME_M = 0.05
 
 def decision_accounting(flown_steps: list[dict], tlog_steps: list[int], vehicle_steps: set[int] | None) -> dict:
     """Flown decisions (0-based steps) against those in the tlog, and (if known) those the vehicle routed."""
-    flown = [rec["step"] - 1 for rec in flown_steps]
+    # The flight log lists every flown step in order from the first decision, so a record's index is its step
+    # number (docs/steps.md), whichever way the log's own "step" field counts.
+    flown = list(range(len(flown_steps)))
     flown_set, in_tlog = set(flown), set(tlog_steps)
     lost = sorted(flown_set - in_tlog)
     out = {"flown": len(flown), "in_tlog": len(flown_set & in_tlog), "lost": len(lost), "lost_steps": lost[:100],

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 
 from protocol.decision import is_decision
 from protocol.mavlink import (MONITOR_SYSID, STATION_COMPID, VEHICLE_COMPID, VEHICLE_SYSID, connect, mavlink,
@@ -21,7 +22,7 @@ class Monitor(threading.Thread):
     """Collects the STATUSTEXT the station sends (short forms start with '#<step> ')."""
 
     def __init__(self, link: str, station_sysid: int, passphrase: str | None = None,
-                 gps_dropout: tuple[float, float] | None = None) -> None:
+                 gps_dropout: tuple[float, float] | None = None, show: Callable[[str], None] | None = None) -> None:
         super().__init__(name="scenario-monitor", daemon=True)
         self.station = (station_sysid, STATION_COMPID)
         self.conn = connect(link, MONITOR_SYSID, STATION_COMPID)
@@ -32,6 +33,8 @@ class Monitor(threading.Thread):
         self.decision_time_s: float | None = None
         """Simulated time of the last decision routed to this link (the pilot's clock, from its time_usec)."""
         self.dropout = GpsDropout(*gps_dropout) if gps_dropout else None
+        self.show = show
+        """Called with each decision's short form ("#12 Right 100% 24st: ...") the first time it arrives."""
         self._halt = threading.Event()
         self.start()
 
@@ -61,8 +64,10 @@ class Monitor(threading.Thread):
             self.last_text_at = time.monotonic()
             if msg.text.startswith("#"):
                 head = msg.text[1:].split(" ", 1)[0]
-                if head.isdigit():
+                if head.isdigit() and int(head) not in self.steps_explained:
                     self.steps_explained.add(int(head))
+                    if self.show is not None:
+                        self.show(msg.text)
 
     def wait_for_step(self, step: int, timeout: float, quiet_s: float | None = None) -> bool:
         """Wait (wall clock) until the station's explanation of `step` has been seen.

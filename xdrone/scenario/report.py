@@ -53,8 +53,9 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
     if run.child_failure:
         checks.append(Check("vehicle and station ran to the end", True, run.child_failure, False))
     e = s.expect
+    found = found_steps(flight["steps"])
     if e.found_within_steps is not None:
-        first = flight["found_steps"][0] if flight["found_steps"] else None
+        first = found[0] + 1 if found else None  # steps flown up to and including the finding move
         checks.append(Check("found within steps", e.found_within_steps, first,
                             first is not None and first <= e.found_within_steps))
     if e.min_finds is not None:
@@ -91,7 +92,7 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         "mission": s.mission.name, "file": str(s.path), "task": s.mission.task, "model": str(s.model_path),
         "passed": all(c.passed for c in checks), "checks": [asdict(c) for c in checks],
         "pilot_error": run.pilot_error, "child_failure": run.child_failure, "wall_time_s": round(run.wall_time_s, 2),
-        "steps": len(flight["steps"]), "finds": flight["finds"], "found_steps": flight["found_steps"],
+        "steps": len(flight["steps"]), "finds": flight["finds"], "found_steps": found,
         "ended_by": ended_by(flight, run), "end_line": flight.get("end_line", ""),
         "refused_moves": len(flight["refusals"]), "explanations": explanations,
         "monitor_texts_seen": len(run.monitor_texts), "fence_excursion_m": round(excursion, 3),
@@ -100,6 +101,12 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out),
                       "decisions_csv": str(decisions_csv) if decisions_csv else None},
     }
+
+
+def found_steps(flown_steps: list[dict]) -> list[int]:
+    """The step numbers (as the station, replay and `why` count them: from 0, docs/steps.md) of the decisions
+    whose move found a mailbox; a flight log's records are its steps in order, so a record's index is its step."""
+    return [k for k, rec in enumerate(flown_steps) if rec.get("found")]
 
 
 def interrupted_decision(decisions: dict, step: int | None, tlog_steps: set[int]) -> None:
