@@ -16,6 +16,12 @@ the project (the decision message, the station and the flight backend know `pape
     .venv/bin/python bench/memory_observation.py --bound
     .venv/bin/python bench/memory_observation.py --greedy-belief   # the belief mode's hand policy, ~10 s
     .venv/bin/python bench/memory_observation.py --agents --k 2 --seeds 4 --jobs 2   # ~15 min on 2 cores
+    .venv/bin/python bench/memory_observation.py --noisy-bound 0,0.5,1   # the Bayes policy told the true noise
+
+`--noisy-bound`: the same Bayes policy on what the agents read in a noisy grid world (`flightsim.grid.Noise`): the
+range bin of a noisy reading, weighed by `learner.task.belief.GaussianFilter` with the true noise (the noise plus
+the bin's rounding), episodic on learner.experiments.evaluate's episodes and 150-step limit, non-episodic finds in
+1000 steps on mailbox seeds 0-19 (the posterior starts over after each find).
 """
 
 from __future__ import annotations
@@ -169,6 +175,78 @@ def greedy_belief(episodes: int) -> None:
           f"{ratio:.3f} over {episodes} episodes", flush=True)
 
 
+def bayes_step(filt, cell: tuple[int, int], cfg) -> int:
+    """The Bayes one-step policy over a `GaussianFilter`: the move (inside the square) that minimises the expected
+    Manhattan distance to the mailbox under the posterior of the readings so far."""
+    from flightsim.grid import MOVES, inside
+
+    w = np.exp(filt.log_lik - filt.log_lik.max())
+    w /= w.sum()
+    cand = filt.centres
+    best, best_cost = 0, np.inf
+    for a, (dn, de) in enumerate(MOVES):
+        n, e = cell[0] + dn, cell[1] + de
+        if not inside(n, e, cfg.cells):
+            continue
+        cost = float((w * (np.abs(cand[:, 0] - (n + 0.5) * cfg.cell) + np.abs(cand[:, 1] - (e + 0.5) * cfg.cell))).sum())
+        if cost < best_cost:
+            best, best_cost = a, cost
+    return best
+
+
+def _bayes_run(env, noise_m: float, steps: int, episodic: bool) -> tuple[int, int]:
+    """(steps flown, finds) of the Bayes policy told the true noise on a reset env (episodic: to the first find)."""
+    from learner.task.belief import GaussianFilter
+
+    b, cfg = env.backend, env.backend.config
+    d = env.builder.discrete
+    filt = GaussianFilter(cfg, noise_m)
+    filt.add(d.x, d.y, d.d)
+    finds = 0
+    for t in range(1, steps + 1):
+        _, _, term, trunc, info = env.step(bayes_step(filt, b.cell, cfg))
+        d = env.builder.discrete
+        if info["found"]:
+            finds += 1
+            if episodic:
+                return t, finds
+            filt = GaussianFilter(cfg, noise_m)  # the readings now are to the next mailbox
+        filt.add(d.x, d.y, d.d)
+        if trunc:
+            break
+    return steps, finds
+
+
+def noisy_bound(levels: list[float], episodes: int, seeds: int = 20) -> list[dict]:
+    """The Bayes policy told the true noise at each level: episodic success and steps / optimal, finds per 1000."""
+    from flightsim.grid import EPISODE_LIMIT, Noise
+    from learner.experiments.evaluate import EVAL_SEED as SHIPPED_EVAL_SEED, optimal_steps
+    from learner.task.grid_env import make_grid_env
+
+    out = []
+    for level in levels:
+        noise = Noise((level, level))
+        env = make_grid_env("episodic", "paper", noise=noise)
+        ok, ratios = 0, []
+        for i in range(episodes):
+            env.reset(seed=SHIPPED_EVAL_SEED + i)
+            opt = optimal_steps(env)
+            t, found = _bayes_run(env, level, EPISODE_LIMIT, True)
+            if found:
+                ok += 1
+                ratios.append(t / max(opt, 1))
+        finds = []
+        env = make_grid_env("non-episodic", "paper", noise=noise)
+        for s in range(seeds):
+            env.reset(seed=s)
+            finds.append(_bayes_run(env, level, 1000, False)[1])
+        res = {"policy": "bayes", "range_noise": level, "success": ok / episodes, "ratio": float(np.mean(ratios)),
+               "episodes": episodes, "finds_mean": float(np.mean(finds)), "finds_min": int(min(finds))}
+        print(json.dumps(res), flush=True)
+        out.append(res)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the chosen measurements and print one JSON line per agent."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -176,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--agents", action="store_true", help="train and evaluate stacked-observation agents")
     ap.add_argument("--greedy-belief", action="store_true",
                     help="the hand policy towards the largest share over the belief observation's filter")
+    ap.add_argument("--noisy-bound", default=None, metavar="LEVELS",
+                    help="the Bayes policy told the true noise at these range-noise levels (metres), e.g. 0,0.5,1")
     ap.add_argument("--k", type=int, default=2, help="steps of history stacked (1 = the shipped observation)")
     ap.add_argument("--seeds", type=int, default=4, help="training seeds 0..N-1 per task")
     ap.add_argument("--tasks", default="episodic,non-episodic")
@@ -184,6 +264,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.bound:
         bound(args.episodes)
+    if args.noisy_bound:
+        noisy_bound([float(v) for v in args.noisy_bound.split(",")], args.episodes)
     if args.greedy_belief:
         greedy_belief(args.episodes)
     if args.agents:

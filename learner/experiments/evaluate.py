@@ -87,12 +87,14 @@ def optimal_steps(env) -> int:
 
 
 def evaluate_noisy(model, task: str, obs_mode: str, noise: Noise, episodes: int = 200, seed: int = EVAL_SEED,
-                   limit: int = EPISODE_LIMIT) -> EvalResult:
+                   limit: int = EPISODE_LIMIT, known_noise: bool = True) -> EvalResult:
     """`evaluate` in a noisy world: one env per episode seeded with `seed + i` (the same starts and mailboxes as
-    the exact world's; the noise from its own stream), stepped side by side with one Q-network call per step."""
+    the exact world's; the noise from its own stream), stepped side by side with one Q-network call per step.
+    `known_noise=False`: the belief filters as for an exact sensor (an agent trained without noise)."""
     envs = [make_grid_env(task, obs_mode, max_episode_steps=limit, noise=noise) for _ in range(episodes)]
     obs, optimal = [], []
     for i, env in enumerate(envs):
+        env.known_noise = known_noise
         obs.append(env.reset(seed=seed + i)[0])
         optimal.append(optimal_steps(env))
     optimal = np.array(optimal, dtype=float)

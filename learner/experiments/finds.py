@@ -65,13 +65,16 @@ def summarise(finds: list[int]) -> dict:
             "std": float(a.std(ddof=1)) if len(a) > 1 else 0.0}
 
 
-def finds_noisy(model, obs_mode: str, seeds: list[int], steps: int, noise: Noise) -> list[int]:
+def finds_noisy(model, obs_mode: str, seeds: list[int], steps: int, noise: Noise, known_noise: bool = True) -> list[int]:
     """`finds_per_1000` in a noisy world: one non-episodic env per seed (the same start and mailbox streams as
-    the exact world's, the noise from its own stream), stepped side by side with one Q-network call per step."""
+    the exact world's, the noise from its own stream), stepped side by side with one Q-network call per step
+    (`known_noise=False`: a belief filters as for an exact sensor)."""
     from learner.policy import q_values
     from learner.task.grid_env import make_grid_env
 
     envs = [make_grid_env("non-episodic", obs_mode, noise=noise) for _ in seeds]
+    for env in envs:
+        env.known_noise = known_noise
     obs = np.array([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
     for _ in range(steps):
         actions = q_values(model, obs).argmax(axis=1)

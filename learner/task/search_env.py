@@ -80,6 +80,9 @@ class MailboxSearchEnv(gym.Env):
         self.render_mode = render_mode
         self.steps = 0
         self.finds = 0
+        self.known_noise = True
+        """A noisy backend's belief weighs the readings with the episode's noise (False: as an exact sensor's, the
+        filter an agent trained without noise knows, as the flight backend reads it)."""
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         """Start an episode; seeding makes the start cell and the mailboxes reproducible."""
@@ -89,7 +92,7 @@ class MailboxSearchEnv(gym.Env):
         self.backend.reset(seed)
         self.steps = 0
         self.finds = 0
-        if getattr(self.backend, "noise", None) is not None:
+        if self.known_noise and getattr(self.backend, "noise", None) is not None:
             # The belief weighs the readings with this episode's noise (the env knows it; in flight it is learnt).
             self.builder.range_sigma = self.backend.range_noise
         obs = self.builder.reset(*self.backend.position, self.backend.range)

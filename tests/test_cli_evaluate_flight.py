@@ -1,0 +1,65 @@
+"""`xdrone evaluate --flight`: an agent's figures from missions flown through the whole stack."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cli_support import one_line_error
+from learner.experiments.flight_evaluation import flight_record, format_table, summarise
+
+MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
+
+
+def _xdrone(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "xdrone.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def _log(moves: int, finds: int, spm: float = 2.0, mah: float = 6.0) -> dict:
+    return {"steps": [{}] * moves, "finds": finds, "seconds_per_move": spm, "mah_per_move": mah, "ended_by": "episodes"}
+
+
+def test_the_figures_over_flights():
+    """Success, moves over the shortest path (successes only), finds per 1000 moves, time and energy per find."""
+    recs = [flight_record(0, "episodic", (0, 0), [(3.5, 4.5)], _log(14, 1)),   # shortest 3 + 4 = 7: 2.0x
+            flight_record(1, "episodic", (10, 10), [(10.5, 15.5)], _log(5, 1)),  # shortest 5: 1.0x
+            flight_record(2, "episodic", (0, 0), [(30.5, 30.5)], _log(150, 0))]  # no find
+    s = summarise("episodic", recs)
+    assert s["success"] == pytest.approx(2 / 3)
+    assert s["moves_over_shortest"] == pytest.approx(1.5)
+    assert s["finds_per_1000_moves"] == pytest.approx(1000 * 2 / 169)
+    assert s["seconds_per_find"] == pytest.approx(2.0 * 169 / 2) and s["mah_per_find"] == pytest.approx(6.0 * 169 / 2)
+    table = format_table({"model": "m", "range_noise": 1.0, "wind": [6.0, 2.0], "summary": s})
+    assert "67%" in table and "1.50" in table and "6,2" in table
+
+
+def test_no_find_gives_no_per_find_figures():
+    s = summarise("non-episodic", [flight_record(0, "non-episodic", (0, 0), [(20.5, 20.5)], _log(200, 0))])
+    assert s["finds_per_1000_moves"] == 0.0 and s["seconds_per_find"] is None and "success" not in s
+
+
+@pytest.mark.parametrize("args,words", [(["--flight", "0"], ["--flight", "at least 1"]),
+                                        (["--flight", "1", "--wind", "6"], ["--wind", "S,G"]),
+                                        (["--flight", "1", "--range-noise", "-1"], ["--range-noise"])])
+def test_bad_options_are_one_line(args, words):
+    one_line_error(_xdrone("evaluate", "--model", str(MODELS / "episodic-belief"), *args, timeout=120), *words)
+
+
+@pytest.mark.slow
+def test_one_flight_through_the_stack(tmp_path):
+    """One episodic mission with a noisy sensor: the table, the figure and the figures that the flight log holds."""
+    res = _xdrone("evaluate", "--model", str(MODELS / "episodic-belief"), "--flight", "1", "--range-noise", "0.5",
+                  "--seed", "2", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stdout + res.stderr
+    result = json.loads((tmp_path / "evaluation.json").read_text())
+    (rec,) = result["records"]
+    assert rec["error"] == "" and rec["finds"] == 1 and rec["moves"] >= rec["shortest"] >= 1
+    s = result["summary"]
+    assert s["success"] == 1.0 and s["moves_over_shortest"] == pytest.approx(rec["moves"] / rec["shortest"])
+    assert s["seconds_per_find"] > rec["moves"] and s["mah_per_find"] > 0  # a flown move takes more than a second
+    assert (tmp_path / "evaluation.png").stat().st_size > 1000
+    assert "| episodic |" in res.stdout and (tmp_path / "flight-000" / "mission.toml").exists()

@@ -1,0 +1,109 @@
+"""`xdrone evaluate --model M --flight N`: an agent judged by N missions flown through the whole stack."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from protocol.errors import XdroneError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of `xdrone evaluate`."""
+    p.add_argument("--model", required=True, help="trained model (model.zip or its folder)")
+    p.add_argument("--flight", type=int, required=True, metavar="N",
+                   help="missions to fly (vehicle, pilot and station as processes, --speedup max), each with a "
+                        "random mailbox layout and start drawn from the seed")
+    p.add_argument("--range-noise", type=float, default=0.0, metavar="M",
+                   help="the vehicle's range-sensor noise, metres, 1 sigma (default 0: exact)")
+    p.add_argument("--wind", default=None, metavar="S,G", help="mean wind S and gust G in m/s (default calm)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the layouts, starts, wind directions (default 0)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="non-episodic: moves per mission (default 200); episodic missions fly one episode")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/evaluate-<model>-<time>)")
+
+
+def wind(text: str | None) -> tuple[float, float]:
+    """--wind "S,G" as (mean, gust) in m/s; XdroneError for anything else."""
+    if text is None:
+        return (0.0, 0.0)
+    try:
+        speed, gust = (float(v) for v in text.split(","))
+    except ValueError:
+        raise XdroneError(f"--wind must be two numbers S,G in m/s (e.g. 6,2), got {text!r}") from None
+    if not (0.0 <= speed <= 20.0 and 0.0 <= gust <= 15.0):
+        raise XdroneError(f"--wind speed must lie in [0, 20] m/s and gust in [0, 15] m/s, got {text!r}")
+    return speed, gust
+
+
+def fly(agent, flights: int, range_noise: float, wind_sg: tuple[float, float], seed: int, steps: int | None,
+        out: Path) -> list[dict]:
+    """Fly the missions (the layouts and mission files of `xdrone fidelity --flight`); one record per flight."""
+    import numpy as np
+
+    from flightsim.world import WorldConfig
+    from learner.experiments.flight_evaluation import flight_record
+    from xdrone.scenario.file import load_scenario
+    from xdrone.scenario.flight_fidelity import NON_EPISODIC_STEPS, FlightSettings, layout, mission_toml
+    from xdrone.scenario.launcher import run_scenario
+
+    settings = FlightSettings(flights, seed, range_noise, wind_sg, 0)
+    config = WorldConfig(respawn=(agent.task == "non-episodic"))
+    rng = np.random.default_rng(seed)
+    records = []
+    for i in range(flights):
+        boxes, start = layout(agent.task, config, rng)
+        direction = float(rng.uniform(0.0, 360.0))
+        folder = out / f"flight-{i:03d}"
+        folder.mkdir(parents=True, exist_ok=True)
+        text = mission_toml(f"evaluate-{i:03d}", Path(agent.path).resolve(), agent.task, seed * 1000 + i, boxes, start,
+                            settings, direction)
+        if agent.task == "non-episodic" and steps is not None:
+            text = text.replace(f"steps = {NON_EPISODIC_STEPS}", f"steps = {steps}")
+        toml = folder / "mission.toml"
+        toml.write_text(text)
+        run = run_scenario(load_scenario(toml), folder)
+        log = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {}
+        rec = flight_record(i, agent.task, start, boxes, log, config)
+        rec["error"] = rec["error"] or run.pilot_error or run.child_failure or ""
+        records.append(rec)
+        print(f"flight {i + 1}/{flights}: {rec['moves']} moves, {rec['finds']} find{'' if rec['finds'] == 1 else 's'}"
+              f" (shortest path {rec['shortest']}), ended by {rec['ended_by'] or 'an error: ' + rec['error'][:80]}",
+              flush=True)
+    return records
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fly, score, write evaluation.json, evaluation.md and evaluation.png; print the table."""
+    if args.flight < 1:
+        raise XdroneError(f"--flight must be at least 1 mission, got {args.flight}")
+    if not 0.0 <= args.range_noise <= 10.0:
+        raise XdroneError(f"--range-noise must lie in [0, 10] m, got {args.range_noise}")
+    if args.steps is not None and args.steps < 1:
+        raise XdroneError(f"--steps must be at least 1, got {args.steps}")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise XdroneError(f"--out {args.out} is a file; give a folder")
+    wind_sg = wind(args.wind)
+    from learner.dqn.model_io import load_agent
+
+    agent = load_agent(args.model)
+    if args.steps is not None and agent.task == "episodic":
+        raise XdroneError("--steps is for non-episodic models (an episodic mission flies one episode)")
+    out = args.out or Path("runs") / f"evaluate-{Path(agent.path).parent.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    out.mkdir(parents=True, exist_ok=True)
+    from learner.experiments.flight_evaluation import figure, format_table, summarise
+
+    t0 = time.perf_counter()
+    records = fly(agent, args.flight, args.range_noise, wind_sg, args.seed, args.steps, out)
+    result = {"model": str(agent.path), "task": agent.task, "obs_mode": agent.obs_mode, "range_noise": args.range_noise,
+              "wind": list(wind_sg), "seed": args.seed, "records": records,
+              "summary": summarise(agent.task, records)}
+    (out / "evaluation.json").write_text(json.dumps(result, indent=2))
+    table = format_table(result)
+    (out / "evaluation.md").write_text(table + "\n")
+    figure(out / "evaluation.png", result)
+    print(table)
+    print(f"evaluate: {args.flight} flights in {time.perf_counter() - t0:.0f} s; output: {out}")
+    return 0
