@@ -23,9 +23,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def measure(folder: Path, levels: list[float], episodes: int, seeds: int, weigh: bool = False) -> list[dict]:
-    """One row per level: the model's grid figures in a world with that range noise (`weigh`: its belief weighs
-    the readings with the true noise even if it was trained without)."""
+def measure(folder: Path, levels: list[float], episodes: int, seeds: int, belief: str = "auto") -> list[dict]:
+    """One row per level: the model's grid figures in a world with that range noise (`belief`: auto = the readings
+    weighed with the true noise where the model was trained with noise; weigh = always; count = never, the exact
+    sensor's filter, as the flight backend reads it today)."""
     from stable_baselines3 import DQN
 
     from flightsim.grid import Noise
@@ -34,7 +35,7 @@ def measure(folder: Path, levels: list[float], episodes: int, seeds: int, weigh:
 
     meta = json.loads((folder / "train.json").read_text())
     task, mode = meta["task"], meta["obs_mode"]
-    trained_noisy = "noise" in meta or weigh
+    trained_noisy = {"auto": "noise" in meta, "weigh": True, "count": False}[belief]
     model = DQN.load(folder / "model.zip", device="cpu")
     rows, base = [], None
     for level in levels:
@@ -71,12 +72,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--levels", default="0,0.5,1", help="range-noise levels, metres (default 0,0.5,1)")
     ap.add_argument("--episodes", type=int, default=300, help="episodic evaluation episodes (default 300)")
     ap.add_argument("--seeds", type=int, default=20, help="non-episodic mailbox seeds 0..N-1 (default 20)")
-    ap.add_argument("--weigh-noise", action="store_true",
-                    help="beliefs weigh readings with the true noise also for models trained without noise")
+    ap.add_argument("--belief", choices=("auto", "weigh", "count"), default="auto",
+                    help="auto: a belief weighs readings with the true noise where the model was trained with noise "
+                         "(default); weigh: always; count: never (the exact sensor's filter, as flight reads it)")
     ap.add_argument("--json", type=Path, default=None, help="write all rows to this file")
     args = ap.parse_args(argv)
     levels = [float(v) for v in args.levels.split(",")]
-    rows = [r for m in args.models for r in measure(m, levels, args.episodes, args.seeds, args.weigh_noise)]
+    rows = [r for m in args.models for r in measure(m, levels, args.episodes, args.seeds, args.belief)]
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=1))
     return 0
