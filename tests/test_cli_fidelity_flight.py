@@ -6,6 +6,7 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ import pytest
 
 from flightsim.world import WorldConfig
 from introspection.explainer import Explainer
-from learner.estimates.flight_audit import horizon, outcome
+from learner.estimates.flight_audit import horizon, mailboxes_at, outcome
 from protocol.decision import Decision
 from xdrone.scenario.flight_fidelity import FlightSettings, layout, mission_toml
 
@@ -47,6 +48,24 @@ def test_horizon_without_a_carried_one_is_the_episode_limit() -> None:
     """Old decisions (no steps_left): the episode's steps left, 150 for the non-episodic task."""
     assert horizon(_explained(step=40)) == 110
     assert horizon(_explained(step=40, task=1)) == 150
+
+
+def test_the_truth_takes_the_mailbox_the_readings_came_from() -> None:
+    """A vehicle that found the list's first mailbox on the way to the start: the search's readings fit the second
+    and third, and the claims' truth must be scored against those, not against the listed order from the first."""
+    boxes = [(18.5, 20.5), (30.5, 38.5), (1.5, 5.5), (32.5, 37.5)]
+    flown = [((16.5, 20.5), 0), ((17.5, 20.5), 0), ((30.5, 37.5), 1), ((29.5, 37.5), 1)]  # (position, finds so far)
+    expl = []
+    for step, ((n, e), found) in enumerate(flown):
+        box = boxes[found + 1]
+        d = Decision(step=step, action=0, q=(1.0, 0.5, 0.2, 0.1), r_max=100.0, task=1, north=n, east=e,
+                     range_m=math.hypot(n - box[0], e - box[1]), found=found)
+        expl.append(Explainer(method="paper").explain(d))
+    assert mailboxes_at(expl, boxes).tolist() == [list(boxes[1]), list(boxes[1]), list(boxes[2]), list(boxes[2])]
+    on_list = [replace(x, decision=replace(x.decision, range_m=math.hypot(x.decision.north - boxes[x.decision.found][0],
+                                                                          x.decision.east - boxes[x.decision.found][1])))
+               for x in expl]
+    assert mailboxes_at(on_list, boxes).tolist() == [list(boxes[0]), list(boxes[0]), list(boxes[1]), list(boxes[1])]
 
 
 def test_layouts_are_random_valid_and_seeded() -> None:

@@ -101,6 +101,28 @@ def _readings(expl: list[Explanation]) -> list[np.ndarray]:
     return [np.array(run.add(e.decision)) for e in expl]
 
 
+MAX_SKIPPED = 4
+"""Mailboxes of the list the vehicle may have found on the way to the start cell, before the search began."""
+
+
+def mailboxes_at(expl: list[Explanation], mailboxes: list[tuple[float, float]]) -> np.ndarray:
+    """Per decision the mailbox the vehicle then had: the list's order from the offset its range readings fit best.
+
+    The vehicle counts a find wherever the drone passes within the found radius of a mailbox, on the
+    way to the start cell too, so a search of respawning mailboxes may begin at a later one of the list."""
+    boxes = np.asarray(mailboxes, dtype=float)
+    found = np.array([e.decision.found for e in expl])
+    pos = np.array([(e.decision.north, e.decision.east) for e in expl], dtype=float)
+    seen = np.array([e.decision.range_m for e in expl], dtype=float)
+
+    def misfit(k: int) -> float:
+        r = np.hypot(*(pos - boxes[(found + k) % len(boxes)]).T)
+        return float(np.sum((r - seen) ** 2))
+
+    k = min(range(min(len(boxes), MAX_SKIPPED + 1)), key=misfit)
+    return boxes[(found + k) % len(boxes)]
+
+
 def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: Scored, rng: np.random.Generator,
                  rollout: RolloutSettings = RolloutSettings()) -> None:
     """Add one flight's decisions to `into`."""
@@ -114,7 +136,7 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
     readings = _readings(f.explanations)
     n = len(f.explanations)
     drones = _drones(f.explanations, readings, mode, config)
-    drones.mailbox = np.array([f.mailboxes[e.decision.found % len(f.mailboxes)] for e in f.explanations], float)
+    drones.mailbox = mailboxes_at(f.explanations, f.mailboxes)
     left = np.array([horizon(e) for e in f.explanations])
     # the pilot's own interval where its companion message carried one; else what the pilot computes without
     # a learnt world (the flight's move-failure share, exact simulated readings, RANGE_SIGMA_M for the posterior)
