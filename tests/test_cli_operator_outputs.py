@@ -130,7 +130,7 @@ def test_mission_checks_read_as_text_with_their_bounds():
         "  [PASS] found within steps: at most 60 steps, got 38 (the find at step 37)")
     fence = check_line({"name": "never outside fence", "expected": "<= 0.25 m, no breach",
                         "actual": {"excursion_m": 0.0, "breaches": []}, "passed": True})
-    assert fence == "  [PASS] never outside fence: <= 0.25 m, no breach, got excursion m 0.0, breaches none"
+    assert fence == "  [PASS] never outside fence: <= 0.25 m, no breach, got excursion 0.0 m, breaches none"
     assert check_line({"name": "min finds", "expected": 2, "actual": 1, "passed": False}) == (
         "  [FAIL] min finds: at least 2, got 1")
     assert "{" not in check_line({"name": "x", "expected": True, "actual": {"a": 1, "b": [2]}, "passed": True})

@@ -99,10 +99,22 @@ def readable(value: object) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, dict):
-        return ", ".join(f"{k.replace('_', ' ')} {readable(v)}" for k, v in value.items())
+        return ", ".join(named(k, readable(v)) for k, v in value.items())
     if isinstance(value, list | tuple):
         return "; ".join(map(str, value)) if value else "none"
     return "none" if value is None else str(value)
+
+
+UNITS = {"_m": "m", "_s": "s"}
+"""A value's unit from its key's ending (excursion_m -> "excursion 0.0 m")."""
+
+
+def named(key: str, text: str) -> str:
+    """'key value' with the key in words and its unit after the value."""
+    for ending, unit in UNITS.items():
+        if key.endswith(ending):
+            return f"{key[:-len(ending)].replace('_', ' ')} {text} {unit}"
+    return f"{key.replace('_', ' ')} {text}"
 
 
 def check_line(c: dict) -> str:
