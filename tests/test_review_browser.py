@@ -36,6 +36,16 @@ FIND_JS = """(() => {
 })()"""
 
 
+COUNT_JS = """(() => {
+  function count(root, sel) {
+    let n = root.querySelectorAll(sel).length;
+    for (const el of root.querySelectorAll('*')) { if (el.shadowRoot) { n += count(el.shadowRoot, sel); } }
+    return n;
+  }
+  return count(document, %s);
+})()"""
+
+
 class Browser:
     """One headless Chromium with one page; console errors, exceptions and requested URLs are collected."""
 
@@ -127,6 +137,14 @@ class Browser:
     def text_of(self, css_class: str) -> str | None:
         """innerText of the first element with this class, looked for through the shadow roots Bokeh renders in."""
         return self.evaluate(FIND_JS % json.dumps(css_class))
+
+    def wait_text(self, css_class: str, timeout: float = 30.0) -> str:
+        """The text of the first element with this class, once Bokeh has rendered it."""
+        return self.wait_for(FIND_JS % json.dumps(css_class), timeout)
+
+    def count(self, selector: str) -> int:
+        """Elements matching a CSS selector, in the document and every shadow root."""
+        return int(self.evaluate(COUNT_JS % json.dumps(selector)))
 
     def press(self, key: str, code: int) -> None:
         """A real key press (down and up) sent to the page."""

@@ -47,7 +47,7 @@ def _square(r: Review, size: float):
     """The square seen from above (north up): fence, flown path, moves, finds, refused moves, belief, selection."""
     # a log without decisions is another vehicle's flight: its path's extent, no task square
     x0, x1, y0, y1 = (-1.5, size + 1.5, -1.5, size + 1.5) if r.steps else r.extent()
-    p = figure(width=520, height=520, match_aspect=True, x_range=Range1d(x0, x1), y_range=Range1d(y0, y1),
+    p = figure(width=540, height=640, match_aspect=True, x_range=Range1d(x0, x1), y_range=Range1d(y0, y1),
                title="The square from above (north up)" if r.steps else "The flown path from above (north up)",
                x_axis_label="east (m)", y_axis_label="north (m)", tools="pan,wheel_zoom,box_zoom,reset,save")
     cells = int(round(SQUARE_M / CELL_M))
@@ -96,10 +96,10 @@ def _square(r: Review, size: float):
     if not p.renderers:
         p.text([(x0 + x1) / 2], [(y0 + y1) / 2], text=["no position in this log"], text_align="center")
         return p, heat, selection, moves
-    p.legend.location = "top_left"
     p.legend.label_text_font_size = "9px"
-    p.legend.background_fill_alpha = 0.6
     p.legend.click_policy = "hide"
+    p.legend.ncols = 3
+    p.add_layout(p.legend[0], "below")  # beside the path it would hide part of the square
     return p, heat, selection, moves
 
 
