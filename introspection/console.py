@@ -52,6 +52,10 @@ class ConsoleView:
         self.texts: deque[str] = deque(maxlen=max_texts)
         self._statustexts = Reassembler()
         self.questions = Questions()
+        self.waiting_on = ""
+        """The connections listened on, named while no vehicle heartbeat has come."""
+        self.typing: str | None = None
+        """The question being typed (None: no keyboard, the footer then says how to ask)."""
         """The newest decision per step number, for "why" questions."""
         self.decisions = 0
         self.flagged = 0
@@ -154,7 +158,8 @@ class ConsoleView:
             table.add_row(Text(name, style=style), Text(bar(p), style=style or "dim"),
                           Text(f"{p * 100:5.1f} %{extra}", style=style))
         if self.armed is None:
-            info = Text("vehicle: no heartbeat yet\n")
+            info = Text(f"waiting for a heartbeat on {self.waiting_on}\n" if self.waiting_on
+                        else "vehicle: no heartbeat yet\n")
         else:
             info = Text(f"mode {self.mode}  {'ARMED' if self.armed else 'disarmed'}\n")
         if d is not None:
@@ -186,4 +191,5 @@ class ConsoleView:
                 room -= lines
             texts = shown
         log = Text("\n".join(texts) if texts else "waiting for decisions ...")
-        return Group(top, Panel(log, title="explanations", subtitle="ask: why [STEP] ACTION + Enter"))
+        prompt = "ask: why [STEP] ACTION + Enter" if not self.typing else f"ask> {self.typing}_"
+        return Group(top, Panel(log, title="explanations", subtitle=prompt, subtitle_align="left"))

@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         stop = StopFlag()
         stop.on_signals(signal.SIGTERM)  # SIGTERM from a mission runner: close the log cleanly
         print(f"station: listening on {', '.join(conns_spec)}; recording {tlog_path}", file=sys.stderr, flush=True)
+        print(f"station: waiting for a heartbeat on {', '.join(conns_spec)} ...", file=sys.stderr, flush=True)
         with tlog:
             reason, station = _serve(args, conns, tlog, lambda: stop.requested)
         rejected = ""
@@ -119,7 +120,7 @@ def _serve(args, conns, tlog, should_stop):
     kwargs = dict(duration=args.duration, max_decisions=args.max_decisions, idle_timeout=args.idle_timeout)
     if args.no_console:
         station = Station(conns, tlog, explainer=Explainer(method=args.method),
-                          on_explanation=lambda e: print(e.long, flush=True),
+                          on_explanation=lambda e: print(e.long, flush=True), on_message=_first_heartbeat(),
                           sysid=args.sysid, compid=args.compid)
         try:
             reason = station.run(should_stop, **kwargs)
@@ -128,20 +129,26 @@ def _serve(args, conns, tlog, should_stop):
     else:
         from rich.live import Live
 
+        from introspection.typed_input import TypedLines
+
         view = ConsoleView(size=args.size)
-        questions = _question_reader()
+        view.waiting_on = ", ".join(args.connect or [DEFAULT_CONNECT])
         station = Station(conns, tlog, explainer=Explainer(method=args.method), on_message=view.observe,
                           on_explanation=view.add_explanation,
                           on_warning=lambda text: view.texts.append(f"! {text}"), sysid=args.sysid, compid=args.compid)
         last = [0.0]
-        with Live(view.render(), auto_refresh=False, transient=False) as live:
+        # The alternate screen, redrawn whole: nothing the view draws scrolls into the terminal's history.
+        with TypedLines() as keys, Live(view.render(), auto_refresh=False, transient=True, screen=True) as live:
             def frame():
                 size = live.console.size
+                view.typing = keys.typing if keys.active else None
                 return view.render(width=size.width, height=size.height)
 
             def tick() -> None:
-                while not questions.empty():
-                    view.texts.append("? " + view.answer(questions.get()))
+                while not keys.lines.empty():
+                    question = keys.lines.get()
+                    view.texts.append(f"? {question.strip()}: {view.answer(question)}")
+                    last[0] = 0.0  # show the answer at once
                 now = time.monotonic()
                 if now - last[0] >= 0.1:  # 10 Hz is plenty for a human and keeps the loop responsive
                     last[0] = now
@@ -150,21 +157,19 @@ def _serve(args, conns, tlog, should_stop):
                 reason = station.run(should_stop, on_tick=tick, **kwargs)
             except KeyboardInterrupt:
                 reason = "interrupted"
-            live.update(frame(), refresh=True)
+            final = frame()
+        live.console.print(final)  # the last view stays on the normal screen, once
     return reason, station
 
 
-def _question_reader():
-    """Lines typed in the terminal ("why 12 right"), read by a daemon thread into a queue."""
-    import queue
-    import threading
+def _first_heartbeat():
+    """An on_message hook that says once when the first vehicle heartbeat has come (the wait is over)."""
+    from protocol.mavlink import mavlink
 
-    lines: queue.Queue[str] = queue.Queue()
-    if sys.stdin is not None and sys.stdin.isatty():
-        def read() -> None:
-            for line in sys.stdin:
-                if line.strip():
-                    lines.put(line)
+    heard: list[int] = []
 
-        threading.Thread(target=read, name="station-questions", daemon=True).start()
-    return lines
+    def on_message(msg) -> None:
+        if not heard and msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
+            heard.append(msg.get_srcSystem())
+            print(f"station: heartbeat from the vehicle (system {heard[0]})", file=sys.stderr, flush=True)
+    return on_message

@@ -125,9 +125,11 @@ class Child:
         # The child inherits this thread's signal mask: it starts with SIGINT blocked, so a stop that comes
         # while it is still importing waits for `xdrone.cli.main` to unblock it (a library's bare `except:`
         # swallowed such a Ctrl-C, and the child ran on until SIGTERM).
+        self._terminal = _terminal_settings() if passthrough else None
         masked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            self.proc = subprocess.Popen([*XDRONE, *args], stdin=subprocess.DEVNULL,
+            # A passthrough child (the console view) shares the terminal: its keyboard too, for typed questions.
+            self.proc = subprocess.Popen([*XDRONE, *args], stdin=None if passthrough else subprocess.DEVNULL,
                                          stdout=None if passthrough else subprocess.PIPE,
                                          stderr=subprocess.PIPE, text=True, env=env)
         finally:
@@ -173,10 +175,34 @@ class Child:
     def stop(self, timeout: float = 10.0) -> int:
         """End the process: SIGINT, then SIGTERM, then SIGKILL, each with a timeout."""
         end_process(self.proc, timeout)
+        _restore_terminal(self._terminal)  # a child killed with the keyboard's echo off must not leave it off
         for t in self._threads:
             t.join(timeout=2.0)
         self._log.close()
         return self.proc.returncode
+
+
+def _terminal_settings():
+    """The settings of the terminal on our standard input (None when it is not one)."""
+    try:
+        import termios
+
+        return termios.tcgetattr(sys.stdin.fileno()) if sys.stdin is not None and sys.stdin.isatty() else None
+    except (ImportError, OSError, ValueError):
+        return None
+
+
+def _restore_terminal(settings) -> None:
+    if settings is None:
+        return
+    try:
+        import termios
+
+        fd = sys.stdin.fileno()
+        if termios.tcgetattr(fd) != settings:  # only then: setting it from a background job would stop us
+            termios.tcsetattr(fd, termios.TCSADRAIN, settings)
+    except (ImportError, OSError, ValueError):
+        pass
 
 
 def stop_all(children: Sequence[Child], timeout: float = 10.0) -> None:
