@@ -133,7 +133,9 @@ def assert_survived(res: subprocess.CompletedProcess, report: dict) -> None:
     assert report["finds"] == 1
     d = report["decisions"]
     assert d["accounted"] and d["in_tlog"] + d["lost"] == d["flown"] == report["steps"]
-    assert report["lost_decisions"] == d["lost"] and f"'lost': {d['lost']}" in res.stdout
+    assert report["lost_decisions"] == d["lost"]
+    assert (f"[PASS] every decision in the tlog or counted as lost: yes, got flown {d['flown']}, "
+            f"in tlog {d['in_tlog']}, lost {d['lost']}") in res.stdout
     m = report["moves"]
     assert m["moves_executed_twice"] == 0 and m["unexpected_targets"] == 0
     assert m["setpoint_changes"] >= m["commanded_targets"] > report["steps"] - 1  # the onboard view saw the moves

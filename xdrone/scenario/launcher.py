@@ -57,7 +57,7 @@ def vehicle_args(s: Scenario, links: list[str]) -> list[str]:
             "--home", f"{s.home.lat},{s.home.lon},{s.home.alt}", "--square", f"{s.world.size:g}",
             "--mailbox-seed", str(s.world.mailbox_seed)]
     for link in links:
-        args += ["--link", link]
+        args += ["--connect", link]
     if s.params_path is not None:
         args += ["--params", str(s.params_path)]
     if s.mailbox_list():
