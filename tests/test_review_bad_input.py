@@ -69,3 +69,22 @@ def test_kml_of_a_log_without_positions(tmp_path):
     res = review(log, "--out", tmp_path / "p.html")  # the page alone: telemetry only, which is heartbeats
     assert res.returncode == 0, res.stderr
     assert "no agent decisions" in res.stderr and "holds no agent decisions" in (tmp_path / "p.html").read_text()
+
+
+def test_a_garbled_decision_is_reported_not_fatal(tmp_path):
+    log = tmp_path / "nan.tlog"
+    mav = mavlink.MAVLink(None, srcSystem=253, srcComponent=191)
+    with TlogWriter(log) as w:
+        for k in range(12):
+            hb = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                                   0, 0, mavlink.MAV_STATE_STANDBY, 3)
+            hb.pack(mavlink.MAVLink(None, srcSystem=1, srcComponent=1))
+            w.write(hb, 1000.0 + k)
+        for name in (b"xrl", b"xrl+"):  # a decision and a companion whose every float is NaN
+            bad = mavlink.MAVLink_debug_float_array_message(0, name, 3, [float("nan")] * 58)
+            bad.pack(mav)
+            w.write(bad, 1013.0)
+    res = review(log, "--out", tmp_path / "p.html")
+    assert res.returncode == 0, res.stderr
+    html = (tmp_path / "p.html").read_text()
+    assert "holds no agent decisions" in html and "1 decisions lost or unreadable" in html

@@ -24,6 +24,35 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 READY = "window.Bokeh !== undefined && Bokeh.documents.length > 0 && document.readyState === 'complete'"
 SLIDER = "Bokeh.documents[0].get_model_by_name('step')"
+FIND_ROOT_JS = """(() => {
+  function find(root) {
+    if (root.querySelector('.sentence')) { return root; }
+    for (const el of root.querySelectorAll('*')) { if (el.shadowRoot) { const f = find(el.shadowRoot); if (f) return f; } }
+    return null;
+  }
+  window.reviewPanel = find(document);
+  return window.reviewPanel !== null;
+})()"""
+MOVE_AT_JS = """(() => {
+  const views = [];
+  function walk(v) { views.push(v); for (const c of (v.child_views || [])) { walk(c); } }
+  for (const v of Object.values(Bokeh.index)) { walk(v); }
+  const plot = views.find((v) => v.model.title && v.model.title.text && v.model.title.text.startsWith('The square'));
+  const m = [...Bokeh.documents[0].all_models].find((o) => o.type === 'ColumnDataSource' && o.data.x0).data;
+  const k = %d, r = plot.el.getBoundingClientRect();
+  return [r.left + plot.frame.x_scale.compute((m.x0[k] + m.x1[k]) / 2),
+          r.top + plot.frame.y_scale.compute((m.y0[k] + m.y1[k]) / 2)];
+})()"""
+SHOW_JS = """(async () => {
+  const doc = Bokeh.documents[0];
+  doc.get_model_by_name('step').value = %d;
+  await new Promise((done) => setTimeout(done, 0));
+  const a = doc.get_model_by_name('belief').data.a;
+  let k = 0;
+  for (let j = 1; j < a.length; j++) { if (a[j] > a[k]) { k = j; } }
+  const text = (cls) => window.reviewPanel.querySelector('.' + cls).innerText;
+  return [text('sentence'), text('short'), text('step-head'), k];
+})()"""
 
 
 @pytest.fixture(scope="module", params=["demo-episodic", "demo-non-episodic"])
@@ -97,16 +126,14 @@ def test_the_page_in_chromium_steps_through_every_decision(flown, browser, tmp_p
     browser.open(page, READY)
     assert browser.wait_text("sentence") == r.steps[0].e.long
     assert browser.wait_for(COUNT_JS % '"canvas"') >= 8  # square, two move charts, six timelines
-    # every decision's explanation, shown when the slider is moved to it
+    # every decision's explanation, shown when the slider is moved to it (one round trip per decision: the
+    # panel's shadow root is found once, Bokeh renders the new text into it)
+    browser.evaluate(FIND_ROOT_JS)
     for i, s in enumerate(r.steps):
-        browser.evaluate(f"{SLIDER}.value = {i}")
-        assert browser.text_of("sentence") == s.e.long, i
-        assert browser.text_of("short") == s.e.short, i
-        assert browser.text_of("step-head").startswith(f"Decision {i + 1} of {len(r.steps)}: step {s.e.decision.step}")
-        # the heat map shows this decision's posterior: its most likely cell is the brightest
-        brightest = browser.evaluate("(() => { const a = Bokeh.documents[0].get_model_by_name('belief').data.a;"
-                                     " let k = 0; for (let j = 1; j < a.length; j++) { if (a[j] > a[k]) k = j; }"
-                                     " return k; })()")
+        sentence, short, head, brightest = browser.evaluate(SHOW_JS % i)
+        assert sentence == s.e.long and short == s.e.short, i
+        assert head.startswith(f"Decision {i + 1} of {len(r.steps)}: step {s.e.decision.step}"), head
+        # the heat map shows this decision's posterior: its brightest cell is the posterior's most likely one
         assert s.belief[brightest] == pytest.approx(s.belief.max(), rel=0.01), i
     # the arrow keys, as a person presses them
     browser.evaluate(f"{SLIDER}.value = 0")
@@ -114,6 +141,61 @@ def test_the_page_in_chromium_steps_through_every_decision(flown, browser, tmp_p
     assert browser.wait_for(f"{SLIDER}.value === 1") and browser.text_of("sentence") == r.steps[1].e.long
     browser.press("ArrowLeft", 37)
     assert browser.wait_for(f"{SLIDER}.value === 0") and browser.text_of("sentence") == r.steps[0].e.long
+    # a click on a move on the square selects its step (a real mouse click at the move's middle)
+    mids = [(s.e.decision.north + 0.4 * MOVES[s.e.decision.action][0], s.e.decision.east + 0.4 * MOVES[s.e.decision.action][1])
+            for s in r.steps]
+    alone = [i for i, (n, e) in enumerate(mids) if all(abs(n - n2) + abs(e - e2) > 1.0 for j, (n2, e2) in
+                                                       enumerate(mids) if j != i)]  # a move no other one overlaps
+    k = alone[len(alone) // 2]
+    x, y = browser.evaluate(MOVE_AT_JS % k)
+    for kind in ("mousePressed", "mouseReleased"):
+        browser.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
+    assert browser.wait_for(f"{SLIDER}.value === {k}") and browser.text_of("sentence") == r.steps[k].e.long
     shot = browser.screenshot(tmp_path / "review.png")
     assert shot.stat().st_size > 100_000
     assert browser.errors() == [] and offline(browser.requests()) == []
+
+
+def without_decisions(src: Path, out: Path, steps: set[int]) -> Path:
+    """A copy of a tlog with the decision messages of these steps left out (as a lossy link loses them)."""
+    import struct
+
+    from introspection.replay import iter_log
+    from protocol.decision import I_STEP, array_name
+
+    with out.open("wb") as f:
+        for m in iter_log(src):
+            if m.get_type() == "DEBUG_FLOAT_ARRAY" and array_name(m) == "xrl" and int(m.data[I_STEP]) in steps:
+                continue
+            f.write(struct.pack(">Q", int(round(m._timestamp * 1e6))) + bytes(m.get_msgbuf()))
+    return out
+
+
+def test_lost_decisions_are_counted_once_and_marked(flown, tmp_path):
+    from xdrone.review import write_review
+
+    full = read_review(flown / "session.tlog")
+    last = full.steps[-1].e.decision.step
+    log = without_decisions(flown / "session.tlog", tmp_path / "lossy.tlog", {10, 11, last})
+    r = read_review(log)
+    assert len(r.steps) == len(full.steps) - 3 and r.lost_decisions == 3
+    texts = [ev.text for ev in r.events if ev.kind == "lost"]
+    # a gap in the steps, and the last decision known only by its companion message (nothing came after it)
+    assert "2 decision(s) before step 12 missing" in texts
+    assert f"companion of step {last} came, its decision did not" in texts
+    assert "3 decisions lost or unreadable" in write_review(log, tmp_path / "lossy.html").read_text()
+
+
+def test_a_damaged_flight_log_keeps_the_decisions_it_could_read(flown, tmp_path):
+    from xdrone.review import write_review
+
+    raw = bytearray((flown / "session.tlog").read_bytes())
+    mid = len(raw) // 2
+    raw[mid:mid + 2000] = bytes((k * 91 + 7) % 256 for k in range(2000))
+    log = tmp_path / "damaged.tlog"
+    log.write_bytes(bytes(raw))
+    full, r = read_review(flown / "session.tlog"), read_review(log)
+    assert 0 < len(r.steps) < len(full.steps) and r.replay.bad_bytes >= 2000
+    assert r.lost_decisions >= 1  # the decisions under the noise show as a gap
+    html = write_review(log, tmp_path / "damaged.html").read_text()
+    assert f"skipped {r.replay.bad_bytes} of {r.replay.size} bytes" in html

@@ -56,6 +56,8 @@ class Event:
     text: str
     north: float = math.nan
     east: float = math.nan
+    key: tuple = ()
+    """A lost decision's (source, episode, step), where known."""
 
 
 @dataclass
@@ -156,19 +158,15 @@ def _telemetry(path: Path):
         t = stamp - t0
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if mtype == "DEBUG_FLOAT_ARRAY":
-            name = array_name(msg)
-            key = (src, int(msg.data[I_EPISODE]) if name == DECISION_NAME else int(msg.data[2]),
-                   int(msg.data[I_STEP]) if name == DECISION_NAME else int(msg.data[1]))
-            if name == DECISION_NAME:
-                times.setdefault((*key, int(msg.time_usec)), t)
-                companions.pop(key, None)
-            elif name == EXTENSION_NAME:
-                companions.setdefault(key, t)
+            key = _array_key(msg, src)
+            if key is not None and key[0] == DECISION_NAME:
+                times.setdefault((*key[1:], int(msg.time_usec)), t)
+                companions.pop(key[1:], None)
+            elif key is not None:
+                companions.setdefault(key[1:], t)
             continue
         if vehicle is None and (found := vehicle_of(msg)) is not None:
-            vehicle = found
-            kind = f"{mavutil.mavlink.enums['MAV_AUTOPILOT'][msg.autopilot].name} " \
-                   f"{mavutil.mavlink.enums['MAV_TYPE'][msg.type].name}".replace("MAV_AUTOPILOT_", "").replace("MAV_TYPE_", "")
+            vehicle, kind = found, _vehicle_kind(msg)
         if src != vehicle:
             continue
         if mtype == "HEARTBEAT":
@@ -217,8 +215,28 @@ def _telemetry(path: Path):
     battery_unit = "V" if series["battery"] is series.get("battery_v") else "%"
     wind_source = "WIND" if wind_msg else "VFR_HUD airspeed - groundspeed" if series["wind"].t else ""
     duration = (stamp - t0) if t0 is not None else 0.0
-    lost = [Event(t, "lost", f"companion of step {k[2]} came, its decision did not") for k, t in companions.items()]
+    lost = [Event(t, "lost", f"companion of step {k[2]} came, its decision did not", key=k) for k, t in companions.items()]
     return series, events + lost, times, track, vehicle, kind, duration, (wind_source, battery_unit), t0 or 0.0
+
+
+def _array_key(msg, src: tuple[int, int]) -> tuple | None:
+    """(name, source, episode, step) of a decision or its companion; None for other arrays and unreadable ones."""
+    name = array_name(msg)
+    if name not in (DECISION_NAME, EXTENSION_NAME) or len(msg.data) <= I_STEP:
+        return None
+    episode, step = (msg.data[I_EPISODE], msg.data[I_STEP]) if name == DECISION_NAME else (msg.data[2], msg.data[1])
+    if not (math.isfinite(episode) and math.isfinite(step)):
+        return None  # the replay refuses such a decision too
+    return (name, src, int(episode), int(step))
+
+
+def _vehicle_kind(msg) -> str:
+    """ "ARDUPILOTMEGA QUADROTOR": the autopilot and frame a HEARTBEAT names."""
+    enums = mavutil.mavlink.enums
+    autopilot = enums["MAV_AUTOPILOT"].get(msg.autopilot)
+    frame = enums["MAV_TYPE"].get(msg.type)
+    return " ".join([autopilot.name.removeprefix("MAV_AUTOPILOT_") if autopilot else f"autopilot {msg.autopilot}",
+                     frame.name.removeprefix("MAV_TYPE_") if frame else f"type {msg.type}"])
 
 
 def _ne(origin: tuple[float, float], lat: float, lon: float) -> tuple[float, float]:
@@ -244,7 +262,7 @@ def _beliefs(explanations: list[Explanation]) -> list[tuple[np.ndarray, str]]:
 def _outcomes(steps: list[Step], events: list[Event]) -> tuple[list[Flight], int]:
     """Finds, refused and failed moves, lost decisions, and the flown steps per decision; flights' summaries."""
     flights: dict[tuple, Flight] = {}
-    lost = 0
+    gaps: set[tuple] = set()
     by_pilot: dict[tuple[int, int], list[Step]] = {}
     for s in steps:
         by_pilot.setdefault(s.e.source, []).append(s)
@@ -263,7 +281,7 @@ def _outcomes(steps: list[Step], events: list[Event]) -> tuple[list[Flight], int
                 s.failed = nxt.moves_failed > d.moves_failed
                 f.failed += int(s.failed)
                 if nxt.step > d.step + 1:
-                    lost += nxt.step - d.step - 1
+                    gaps.update((source, d.episode, k) for k in range(d.step + 1, nxt.step))
                     events.append(Event(run[i + 1].t, "lost", f"{nxt.step - d.step - 1} decision(s) before step "
                                                              f"{nxt.step} missing", nxt.north, nxt.east))
             if nxt is not None and nxt.episode == d.episode:
@@ -292,8 +310,9 @@ def _outcomes(steps: list[Step], events: list[Event]) -> tuple[list[Flight], int
                     f.with_interval += 1
                     f.inside += int(e.extension.steps_low[c] <= i - k + 1 <= e.extension.steps_high[c])
             start = i + 1
-    events[:] = [ev for ev in events if ev.kind != "find-sensor"]
-    return list(flights.values()), lost
+    # a companion whose decision never came is a lost decision, counted once where a gap in the steps shows it too
+    events[:] = [ev for ev in events if ev.kind != "find-sensor" and not (ev.kind == "lost" and ev.key in gaps)]
+    return list(flights.values()), len(gaps | {ev.key for ev in events if ev.kind == "lost" and ev.key})
 
 
 def read_review(path: str | Path) -> Review:
@@ -314,7 +333,7 @@ def read_review(path: str | Path) -> Review:
             "failsafe" if any(w in low for w in FAILSAFE_WORDS) else "warning" if txt.severity <= 4 else "text"
         events.append(Event(max(0.0, txt.timestamp - t0) if txt.timestamp else 0.0, kind_of, txt.text))
     flights, lost = _outcomes(steps, events)
-    lost += len(result.invalid_decisions) + sum(ev.kind == "lost" and "companion" in ev.text for ev in events)
+    lost += len(result.invalid_decisions)
     events.sort(key=lambda ev: ev.t)
     return Review(path, result, steps, series, events, flights, vehicle, kind, duration, wind_source, track, lost,
                   battery_unit)
