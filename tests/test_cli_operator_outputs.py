@@ -142,3 +142,13 @@ def test_report_counts_found_steps_as_the_station_numbers_them():
     # the pilot's flight log: records in order, one per decision; a find on the 3rd and the 5th move
     flown = [{"step": k + 1, "found": k in (2, 4)} for k in range(6)]
     assert found_steps(flown) == [2, 4]
+
+
+def test_fly_says_where_it_waits_for_a_heartbeat(tmp_path):
+    from xdrone.scenario.processes import free_udp_port
+
+    port = free_udp_port()  # nobody there: the vehicle stays silent
+    res = run_in_process("fly", "--model", "mission_files/models/episodic-history", "--connect",
+                         f"udpout:127.0.0.1:{port}", "--wall-timeout", "1")
+    assert res.returncode != 0
+    assert f"waiting for a heartbeat on udpout:127.0.0.1:{port} (up to 1 s) ..." in res.stdout.splitlines()

@@ -79,3 +79,12 @@ def test_mission_out_of_this_run_refuses_without_force(demo_mission):
                            capture_output=True, text=True, timeout=60)
     assert again.returncode == 2 and "already holds a run" in again.stderr and "--force" in again.stderr
     assert json.loads((out / "report.json").read_text()) == report
+
+
+def test_quiet_prints_no_explanation_lines(tmp_path):
+    res = subprocess.run([*XDRONE, "mission", str(ROOT / "mission_files" / "demo-episodic.toml"), "--out",
+                          str(tmp_path / "out"), "--quiet"], capture_output=True, text=True, timeout=280)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["explanations"] == report["steps"] > 0  # the station explained every decision ...
+    assert not any(line.startswith("  #") for line in res.stdout.splitlines())  # ... and none was printed
