@@ -89,6 +89,9 @@ def test_pymavlink_asks_and_gets_the_counterfactual_and_an_ack(station):
     assert len([m for m in pilot.received[before:] if m.get_type() == "COMMAND_ACK"]) == 1
     proc.terminate()
     proc.wait(10)
+    said = proc.stderr.read()
+    # headless, the station says what it waits for and when the wait is over
+    assert "waiting for a heartbeat on udpin:127.0.0.1:" in said
     # the very answer `xdrone why` gives from the station's log
     why = xdrone_why(tlog, d.step, ACTIONS[other])
     assert why.returncode == 0, why.stderr

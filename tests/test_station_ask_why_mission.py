@@ -34,6 +34,28 @@ def wait_for(predicate, timeout: float, what: str) -> None:
         time.sleep(0.05)
 
 
+def ask_pymavlink(gcs, station: tuple[int, int], step: int, move: int, timeout: float = 60.0):
+    """Ask as a pymavlink script on a udpin link; return (the COMMAND_ACKs to us, the station's whole texts)."""
+    # a udpin socket answers whoever it heard, so first hear the vehicle; a heartbeat lets the vehicle
+    # route the station's answer to us; the question is asked again while unanswered
+    assert gcs.wait_heartbeat(timeout=30) is not None
+    texts, acks, whole = Reassembler(), [], []
+    deadline, resend = time.monotonic() + timeout, 0.0
+    while not acks and time.monotonic() < deadline:
+        if time.monotonic() >= resend:
+            resend = time.monotonic() + 3.0
+            gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4)
+            gcs.mav.command_long_send(*station, ASK_WHY_COMMAND, 0, step, move, 0, 0, 0, 0, 0)
+        msg = gcs.recv_match(blocking=True, timeout=0.5)
+        if msg is None or (msg.get_srcSystem(), msg.get_srcComponent()) != (station[0] or 1, station[1]):
+            continue
+        if msg.get_type() == "STATUSTEXT" and (text := texts.add(msg)) is not None:
+            whole.append(text.text)
+        if msg.get_type() == "COMMAND_ACK" and msg.command == ASK_WHY_COMMAND and msg.target_system == 250:
+            acks.append(msg)
+    return acks, whole
+
+
 def test_mavproxy_long_and_pymavlink_ask_why_during_a_mission(tmp_path):
     mp_port, py_port = free_udp_ports(2)
     (tmp_path / "m.toml").write_text(f"""
@@ -76,23 +98,7 @@ step_budget = 60
             mavproxy.stdin.flush()
         wait_for(lambda: printed().count("Got COMMAND_ACK: USER_2:") >= 3, 60, "three answers in MAVProxy")
 
-        # pymavlink: a udpin socket answers whoever it heard, so first hear the vehicle; a heartbeat lets
-        # the vehicle route the station's answer to us; the question is asked again while unanswered
-        assert gcs.wait_heartbeat(timeout=30) is not None
-        texts, acks, whole = Reassembler(), [], []
-        deadline, resend = time.monotonic() + 60, 0.0
-        while not acks and time.monotonic() < deadline:
-            if time.monotonic() >= resend:
-                resend = time.monotonic() + 3.0
-                gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4)
-                gcs.mav.command_long_send(*STATION, ASK_WHY_COMMAND, 0, 2, other, 0, 0, 0, 0, 0)
-            msg = gcs.recv_match(blocking=True, timeout=0.5)
-            if msg is None or (msg.get_srcSystem(), msg.get_srcComponent()) != STATION:
-                continue
-            if msg.get_type() == "STATUSTEXT" and (text := texts.add(msg)) is not None:
-                whole.append(text.text)
-            if msg.get_type() == "COMMAND_ACK" and msg.command == ASK_WHY_COMMAND and msg.target_system == 250:
-                acks.append(msg)
+        acks, whole = ask_pymavlink(gcs, STATION, 2, other)
         assert acks and acks[0].result == mavlink.MAV_RESULT_ACCEPTED
     finally:
         if mission is not None:
@@ -115,3 +121,42 @@ step_budget = 60
     assert why.returncode == 0, why.stderr
     assert f"AP: {why.stdout.strip()}\n" in text
     assert whole and set(t for t in whole if t.startswith(answer)) == {why.stdout.strip()}
+
+
+def test_pymavlink_asks_a_missions_default_station_by_broadcast_system(tmp_path):
+    port = free_udp_ports(1)[0]
+    (tmp_path / "m.toml").write_text(f"""
+[mission]
+name = "ask-why-default"
+task = "episodic"
+seed = 2
+model = "{MODEL}"
+speedup = 2
+[world]
+mailboxes = [[35.5, 35.5]]
+[flight]
+start = [5, 5]
+[run]
+step_budget = 60
+""")
+    gcs = connect(f"udpin:127.0.0.1:{port}", 250, 1)
+    mission = subprocess.Popen([sys.executable, "-m", "xdrone.cli", "mission", str(tmp_path / "m.toml"),
+                                "--out", str(tmp_path / "out"), "--link", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        # the default station is component 190 of the vehicle's system 1: address system 0, component 190
+        texts, moved, deadline = Reassembler(), None, time.monotonic() + 180
+        while moved is None and time.monotonic() < deadline:
+            msg = gcs.recv_match(type="STATUSTEXT", blocking=True, timeout=0.5)
+            if msg is not None and (msg.get_srcSystem(), msg.get_srcComponent()) == (1, 190):
+                whole = texts.add(msg)
+                found = re.match(r"Step 1: I moved (\w+)", whole.text) if whole is not None else None
+                moved = found.group(1) if found else None
+        assert moved is not None, "no explanation of step 1 reached the extra link"
+        other = (ACTIONS.index(moved) + 1) % len(ACTIONS)
+        acks, whole = ask_pymavlink(gcs, (0, 190), 1, other)
+    finally:
+        end_process(mission, 20)
+        gcs.close()
+    assert acks and acks[0].result == mavlink.MAV_RESULT_ACCEPTED
+    assert [t for t in whole if t.startswith(f"Step 1, why not {ACTIONS[other]}? ")], whole
