@@ -65,10 +65,35 @@ def measure(folder: Path, levels: list[float], episodes: int, seeds: int, belief
     return rows
 
 
+def table(rows: list[dict]) -> str:
+    """The rows as Markdown: one line per model and belief filter, one column per level."""
+    levels = sorted({r["range_noise"] for r in rows})
+    keyed: dict[tuple, dict] = {}
+    for r in rows:
+        weighs = r.get("belief_weighs_noise", r.get("trained_noise") is not None) if r["obs"] == "belief" else None
+        keyed.setdefault((r["model"], weighs), {})[r["range_noise"]] = r
+    out = ["| model | belief | " + " | ".join(f"{lv:g} m" for lv in levels) + " |", "|---|---|" + "---|" * len(levels)]
+    for (model, weighs), by in keyed.items():
+        cells = []
+        for lv in levels:
+            r = by.get(lv)
+            if r is None:
+                cells.append("-")
+            elif r["task"] == "episodic":
+                cells.append(f"{r['success']:.1%}, {r['ratio']:.3f}x, moves {r['moves_vs_first_level']:.2f}x")
+            else:
+                cells.append(f"{r['finds_mean']:.2f} (min {r['finds_min']})")
+        kind = "-" if weighs is None else ("weighed" if weighs else "count")
+        out.append(f"| {model} | {kind} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Measure every model folder at every level; print one JSON line per (model, level), optionally save them."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("models", nargs="+", type=Path, help="model folders (model.zip and train.json)")
+    ap.add_argument("models", nargs="+", type=Path,
+                    help="model folders (model.zip and train.json); with --table, JSON files this bench wrote")
+    ap.add_argument("--table", action="store_true", help="print the rows of earlier --json files as a Markdown table")
     ap.add_argument("--levels", default="0,0.5,1", help="range-noise levels, metres (default 0,0.5,1)")
     ap.add_argument("--episodes", type=int, default=300, help="episodic evaluation episodes (default 300)")
     ap.add_argument("--seeds", type=int, default=20, help="non-episodic mailbox seeds 0..N-1 (default 20)")
@@ -77,6 +102,9 @@ def main(argv: list[str] | None = None) -> int:
                          "(default); weigh: always; count: never (the exact sensor's filter, as flight reads it)")
     ap.add_argument("--json", type=Path, default=None, help="write all rows to this file")
     args = ap.parse_args(argv)
+    if args.table:
+        print(table([r for f in args.models for r in json.loads(f.read_text())]))
+        return 0
     levels = [float(v) for v in args.levels.split(",")]
     rows = [r for m in args.models for r in measure(m, levels, args.episodes, args.seeds, args.belief)]
     if args.json is not None:
