@@ -11,7 +11,7 @@ from stable_baselines3 import DQN
 from flightsim.world import WorldConfig
 from learner.experiments.evaluate import evaluate
 from learner.task.grid_env import make_grid_env
-from learner.estimates.rollouts import (Drones, action_outcomes, greedy_layers, mailbox_posterior, move, observe,
+from learner.estimates.rollouts import (Drones, action_outcome_stats, action_outcomes, greedy_layers, mailbox_posterior, move, observe,
                               posterior_sample, rollout)
 
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
@@ -98,3 +98,29 @@ def test_posterior_keeps_the_true_cell_and_only_consistent_ones() -> None:
     assert one[ring].sum() == pytest.approx(1.0) and np.allclose(one[ring], one[ring][0])
     idx, wts = posterior_sample(one, 64, np.random.default_rng(0))
     assert set(idx) == set(np.flatnonzero(ring)) and wts.sum() == pytest.approx(1.0)
+
+
+def test_action_outcome_stats_give_the_error_of_the_mean_steps() -> None:
+    """The truth's standard error: 0 for one exact outcome per move, and sd / sqrt(successes) over random outcomes,
+    with the same means as action_outcomes from the same draws."""
+    model = DQN.load(MODELS / "episodic-history" / "model.zip", device="cpu")
+    cfg = WorldConfig()
+    layers = greedy_layers(model)
+    start = (np.array([[10, 10]]), np.array([[30.5, 25.5]]))
+    p, steps, se = action_outcome_stats(layers, "history", cfg, Drones.start(*start, cfg), 150)
+    assert (se[p > 0] == 0.0).all()
+    p, steps, se = action_outcome_stats(layers, "history", cfg, Drones.start(*start, cfg), 150, repeats=32,
+                                        range_noise=1.0, rng=np.random.default_rng(3))
+    p2, steps2 = action_outcomes(layers, "history", cfg, Drones.start(*start, cfg), 150, repeats=32, range_noise=1.0,
+                                 rng=np.random.default_rng(3))
+    assert np.array_equal(p, p2) and np.allclose(steps, steps2, equal_nan=True)
+    # the same draws again, every outcome kept: the error is the sample sd over sqrt(successes)
+    idx = np.repeat(np.arange(1), 4 * 32)
+    first = np.tile(np.repeat(np.arange(4), 32), 1)
+    out = rollout(layers, "history", cfg, Drones.start(*start, cfg).take(idx), first, 150, 0.0, 1.0,
+                  np.random.default_rng(3))
+    for a in range(4):
+        ok = out.success[a * 32:(a + 1) * 32]
+        s = out.steps[a * 32:(a + 1) * 32][ok].astype(float)
+        assert se[0, a] == pytest.approx(s.std(ddof=1) / np.sqrt(len(s)))
+        assert se[0, a] > 0

@@ -129,15 +129,16 @@ def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: Fid
         t0 = time.perf_counter()
         states = (on_policy(layers, task, mode, config, settings.states, rng, settings.sigma, settings.range_noise)
                   if kind == "on-policy" else off_policy(task, mode, config, settings.states, rng, settings.range_noise))
-        y, ys = outcomes(layers, mode, config, states, repeats, settings.sigma, settings.range_noise, rng)
+        y, ys, se = outcomes(layers, mode, config, states, repeats, settings.sigma, settings.range_noise, rng)
         t_truth += time.perf_counter() - t0
         say(f"{kind}: truth from {repeats} rollout(s) per state and action; estimating")
         q = q_forward(layers, observe(states.drones, mode, config))
         decisions = decisions_of(states, q, task, mode, config, settings.sigma, source, settings.range_noise)
-        sets.append((kind, states, y, ys, q, decisions, source.orders))
+        sets.append((kind, states, y, ys, q, decisions, source.orders, se))
     n_all = sum(len(s[1]) for s in sets)
     y_all = np.concatenate([s[2] for s in sets])
     ys_all = np.concatenate([s[3] for s in sets])
+    se_all = np.concatenate([s[7] for s in sets])
     chosen_all = np.concatenate([s[4].argmax(axis=1) for s in sets])
     result: dict = {"task": task, "obs_mode": mode, "settings": asdict(settings), "truth_repeats": repeats,
                     "calibration_states": 0, "test_states": n_all, "truth_seconds": t_truth,
@@ -157,12 +158,12 @@ def run_fidelity(model, folder: Path | None, task: str, mode: str, settings: Fid
             entry["steps_mae"] = metrics.steps_mae(st, np.where(y_all > 0, ys_all, np.nan))
             entry["chosen_not_best"] = float(np.mean(p[np.arange(n_all), chosen_all] < p.max(axis=1) - 1e-9))
             if method != "paper":  # the paper's sentence orders two rounded numbers; it makes no contrast claims
-                checked = claim_scores([c for x in parts for c in x[4]], y_all, ys_all)
+                checked = claim_scores([c for x in parts for c in x[4]], y_all, ys_all, se_all, repeats)
                 entry["claim_precision"] = {k: checked[k]["precision"] for k in ("all", "success", "steps")}
                 entry["claims"] = checked
             columns[method] = p
             off = 0
-            for kind, states, y, _ys, q, _d, _o in sets:
+            for kind, states, y, _ys, q, _d, _o, _se in sets:
                 n = len(states)
                 result["sets"].setdefault(kind, {"base_rate": float(y.mean()), "states": n,
                                                  "base_rate_brier": metrics.base_rate_brier(y), "methods": {}})
@@ -193,7 +194,7 @@ def _write_csv(path: Path, sets, y_all: np.ndarray, ys_all: np.ndarray, columns:
         w.writerow(["set", "state", "step", "steps_left", "north_cell", "east_cell", "mailbox_north", "mailbox_east",
                     "action", "chosen", "true_success", "true_steps", *[f"p_{m}" for m in columns]])
         row = 0
-        for kind, states, _y, _ys, q, _d, _o in sets:
+        for kind, states, _y, _ys, q, _d, _o, _se in sets:
             for i in range(len(states)):
                 for a, name in enumerate(ACTIONS):
                     w.writerow([kind, i, int(states.step[i]), int(states.steps_left[i]), int(states.drones.cell[i, 0]),

@@ -27,14 +27,15 @@ from introspection.claim_check import claim_scores
 from introspection.contrast import STEPS
 from introspection.explainer import Explanation
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
-from learner.estimates.rollouts import FIELDS, Drones, action_outcomes
+from learner.estimates.rollouts import FIELDS, Drones, action_outcome_stats
 from learner.task.belief import from_readings
 from protocol.mailbox_posterior import RANGE_SIGMA_M, ReadingRun
 
 QUICKER_FLAG = 2.0
 """Steps: a decision whose own estimate says another move is at least this much quicker must be flagged."""
-TRUTH_REPEATS = 16
-"""Grid rollouts per (decision, move) for the claims' truth when outcomes are random."""
+TRUTH_REPEATS = 64
+"""Grid rollouts per (decision, move) for the claims' truth when outcomes are random: the standard error of a
+difference between two moves is then a sixth of the steps' spread (sqrt(2 / 64)); a smaller difference is a tie."""
 
 
 @dataclass
@@ -63,6 +64,9 @@ class Scored:
     claims: list[tuple] = field(default_factory=list)
     truth_y: list[np.ndarray] = field(default_factory=list)
     truth_steps: list[np.ndarray] = field(default_factory=list)
+    truth_se: list[np.ndarray] = field(default_factory=list)
+    """The standard error of each truth's mean steps (0 where outcomes are not random)."""
+    truth_repeats: int = 1
     decisions: int = 0
     censored: int = 0
     flagged: int = 0
@@ -145,7 +149,8 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
     ro = None if carried else estimate(layers, mode, config, drones, readings, left, rng, pilot_sigma, 0.0,
                                        RANGE_SIGMA_M, rollout)
     repeats = TRUTH_REPEATS if (f.sigma > 0 or f.range_noise > 0) else 1
-    ty, ts = action_outcomes(layers, mode, config, drones, left, repeats, f.sigma, f.range_noise, rng)
+    ty, ts, tse = action_outcome_stats(layers, mode, config, drones, left, repeats, f.sigma, f.range_noise, rng)
+    into.truth_repeats = max(into.truth_repeats, repeats)
     for i, e in enumerate(f.explanations):
         into.decisions += 1
         c = e.decision.action
@@ -158,6 +163,7 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
         into.claims.append(e.claims)
         into.truth_y.append(ty[i])
         into.truth_steps.append(ts[i])
+        into.truth_se.append(tse[i])
         y, steps = outcome(e, found_steps, flown)
         if y is None:
             into.censored += 1
@@ -200,7 +206,9 @@ def summarise(s: Scored) -> dict[str, Any]:
                         "interval": "10th-90th percentile of the rollouts' steps (80 %)",
                         "interval_coverage": float(inside.mean()) if ok.any() else None}
     if s.claims:
-        out["claims"] = claim_scores(s.claims, np.array(s.truth_y), np.array(s.truth_steps))
+        out["claims"] = claim_scores(s.claims, np.array(s.truth_y), np.array(s.truth_steps), np.array(s.truth_se),
+                                     s.truth_repeats)
+        out["claims"]["truth_repeats"] = s.truth_repeats
     out["flags"] = {"flagged": s.flagged, "share_flagged": s.flagged / s.decisions if s.decisions else None,
                     "another_move_2_steps_quicker": s.quicker_seen, "of_those_flagged": s.quicker_flagged}
     return out

@@ -207,6 +207,14 @@ def action_outcomes(layers: list, mode: str, config: WorldConfig, d: Drones, ste
                     repeats: int = 1, sigma: float = 0.0, range_noise: float = 0.0,
                     rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Monte-Carlo success (N, 4) and mean steps of the successes (N, 4; NaN where none) per state and action."""
+    p, mean_steps, _ = action_outcome_stats(layers, mode, config, d, steps_left, repeats, sigma, range_noise, rng)
+    return p, mean_steps
+
+
+def action_outcome_stats(layers: list, mode: str, config: WorldConfig, d: Drones, steps_left: np.ndarray | int,
+                         repeats: int = 1, sigma: float = 0.0, range_noise: float = 0.0,
+                         rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`action_outcomes` and the standard error of each mean steps (N, 4; 0 for one outcome, NaN where none found)."""
     n = len(d.cell)
     idx = np.repeat(np.arange(n), N_ACTIONS * repeats)
     first = np.tile(np.repeat(np.arange(N_ACTIONS), repeats), n)
@@ -215,9 +223,12 @@ def action_outcomes(layers: list, mode: str, config: WorldConfig, d: Drones, ste
     succ = out.success.reshape(n, N_ACTIONS, repeats)
     st = out.steps.reshape(n, N_ACTIONS, repeats).astype(float)
     p = succ.mean(axis=2)
-    with np.errstate(invalid="ignore"):
-        mean_steps = np.where(succ.any(axis=2), (st * succ).sum(axis=2) / np.maximum(succ.sum(axis=2), 1), np.nan)
-    return p, mean_steps
+    k = succ.sum(axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_steps = np.where(k > 0, (st * succ).sum(axis=2) / np.maximum(k, 1), np.nan)
+        var = np.where(k > 1, (((st - mean_steps[..., None]) ** 2) * succ).sum(axis=2) / np.maximum(k - 1, 1), 0.0)
+        se = np.where(k > 0, np.sqrt(var / np.maximum(k, 1)), np.nan)
+    return p, mean_steps, se
 
 
 def cell_centres(config: WorldConfig) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 
 from flightsim.world import WorldConfig
 from learner.task.belief import from_readings
-from learner.estimates.rollouts import FIELDS, Drones, action_outcomes, move, observe, q_forward
+from learner.estimates.rollouts import FIELDS, Drones, action_outcome_stats, move, observe, q_forward
 from flightsim.grid import EPISODE_LIMIT, centre
 
 RUN_STEPS = 300
@@ -143,7 +143,8 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
 
 
 def outcomes(layers: list, mode: str, config: WorldConfig, states: States, repeats: int = 1, sigma: float = 0.0,
-             range_noise: float = 0.0, rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The truth per (state, action): success rate and mean steps to the find of the successes."""
-    return action_outcomes(layers, mode, config, states.drones.take(np.arange(len(states))), states.steps_left,
-                           repeats, sigma, range_noise, rng)
+             range_noise: float = 0.0, rng: np.random.Generator | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The truth per (state, action): success rate, mean steps to the find of the successes, and their standard error."""
+    return action_outcome_stats(layers, mode, config, states.drones.take(np.arange(len(states))), states.steps_left,
+                                repeats, sigma, range_noise, rng)
