@@ -87,4 +87,4 @@ def test_a_garbled_decision_is_reported_not_fatal(tmp_path):
     res = review(log, "--out", tmp_path / "p.html")
     assert res.returncode == 0, res.stderr
     html = (tmp_path / "p.html").read_text()
-    assert "holds no agent decisions" in html and "1 decisions lost or unreadable" in html
+    assert "holds no agent decisions" in html and "1 decision lost or unreadable" in html

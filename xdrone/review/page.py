@@ -210,7 +210,8 @@ for (const s of spans) { s.location = times[i]; }
 KEYS_JS = """
 document.addEventListener("keydown", (ev) => {
   const step = {ArrowRight: 1, ArrowUp: 1, ArrowLeft: -1, ArrowDown: -1, PageUp: 10, PageDown: -10}[ev.key];
-  if (step === undefined) { return; }
+  // the slider's own handle, when focused, steps it already (and marks the event handled)
+  if (step === undefined || ev.defaultPrevented) { return; }
   ev.preventDefault();
   slider.value = Math.min(Math.max(slider.value + step, slider.start), slider.end);
 });

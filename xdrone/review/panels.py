@@ -104,8 +104,8 @@ def header(r: Review, size: int) -> str:
                      f"{rep.bad_bytes} of {rep.size} bytes ({share:.1f} %) in {rep.bad_packets} unreadable packets; "
                      "the page shows what could be read.</p>")
     if r.lost_decisions:
-        notes.append(f"<p style='color:#b00;margin:2px 0'>{r.lost_decisions} decisions lost or unreadable "
-                     "(marked on the timeline).</p>")
+        notes.append(f"<p class='lost' style='color:#b00;margin:2px 0'>{r.lost_decisions} "
+                     f"decision{'s' if r.lost_decisions != 1 else ''} lost or unreadable (marked on the timeline).</p>")
     vehicle = f"{escape(r.vehicle_kind)} {r.vehicle[0]}/{r.vehicle[1]}" if r.vehicle else "no autopilot heard"
     flagged = sum(s.e.flagged for s in r.steps)
     finds = sum(f.finds for f in r.flights)
