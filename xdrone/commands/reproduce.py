@@ -38,7 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                                    "or a Ray started on this machine)")
     p.add_argument("--trainer", choices=("batched", "sb3"), default="batched",
                    help="batched: a task's agents trained together in stacked networks with SB3's DQN semantics "
-                        "(default; docs/batched-trainer.md); sb3: Stable-Baselines3's own DQN, one agent at a time")
+                        "(default: ten agents, where its speed matters; docs/batched-trainer.md); sb3: "
+                        "Stable-Baselines3's own DQN, one agent at a time (xdrone train's default, which remakes the "
+                        "shipped episodic models byte for byte)")
 
 
 def run(args: argparse.Namespace) -> int:
