@@ -74,6 +74,10 @@ min_explanations = 5
     assert claims == [d["claims"] for d in doc["decisions"]] and sum(map(bool, claims)) >= 0.5 * len(rows)
     assert all(set(c) == {"better", "worse", "measure", "difference", "stderr"} for row in claims for c in row)
     assert all(r["belief"] for r in rows) and report["artefacts"]["decisions_csv"] == str(out / "decisions.csv")
+    # the review page beside the tlog, readable offline: every decision's short text is in it
+    page = (out / "review.html").read_text()
+    assert report["artefacts"]["review"] == str(out / "review.html") and "<script" in page and "<script src=" not in page
+    assert all(json.dumps(d["short"])[1:-1] in page for d in doc["decisions"])
 
 
 def test_pilot_against_a_vehicle_that_refuses_a_move(tmp_path):

@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
 def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[str] | None = None,
                  quiet: bool = False) -> dict:
-    """Run one scenario, write report.json, decisions.csv and path.png, print the checks; return the report.
+    """Run one scenario, write report.json, decisions.csv, path.png and review.html, print the checks; return the report.
 
     Without the console (and without `quiet`) each explanation's short form is printed as the station sends it.
     """
@@ -65,7 +65,7 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
                          f"{scenario.mission.name}: {plural(report['steps'], 'step')}, {plural(report['finds'], 'find')}",
                          scenario.mailbox_list(), flown_steps(run.flight_log)) if run.tlog.exists() else None
     report["artefacts"]["figure"] = str(fig) if fig else None
-    # further per-run artefacts made from the tlog (a review page, ...) go here, before the report is written
+    report["artefacts"]["review"] = review_page(run.tlog, out / "review.html")
     report["drawn"] = list(scenario.drawn)
     path = write_report(report, out / "report.json")
     print(summary_line(report, scenario.faults is not None))
@@ -76,10 +76,25 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
     if report["pilot_error"]:
         print(f"  pilot: {report['pilot_error']}")
     print(f"report: {path}")
+    if report["artefacts"].get("review"):
+        print(f"review: {report['artefacts']['review']} (open it in a browser: every step, its explanation and telemetry)")
     if report["artefacts"].get("decisions_csv"):
         print(f"decisions: {report['artefacts']['decisions_csv']} (one row per decision, with its sentences)")
     print(f"output: {out}")
     return report
+
+
+def review_page(tlog: Path, page: Path) -> str | None:
+    """The flight review page beside the tlog (`xdrone review`); a log it cannot read costs the page, not the mission."""
+    if not tlog.exists():
+        return None
+    from xdrone.review import write_review
+
+    try:
+        return str(write_review(tlog, page))
+    except (ValueError, OSError) as exc:
+        print(f"  review page not written: {exc}")
+        return None
 
 
 def flown_steps(flight_log: Path) -> list[dict] | None:
