@@ -97,3 +97,15 @@ def test_random_outcomes_need_a_sure_order_for_a_quicker_claim() -> None:
     e2 = Estimate((1.0,) * 4, steps=steps, steps_order=tuple(map(tuple, sure)))
     assert compare(e2, 0, 1).relation == "<" and contrast(e2, 0).flagged
     assert compare(e2, 1, 0).relation == ">"
+
+
+def test_the_order_threshold_is_the_measured_one() -> None:
+    """A pairwise share just under ORDER_CONFIDENCE (0.65, measured in flight) claims nothing; at it, a claim."""
+    from introspection.contrast import ORDER_CONFIDENCE
+
+    assert ORDER_CONFIDENCE == 0.65
+    steps = (18.0, 16.0, 18.0, 18.0)
+    for share, relation in ((ORDER_CONFIDENCE - 0.01, "~"), (ORDER_CONFIDENCE, "<")):
+        order = [[0.5] * 4 for _ in range(4)]
+        order[1][0], order[0][1] = share, 1 - share
+        assert compare(Estimate((1.0,) * 4, steps=steps, steps_order=tuple(map(tuple, order))), 0, 1).relation == relation
