@@ -133,3 +133,14 @@ def scores(p: np.ndarray, y: np.ndarray, chosen: np.ndarray) -> dict[str, float 
     return {"brier": brier(p, y), "brier_skill": brier_skill(p, y), "ece": ece(p, y), "auroc": auroc(p, y),
             "spearman": spearman_per_state(p, y), "ordering_agreement": agree, "ordering_pairs": pairs,
             "mean_estimate": float(np.mean(p))}
+
+
+def interval_share(low: np.ndarray, high: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """How much of each whole number of steps an interval holds: the share of [steps - 0.5, steps + 0.5] in it.
+
+    Steps are counted in whole moves, so an 80 % interval of them (`learner.estimates.rollout_estimate.
+    unit_quantiles`) is one of the counts spread over their unit bins; its coverage is the mean of this share,
+    where counting a step on an end as wholly inside would hold more than 80 % whenever outcomes bunch."""
+    low, high, steps = (np.asarray(v, dtype=float) for v in (low, high, steps))
+    return np.clip(np.minimum(high, steps + 0.5) - np.maximum(low, steps - 0.5), 0.0, 1.0)
+

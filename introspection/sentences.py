@@ -156,7 +156,8 @@ def _to_find(steps: float, seconds_per_move: float | None, interval: tuple[float
     notes = []
     if seconds_per_move and math.isfinite(seconds_per_move):
         notes.append(f"{int(round(steps * seconds_per_move))} s")
-    if interval is not None and all(math.isfinite(v) for v in interval) and interval[1] > interval[0]:
+    # the interval's ends lie inside the bins of whole counts (rollout_estimate.unit_quantiles): name the counts
+    if interval is not None and all(math.isfinite(v) for v in interval) and round(interval[1]) > round(interval[0]):
         notes.append(f"80 %: {int(round(interval[0]))}-{int(round(interval[1]))}")
     return f"about {plural(n, 'step')}{' (' + '; '.join(notes) + ')' if notes else ''} to the mailbox"
 

@@ -15,7 +15,8 @@ from stable_baselines3 import DQN
 
 from flightsim.grid import GridWorld, MoveResult
 from flightsim.world import WorldConfig
-from learner.estimates.rollout_estimate import RolloutSettings, estimate, weighted_quantiles
+from introspection.metrics import interval_share
+from learner.estimates.rollout_estimate import RolloutSettings, estimate, unit_quantiles
 from learner.estimates.rollouts import Drones, cell_centres, greedy_layers, mailbox_posterior
 from learner.task.search_env import MailboxSearchEnv
 
@@ -112,9 +113,9 @@ def test_exact_posterior_equals_the_environment(model, start, box, prefix, limit
     assert e.success[0].tolist() == [0.0 if t is None else 1.0 for t in truth]
     want = [np.nan if t is None else float(t) for t in truth]
     np.testing.assert_array_equal(e.steps[0], want)
-    # One deterministic rollout per action: its interval is the one value.
-    np.testing.assert_array_equal(e.steps_low[0], want)
-    np.testing.assert_array_equal(e.steps_high[0], want)
+    # One deterministic rollout per action: its interval is the middle 80 % of that count's unit bin.
+    np.testing.assert_allclose(e.steps_low[0], np.array(want) - 0.4)
+    np.testing.assert_allclose(e.steps_high[0], np.array(want) + 0.4)
     assert np.all(e.spread[0] == 0.0)
 
 
@@ -157,8 +158,12 @@ def test_ring_posterior_weighs_every_candidate(model, limit) -> None:
             assert np.isnan(e.steps[0, a]) and np.isnan(e.steps_low[0, a]) and np.isnan(e.steps_high[0, a])
             continue
         assert e.steps[0, a] == pytest.approx(found.mean())
-        assert e.steps_low[0, a] == np.quantile(found, 0.1, method="inverted_cdf")
-        assert e.steps_high[0, a] == np.quantile(found, 0.9, method="inverted_cdf")
+        # equal weights: the 10th and 90th percentiles of the found counts, each spread over its unit bin
+        counts, n = np.unique(found, return_counts=True)
+        cum = np.cumsum(n) / len(found)
+        for q, got in ((0.1, e.steps_low[0, a]), (0.9, e.steps_high[0, a])):
+            k = int(np.searchsorted(cum, q - 1e-12))
+            assert got == pytest.approx(counts[k] - 0.5 + (q - (cum[k] - n[k] / len(found))) / (n[k] / len(found)))
     # Every plausible mailbox simulated once, deterministic outcomes: no sampling error even on a ring.
     assert np.all(e.spread == 0.0)
 
@@ -180,7 +185,7 @@ def test_an_uncertain_reading_weighs_candidates_by_their_posterior(model) -> Non
         found = t > 0
         assert e.success[0, a] == pytest.approx(w[found].sum())
         assert e.steps[0, a] == pytest.approx(np.sum(w[found] * t[found]) / w[found].sum())
-        assert e.steps_low[0, a] == weighted_quantiles(t[found], w[found], (0.1,))[0]
+        assert e.steps_low[0, a] == unit_quantiles(t[found], w[found], (0.1,))[0]
 
 
 def test_ring_interval_holds_the_spread_of_outcomes(model) -> None:
@@ -190,7 +195,8 @@ def test_ring_interval_holds_the_spread_of_outcomes(model) -> None:
     for a in range(4):
         t = np.array([_truth(model, START, box, (), a) for box in _ring_cells()], dtype=float)
         assert e.steps_low[0, a] < e.steps[0, a] < e.steps_high[0, a]
-        assert np.mean((t >= e.steps_low[0, a]) & (t <= e.steps_high[0, a])) >= 0.8
+        # every ring mailbox equally likely: the interval holds 80 % of their steps, each count over its unit bin
+        assert np.mean(interval_share(e.steps_low[0, a], e.steps_high[0, a], t)) == pytest.approx(0.8, abs=0.02)
 
 
 def test_spread_is_positive_where_the_estimate_samples(model) -> None:
@@ -225,14 +231,19 @@ def test_seeded_estimates_repeat_and_leave_the_stream_alike(model) -> None:
         np.testing.assert_array_equal(a, b)
 
 
-def test_weighted_quantiles_follow_the_weights() -> None:
-    """Inverted-CDF quantiles: the smallest value whose cumulative weight reaches q."""
+def test_unit_quantiles_spread_each_count_over_its_bin() -> None:
+    """Whole step counts spread over [k - 0.5, k + 0.5]: one count gives 80 % of its bin, not a zero-width interval
+    holding everything; equal weights on 10, 20, 30 put the 10th percentile 30 % into the first bin."""
+    assert unit_quantiles(np.array([12.0]), np.array([1.0]), (0.1, 0.9)).tolist() == pytest.approx([11.6, 12.4])
     v = np.array([30.0, 10.0, 20.0])
-    assert weighted_quantiles(v, np.array([1.0, 1.0, 1.0]), (0.1, 0.5, 0.9)).tolist() == [10.0, 20.0, 30.0]
-    assert weighted_quantiles(v, np.array([0.05, 0.9, 0.05]), (0.1, 0.9)).tolist() == [10.0, 10.0]
-    assert weighted_quantiles(v, np.array([0.8, 0.1, 0.1]), (0.1, 0.9)).tolist() == [10.0, 30.0]
-    np.testing.assert_array_equal(weighted_quantiles(np.arange(10.0), np.ones(10), (0.1, 0.9)),
-                                  np.quantile(np.arange(10.0), [0.1, 0.9], method="inverted_cdf"))
+    assert unit_quantiles(v, np.ones(3), (0.1, 0.5, 0.9)).tolist() == pytest.approx([9.8, 20.0, 30.2])
+    assert unit_quantiles(v, np.array([0.05, 0.9, 0.05]), (0.1, 0.9)).tolist() == pytest.approx([9.5 + 0.1 / 0.9, 10.5])
+    # repeated counts are one bin; the weights, not the number of rows, decide
+    assert unit_quantiles(np.array([5.0, 5.0, 7.0]), np.array([0.25, 0.25, 0.5]), (0.5,)).tolist() == pytest.approx([5.5])
+    # the interval's share of a flown count: whole inside, partly at the ends, none outside
+    lo, hi = unit_quantiles(np.arange(10.0), np.ones(10), (0.1, 0.9))
+    shares = interval_share(lo, hi, np.arange(10.0))
+    assert shares.sum() == pytest.approx(8.0) and shares[0] == 0.0 and shares[5] == 1.0
 
 
 @pytest.mark.parametrize("limit", [LIMIT, 12])

@@ -199,11 +199,12 @@ def summarise(s: Scored) -> dict[str, Any]:
     if len(pred):
         lo, hi = np.array(s.steps_low), np.array(s.steps_high)
         ok = np.isfinite(lo) & np.isfinite(hi)
-        inside = (flown[ok] >= lo[ok]) & (flown[ok] <= hi[ok])
+        inside = metrics.interval_share(lo[ok], hi[ok], flown[ok])
         mae = float(np.mean(np.abs(pred - flown)))
         out["steps"] = {"decisions": len(pred), "mean_predicted": float(pred.mean()), "mean_flown": float(flown.mean()),
                         "bias": float(np.mean(pred - flown)), "mae": mae, "mae_over_mean": mae / float(flown.mean()),
-                        "interval": "10th-90th percentile of the rollouts' steps (80 %)",
+                        "interval": "10th-90th percentile of the rollouts' steps, each whole count over its unit bin "
+                                    "(80 %); a flown count scores the share of its bin inside",
                         "interval_coverage": float(inside.mean()) if ok.any() else None}
     if s.claims:
         out["claims"] = claim_scores(s.claims, np.array(s.truth_y), np.array(s.truth_steps), np.array(s.truth_se),

@@ -12,7 +12,8 @@ cells and the estimate is honest about it; after a few readings from different c
 usually pinned down.
 
 Beside the mean steps to the find it gives their 80 % interval (`steps_low`, `steps_high`): the
-weighted 10th and 90th percentiles of the simulated steps over the rollouts that found the mailbox,
+weighted 10th and 90th percentiles of the simulated steps (each whole count spread over its unit bin,
+`unit_quantiles`) over the rollouts that found the mailbox,
 each rollout weighted by its candidate's posterior weight over the repeats, so the interval holds
 the spread across plausible mailboxes and across random outcomes.
 
@@ -55,7 +56,8 @@ class RolloutEstimate:
     candidates: np.ndarray
     """Mailbox positions simulated per state."""
     steps_low: np.ndarray
-    """The 10th percentile of the steps to the find over the weighted rollouts that found it (NaN where none did)."""
+    """The 10th percentile of the steps to the find over the weighted rollouts that found it, each whole count spread
+    over its unit bin (`unit_quantiles`; NaN where none found it)."""
     steps_high: np.ndarray
     """The 90th percentile, likewise: with `steps_low` the 80 % interval of the steps to the find."""
     steps_order: np.ndarray | None = None
@@ -63,15 +65,21 @@ class RolloutEstimate:
     mailbox sooner than action b (ties and both failing count half; a find beats none)."""
 
 
-def weighted_quantiles(values: np.ndarray, weights: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
-    """Inverted-CDF quantiles of weighted values: per q the smallest value whose cumulative weight reaches q."""
-    order = np.argsort(values, kind="stable")
-    v = np.asarray(values, dtype=float)[order]
-    c = np.cumsum(np.asarray(weights, dtype=float)[order])
-    c /= c[-1]
-    # The tolerance keeps a cumulative 0.1 summed to 0.0999...9 from moving the quantile one value up.
-    at = np.searchsorted(c, np.asarray(qs) - 1e-9, side="left")
-    return v[np.minimum(at, len(v) - 1)]
+def unit_quantiles(values: np.ndarray, weights: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
+    """Quantiles of weighted whole step counts, each count spread evenly over its unit bin [k - 0.5, k + 0.5].
+
+    The steps to a find are whole moves, and outcomes bunch on a few counts; an interval between the
+    counts' own quantiles would hold far more than its share (a mailbox pinned down: 12 steps, 12 to 12,
+    holding 100 %). Spread over their bins, the 10th-90th percentile interval holds 80 % of the outcomes'
+    weight (`introspection.metrics.interval_share` scores a flown count the same way)."""
+    counts, at = np.unique(np.asarray(values, dtype=float), return_inverse=True)
+    mass = np.bincount(at.ravel(), weights=np.asarray(weights, dtype=float).ravel(), minlength=len(counts))
+    mass = mass / mass.sum()
+    cum = np.cumsum(mass)
+    # the first count whose cumulative weight reaches q, and how far into its bin q falls
+    k = np.minimum(np.searchsorted(cum, np.asarray(qs) - 1e-12, side="left"), len(counts) - 1)
+    into = (np.asarray(qs) - (cum[k] - mass[k])) / np.where(mass[k] > 0, mass[k], 1.0)
+    return counts[k] - 0.5 + np.clip(into, 0.0, 1.0)
 
 
 def _steps_interval(row_state: np.ndarray, w: np.ndarray, succ: np.ndarray, st: np.ndarray,
@@ -87,7 +95,7 @@ def _steps_interval(row_state: np.ndarray, w: np.ndarray, succ: np.ndarray, st: 
         for a in range(N_ACTIONS):
             found = succ[rows, a].ravel()
             if found.any() and rw[found].sum() > 0:
-                low[i, a], high[i, a] = weighted_quantiles(st[rows, a].ravel()[found], rw[found], STEPS_INTERVAL)
+                low[i, a], high[i, a] = unit_quantiles(st[rows, a].ravel()[found], rw[found], STEPS_INTERVAL)
     return low, high
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink import mavutil
 
+from introspection.metrics import interval_share
 from introspection.explainer import Explanation
 from introspection.replay import ReplayResult, iter_log, replay_log
 from protocol.actions import MOVES
@@ -94,7 +95,7 @@ class Flight:
     predicted: list[float] = field(default_factory=list)
     """Chosen move's expected steps where a find followed (paired with `flown`)."""
     flown: list[float] = field(default_factory=list)
-    inside: int = 0
+    inside: float = 0.0
     with_interval: int = 0
     """Decisions with a find after them and an 80 % interval; `inside` of them held the flown steps."""
 
@@ -308,7 +309,7 @@ def _outcomes(steps: list[Step], events: list[Event]) -> tuple[list[Flight], int
                     f.flown.append(float(i - k + 1))
                 if e.extension is not None and math.isfinite(e.extension.steps_low[c]):
                     f.with_interval += 1
-                    f.inside += int(e.extension.steps_low[c] <= i - k + 1 <= e.extension.steps_high[c])
+                    f.inside += float(interval_share(e.extension.steps_low[c], e.extension.steps_high[c], i - k + 1))
             start = i + 1
     # a companion whose decision never came is a lost decision, counted once where a gap in the steps shows it too
     events[:] = [ev for ev in events if ev.kind != "find-sensor" and not (ev.kind == "lost" and ev.key in gaps)]

@@ -80,7 +80,7 @@ def summary_panel(r: Review) -> str:
     for f in r.flights:
         pred = sum(f.predicted) / len(f.predicted) if f.predicted else math.nan
         flown = sum(f.flown) / len(f.flown) if f.flown else math.nan
-        inside = f"{f.inside} of {f.with_interval}" if f.with_interval else "–"
+        inside = f"{f.inside / f.with_interval:.0%} of {f.with_interval}" if f.with_interval else "–"
         rows.append(_row([f"{f.source[0]}/{f.source[1]}", str(f.episode), str(f.decisions), str(f.finds),
                           str(f.moves_to_finds) if f.finds else "–", str(f.shortest_to_finds) if f.finds else "–",
                           str(f.flagged), str(f.refused), str(f.failed), _num(pred), _num(flown), inside]))
