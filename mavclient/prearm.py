@@ -90,12 +90,20 @@ class PrearmHealth:
         return out
 
 
+HEALTH_MESSAGES = ("SYS_STATUS", "EKF_STATUS_REPORT", "GPS_RAW_INT")
+REQUEST_WAIT_S = 2.0
+"""Wall-clock seconds to wait for a requested message before asking again (a lossy link loses some)."""
+
+
 def wait_armable(link, sim_timeout: float = 30.0, silent_s: float = 5.0) -> None:
     """Let `link`'s vehicle run until its health says arming will pass; LinkError after `sim_timeout` (simulated)."""
     health = PrearmHealth(link.target_system, link.target_component)
     start = link.state.time_s
     link.listeners.append(health)
     try:
+        if link.in_lockstep:
+            _wait_held(link, health, sim_timeout, silent_s)
+            return
         # A vehicle that reports no health within `silent_s` cannot be asked: arm and read its refusal.
         link.advance_until(lambda: health.ready() if health.reported else link.state.time_s - start > silent_s,
                            sim_timeout=sim_timeout, what="the vehicle to become armable", step_s=0.5)
@@ -106,3 +114,42 @@ def wait_armable(link, sim_timeout: float = 30.0, silent_s: float = 5.0) -> None
                         f"{'; '.join(health.failing()) or 'pre-arm checks failing'}") from None
     finally:
         link.listeners.remove(health)
+
+
+def _wait_held(link, health: PrearmHealth, sim_timeout: float, silent_s: float) -> None:
+    """In lockstep: the health of each held instant, asked for (REQUEST_MESSAGE), then half a second more.
+
+    Why not the streamed messages: which of them arrive within a grant depends on wall-clock pacing,
+    so the instant of arming, and the whole seeded flight after it, would differ from run to run.
+    """
+    start = link.lockstep.clock_ms
+    while True:
+        for name in HEALTH_MESSAGES:
+            if not _request(link, health, name):
+                if name == "SYS_STATUS" and (link.lockstep.clock_ms - start) / 1000.0 > silent_s:
+                    return  # a vehicle that cannot tell its health: arm and read its refusal
+            if name == "SYS_STATUS" and health.has_prearm_bit:
+                break  # the vehicle's own verdict: the rest is not needed
+        if health.reported and health.ready():
+            return
+        if link.lockstep.clock_ms - start > sim_timeout * 1000.0:
+            raise LinkError(f"timed out after {sim_timeout:g} s (simulated) waiting for the vehicle to become armable")
+        link.lockstep.advance(0.5)
+
+
+def _request(link, health: PrearmHealth, name: str) -> bool:
+    """Ask for one health message of this instant and wait for it; False when the vehicle does not send it."""
+    attr = {"SYS_STATUS": "sys_status", "EKF_STATUS_REPORT": "ekf", "GPS_RAW_INT": "gps_fix"}[name]
+    msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
+    for _ in range(3):
+        result = link.command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
+        if result != mavlink.MAV_RESULT_ACCEPTED:
+            return False
+        setattr(health, attr, None)  # what came before the answer is of an earlier instant
+        try:
+            link.wait(lambda: getattr(health, attr) is not None, wall_timeout=REQUEST_WAIT_S,
+                      what=f"the requested {name}")
+            return True
+        except LinkError:
+            continue
+    return False
