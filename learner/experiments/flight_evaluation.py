@@ -95,6 +95,8 @@ def figure(path: Path, result: dict) -> None:
     axes[1].bar(idx, per_move, 0.6, color="tab:gray")
     axes[1].set_xlabel("flight")
     axes[1].set_ylabel("seconds per move")
+    for ax in axes:
+        ax.set_xticks(idx)  # one tick per flight, numbered as the records are
     fig.suptitle(f"{result['model']}: range noise {result['range_noise']:g} m, wind "
                  + "{:g} m/s (gust {:g})".format(*result["wind"]))
     fig.tight_layout()
