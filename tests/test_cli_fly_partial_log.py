@@ -30,4 +30,4 @@ def test_a_vehicle_that_stops_mid_flight_leaves_a_partial_log(tmp_path):
     doc = json.loads(log.read_text())
     assert doc["error"] and doc["error"] in fly.stderr
     assert 0 < len(doc["steps"]) < 500
-    assert [s["step"] for s in doc["steps"]] == list(range(1, len(doc["steps"]) + 1))  # every step flown, in order
+    assert [s["step"] for s in doc["steps"]] == list(range(len(doc["steps"])))  # every step flown, in order, from 0

@@ -121,7 +121,7 @@ def test_an_operators_mode_change_ends_the_search_and_the_operator_hears_why():
     answers = []
 
     def switch_after_three(rec) -> None:
-        if rec.step == 3:  # the vehicle answers commands while the pilot holds its clock
+        if rec.step == 2:  # the third move flown (steps count from 0); the vehicle answers commands while the pilot holds its clock
             operator.mav.command_long_send(1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0,
                                            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 5, 0, 0, 0, 0, 0)
             answers.append(wait_msg(operator, "COMMAND_ACK", lambda m: m.command == mavlink.MAV_CMD_DO_SET_MODE))

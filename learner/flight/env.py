@@ -17,7 +17,7 @@ from learner.task.search_env import MailboxSearchEnv
 from mavclient.vehicle_link import VehicleLink
 
 
-def make_flight_env(connect: str = "udpout:127.0.0.1:14550", task: str = "episodic", obs_mode: str = "paper",
+def make_flight_env(connect: str = "udpout:127.0.0.1:14540", task: str = "episodic", obs_mode: str = "paper",
                     settings: FlightSettings | None = None, world: WorldConfig | None = None,
                     max_episode_steps: int | None = None, wall_timeout_s: float = 30.0,
                     lockstep: bool = True, signing_key: bytes | None = None) -> MailboxSearchEnv:

@@ -122,8 +122,8 @@ class StepRecord:
 
     @property
     def step(self) -> int:
-        """Steps flown so far, this one included (the decision's step number + 1)."""
-        return self.decision.step + 1
+        """The decision's step number, from 0 (docs/steps.md: one numbering for every output)."""
+        return self.decision.step
 
     @property
     def episode(self) -> int:
@@ -307,7 +307,7 @@ class Search:
             log.steps.append(rec)
             if info["found"]:
                 log.finds += 1
-                log.found_steps.append(self.episode_step)
+                log.found_steps.append(decision.step)
             if self.on_step:
                 self.on_step(rec)
             if terminated or truncated:
