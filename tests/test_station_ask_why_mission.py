@@ -123,7 +123,8 @@ step_budget = 60
     assert whole and set(t for t in whole if t.startswith(answer)) == {why.stdout.strip()}
 
 
-def test_pymavlink_asks_a_missions_default_station_by_broadcast_system(tmp_path):
+def test_a_command_to_the_vehicles_system_reaches_a_missions_default_station(tmp_path):
+    """QGroundControl and MAVProxy address the active vehicle's system: 1/190 reaches the station through the vehicle."""
     port = free_udp_ports(1)[0]
     (tmp_path / "m.toml").write_text(f"""
 [mission]
@@ -144,7 +145,8 @@ step_budget = 60
                                 "--out", str(tmp_path / "out"), "--link", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        # the default station is component 190 of the vehicle's system 1: address system 0, component 190
+        # the default station is component 190 of the vehicle's system 1: address it as QGroundControl and
+        # MAVProxy do (system 1, component 190); the vehicle forwards it to the station, as ArduPilot does
         texts, moved, deadline = Reassembler(), None, time.monotonic() + 180
         while moved is None and time.monotonic() < deadline:
             msg = gcs.recv_match(type="STATUSTEXT", blocking=True, timeout=0.5)
@@ -154,7 +156,7 @@ step_budget = 60
                 moved = found.group(1) if found else None
         assert moved is not None, "no explanation of step 1 reached the extra link"
         other = (ACTIONS.index(moved) + 1) % len(ACTIONS)
-        acks, whole = ask_pymavlink(gcs, (0, 190), 1, other)
+        acks, whole = ask_pymavlink(gcs, (1, 190), 1, other)
     finally:
         end_process(mission, 20)
         gcs.close()

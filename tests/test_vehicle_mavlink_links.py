@@ -88,6 +88,22 @@ def test_udpin_serves_several_peers_and_routes_between_links():
         c3.send(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
         pump([a, b], router)
         assert c1.recv_all() == [] and c2.recv_all() == []
+        # a component of the vehicle's own system heard on a peer (a mission's station, 1/190): a command to it
+        # goes to that peer alone and is not the autopilot's
+        station = Client(p1, 1, 190)
+        try:
+            station.send(hb())
+            pump([a, b], router)
+            for c in (c1, c2, c3):
+                c.recv_all(0.05)
+            ask = M.MAVLink_command_long_message(1, 190, 31011, 0, 2, 1, 0, 0, 0, 0, 0)
+            assert not router.for_us(ask) and router.for_us(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+            c3.send(ask)
+            pump([a, b], router)
+            assert [m.get_type() for m in station.recv_all()] == ["COMMAND_LONG"]
+            assert c1.recv_all() == [] and c2.recv_all() == []
+        finally:
+            station.close()
         # a message for a known other system goes only where that system lives
         c3.send(M.MAVLink_param_request_list_message(253, 191))
         pump([a, b], router)
