@@ -82,6 +82,8 @@ def fly_audit(model_path: Path, task: str, obs_mode: str, model, settings: Fligh
     layers = greedy_layers(model)
     scored = Scored()
     rng = np.random.default_rng(settings.seed)
+    # the scoring's own stream: the flights' layouts must not depend on how many draws the truth takes
+    truth_rng = np.random.default_rng([settings.seed, 1])
     flights = []
     out.mkdir(parents=True, exist_ok=True)
     for i in range(settings.flights):
@@ -96,7 +98,7 @@ def fly_audit(model_path: Path, task: str, obs_mode: str, model, settings: Fligh
         log = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {}
         expl = replay_log(run.tlog, Explainer()).explanations if run.tlog.exists() else []
         f = Flight(expl, log, boxes, settings.range_noise, 0.0, toml.name)
-        score_flight(f, layers, obs_mode, config, scored, rng)
+        score_flight(f, layers, obs_mode, config, scored, truth_rng)
         flights.append({"flight": i, "start": list(start), "mailbox": list(boxes[0]), "steps": len(log.get("steps", [])),
                         "finds": log.get("finds", 0), "ended_by": log.get("ended_by", ""), "decisions": len(expl),
                         "pilot_exit": run.pilot_code, "error": run.pilot_error or run.child_failure})
