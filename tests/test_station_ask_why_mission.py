@@ -39,10 +39,19 @@ def ask_pymavlink(gcs, station: tuple[int, int], step: int, move: int, timeout: 
     # a udpin socket answers whoever it heard, so first hear the vehicle; a heartbeat lets the vehicle
     # route the station's answer to us; the question is asked again while unanswered
     assert gcs.wait_heartbeat(timeout=30) is not None
+    # what queued while nobody read (a full socket buffer drops the newest datagrams: chunks of the answer)
+    for _ in range(100_000):
+        if gcs.recv_match(blocking=False) is None:
+            break
     texts, acks, whole = Reassembler(), [], []
     deadline, resend = time.monotonic() + timeout, 0.0
-    while not acks and time.monotonic() < deadline:
-        if time.monotonic() >= resend:
+
+    def answered() -> bool:
+        # the ACK may overtake the text's last chunks in the vehicle's queues: wait for both
+        return bool(acks) and any(t.startswith(f"Step {step}, why not") or t.startswith("why: ") for t in whole)
+
+    while not answered() and time.monotonic() < deadline:
+        if not acks and time.monotonic() >= resend:
             resend = time.monotonic() + 3.0
             gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4)
             gcs.mav.command_long_send(*station, ASK_WHY_COMMAND, 0, step, move, 0, 0, 0, 0, 0)

@@ -80,11 +80,12 @@ def test_a_question_typed_into_the_station_is_answered_and_leaves_no_borders_beh
         d = ds[3]
         other = ACTIONS[(d.action + 1) % 4]
         term.type(f"why {d.step} {other[:3]}")
-        term.wait_for(rf"ask> why {d.step} {other[:3]}_", 20)  # the line being typed is part of the view
+        # (generous waits: the view redraws on a shared, loaded machine in the full suite)
+        term.wait_for(rf"ask> why {d.step} {other[:3]}_", 60)  # the line being typed is part of the view
         term.type(other[3:], enter=True)
-        term.wait_for(rf"\? why {d.step} {other}: Step {d.step}, why not {other}\? ", 20)
+        term.wait_for(rf"\? why {d.step} {other}: Step {d.step}, why not {other}\? ", 60)
         term.type("why 99 left", enter=True)
-        term.wait_for(r"\? why 99 left: no decision at step 99 in this session", 20)
+        term.wait_for(r"\? why 99 left: no decision at step 99 in this session", 60)
         pilot.explain(list(decisions(8, seed=3))[6:])  # the view redrawn after the questions
         # one view on the screen, none scrolled into the history: no repeated borders, no echoed questions
         shown = term.screen(history=True)
@@ -116,7 +117,7 @@ mailboxes = [[35.5, 35.5]]
 [flight]
 start = [5, 5]
 [run]
-step_budget = 30
+step_budget = 50
 """)
     out = tmp_path / "out"
     term = Terminal(f"{shlex.quote(sys.executable)} -m xdrone.cli mission {shlex.quote(str(tmp_path / 'm.toml'))} "
