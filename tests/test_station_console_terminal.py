@@ -34,8 +34,10 @@ class Terminal:
         self.tmux = ["tmux", "-L", self.socket]
         # The command's exit code and the terminal settings afterwards, for the test; then hold the pane open.
         script = f"cd {shlex.quote(str(ROOT))} && {command}; echo EXIT=$?; stty -a; sleep 600"
+        # pytest-xdist's workers export COLUMNS=80 and LINES=24, which rich takes over the pane's real size
+        env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
         subprocess.run([*self.tmux, "new-session", "-d", "-s", "t", "-x", "130", "-y", "50", script], check=True,
-                       env=dict(os.environ, PYTHONPATH=str(ROOT), TERM="xterm-256color"))
+                       env=dict(env, PYTHONPATH=str(ROOT), TERM="xterm-256color"))
 
     def screen(self, history: bool = False) -> str:
         """What the terminal shows (with `history`, also what scrolled off its top)."""
