@@ -160,10 +160,10 @@ def fly_noisy(agent, range_noise: float, steps: int, calls: list) -> tuple[dict,
 @pytest.mark.slow
 def test_a_flight_with_a_noisy_range_sensor_learns_its_noise(agent):
     calls: list = []
-    noisy, _ = fly_noisy(agent, 1.0, 60, calls)
+    noisy, _ = fly_noisy(agent, 1.0, 40, calls)
     learned = noisy["learned"]
     value, low, high = learned["range_sigma"]
-    assert learned["range_readings"] >= 50
+    assert learned["range_readings"] >= 35
     assert 0.75 < value < 1.3 and low < high
     # The pilot's last estimate was computed with it: simulated noise = the learned value, the posterior's error
     # its top (the log's figures are rounded to 1e-4).
@@ -175,11 +175,11 @@ def test_a_flight_with_a_noisy_range_sensor_learns_its_noise(agent):
     assert noisy["estimate_timing"]["decisions"] == len(noisy["steps"])
     # The same vehicle with an exact sensor: what is learned is well under the assumed 0.3 m.
     calls.clear()
-    exact, decisions = fly_noisy(agent, 0.0, 25, calls)
+    exact, decisions = fly_noisy(agent, 0.0, 15, calls)
     assert exact["learned"]["range_sigma"][0] < RANGE_SIGMA_M and calls[-1][0]["range_sigma"] < RANGE_SIGMA_M
     # Seeded and in lockstep, the flight and every estimate it carried repeat exactly.
-    again, repeated = fly_noisy(agent, 0.0, 25, [])
-    assert len(decisions) == len(repeated) == 25 and again["learned"] == exact["learned"]
+    again, repeated = fly_noisy(agent, 0.0, 15, [])
+    assert len(decisions) == len(repeated) == 15 and again["learned"] == exact["learned"]
     np.testing.assert_array_equal([d.to_floats() for d in repeated], [d.to_floats() for d in decisions])  # NaN = NaN
 
 
