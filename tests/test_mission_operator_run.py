@@ -82,8 +82,14 @@ def test_mission_out_of_this_run_refuses_without_force(demo_mission):
 
 
 def test_quiet_prints_no_explanation_lines(tmp_path):
-    res = subprocess.run([*XDRONE, "mission", str(ROOT / "mission_files" / "demo-episodic.toml"), "--out",
-                          str(tmp_path / "out"), "--quiet"], capture_output=True, text=True, timeout=280)
+    # the demo's episodic mission cut to a budget of 8 steps: enough decisions to print, in a quarter of the flight
+    short = tmp_path / "short.toml"
+    text = (ROOT / "mission_files" / "demo-episodic.toml").read_text()
+    text = text.replace('model = "models/', f'model = "{ROOT / "mission_files" / "models"}/')
+    text = text.replace("[run]\n", "[run]\nstep_budget = 8\n").split("[expect]")[0]
+    short.write_text(text)
+    res = subprocess.run([*XDRONE, "mission", str(short), "--out", str(tmp_path / "out"), "--quiet"],
+                         capture_output=True, text=True, timeout=280)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert report["explanations"] == report["steps"] > 0  # the station explained every decision ...

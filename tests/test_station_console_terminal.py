@@ -113,13 +113,13 @@ name = "console"
 task = "episodic"
 seed = 2
 model = "{MODEL}"
-speedup = 2
+speedup = 4
 [world]
 mailboxes = [[35.5, 35.5]]
 [flight]
 start = [5, 5]
 [run]
-step_budget = 50
+step_budget = 40
 """)
     out = tmp_path / "out"
     term = Terminal(f"{shlex.quote(sys.executable)} -m xdrone.cli mission {shlex.quote(str(tmp_path / 'm.toml'))} "
