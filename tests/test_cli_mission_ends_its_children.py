@@ -70,7 +70,7 @@ def start_mission(tmp_path: Path) -> tuple[subprocess.Popen, dict[str, int]]:
     path = tmp_path / "m.toml"
     path.write_text(LONG_MISSION)
     log = (tmp_path / "launcher.log").open("w")
-    proc = subprocess.Popen([*XDRONE, "mission", str(path), "--out", str(tmp_path / "out")],
+    proc = subprocess.Popen([*XDRONE, "mission", str(path), "--out", str(tmp_path / "out"), "--no-review"],
                             stdout=log, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 120
     kids: dict[str, int] = {}

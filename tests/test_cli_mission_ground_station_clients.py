@@ -70,7 +70,7 @@ found_within_steps = 30
             time.sleep(0.05)
         assert "LISTENING\n" in sdk_out, "MAVSDK did not start listening"
         mission = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(tmp_path / "m.toml"),
-                                  "--out", str(tmp_path / "out"), "--link", f"udpout:127.0.0.1:{mp_port}",
+                                  "--out", str(tmp_path / "out"), "--no-review", "--link", f"udpout:127.0.0.1:{mp_port}",
                                   "--link", f"udpout:127.0.0.1:{sdk_port}"],
                                  capture_output=True, text=True, timeout=240)
         # the clients may still be working through what they received

@@ -117,7 +117,7 @@ start = [18, 17]
 {tables}
 """)
     out = tmp_path / f"out-{name}"
-    res = subprocess.run([*XDRONE, "mission", str(path), "--out", str(out)], capture_output=True, text=True,
+    res = subprocess.run([*XDRONE, "mission", str(path), "--out", str(out), "--no-review"], capture_output=True, text=True,
                          timeout=240)
     report = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else {}
     return res, report

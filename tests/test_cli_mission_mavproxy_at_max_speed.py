@@ -65,7 +65,7 @@ def test_mavproxy_at_max_speed_shows_every_explanation(tmp_path, seed):
         time.sleep(1.0)  # MAVProxy listening before the vehicle starts sending
         t0 = time.monotonic()
         mission = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(mission_file),
-                                  "--out", str(tmp_path / "out"), "--link", f"udpout:127.0.0.1:{mp_port}"],
+                                  "--out", str(tmp_path / "out"), "--no-review", "--link", f"udpout:127.0.0.1:{mp_port}"],
                                  capture_output=True, text=True, timeout=300)
         wall = time.monotonic() - t0
         replay = replay_log(tmp_path / "out" / "session.tlog")

@@ -80,11 +80,12 @@ def test_the_search_ends_at_the_budget_and_the_horizon_counts_down(folder):
     """Episodic, the mailbox 60 moves away and a budget of 6: six decisions, each looking 6 - step ahead."""
     path = write(folder, "episodic", "step_budget = 6")
     out = folder / "out"
-    res = subprocess.run([*XDRONE, "mission", str(path), "--out", str(out)], capture_output=True, text=True,
+    res = subprocess.run([*XDRONE, "mission", str(path), "--out", str(out), "--no-review"], capture_output=True, text=True,
                          timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
     report = json.loads((out / "report.json").read_text())
     assert report["steps"] == 6 and report["finds"] == 0 and report["ended_by"] == "step budget"
+    assert report["artefacts"]["review"] is None and not (out / "review.html").exists()  # --no-review
     line = "search ended at step 6: the step budget of 6 steps is spent"
     assert report["end_line"] == line and line in (out / "pilot.log").read_text().splitlines()
     decisions = [Decision.from_message(m) for m in iter_log(out / "session.tlog") if is_decision(m)]

@@ -64,7 +64,7 @@ start = [20, 20]
 steps = 200
 """)
     out = tmp_path / "out"
-    res = subprocess.run([*XDRONE, "mission", str(tmp_path / "m.toml"), "--out", str(out)], capture_output=True,
+    res = subprocess.run([*XDRONE, "mission", str(tmp_path / "m.toml"), "--out", str(out), "--no-review"], capture_output=True,
                          text=True, timeout=300)
     report = json.loads((out / "report.json").read_text())
     assert res.returncode == 0, res.stdout + res.stderr
@@ -160,7 +160,7 @@ start = [5, 5]
 gps_dropout = [10, 40]
 """)
     out = tmp_path / "out"
-    res = subprocess.run([*XDRONE, "mission", str(tmp_path / "m.toml"), "--out", str(out)], capture_output=True,
+    res = subprocess.run([*XDRONE, "mission", str(tmp_path / "m.toml"), "--out", str(out), "--no-review"], capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr  # every check passed, the decision accounting among them
     report = json.loads((out / "report.json").read_text())

@@ -95,7 +95,7 @@ start = [10, 10]
 found_within_steps = 30
 """)
     out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(tmp_path / "m.toml"), "--out", str(out)],
+    run = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(tmp_path / "m.toml"), "--out", str(out), "--no-review"],
                          capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert run.returncode == 0, run.stdout + run.stderr
     log = mavutil.mavlink_connection(str(out / "session.tlog"))

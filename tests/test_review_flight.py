@@ -60,7 +60,7 @@ def flown(request, tmp_path_factory):
     """A demo mission flown once per module: its output folder."""
     out = tmp_path_factory.mktemp(request.param) / "out"
     res = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(ROOT / "mission_files" /
-                          f"{request.param}.toml"), "--out", str(out)], capture_output=True, text=True, timeout=300)
+                          f"{request.param}.toml"), "--out", str(out), "--no-review"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
     return out
 

@@ -95,7 +95,7 @@ step_budget = 60
     mission = None
     try:
         mission = subprocess.Popen([sys.executable, "-m", "xdrone.cli", "mission", str(tmp_path / "m.toml"),
-                                    "--out", str(out), "--link", f"udpout:127.0.0.1:{mp_port}",
+                                    "--out", str(out), "--no-review", "--link", f"udpout:127.0.0.1:{mp_port}",
                                     "--link", f"udpout:127.0.0.1:{py_port}"], cwd=ROOT,
                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         printed = lambda: "".join(mp_out)  # noqa: E731
@@ -151,7 +151,7 @@ step_budget = 60
 """)
     gcs = connect(f"udpin:127.0.0.1:{port}", 250, 1)
     mission = subprocess.Popen([sys.executable, "-m", "xdrone.cli", "mission", str(tmp_path / "m.toml"),
-                                "--out", str(tmp_path / "out"), "--link", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
+                                "--out", str(tmp_path / "out"), "--no-review", "--link", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         # the default station is component 190 of the vehicle's system 1: address it as QGroundControl and

@@ -43,9 +43,9 @@ def run(args: argparse.Namespace) -> int:
     passed = True
     for scenario in scenarios:
         report = fly_scenario(scenario, out / scenario.mission.name, console=args.console is not False,
-                              quiet=args.quiet)
+                              quiet=args.quiet, review=args.review)
         passed &= report["passed"]
     print(f"demo finished in {time.monotonic() - t0:.0f} s; outputs: {out}  "
-          f"(report.json, decisions.csv, path.png and session.tlog per mission; "
+          f"(report.json, decisions.csv, path.png, review.html and session.tlog per mission; "
           f"`xdrone replay {out}/demo-episodic/session.tlog`)")
     return 0 if passed else 1

@@ -29,6 +29,9 @@ def add_output_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--quiet", action="store_true",
                    help="print no explanation lines (default: one short line per decision as it comes, "
                         "when there is no console)")
+    p.add_argument("--review", action=argparse.BooleanOptionalAction, default=True,
+                   help="write review.html beside the tlog (default: on; --no-review saves 2-3 s a mission in "
+                        "campaigns; `xdrone review` makes it later)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,12 +43,13 @@ def run(args: argparse.Namespace) -> int:
         check_run_folder(args.out, args.force, RESULTS, "the mission's logs and report")
     scenario = load_scenario(args.file)
     out = args.out or Path("runs") / f"mission-{scenario.mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    report = fly_scenario(scenario, out, console=bool(args.console), extra_links=args.link, quiet=args.quiet)
+    report = fly_scenario(scenario, out, console=bool(args.console), extra_links=args.link, quiet=args.quiet,
+                          review=args.review)
     return 0 if report["passed"] else 1
 
 
 def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[str] | None = None,
-                 quiet: bool = False) -> dict:
+                 quiet: bool = False, review: bool = True) -> dict:
     """Run one scenario, write report.json, decisions.csv, path.png and review.html, print the checks; return the report.
 
     Without the console (and without `quiet`) each explanation's short form is printed as the station sends it.
@@ -65,7 +69,7 @@ def fly_scenario(scenario, out: Path, console: bool = False, extra_links: list[s
                          f"{scenario.mission.name}: {plural(report['steps'], 'step')}, {plural(report['finds'], 'find')}",
                          scenario.mailbox_list(), flown_steps(run.flight_log)) if run.tlog.exists() else None
     report["artefacts"]["figure"] = str(fig) if fig else None
-    report["artefacts"]["review"] = review_page(run.tlog, out / "review.html")
+    report["artefacts"]["review"] = review_page(run.tlog, out / "review.html") if review else None
     report["drawn"] = list(scenario.drawn)
     path = write_report(report, out / "report.json")
     print(summary_line(report, scenario.faults is not None))
