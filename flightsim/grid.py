@@ -246,32 +246,19 @@ class GridWorld:
         return max(r + float(self.noise_rng.normal(0.0, self.range_noise)), 0.0) if self.range_noise > 0 else r
 
     def move(self, action: int) -> MoveResult:
-        """Move one cell; a move out of the square is refused and the drone stays."""
-        if self.noise is not None:
-            return self._noisy_move(action)
-        cfg, (i, j), (box_n, box_e) = self.config, self.cell, self.world.mailbox
-        dn, de = MOVES[action]
-        before = centre_range(i, j, box_n, box_e, cfg.cell)
-        n, e = i + dn, j + de
-        if not inside(n, e, cfg.cells):
-            return MoveResult(True, before, before, False)
-        self.cell = (n, e)
-        after = centre_range(n, e, box_n, box_e, cfg.cell)
-        found = is_found(after, cfg)
-        if found:
-            self.world.register_find()
-        return MoveResult(False, before, after, found)
+        """Move one cell; a move out of the square is refused and the drone stays.
 
-    def _noisy_move(self, action: int) -> MoveResult:
-        """`move` with this episode's move failures and range noise: ranges true (the reward's), change as read."""
+        With this episode's noise: a move may fail (the drone stays), and the change the agent reads is between its
+        noisy readings; the ranges stay true (the reward's)."""
         cfg, (i, j), (box_n, box_e) = self.config, self.cell, self.world.mailbox
-        read_before = self.range
+        noisy = self.noise is not None
+        read_before = self.range if noisy else 0.0
         dn, de = MOVES[action]
         before = centre_range(i, j, box_n, box_e, cfg.cell)
         n, e = i + dn, j + de
         refused = not inside(n, e, cfg.cells)
         # A refused move is refused before it is tried, so it cannot also fail: one draw per attempted move.
-        failed = not refused and self.move_failure > 0 and float(self.noise_rng.random()) < self.move_failure
+        failed = noisy and not refused and self.move_failure > 0 and float(self.noise_rng.random()) < self.move_failure
         after, found = before, False
         if not refused and not failed:
             self.cell = (n, e)
@@ -279,6 +266,8 @@ class GridWorld:
             found = is_found(after, cfg)
             if found:
                 self.world.register_find()
+        if not noisy:
+            return MoveResult(refused, before, after, found)
         self._reading = self._read()  # after a find: to the next mailbox
         change = -read_before if found else self._reading - read_before
         return MoveResult(refused, before, after, found, change)

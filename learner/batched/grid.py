@@ -23,8 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flightsim.grid import (MOVES, GridWorld, at_limit, centre_range, change_steps, inside, is_found, round_bins,
-                            searched_change)
+from flightsim.grid import GridWorld, at_limit, change_steps, round_bins, searched_change
 from learner.task.observation import distance_bins, encode_columns
 from learner.task.rewards import outcome, step_reward
 from protocol.state import history_steps
@@ -66,38 +65,20 @@ class GridBatch:
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every agent's move: (next observations, rewards, terminated, truncated, found), as env.step returns them."""
-        # `task_step` on each agent's GridWorld, with its layers (the backend's method and result, the ends) taken
-        # apart: the grid's rules are called directly, which keeps this within a few microseconds of the
-        # arithmetic written out per agent (a batch of 4-10 agents is too small for numpy to pay).
-        cfg, last, bins, history = self.cfg, self.last, self.bins, self.history
-        c, cells = cfg.cell, cfg.cells
+        # `task_step` on each agent's GridWorld, with its layers (the env's wrappers, the observation builder's
+        # Discrete states) taken apart: the grid's own move, then the reward and the observation columns directly
+        # (a batch of 4-10 agents is too small for numpy to pay).
+        last, bins, history = self.last, self.bins, self.history
         n = len(self.envs)
         rows, rewards, terminated, truncated, found = [], [0.0] * n, [False] * n, [False] * n, [False] * n
         for k, a in enumerate(actions.tolist()):
             e = self.envs[k]
-            grid, world = e.backend, e.backend.world
+            grid = e.backend
             self.steps[k] += 1
-            (i, j), (box_n, box_e) = grid.cell, world.mailbox
-            if grid.noise is not None:
-                # A noisy world draws its failures and readings from its own stream: its own move, ranges true
-                # (the reward's), the change as read.
-                res = grid.move(a)
-                refused, before, after, hit, seen = res.refused, res.range_before, res.range_after, res.found, res.change
-                i, j = grid.cell
-            else:
-                seen = None
-                dn, de = MOVES[a]
-                before = centre_range(i, j, box_n, box_e, c)
-                refused = not inside(i + dn, j + de, cells)
-                if refused:
-                    after, hit = before, False
-                else:
-                    i, j = i + dn, j + de
-                    grid.cell = (i, j)
-                    after = centre_range(i, j, box_n, box_e, c)
-                    hit = is_found(after, cfg)
-                    if hit:
-                        world.register_find()  # the world's own respawn (non-episodic)
+            # the grid's own move (its rule once, flightsim/grid.py): a noisy world's failures and readings come
+            # from its own stream, ranges true (the reward's), the change as read
+            refused, before, after, hit, seen = grid.move(a)
+            i, j = grid.cell
             reached = at_limit(self.steps[k], e.limit)
             rewards[k] = step_reward(e.rewards, outcome(refused, before, after, hit, reached and self.episodic[k]))
             terminated[k] = self.episodic[k] and hit
