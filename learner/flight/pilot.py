@@ -20,6 +20,7 @@ from learner.estimates.decision_estimates import EstimateSource
 from learner.flight.backend import FlightBackend, FlightSettings
 from learner.flight.ending import (EPISODES, FINDS, STEP_BUDGET, STEP_LIMIT, budget_sentence, end_line,
                                    takeover_cause, takeover_sentence)
+from learner.flight.outbox import DecisionOutbox
 from learner.flight.horizon import RESERVE_PARAMS, BatteryReserve, Horizon, MoveCosts, battery_steps_left, horizon
 from learner.flight.world import FlightWorld
 from learner.task.observation import discretise
@@ -175,6 +176,8 @@ class FlightLog:
     [value, low, high] (80 % intervals), and the estimate's arguments (sigma, range_noise, range_sigma)."""
     estimate_timing: dict = field(default_factory=dict)
     """Wall-clock seconds per decision spent on the carried estimates, per part."""
+    delivery: dict = field(default_factory=dict)
+    """How the decisions reached the station (`learner.flight.outbox.DecisionOutbox.as_dict`)."""
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
@@ -184,7 +187,8 @@ class FlightLog:
                 "ended_by": self.ended_by, "end_line": self.end_line, "interrupted_step": self.interrupted_step,
                 "seconds_per_move": round(self.seconds_per_move, 3),
                 "mah_per_move": None if self.mah_per_move != self.mah_per_move else round(self.mah_per_move, 3),
-                "learned": dict(self.learned), "estimate_timing": dict(self.estimate_timing)}
+                "learned": dict(self.learned), "estimate_timing": dict(self.estimate_timing),
+                "delivery": dict(self.delivery)}
 
     def save(self, path: Path) -> None:
         """Write the log as JSON."""
@@ -226,6 +230,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         log.refusals = list(backend.refusals)
         log.seconds_per_move, log.mah_per_move = search.costs.seconds_per_move, search.costs.mah_per_move
         log.learned, log.estimate_timing = search.world.as_dict(), search.world.timing(estimates)
+        log.delivery = search.outbox.as_dict()
         if log.end_line:
             send_text(link, log.end_line)
         if goal.land and not taken:
@@ -253,6 +258,7 @@ class Search:
         self.reserve = BatteryReserve()
         self.readings: list[tuple[float, float, float]] = []
         self.world = FlightWorld(env.backend.config)
+        self.outbox = DecisionOutbox(link)
 
     def horizon(self) -> Horizon:
         """The steps the search may still take: the episode's, the budget's and the battery's, whichever is least."""
@@ -286,13 +292,14 @@ class Search:
             decision = make_decision(env, q_values(self.model, obs[None])[0], s, self.step, log.episodes, log.finds,
                                      carried, failures.sigma, failures.moves, failures.failed, limit,
                                      self.costs.seconds_per_move)
-            if carried is not None:  # its companion first: a station pairs it with the decision that follows
-                self.world.extension(decision.step, decision.episode, self.estimates).send(link.mav)
-            decision.send(link.mav)
+            extension = None if carried is None else self.world.extension(decision.step, decision.episode,
+                                                                          self.estimates)
+            self.outbox.send(decision, extension)
             self.pending = decision.step
             before_s, before_mah = s.time_s, s.battery_consumed_mah
             obs, reward, terminated, truncated, info = env.step(decision.action)
             self.pending = None
+            self.outbox.settle()
             self.step += 1
             self.episode_step += 1
             s = link.state
