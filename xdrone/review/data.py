@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 import os
+import re
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +21,7 @@ from pymavlink import mavutil
 
 from introspection.metrics import interval_share
 from introspection.explainer import Explanation
-from introspection.replay import ReplayResult, iter_log, replay_log
+from introspection.replay import TIMESTAMP_BYTES, ReplayResult, iter_log, replay_log
 from protocol.actions import MOVES
 from protocol.decision import DECISION_NAME, I_EPISODE, I_STEP, array_name
 from protocol.decision_extension import EXTENSION_NAME
@@ -31,7 +33,8 @@ SQUARE_M = 40.0
 CELL_M = 1.0
 GCS_TYPE = mavutil.mavlink.MAV_TYPE_GCS
 NO_AUTOPILOT = mavutil.mavlink.MAV_AUTOPILOT_INVALID
-FAILSAFE_WORDS = ("failsafe", "fence", "breach", "crash", "emergency", "lost")
+FAILSAFE_WORDS = ("failsafe", "fence", "breach", "crash", "emergency", "lost", "low battery")
+CRC_FAIL = re.compile(r"invalid MAVLink CRC in msgID (\d+)")
 
 
 @dataclass
@@ -119,6 +122,9 @@ class Review:
     lost_decisions: int = 0
     battery_unit: str = "%"
     """"%" remaining, or "V" where the log has no charge estimate."""
+    mismatched: dict[int, int] = field(default_factory=dict)
+    """Message id -> whole packets whose checksum fails with this reader's definition of that message (another
+    dialect or an older definition), when these are every byte skipped: the log is not damaged."""
 
     @property
     def size(self) -> float:
@@ -149,10 +155,13 @@ def _telemetry(path: Path):
     companions: dict[tuple, float] = {}
     track: list[tuple[float, float, float, float]] = []
     vehicle, kind, mode, armed, t0, wind_msg, finds = None, "", None, None, None, False, None
-    origin = None
+    origin, crc_failed, crc_bytes, airspeed_measured = None, Counter(), 0, False
     for msg in iter_log(path):
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
+            if (m := CRC_FAIL.match(msg.reason)) is not None:
+                crc_failed[int(m.group(1))] += 1
+                crc_bytes += TIMESTAMP_BYTES + len(msg.data)
             continue
         stamp = float(getattr(msg, "_timestamp", 0.0) or 0.0)
         t0 = stamp if t0 is None else t0
@@ -203,6 +212,7 @@ def _telemetry(path: Path):
             series["wind"].add(t, msg.speed)
         elif mtype == "VFR_HUD" and not wind_msg:
             series["wind"].add(t, abs(msg.airspeed - msg.groundspeed))
+            airspeed_measured |= msg.airspeed not in (0.0, msg.groundspeed)
         elif mtype == "DISTANCE_SENSOR":
             # our vehicle's range sensor counts the finds in its id (docs/interfaces.md); used only with decisions
             if finds is not None and msg.id > finds:
@@ -214,10 +224,14 @@ def _telemetry(path: Path):
     if not series["north"].t and series["gnorth"].t:  # no local frame: metres from the first GPS fix
         series["north"], series["east"] = series["gnorth"], series["geast"]
     battery_unit = "V" if series["battery"] is series.get("battery_v") else "%"
+    if not wind_msg and not airspeed_measured:
+        # no airspeed sensor: ArduSub sends 0, ArduCopter the groundspeed; their difference is no wind
+        series["wind"] = Series()
     wind_source = "WIND" if wind_msg else "VFR_HUD airspeed - groundspeed" if series["wind"].t else ""
     duration = (stamp - t0) if t0 is not None else 0.0
     lost = [Event(t, "lost", f"companion of step {k[2]} came, its decision did not", key=k) for k, t in companions.items()]
-    return series, events + lost, times, track, vehicle, kind, duration, (wind_source, battery_unit), t0 or 0.0
+    return (series, events + lost, times, track, vehicle, kind, duration, (wind_source, battery_unit), t0 or 0.0,
+            (crc_failed, crc_bytes))
 
 
 def _array_key(msg, src: tuple[int, int]) -> tuple | None:
@@ -320,7 +334,7 @@ def read_review(path: str | Path) -> Review:
     """Read a tlog into a Review (OSError when unreadable); a log without decisions gives telemetry only."""
     path = Path(path)
     result = replay_log(path)
-    series, events, times, track, vehicle, kind, duration, (wind_source, battery_unit), t0 = _telemetry(path)
+    series, events, times, track, vehicle, kind, duration, (wind_source, battery_unit), t0, crc = _telemetry(path)
     steps = []
     for e, (w, words) in zip(result.explanations, _beliefs(result.explanations)):
         d = e.decision
@@ -336,8 +350,13 @@ def read_review(path: str | Path) -> Review:
     flights, lost = _outcomes(steps, events)
     lost += len(result.invalid_decisions)
     events.sort(key=lambda ev: ev.t)
+    # the same message failing its checksum again and again, whole packets making up every skipped byte: a
+    # definition this reader does not share (one corrupted packet fails once, and noise leaves bytes in no packet)
+    crc_failed, crc_bytes = crc
+    mismatched = dict(crc_failed) if crc_failed and crc_bytes == result.bad_bytes and \
+        sum(crc_failed.values()) == result.bad_packets and min(crc_failed.values()) > 1 else {}
     return Review(path, result, steps, series, events, flights, vehicle, kind, duration, wind_source, track, lost,
-                  battery_unit)
+                  battery_unit, mismatched)
 
 
 def file_size(path: Path) -> int:
