@@ -35,12 +35,12 @@ def test_a_copter_log_gets_its_modes_arming_battery_and_path():
     assert 289 < r.duration_s < 291
 
 
-def test_a_copter_without_an_airspeed_sensor_shows_no_wind():
+def test_a_copter_without_an_airspeed_sensor_says_its_wind_is_no_measurement():
     hud = [m for m in iter_log(DATA) if m.get_type() == "VFR_HUD" and m.get_srcSystem() == 1]
     assert len(hud) > 700 and all(m.airspeed == m.groundspeed for m in hud)  # ArduCopter sends groundspeed as airspeed
     assert any(m.groundspeed > 5 for m in hud)
     r = read_review(DATA)
-    assert r.series["wind"].t == [] and r.wind_source == ""
+    assert set(r.series["wind"].v) == {0.0} and "calm air, or no airspeed sensor" in r.wind_source
 
 
 def test_packets_of_an_older_message_definition_are_not_called_damage(tmp_path):

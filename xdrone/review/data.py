@@ -155,7 +155,7 @@ def _telemetry(path: Path):
     companions: dict[tuple, float] = {}
     track: list[tuple[float, float, float, float]] = []
     vehicle, kind, mode, armed, t0, wind_msg, finds = None, "", None, None, None, False, None
-    origin, crc_failed, crc_bytes, airspeed_measured = None, Counter(), 0, False
+    origin, crc_failed, crc_bytes, airspeeds = None, Counter(), 0, set()
     for msg in iter_log(path):
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
@@ -212,7 +212,7 @@ def _telemetry(path: Path):
             series["wind"].add(t, msg.speed)
         elif mtype == "VFR_HUD" and not wind_msg:
             series["wind"].add(t, abs(msg.airspeed - msg.groundspeed))
-            airspeed_measured |= msg.airspeed not in (0.0, msg.groundspeed)
+            airspeeds.add("zero" if msg.airspeed == 0 else "ground" if msg.airspeed == msg.groundspeed else "air")
         elif mtype == "DISTANCE_SENSOR":
             # our vehicle's range sensor counts the finds in its id (docs/interfaces.md); used only with decisions
             if finds is not None and msg.id > finds:
@@ -224,10 +224,12 @@ def _telemetry(path: Path):
     if not series["north"].t and series["gnorth"].t:  # no local frame: metres from the first GPS fix
         series["north"], series["east"] = series["gnorth"], series["geast"]
     battery_unit = "V" if series["battery"] is series.get("battery_v") else "%"
-    if not wind_msg and not airspeed_measured:
-        # no airspeed sensor: ArduSub sends 0, ArduCopter the groundspeed; their difference is no wind
-        series["wind"] = Series()
     wind_source = "WIND" if wind_msg else "VFR_HUD airspeed - groundspeed" if series["wind"].t else ""
+    if not wind_msg and airspeeds == {"zero"}:  # no airspeed at all (ArduSub sends 0): the difference is no wind
+        series["wind"], wind_source = Series(), ""
+    elif not wind_msg and "air" not in airspeeds and series["wind"].t:
+        # ArduCopter without an airspeed sensor sends its groundspeed; our vehicle in calm air does the same
+        wind_source = "VFR_HUD airspeed = groundspeed throughout: calm air, or no airspeed sensor"
     duration = (stamp - t0) if t0 is not None else 0.0
     lost = [Event(t, "lost", f"companion of step {k[2]} came, its decision did not", key=k) for k, t in companions.items()]
     return (series, events + lost, times, track, vehicle, kind, duration, (wind_source, battery_unit), t0 or 0.0,
