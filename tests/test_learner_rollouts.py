@@ -53,6 +53,35 @@ def test_batched_moves_equal_the_environment(task: str, mode: str) -> None:
     assert finds > 0 or mode == "paper"
 
 
+@pytest.mark.parametrize("noise", [0.0, 0.7])
+def test_the_likelihood_belief_of_the_rollouts_is_the_agents(noise: float) -> None:
+    """With the belief weighing readings by their likelihood (the agent's `GaussianFilter`, as flown on a noisy
+    sensor), the batched rollouts see exactly the env's observations, step for step, across a find."""
+    rng = np.random.default_rng(6)
+    envs = [make_grid_env("non-episodic", "belief") for _ in range(30)]
+    for e in envs:
+        e.builder.range_sigma = noise
+    obs = np.stack([e.reset(seed=200 + i)[0] for i, e in enumerate(envs)])
+    d = _drones_of(envs)
+    d.belief_noise = np.full(len(envs), noise)
+    cfg = envs[0].backend.config
+    assert np.array_equal(observe(d, "belief", cfg), obs)
+    assert np.array_equal(d.belief[0], envs[0].builder.belief_filter()[0][0])
+    finds = 0
+    for _ in range(120):
+        acts = rng.integers(0, 4, size=len(envs))
+        found = move(d, acts, cfg, "belief")
+        seen = [e.step(int(a)) for e, a in zip(envs, acts)]
+        assert [bool(info["found"]) for *_, info in seen] == found.tolist()
+        for i in np.flatnonzero(found):  # the env respawns its mailbox and reads the range to the new one
+            d.mailbox[i] = envs[i].backend.world.mailbox
+            d.seen_range[i] = envs[i].backend.range
+        d.restart_belief(np.flatnonzero(found), cfg)
+        finds += int(found.sum())
+        assert np.array_equal(np.stack([o for o, *_ in seen]), observe(d, "belief", cfg))
+    assert finds > 0
+
+
 def test_greedy_rollouts_equal_the_evaluation() -> None:
     """From the evaluation's starts, greedy rollouts succeed exactly where `evaluate` says."""
     model = DQN.load(MODELS / "episodic-history" / "model.zip", device="cpu")

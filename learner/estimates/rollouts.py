@@ -59,8 +59,11 @@ class Drones:
     delta_before: np.ndarray | None = None
     """history2: the range change of the step before, decimetres; None: all 0."""
     belief: np.ndarray | None = None
-    """belief: the filter's contradiction counts (N, cells^2) (`learner.task.belief`); None until the belief mode first
-    observes the batch (it then starts from the range read last)."""
+    """belief: the filter's contradiction counts (N, cells^2) (`learner.task.belief`), or with `belief_noise` its
+    log-likelihoods; None until the belief mode first observes the batch (it then starts from the range read last)."""
+    belief_noise: np.ndarray | None = None
+    """belief: the range noise (N,) each row's filter weighs readings with (`learner.task.belief.gaussian_update`, the
+    agent's `GaussianFilter`); None: the contradiction count of an exact sensor."""
 
     def __post_init__(self) -> None:
         n = len(self.prev)
@@ -70,12 +73,14 @@ class Drones:
             self.delta_before = np.zeros(n, dtype=np.int64)
 
     @classmethod
-    def at(cls, state: Discrete, seen_range: float, belief: np.ndarray | None = None) -> Drones:
+    def at(cls, state: Discrete, seen_range: float, belief: np.ndarray | None = None,
+           belief_noise: float | None = None) -> Drones:
         """One drone in a discrete state (its cell and what it remembers), with the range it read and, in the belief
-        mode, the filter's counts behind `state.belief`; no mailbox."""
+        mode, the filter behind `state.belief` (counts, or log-likelihoods with the noise they weigh by); no mailbox."""
         return cls(np.array([[state.x, state.y]]), np.zeros((1, 2)), np.array([state.prev_action]),
                    np.array([state.delta]), np.array([seen_range]), np.array([state.prev_action_before]),
-                   np.array([state.delta_before]), None if belief is None else np.array(belief).reshape(1, -1))
+                   np.array([state.delta_before]), None if belief is None else np.array(belief).reshape(1, -1),
+                   None if belief_noise is None else np.array([float(belief_noise)]))
 
     @classmethod
     def start(cls, cell: np.ndarray, mailbox: np.ndarray, config: WorldConfig,
@@ -96,15 +101,27 @@ class Drones:
     def ensure_belief(self, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
         """The filter's counts, started from the last reading where the batch has none yet."""
         if self.belief is None:
-            self.belief = belief_filter.start(self.cell, range_bins(self.seen_range, config, distance_bin), config,
-                                              distance_bin)
+            self.belief = self._belief_start(self.cell, self.seen_range, self.belief_noise, config, distance_bin)
         return self.belief
+
+    @staticmethod
+    def _belief_start(cell: np.ndarray, seen: np.ndarray, noise: np.ndarray | None, config: WorldConfig,
+                      distance_bin: float) -> np.ndarray:
+        d = range_bins(seen, config, distance_bin)
+        if noise is not None:
+            return belief_filter.gaussian_start(cell, d, noise, config, distance_bin)
+        return belief_filter.start(cell, d, config, distance_bin)
+
+    def possible(self, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+        """The filter as `learner.task.belief.features` reads it (counts; the likelihood's mask of possible cells)."""
+        b = self.ensure_belief(config, distance_bin)
+        return belief_filter.gaussian_possible(b) if self.belief_noise is not None else b
 
     def restart_belief(self, rows: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> None:
         """After a respawn: the rows' belief starts over from their last reading (a no-op outside the belief mode)."""
         if self.belief is not None and len(rows):
-            self.belief[rows] = belief_filter.start(self.cell[rows], range_bins(self.seen_range[rows], config,
-                                                                                 distance_bin), config, distance_bin)
+            noise = None if self.belief_noise is None else self.belief_noise[rows]
+            self.belief[rows] = self._belief_start(self.cell[rows], self.seen_range[rows], noise, config, distance_bin)
 
     def memory(self, mode: str) -> list[tuple[np.ndarray, np.ndarray]]:
         """The (range change, previous action) columns `mode` observes, the latest first (as `Discrete.memory`)."""
@@ -134,7 +151,7 @@ def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0
     """The network inputs of a batch (`learner.task.observation.encode_rows`, the encoding of one state too)."""
     belief = None
     if mode == "belief":
-        belief = belief_filter.features(d.ensure_belief(config, distance_bin), d.cell, config)
+        belief = belief_filter.features(d.possible(config, distance_bin), d.cell, config)
     return encode_rows(d.cell[:, 0], d.cell[:, 1], range_bins(d.seen_range, config, distance_bin), d.memory(mode),
                        max(config.cells - 1, 1), distance_bins(config, distance_bin), belief)
 
@@ -161,7 +178,10 @@ def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: 
     d.seen_range = after
     if mode == "belief":
         # A row that found its mailbox ends its search (or respawns: `restart_belief`); the rest count this reading.
-        belief_filter.update(d.belief, before_cell, d.cell, range_bins(after, config), d.delta, config)
+        if d.belief_noise is not None:
+            belief_filter.gaussian_update(d.belief, d.cell, range_bins(after, config), d.belief_noise, config)
+        else:
+            belief_filter.update(d.belief, before_cell, d.cell, range_bins(after, config), d.delta, config)
     return m.found
 
 

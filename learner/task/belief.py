@@ -31,11 +31,11 @@ import numpy as np
 
 from flightsim.grid import cell_index, centre, centre_range, change_steps, max_bin, range_bins, round_bins
 from flightsim.world import WorldConfig
-from protocol.mailbox_posterior import cell_centres, posterior
 from protocol.state import BELIEF_FIELDS
 
 __all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "from_readings",
-           "belief_values", "encode_belief", "log_counts", "POSSIBLE_NATS", "reading_sigma", "GaussianFilter"]
+           "belief_values", "encode_belief", "log_counts", "POSSIBLE_NATS", "reading_sigma", "GaussianFilter",
+           "gaussian_update", "gaussian_start", "gaussian_possible", "gaussian_from_readings"]
 
 RULED_OUT = 1 << 20
 """Contradiction count of a cell the drone has stood on: more than any run of readings can give another cell."""
@@ -147,24 +147,61 @@ def reading_sigma(range_noise: float, distance_bin: float = 1.0) -> float:
     return math.sqrt(range_noise * range_noise + distance_bin * distance_bin / 12.0)
 
 
+def gaussian_update(log_lik: np.ndarray, cells: np.ndarray, d: np.ndarray, range_noise, config: WorldConfig,
+                    distance_bin: float = 1.0) -> None:
+    """Add, in place, one range bin `d` read at each row's cell to the (N, C) log-likelihoods, with the row's range
+    noise (a number or (N,)): `protocol.mailbox_posterior.posterior`'s Gaussian of the reading seen from the cell
+    centre, up to a constant per row, and the cells within the found radius ruled out (stood on)."""
+    _, dist, _ = _rows(cells, config, distance_bin)
+    noise = np.asarray(range_noise, dtype=float)
+    s = np.maximum(np.sqrt(noise * noise + distance_bin * distance_bin / 12.0), 1e-3)  # `reading_sigma`, batch-wide
+    reading = np.asarray(d, dtype=float).reshape(-1, 1) * distance_bin
+    log_lik -= 0.5 * ((dist - reading) / np.reshape(s, (-1, 1))) ** 2
+    log_lik[dist < config.found_radius] = -np.inf
+
+
+def gaussian_start(cells: np.ndarray, d: np.ndarray, range_noise, config: WorldConfig,
+                   distance_bin: float = 1.0) -> np.ndarray:
+    """(N, C) log-likelihoods after the first reading (`gaussian_update` from nothing)."""
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    log_lik = np.zeros((len(c), config.cells * config.cells))
+    gaussian_update(log_lik, c, d, range_noise, config, distance_bin)
+    return log_lik
+
+
+def gaussian_possible(log_lik: np.ndarray) -> np.ndarray:
+    """The contradiction-style mask `features` reads (0 possible, 1 not): the cells within POSSIBLE_NATS of each row's
+    best."""
+    return (log_lik < log_lik.max(axis=1, keepdims=True) - POSSIBLE_NATS).astype(np.int32)
+
+
+def gaussian_from_readings(readings: np.ndarray, range_noise: float, config: WorldConfig,
+                           distance_bin: float = 1.0) -> np.ndarray:
+    """(C,) log-likelihoods of a run of (north, east, range) readings as the observation saw them (cell by floor,
+    range bin), the `GaussianFilter` of that run."""
+    r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
+    cells = cell_index(r[:, :2], config).astype(np.int64)
+    d = range_bins(r[:, 2], config, distance_bin)
+    log_lik = np.zeros((1, config.cells * config.cells))
+    for t in range(len(r)):
+        gaussian_update(log_lik, cells[t:t + 1], d[t:t + 1], range_noise, config, distance_bin)
+    return log_lik[0]
+
+
 class GaussianFilter:
     """The belief of a noisy sensor: per cell, the summed Gaussian log-likelihood of the readings since the start
-    or the last find (one reading added per step, each by `protocol.mailbox_posterior.posterior` of that reading:
-    with a uniform prior the log of one reading's posterior is its log-likelihood up to a constant, and the cells
-    stood on are ruled out as there)."""
+    or the last find (`gaussian_update`, one reading added per step; the rollouts run the same rule batch-wide)."""
 
     def __init__(self, config: WorldConfig, range_noise: float, distance_bin: float = 1.0) -> None:
         self.config = config
         self.distance_bin = distance_bin
+        self.range_noise = range_noise
         self.sigma = reading_sigma(range_noise, distance_bin)
-        self.centres = cell_centres(config.size, config.cell)
-        self.log_lik = np.zeros(len(self.centres))
+        self.log_lik = np.zeros((1, config.cells * config.cells))
 
     def add(self, x: int, y: int, d: int) -> np.ndarray:
         """Count the range bin `d` read at cell (x, y); the (1, C) contradiction-style mask (0 possible, 1 not)
         that `features` reads."""
-        reading = np.array([[centre(x, self.config.cell), centre(y, self.config.cell), d * self.distance_bin]])
-        w = posterior(reading, self.centres, self.config.found_radius, self.sigma)
-        with np.errstate(divide="ignore"):  # a cell stood on (or one far beyond the float range) has weight 0
-            self.log_lik += np.log(w)
-        return (self.log_lik < self.log_lik.max() - POSSIBLE_NATS).astype(np.int32)[None, :]
+        gaussian_update(self.log_lik, np.array([[x, y]]), np.array([d]), self.range_noise, self.config,
+                        self.distance_bin)
+        return gaussian_possible(self.log_lik)

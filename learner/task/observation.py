@@ -178,6 +178,13 @@ class ObservationBuilder:
         self.discrete = self.discrete.after(self.mode, x, y, d, delta, action, belief)
         return self.observation()
 
+    def belief_filter(self) -> tuple[np.ndarray | None, float | None]:
+        """The filter behind the belief values, as the rollouts continue it (`learner.estimates.rollouts.Drones`):
+        (contradiction counts, None), or (log-likelihoods, the range noise they weigh readings with)."""
+        if self._gauss is not None:
+            return self._gauss.log_lik, self._gauss.range_noise
+        return self.belief, None
+
     def observation(self) -> np.ndarray:
         """The current observation as the network sees it."""
         return encode(self.mode, self.discrete, self.config, self.distance_bin)
