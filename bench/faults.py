@@ -3,12 +3,18 @@
     .venv/bin/python bench/faults.py                 # all campaigns, full size
     .venv/bin/python bench/faults.py links fuzz      # only these
     .venv/bin/python bench/faults.py --list
+    .venv/bin/python bench/faults.py --cluster ray   # each campaign a Ray task (docs/campaigns.md)
 
 Each campaign is its own script (`bench/faults_<name>.py`, runnable alone with its own options);
 this runner starts each one as a separate process, so a crash or a hang in one (each has a wall
 clock limit) is reported and the others still run. It ends with one table: campaign, exit code,
 wall time, and the script's last summary line. Figures go to docs/figures/faults-<name>.png and
 the tables to docs/faults/<name>.md (summary: docs/faults/README.md).
+
+With --cluster ray every campaign is a Ray task of its own (`xdrone.scenario.campaign`), all at once on
+a Ray started here or on the cluster at --address; a task's figures and tables written under docs/ come
+back to this checkout (on a node of another machine they were written in its checkout); its runs/ folder
+stays where it ran. The table lists the campaigns in the order asked, whichever ends first.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import time
 from pathlib import Path
 
 BENCH = Path(__file__).resolve().parent
+DOCS = BENCH.parent / "docs"
 CAMPAIGNS: dict[str, str] = {
     "links": "loss, latency, jitter, duplication, reordering and corruption on every link of a mission",
     "signing": "MAVLink 2 signing: unsigned, wrong key, replayed and right-key traffic",
@@ -58,12 +65,37 @@ def run_campaign(name: str, limit_s: float) -> tuple[int | None, float, str]:
             proc.wait(timeout=10)
 
 
+def campaign_task(name: str, limit_s: float) -> tuple[int | None, float, str, dict[str, bytes]]:
+    """run_campaign, and the files under docs/ it wrote (by path from docs/), for a driver on another machine."""
+    t0 = time.time()
+    code, wall, last = run_campaign(name, limit_s)
+    written = {str(p.relative_to(DOCS)): p.read_bytes() for p in sorted(DOCS.rglob("*"))
+               if p.is_file() and p.stat().st_mtime >= t0}
+    return code, wall, last, written
+
+
+def run_here(name: str, limit_s: float) -> tuple[int | None, float, str, dict[str, bytes]]:
+    """run_campaign in this process: its files are written already."""
+    return (*run_campaign(name, limit_s), {})
+
+
+class OneLineErrors(argparse.ArgumentParser):
+    """Usage errors on one line, exit status 2 (as `xdrone` reports them)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the chosen campaigns and print the summary table; exit 1 if any failed."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    from protocol.errors import XdroneError
+    from xdrone.scenario.campaign import add_cluster_arguments, check_cluster, run_units
+
+    ap = OneLineErrors(prog="faults.py", description=__doc__.splitlines()[0])
     ap.add_argument("campaigns", nargs="*", metavar="NAME", help=f"campaigns to run (default all: {', '.join(CAMPAIGNS)})")
     ap.add_argument("--list", action="store_true", help="list the campaigns and exit")
     ap.add_argument("--limit", type=float, default=LIMIT_S, help="wall-clock limit per campaign, seconds")
+    add_cluster_arguments(ap, "campaign")
     args = ap.parse_args(argv)
     if args.list:
         for name, what in CAMPAIGNS.items():
@@ -73,10 +105,23 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"faults.py: unknown campaign {unknown[0]!r}; choose from {', '.join(CAMPAIGNS)}", file=sys.stderr)
         return 2
+    names = args.campaigns or list(CAMPAIGNS)
     rows = []
-    for name in args.campaigns or list(CAMPAIGNS):
-        code, wall, last = run_campaign(name, args.limit)
-        rows.append((name, code, wall, last))
+    try:
+        check_cluster(args.cluster, args.address)
+        task = run_here if args.cluster == "local" else campaign_task
+        units = run_units(task, [(name, args.limit) for name in names], args.cluster, args.address, "faults",
+                          "campaigns", show_progress=args.cluster != "local")
+        for name, (code, wall, last, written) in zip(names, units):
+            for rel, data in written.items():
+                path = DOCS / rel
+                if not path.exists() or path.read_bytes() != data:  # ran on another machine
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    path.write_bytes(data)
+            rows.append((name, code, wall, last))
+    except XdroneError as exc:
+        print(f"faults.py: error: {exc}", file=sys.stderr)
+        return exc.exit_code
     print("\n| campaign | exit | wall s | summary |\n|---|---|---|---|")
     for name, code, wall, last in rows:
         print(f"| {name} | {'timeout' if code is None else code} | {wall:.0f} | {last} |")

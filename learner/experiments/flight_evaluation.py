@@ -4,32 +4,40 @@
 and hands each flight's log here. Per flight: the moves flown, the finds, the seconds and milliamp-hours the moves
 took (the flight log's mean per move times the moves: the take-off and landing are not the search's). Over the
 flights: episodic success (a find before the 150-step limit) and the mean of moves / shortest path (Manhattan, start
-cell to mailbox cell) over the successes; finds per 1000 moves over all flights; seconds and mAh per find.
+cell to the cell of the mailbox the search began with) over the successes; finds per 1000 moves over all flights; seconds and mAh per find.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from flightsim.world import WorldConfig
+from introspection.explainer import Explanation
+from learner.estimates.flight_audit import mailboxes_at
 
 __all__ = ["flight_record", "summarise", "format_table", "figure"]
 
 
 def flight_record(index: int, task: str, start: tuple[int, int], mailboxes: list[tuple[float, float]], log: dict,
-                  config: WorldConfig | None = None) -> dict[str, Any]:
-    """One flight's figures from its flight log (`learner.flight.pilot.FlightLog` as JSON)."""
+                  config: WorldConfig | None = None, explanations: Sequence[Explanation] = ()) -> dict[str, Any]:
+    """One flight's figures from its flight log (`learner.flight.pilot.FlightLog` as JSON) and its decisions.
+
+    The search's mailbox is the one its first decision's range reading came from (`mailboxes_at`, as the flight
+    audit scores it): the vehicle may find the list's first mailbox on the way to the start cell. Without
+    decisions (a flight that made none), the list's first."""
     cfg = config or WorldConfig()
     moves = len(log.get("steps", []))
     finds = int(log.get("finds", 0))
-    box = [int(math.floor(v / cfg.cell)) for v in mailboxes[0]]
+    first = tuple(float(v) for v in mailboxes_at(list(explanations), mailboxes)[0]) if explanations else mailboxes[0]
+    box = [int(math.floor(v / cfg.cell)) for v in first]
     shortest = abs(start[0] - box[0]) + abs(start[1] - box[1])
     spm, mah = log.get("seconds_per_move"), log.get("mah_per_move")
-    return {"flight": index, "task": task, "start": list(start), "mailbox": list(mailboxes[0]), "moves": moves,
+    return {"flight": index, "task": task, "start": list(start), "mailbox": list(first), "moves": moves,
             "finds": finds, "shortest": shortest,
             "seconds": None if spm is None else float(spm) * moves, "mah": None if mah is None else float(mah) * moves,
             "ended_by": log.get("ended_by", ""), "error": log.get("error", "")}

@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=None,
                    help="non-episodic: moves per mission (default 200); episodic missions fly one episode")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/evaluate-<model>-<time>)")
+    from xdrone.scenario.campaign import add_cluster_arguments
+
+    add_cluster_arguments(p)
 
 
 def wind(text: str | None) -> tuple[float, float]:
@@ -39,34 +42,26 @@ def wind(text: str | None) -> tuple[float, float]:
 
 
 def fly(agent, flights: int, range_noise: float, wind_sg: tuple[float, float], seed: int, steps: int | None,
-        out: Path) -> list[dict]:
-    """Fly the missions (the layouts and mission files of `xdrone fidelity --flight`); one record per flight."""
-    import numpy as np
-
+        out: Path, cluster: str = "local", address: str | None = None, show_progress: bool = True) -> list[dict]:
+    """Fly the missions (the layouts and mission files of `xdrone fidelity --flight`, here or on Ray); one record
+    per flight, in flight order."""
     from flightsim.world import WorldConfig
+    from introspection.explainer import Explainer
+    from introspection.replay import replay_log
     from learner.experiments.flight_evaluation import flight_record
-    from xdrone.scenario.file import load_scenario
-    from xdrone.scenario.flight_fidelity import NON_EPISODIC_STEPS, FlightSettings, layout, mission_toml
-    from xdrone.scenario.launcher import run_scenario
+    from xdrone.scenario.campaign import fly_missions
+    from xdrone.scenario.flight_fidelity import FlightSettings, plan
 
     settings = FlightSettings(flights, seed, range_noise, wind_sg, 0)
     config = WorldConfig(respawn=(agent.task == "non-episodic"))
-    rng = np.random.default_rng(seed)
+    planned = plan(agent.task, Path(agent.path), settings, out, "evaluate", steps)
     records = []
-    for i in range(flights):
-        boxes, start = layout(agent.task, config, rng)
-        direction = float(rng.uniform(0.0, 360.0))
-        folder = out / f"flight-{i:03d}"
-        folder.mkdir(parents=True, exist_ok=True)
-        text = mission_toml(f"evaluate-{i:03d}", Path(agent.path).resolve(), agent.task, seed * 1000 + i, boxes, start,
-                            settings, direction)
-        if agent.task == "non-episodic" and steps is not None:
-            text = text.replace(f"steps = {NON_EPISODIC_STEPS}", f"steps = {steps}")
-        toml = folder / "mission.toml"
-        toml.write_text(text)
-        run = run_scenario(load_scenario(toml), folder)
+    runs = fly_missions([p.mission for p in planned], cluster, address, "evaluate", show_progress)
+    for i, (p, run) in enumerate(zip(planned, runs)):
         log = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {}
-        rec = flight_record(i, agent.task, start, boxes, log, config)
+        # the decisions as the station had them: their readings tell which mailbox of the list the search began at
+        expl = replay_log(run.tlog, Explainer()).explanations if run.tlog.exists() else []
+        rec = flight_record(i, agent.task, p.start, p.mailboxes, log, config, expl)
         rec["error"] = rec["error"] or run.pilot_error or run.child_failure or ""
         records.append(rec)
         print(f"flight {i + 1}/{flights}: {rec['moves']} moves, {rec['finds']} find{'' if rec['finds'] == 1 else 's'}"
@@ -86,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise XdroneError(f"--out {args.out} is a file; give a folder")
     wind_sg = wind(args.wind)
+    from xdrone.scenario.campaign import check_cluster
+
+    check_cluster(args.cluster, args.address)
     from learner.dqn.model_io import load_agent
 
     agent = load_agent(args.model)
@@ -96,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from learner.experiments.flight_evaluation import figure, format_table, summarise
 
     t0 = time.perf_counter()
-    records = fly(agent, args.flight, args.range_noise, wind_sg, args.seed, args.steps, out)
+    records = fly(agent, args.flight, args.range_noise, wind_sg, args.seed, args.steps, out, args.cluster, args.address)
     result = {"model": str(agent.path), "task": agent.task, "obs_mode": agent.obs_mode, "range_noise": args.range_noise,
               "wind": list(wind_sg), "seed": args.seed, "records": records,
               "summary": summarise(agent.task, records)}
@@ -105,5 +103,6 @@ def run(args: argparse.Namespace) -> int:
     (out / "evaluation.md").write_text(table + "\n")
     figure(out / "evaluation.png", result)
     print(table)
-    print(f"evaluate: {args.flight} flights in {time.perf_counter() - t0:.0f} s; output: {out}")
+    where = "" if args.cluster == "local" else " on Ray"
+    print(f"evaluate: {args.flight} flights{where} in {time.perf_counter() - t0:.0f} s; output: {out}")
     return 0

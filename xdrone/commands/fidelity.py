@@ -26,6 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wind", default=None, metavar="S,G", help="with --flight: mean wind S and gust G in m/s")
     p.add_argument("--step-budget", type=int, default=0, metavar="K",
                    help="with --flight: the missions' step budget (0 = none)")
+    from xdrone.scenario.campaign import add_cluster_arguments
+
+    add_cluster_arguments(p, "mission (with --flight)")
 
 
 def _wind(text: str | None) -> tuple[float, float]:
@@ -59,7 +62,12 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"--step-budget must be 0 (none) or more steps, got {args.step_budget}")
     if args.flight is None and (args.wind is not None or args.step_budget):
         raise XdroneError("--wind and --step-budget apply to flights: add --flight N")
+    if args.flight is None and (args.cluster != "local" or args.address is not None):
+        raise XdroneError("--cluster and --address apply to flights: add --flight N")
     wind = _wind(args.wind)
+    from xdrone.scenario.campaign import check_cluster
+
+    check_cluster(args.cluster, args.address)
     from learner.estimates.fidelity import FidelitySettings, run_fidelity
     from learner.dqn.model_io import load_agent
 
@@ -71,9 +79,11 @@ def run(args: argparse.Namespace) -> int:
         flight = FlightSettings(args.flight, args.seed, args.range_noise, wind, args.step_budget)
         t0 = time.perf_counter()
         result = fly_audit(agent.path, agent.task, agent.obs_mode, agent.model, flight, out,
-                           say=lambda msg: print(f"fidelity: {msg}", flush=True))
+                           say=lambda msg: print(f"fidelity: {msg}", flush=True), cluster=args.cluster,
+                           address=args.address)
         print(format_flight(result))
-        print(f"fidelity: {args.flight} flights in {time.perf_counter() - t0:.0f} s; output: {out}")
+        where = "" if args.cluster == "local" else " on Ray"
+        print(f"fidelity: {args.flight} flights{where} in {time.perf_counter() - t0:.0f} s; output: {out}")
         return 0
     settings = FidelitySettings(args.states, args.seed, args.sigma, args.range_noise, args.repeats)
     t0 = time.perf_counter()

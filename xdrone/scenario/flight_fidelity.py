@@ -4,6 +4,8 @@ Each mission is a real run of `xdrone mission` (vehicle, pilot and station as pr
 `--speedup max`), with a random mailbox layout and start drawn from the seed, and the sensor noise,
 wind and step budget asked for. The station's explanations are regenerated from each flight's tlog
 (the replay is identical to the live station) and scored by `learner.estimates.flight_audit`.
+With `--cluster ray` the missions fly at once as Ray tasks (`xdrone.scenario.campaign`) and are scored
+in flight order as they come back, so the figures are the local run's.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Callable
 import numpy as np
 
 from flightsim.world import WorldConfig
+from xdrone.scenario.campaign import Mission, fly_missions
 
 NON_EPISODIC_STEPS = 200
 """Steps a non-episodic flight searches for (without a step budget)."""
@@ -68,36 +71,58 @@ def mission_toml(name: str, model: Path, task: str, seed: int, boxes: list, star
         "[run]", run, ""])
 
 
+@dataclass(frozen=True)
+class Planned:
+    """One flight of a campaign: the mission to fly and the layout it flies."""
+
+    mission: Mission
+    mailboxes: list[tuple[float, float]]
+    start: tuple[int, int]
+
+
+def plan(task: str, model_path: Path, settings: FlightSettings, out: Path, name: str,
+         steps: int | None = None) -> list[Planned]:
+    """The campaign's missions, drawn from the seed in order: layout, start and wind direction per flight.
+
+    `steps` replaces a non-episodic mission's step count (`xdrone evaluate --steps`)."""
+    config = WorldConfig(respawn=(task == "non-episodic"))
+    rng = np.random.default_rng(settings.seed)
+    model = model_path.resolve()
+    planned = []
+    for i in range(settings.flights):
+        boxes, start = layout(task, config, rng)
+        direction = float(rng.uniform(0.0, 360.0))
+        text = mission_toml(f"{name}-{i:03d}", model, task, settings.seed * 1000 + i, boxes, start, settings, direction)
+        if task == "non-episodic" and steps is not None and not settings.step_budget:
+            text = text.replace(f"steps = {NON_EPISODIC_STEPS}", f"steps = {steps}")
+        planned.append(Planned(Mission(text, out / f"flight-{i:03d}", model), boxes, start))
+    return planned
+
+
 def fly_audit(model_path: Path, task: str, obs_mode: str, model, settings: FlightSettings, out: Path,
-              say: Callable[[str], None] = print) -> dict:
-    """Fly the missions, score them, write fidelity.json and reliability.png into `out`; return the figures."""
+              say: Callable[[str], None] = print, cluster: str = "local", address: str | None = None,
+              show_progress: bool = True) -> dict:
+    """Fly the missions (here or on Ray), score them, write fidelity.json and reliability.png into `out`."""
     from introspection.explainer import Explainer
     from introspection.replay import replay_log
     from learner.estimates.flight_audit import Flight, Scored, score_flight, summarise
     from learner.estimates.rollouts import greedy_layers
-    from xdrone.scenario.file import load_scenario
-    from xdrone.scenario.launcher import run_scenario
 
     config = WorldConfig(respawn=(task == "non-episodic"))
     layers = greedy_layers(model)
     scored = Scored()
-    rng = np.random.default_rng(settings.seed)
     # the scoring's own stream: the flights' layouts must not depend on how many draws the truth takes
     truth_rng = np.random.default_rng([settings.seed, 1])
     flights = []
     out.mkdir(parents=True, exist_ok=True)
-    for i in range(settings.flights):
-        boxes, start = layout(task, config, rng)
-        direction = float(rng.uniform(0.0, 360.0))
-        folder = out / f"flight-{i:03d}"
-        folder.mkdir(parents=True, exist_ok=True)
-        toml = folder / "mission.toml"
-        toml.write_text(mission_toml(f"fidelity-{i:03d}", model_path.resolve(), task, settings.seed * 1000 + i, boxes,
-                                     start, settings, direction))
-        run = run_scenario(load_scenario(toml), folder)
+    planned = plan(task, model_path, settings, out, "fidelity")
+    runs = fly_missions([p.mission for p in planned], cluster, address, "fidelity", show_progress)
+    # scored in flight order whatever order Ray finishes them in: the truth's stream runs through the flights
+    for i, (p, run) in enumerate(zip(planned, runs)):
+        boxes, start = p.mailboxes, p.start
         log = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {}
         expl = replay_log(run.tlog, Explainer()).explanations if run.tlog.exists() else []
-        f = Flight(expl, log, boxes, settings.range_noise, 0.0, toml.name)
+        f = Flight(expl, log, boxes, settings.range_noise, 0.0, "mission.toml")
         score_flight(f, layers, obs_mode, config, scored, truth_rng)
         flights.append({"flight": i, "start": list(start), "mailbox": list(boxes[0]), "steps": len(log.get("steps", [])),
                         "finds": log.get("finds", 0), "ended_by": log.get("ended_by", ""), "decisions": len(expl),

@@ -1,0 +1,148 @@
+"""Flight campaigns here or on Ray (`xdrone.scenario.campaign`): the same flights, the same figures, one-line errors.
+
+The Ray tests share one local Ray (2 CPUs, started once: its start-up is the slow part) and fly
+two short missions per campaign, here and on Ray, comparing what the commands write.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import sys
+from pathlib import Path
+
+import pytest
+
+from cli_support import one_line_error, run_in_process
+from protocol.errors import XdroneError
+from learner.dqn.model_io import load_agent
+from xdrone.commands.evaluate import wind
+from xdrone.scenario.campaign import check_cluster, run_units
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "mission_files" / "models"
+
+
+def _closed_port() -> int:
+    """A TCP port on 127.0.0.1 where nothing listens (bound, then closed)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _faults(*args: str, capsys) -> tuple[int, str]:
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import faults
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    try:
+        code = faults.main(list(args))
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["evaluate", "--model", str(MODELS / "episodic-belief"), "--flight", "1"],
+                                     ["fidelity", "--model", str(MODELS / "episodic-belief"), "--flight", "1"]])
+def test_bad_cluster_options_are_one_line(command):
+    """--cluster foo, --address without --cluster ray, an address where no Ray answers: one line, exit 2, no flight."""
+    one_line_error(run_in_process(*command, "--cluster", "foo"), "--cluster", "invalid choice: 'foo'")
+    one_line_error(run_in_process(*command, "--address", "127.0.0.1:6379"), "--address needs --cluster ray")
+    port = _closed_port()
+    one_line_error(run_in_process(*command, "--cluster", "ray", "--address", f"127.0.0.1:{port}"),
+                   "no Ray cluster answers at --address", str(port))
+    one_line_error(run_in_process(*command, "--cluster", "ray", "--address", "nowhere"), "HOST:PORT")
+
+
+def test_the_grid_audit_refuses_a_cluster():
+    """The grid audit runs in one process: a cluster option there says so."""
+    one_line_error(run_in_process("fidelity", "--model", str(MODELS / "episodic-belief"), "--cluster", "ray"),
+                   "add --flight N")
+
+
+def test_the_fault_runner_refuses_bad_cluster_options(capsys):
+    code, err = _faults("--cluster", "foo", "links", capsys=capsys)
+    assert code == 2 and "invalid choice: 'foo'" in err and err.strip().count("\n") == 0
+    code, err = _faults("--address", "10.0.0.1:6379", "links", capsys=capsys)
+    assert code == 2 and "--address needs --cluster ray" in err and err.strip().count("\n") == 0
+    code, err = _faults("--cluster", "ray", "--address", f"127.0.0.1:{_closed_port()}", "links", capsys=capsys)
+    assert code == 2 and "no Ray cluster answers" in err and err.strip().count("\n") == 0
+
+
+def test_check_cluster_names_the_problem():
+    with pytest.raises(XdroneError, match="--cluster must be one of local, ray"):
+        check_cluster("foo", None)
+    check_cluster("local", None)  # the default asks nothing of Ray
+
+
+def test_local_units_run_in_order():
+    assert list(run_units(wind, [("8,3",), ("0,1",)], show_progress=False)) == [(8.0, 3.0), (0.0, 1.0)]
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray")
+    from learner.experiments.sweep_ray import WORKER_ENV
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": WORKER_ENV})
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+@pytest.mark.slow
+def test_ray_units_come_back_in_order(local_ray):
+    """Submitted at once, yielded in the order asked, the caller's Ray left running; a task's error is one line."""
+    asked = [("8,3",), ("0,0",), ("12.5,1",)]
+    assert list(run_units(wind, asked, "ray", show_progress=False)) == [(8.0, 3.0), (0.0, 0.0), (12.5, 1.0)]
+    with pytest.raises(XdroneError, match="^--wind must be two numbers S,G in m/s .*, got 'x'$"):
+        list(run_units(wind, [("1,1",), ("x",)], "ray", show_progress=False))
+    assert local_ray.is_initialized()
+
+
+UNREPEATED = ("lockstep", "estimate_timing", "delivery", "mah_per_move", "mah")
+"""What differs between two runs of one seeded mission even one after another here: the wall-clock bookkeeping
+(lockstep resends, estimate timings) and the battery's consumed mAh the pilot reads (180 and 183 mAh for one
+flight in two local runs), so not the campaign's doing. Everything the flight did is compared."""
+
+
+def _without_timing(doc: dict) -> dict:
+    return {k: v for k, v in doc.items() if k not in UNREPEATED}
+
+
+@pytest.mark.slow
+def test_flight_fidelity_on_ray_equals_the_local_run(tmp_path, local_ray):
+    """Two budgeted flights at 0.5 m range noise: fidelity.json and every flight's log are the local run's."""
+    from xdrone.scenario.flight_fidelity import FlightSettings, fly_audit
+
+    agent = load_agent(MODELS / "episodic-belief")
+    settings = FlightSettings(2, seed=5, range_noise=0.5, step_budget=8)
+    docs = {}
+    for cluster in ("local", "ray"):
+        fly_audit(agent.path, agent.task, agent.obs_mode, agent.model, settings, tmp_path / cluster,
+                  say=lambda _: None, cluster=cluster, show_progress=False)
+        docs[cluster] = json.loads((tmp_path / cluster / "fidelity.json").read_text())
+    assert docs["ray"] == docs["local"]
+    assert [f["error"] for f in docs["ray"]["flights"]] == ["", ""] and docs["ray"]["decisions"] == 16
+    for i in range(2):
+        logs = [json.loads((tmp_path / c / f"flight-{i:03d}" / "flight.json").read_text()) for c in ("local", "ray")]
+        assert _without_timing(logs[0]) == _without_timing(logs[1])
+        assert (tmp_path / "ray" / f"flight-{i:03d}" / "session.tlog").stat().st_size > 10_000
+        assert (tmp_path / "ray" / f"flight-{i:03d}" / "mission.toml").read_text() == \
+            (tmp_path / "local" / f"flight-{i:03d}" / "mission.toml").read_text()
+
+
+@pytest.mark.slow
+def test_flight_evaluation_on_ray_equals_the_local_run(tmp_path, local_ray):
+    """Two short non-episodic flights: the evaluation's records and summary are the local run's."""
+    from learner.experiments.flight_evaluation import summarise
+    from xdrone.commands.evaluate import fly
+
+    agent = load_agent(MODELS / "non-episodic-history")
+    records = {c: fly(agent, 2, 0.5, (0.0, 0.0), 3, 8, tmp_path / c, c, show_progress=False) for c in ("local", "ray")}
+    assert [_without_timing(r) for r in records["ray"]] == [_without_timing(r) for r in records["local"]]
+    assert [r["moves"] for r in records["ray"]] == [8, 8] and all(r["error"] == "" for r in records["ray"])
+    summary = {c: _without_timing(summarise(agent.task, records[c])) for c in records}
+    assert summary["ray"] == summary["local"] and "finds_per_1000_moves" in summary["ray"]
