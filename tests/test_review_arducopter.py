@@ -50,8 +50,8 @@ def test_packets_of_an_older_message_definition_are_not_called_damage(tmp_path):
     assert r.mismatched == {142: len(bad)} == {142: 283}
     assert r.replay.bad_bytes == sum(TIMESTAMP_BYTES + len(m.data) for m in bad)
     html = write_review(DATA, tmp_path / "p.html").read_text()
-    assert f"Unread messages: skipped {r.replay.bad_bytes} of {r.replay.size} bytes in 283 whole packets of " \
-           "message id 142 (283 packets)" in html and "Damaged log" not in html
+    assert f"Unread messages: skipped {r.replay.bad_bytes} of {r.replay.size} bytes, 283 packets of message id " \
+           "142: whole packets whose checksum fails" in html and "Damaged log" not in html
     # the same log with noise over its middle is damaged, and says so
     raw = bytearray(DATA.read_bytes())
     raw[len(raw) // 2:len(raw) // 2 + 3000] = bytes((k * 37 + 11) % 256 for k in range(3000))

@@ -99,11 +99,11 @@ def header(r: Review, size: int) -> str:
         notes.append("<p class='no-decisions' style='color:#b00;font-weight:bold;margin:2px 0'>This log holds no agent "
                      "decisions (no DEBUG_FLOAT_ARRAY \"xrl\"): only its telemetry is shown.</p>")
     if r.mismatched:
-        ids = ", ".join(f"{k} ({n} packets)" for k, n in sorted(r.mismatched.items()))
+        ids = ", ".join(f"{n} packets of message id {k}" for k, n in sorted(r.mismatched.items()))
         notes.append(f"<p class='damage' style='color:#a60;font-weight:bold;margin:2px 0'>Unread messages: skipped "
-                     f"{rep.bad_bytes} of {rep.size} bytes in {rep.bad_packets} whole packets of message id {ids} "
-                     "whose checksum fails with this reader's definition of the message (another dialect or an older "
-                     "definition); the rest of the log read cleanly.</p>")
+                     f"{rep.bad_bytes} of {rep.size} bytes, {ids}: whole packets whose checksum fails with this "
+                     "reader's definition of the message (another dialect or an older definition); the rest of the "
+                     "log read cleanly.</p>")
     elif rep.bad_bytes or rep.bad_packets:
         share = 100.0 * rep.bad_bytes / max(1, rep.size)
         notes.append(f"<p class='damage' style='color:#b00;font-weight:bold;margin:2px 0'>Damaged log: skipped "
