@@ -24,10 +24,12 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from introspection.explainer import Explainer, Explanation
-from introspection.once import SeenDecisions
+from introspection.once import InOrder, SeenDecisions
 from introspection.questions import Questions
 from introspection.tlog import TlogWriter
 from protocol.decision import DECISION_NAME, Decision, array_name
+from protocol.decision_ack import MAX_ACK_STEPS, Ack, Request, Status, decode
+from protocol.decision_ack import message as delivery_message
 from protocol.decision_extension import EXTENSION_NAME, DecisionExtension
 from protocol.mavlink import STATION_COMPID, STATION_SYSID, gcs_heartbeat, mavlink, mavutil, recv_datagram
 from protocol.signing import REJECTED, rejection_kind
@@ -35,6 +37,12 @@ from protocol.statustext import Reassembler, TextIds, statustext_messages
 
 HEARTBEAT_PERIOD = 1.0
 """Seconds between our heartbeats (wall clock: it tells other processes we are alive)."""
+HELLOS = 3
+"""Heartbeats at start-up that go with a broadcast REQUEST of no step: pilots that keep their decisions say
+their STATUS, and the station asks for what it missed (docs/interfaces.md, "Delivery of decisions")."""
+ACK_FOR_S = 30.0
+"""A pilot heard within this many seconds gets the station's acknowledgement again with each heartbeat (a lost
+acknowledgement is repaired without the pilot resending)."""
 
 
 def explanation_messages(explanation: Explanation, text_ids: TextIds) -> list[Any]:
@@ -72,6 +80,10 @@ class Station:
         """Explanations by step, answering "why not" COMMAND_LONGs (introspection/questions.py)."""
         self.seen = SeenDecisions()
         """Decisions already explained; `seen.repeats` counts the duplicates ignored."""
+        self.order = InOrder()
+        """Each pilot's decisions in step order, the missing ones asked for (`order.counts` says what it took)."""
+        self._hellos = HELLOS
+        self._lost_said = 0
         self.messages = 0
         self.bad_bytes = 0
         self.rejected = dict.fromkeys(REJECTED, 0)
@@ -101,12 +113,43 @@ class Station:
             self.tlog.flush()
 
     def heartbeat(self, now: float | None = None) -> None:
-        """Send our heartbeat when it is due."""
+        """Send our heartbeat when it is due (with it, at start-up a hello, then the pilots' acknowledgements)."""
         now = time.monotonic() if now is None else now
         if now >= self._next_heartbeat:
             self._next_heartbeat = now + HEARTBEAT_PERIOD
             # Recorded too, so the log shows the station was there (MAVProxy logs its own heartbeats).
             self.send(gcs_heartbeat())
+            if not self._outputs:
+                return
+            if self._hellos > 0:
+                self._hellos -= 1
+                self.send(delivery_message(Request(0)))
+            for source, pilot in self.order.pilots.items():
+                if pilot.flight is not None and now - pilot.heard < ACK_FOR_S:
+                    self._ack(source)
+
+    def service(self, now: float | None = None) -> None:
+        """Ask the pilots for the decisions missing before the ones held; explain what giving up on a gap releases."""
+        if not self._outputs:
+            return
+        requests, released = self.order.due(time.monotonic() if now is None else now)
+        for source, flight, steps in requests:
+            self.send(delivery_message(Request(flight, tuple(steps)), source))
+        self._explain_all(released)
+        self._say_lost()
+
+    def _ack(self, source: tuple[int, int], step: int | None = None) -> None:
+        """Acknowledge to a pilot what the station has: every step below `below`, the held ones, `step`."""
+        flight, below, held = self.order.ack(source)
+        steps = held if step is None or step < below or step in held else (step,) + held
+        self.send(delivery_message(Ack(flight, below, steps[:MAX_ACK_STEPS]), source))
+
+    def _say_lost(self) -> None:
+        lost = self.order.counts.lost
+        if lost > self._lost_said:
+            self.on_warning(f"gave up on {lost - self._lost_said} decision(s) the pilot did not send again "
+                            f"({lost} lost in all)")
+            self._lost_said = lost
 
     # -- receiving ---------------------------------------------------------------------------
     def handle(self, msg: Any) -> None:
@@ -125,8 +168,15 @@ class Station:
             return  # our own messages echoed back (e.g. by a router): already recorded when sent
         self.messages += 1
         self.last_message_time = time.monotonic()
-        if self.tlog is not None:
-            self.tlog.write(msg, getattr(msg, "_timestamp", None))
+        name = array_name(msg)  # None for every message but DEBUG_FLOAT_ARRAY
+        if name == DECISION_NAME:
+            self._decision(msg)  # recorded when it is explained: the log holds decisions in the order explained
+            if self.on_message is not None:
+                self.on_message(msg)
+            return
+        self._record(msg)
+        if mtype == "TUNNEL" and self._outputs:
+            self._delivery(msg)
         if mtype == "STATUSTEXT" and msg.get_srcComponent() != STATION_COMPID:
             whole = self._heard.add(msg)
             closing = self.explainer.closing(whole.text) if whole is not None else None
@@ -137,7 +187,6 @@ class Station:
                     self.tlog.flush()
         if mtype == "COMMAND_LONG" and Questions.addressed(msg, self.sysid, self.compid):
             self._reply(self.questions.command_reply(msg, self.text_ids))
-        name = array_name(msg)  # None for every message but DEBUG_FLOAT_ARRAY
         if name == EXTENSION_NAME:
             try:
                 self.explainer.note_extension(DecisionExtension.from_message(msg),
@@ -145,21 +194,66 @@ class Station:
             except ValueError as exc:
                 self.on_warning(f"ignored a bad decision extension from {msg.get_srcSystem()}/"
                                 f"{msg.get_srcComponent()}: {exc}")
-        if name == DECISION_NAME and self.seen.first_time(msg):
-            try:
-                decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
-                explanation = self.explainer.explain(decision, (msg.get_srcSystem(), msg.get_srcComponent()))
-            except ValueError as exc:
-                self.bad_decisions += 1
-                self.on_warning(f"ignored a bad decision from {msg.get_srcSystem()}/{msg.get_srcComponent()}: {exc}")
-                return
-            self.decisions += 1
-            self.questions.add(explanation)
-            self.emit(explanation)
-            if self.on_explanation is not None:
-                self.on_explanation(explanation)
         if self.on_message is not None:
             self.on_message(msg)
+
+    def _record(self, msg: Any) -> None:
+        if self.tlog is not None:
+            self.tlog.write(msg, getattr(msg, "_timestamp", None))
+
+    def _decision(self, msg: Any) -> None:
+        """A decision arrived: acknowledged, then explained now, or held until the steps before it came."""
+        source = (msg.get_srcSystem(), msg.get_srcComponent())
+        first = self.seen.first_time(msg)
+        try:
+            step = Decision.from_message(msg).step
+        except ValueError:
+            self._explain_all([(msg, first)])  # refused (and said) once, as the replay refuses it
+            return
+        if not first:
+            if self._outputs:
+                self._ack(source, step)  # a resend: its acknowledgement was lost
+            if not self.order.copy(source, step, msg):
+                self._record(msg)
+            return
+        ready = self.order.arrive(source, step, msg, time.monotonic()) if self._outputs else [(msg, True)]
+        if self._outputs:
+            self._ack(source, step)
+        self._explain_all(ready)
+
+    def _explain_all(self, ready: list[tuple[Any, bool]]) -> None:
+        """Record each message and explain those marked (a held decision's copies are only recorded)."""
+        for msg, explain in ready:
+            if self.tlog is not None:  # stamped now: a held decision is recorded when it is explained
+                self.tlog.write(msg)
+            if explain:
+                self._explain(msg)
+
+    def _explain(self, msg: Any) -> None:
+        source = (msg.get_srcSystem(), msg.get_srcComponent())
+        try:
+            decision = Decision.from_message(msg)  # one decoder for live and replay: the same decisions refused
+            explanation = self.explainer.explain(decision, source)
+        except ValueError as exc:
+            self.bad_decisions += 1
+            self.on_warning(f"ignored a bad decision from {source[0]}/{source[1]}: {exc}")
+            return
+        self.decisions += 1
+        self.questions.add(explanation)
+        self.emit(explanation)
+        if self.on_explanation is not None:
+            self.on_explanation(explanation)
+
+    def _delivery(self, msg: Any) -> None:
+        """A pilot's STATUS: it keeps its decisions; from now on they are explained in step order."""
+        try:
+            item = decode(msg)
+        except ValueError as exc:
+            self.on_warning(f"ignored a bad delivery message from {msg.get_srcSystem()}: {exc}")
+            return
+        if isinstance(item, Status):
+            source = (msg.get_srcSystem(), msg.get_srcComponent())
+            self._explain_all(self.order.status(source, item.flight, item.latest, time.monotonic()))
 
     def _reply(self, msgs: list[Any]) -> None:
         for out in msgs:
@@ -231,5 +325,6 @@ class Station:
                 return "eof"
             self.heartbeat(now)
             self.poll(0.05)
+            self.service()
             if on_tick is not None:
                 on_tick()

@@ -104,3 +104,37 @@ def check_moves(commanded: list[tuple[float, float]], changes: list) -> MoveChec
             result.unexpected.append(record)
     result.missing += len(commanded) - i
     return result
+
+
+def link_counts(relays: dict[str, dict]) -> dict[str, dict]:
+    """What each faulted link carried, per direction: datagrams sent into it, lost on it, received at its far end.
+
+    `relays` are the relays' stats (linkfaults.engine.Relay.stats); "to_vehicle" is what the client (pilot,
+    station, monitor) sent the vehicle, "from_vehicle" what the vehicle sent it.
+    """
+    out: dict[str, dict] = {}
+    for name, stats in relays.items():
+        dirs = stats.get("directions", {})
+        row = {}
+        for key, direction in (("to_vehicle", "forward"), ("from_vehicle", "back")):
+            d = dirs.get(direction, {})
+            sent, lost = int(d.get("in", 0)), int(d.get("dropped", 0))
+            row[key] = {"sent": sent, "lost": lost, "received": int(d.get("out", 0)),
+                        "lost_share": round(lost / sent, 3) if sent else 0.0}
+        out[name] = row
+    return out
+
+
+def delivery_accounting(decisions: dict, delivery: dict, tlog_steps: set[int]) -> dict:
+    """How the flown decisions got to the station's log: sent once, resent (recovered when then in the log), lost.
+
+    `delivery` is the flight log's record of the pilot's outbox (learner/flight/outbox.py); a log without one
+    (a pilot that sent each decision once) resent nothing.
+    """
+    resent = set(delivery.get("resent_steps", ())) | set(delivery.get("requested_steps", ()))
+    flown = range(decisions["flown"])
+    recovered = sorted(k for k in flown if k in resent and k in tlog_steps)
+    return {"resends": int(delivery.get("resends", 0)), "answered_requests": int(delivery.get("requested", 0)),
+            "recovered": len(recovered), "recovered_steps": recovered[:100],
+            "unacknowledged": len(delivery.get("unacknowledged_steps", ())),
+            "ack_wait_s": float(delivery.get("wait_s", 0.0)), "round_trip_s": delivery.get("round_trip_s")}

@@ -11,7 +11,8 @@ from introspection.replay import iter_log, replay_log, summary, write_csv
 from protocol.mavlink import VEHICLE_SYSID
 from xdrone.scenario.file import Scenario
 from xdrone.scenario.launcher import ScenarioRun
-from xdrone.scenario.link_report import check_moves, commanded_targets, decision_accounting
+from xdrone.scenario.link_report import (check_moves, commanded_targets, decision_accounting, delivery_accounting,
+                                        link_counts)
 
 
 @dataclass
@@ -73,8 +74,9 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
     onboard = run.onboard
     decisions = decision_accounting(flight["steps"], [x.decision.step for x in replay.explanations] if replay else [],
                                     onboard.decisions if onboard is not None else None)
-    interrupted_decision(decisions, flight.get("interrupted_step"),
-                         {x.decision.step for x in replay.explanations} if replay else set())
+    tlog_steps = {x.decision.step for x in replay.explanations} if replay else set()
+    interrupted_decision(decisions, flight.get("interrupted_step"), tlog_steps)
+    decisions["delivery"] = delivery_accounting(decisions, flight.get("delivery") or {}, tlog_steps)
     moves = None
     if s.faults is not None:
         checks.append(Check("every decision in the tlog or counted as lost", True,
@@ -97,7 +99,8 @@ def build_report(s: Scenario, run: ScenarioRun) -> dict:
         "refused_moves": len(flight["refusals"]), "explanations": explanations,
         "monitor_texts_seen": len(run.monitor_texts), "fence_excursion_m": round(excursion, 3),
         "replay": rep_summary, "decisions": decisions, "lost_decisions": decisions["lost"], "moves": moves,
-        "links": run.relays, "gps_dropout": run.gps_dropout,
+        "recovered_decisions": decisions["delivery"]["recovered"],
+        "links": run.relays, "link_counts": link_counts(run.relays), "gps_dropout": run.gps_dropout,
         "artefacts": {"tlog": str(run.tlog), "flight_log": str(run.flight_log), "out": str(run.out),
                       "decisions_csv": str(decisions_csv) if decisions_csv else None},
     }
