@@ -97,8 +97,8 @@ def on_policy(layers: list, task: str, mode: str, config: WorldConfig, n: int, r
             seg[rows] = t + 1
     pick = (rng.random(n) * end).astype(np.int64)
     rows = np.arange(n)
-    state = Drones(*(None if name == "belief" else np.stack([getattr(snaps[t], name)[i] for i, t in enumerate(pick)])
-                     for name in FIELDS))
+    state = Drones(*(None if name == "belief" or getattr(snaps[0], name) is None
+                     else np.stack([getattr(snaps[t], name)[i] for i, t in enumerate(pick)]) for name in FIELDS))
     start = np.array([segs[t][i] for i, t in enumerate(pick)])
     history = [reads[start[i]:pick[i] + 1, i].copy() for i in rows]
     if mode == "belief":
@@ -131,7 +131,7 @@ def off_policy(task: str, mode: str, config: WorldConfig, n: int, rng: np.random
             c2, b2 = _starts(len(redo), config, rng)
             fresh = Drones.start(c2, b2, config, range_noise, rng)
             for name in FIELDS:
-                if name != "belief":  # restarted from the fresh reading below
+                if name != "belief" and getattr(d, name) is not None:  # the belief restarts from the fresh reading
                     getattr(d, name)[redo] = getattr(fresh, name)
             d.restart_belief(redo, config)
             for j, i in enumerate(redo):
