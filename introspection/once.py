@@ -105,6 +105,7 @@ class InOrder:
                 self.pilots[source] = p = Pilot(heard=now, done=set(p.out_of_order))
             p.flight = flight
         p.latest = max(p.latest, latest)
+        self._missing(p, now)
         return out + self._release(p)
 
     def arrive(self, source: tuple[int, int], step: int, msg: Any, now: float) -> list[tuple[Any, bool]]:
@@ -116,14 +117,15 @@ class InOrder:
                 self.counts.held += 1
                 p.held[step] = [msg]
             p.latest = max(p.latest, step)
+            self._missing(p, now)
             return []
         if p.flight is not None and step in p.lost:
             p.lost.discard(step)
             self.counts.late += 1
         elif p.flight is not None and step < p.next:
             p.out_of_order = (p.out_of_order + [step])[-16:]
-        if step in p.missing_since or step in p.asked:
-            self.counts.recovered += 1
+        if step in p.asked or now - p.missing_since.get(step, now) >= REQUEST_GRACE_S:
+            self.counts.recovered += 1  # missing a while, not merely a few milliseconds behind its STATUS
         p.done.add(step)
         p.latest = max(p.latest, step)
         return [(msg, True)] + self._release(p)
@@ -169,6 +171,12 @@ class InOrder:
         """(flight, below, held steps) to acknowledge to a pilot: everything below `below`, and those held."""
         p = self.pilot(source)
         return p.flight or 0, self._advance(p) if p.flight is not None else 0, tuple(sorted(p.held)[:MAX_ACK_STEPS])
+
+    def _missing(self, p: Pilot, now: float) -> None:
+        """Note since when each step before the newest known is missing (asked for after a grace)."""
+        for step in range(self._advance(p), p.latest + 1):
+            if step not in p.done and step not in p.held:
+                p.missing_since.setdefault(step, now)
 
     @staticmethod
     def _advance(p: Pilot) -> int:
