@@ -15,6 +15,12 @@ Lockstep with the agent (autopilot/mavlink/lockstep.py): once a client has grant
 time, the loop runs only within its grants and holds in between, still servicing the endpoint
 (commands, parameters, heartbeats) in wall-clock time; ``lockstep_boot_s`` > 0 holds from boot
 until the first grant (``xdrone vehicle --lockstep``), so a seeded flight repeats exactly.
+While a grant runs, the endpoint is serviced after a batch only once ``GRANT_SERVICE_S`` of wall
+time has passed since the last service (at --speedup max a control period takes about 0.2 ms): the
+lockstep client sends nothing while its grant runs, and the grant's own end (arrival, the time
+reached) is checked after every batch, so the flight is the same; other links are answered within
+that millisecond, and streams are capped in wall-clock time anyway (autopilot/mavlink/streams.py).
+Servicing three links after every batch cost a mission's vehicle about a tenth of its time.
 
 Stopping: ``request_stop()`` (called by the SIGINT/SIGTERM handlers that ``install_signal_handlers``
 sets up, or by another thread) ends ``run()`` after the current step; the caller closes the
@@ -34,6 +40,8 @@ SERVICE_HZ_SIM = 60.0
 """How often (simulated) the endpoint is serviced when the vehicle does not say its control period."""
 MAX_LAG_S = 0.25
 """The pacing target never lags the wall clock by more than this (no long catch-up bursts)."""
+GRANT_SERVICE_S = 0.001
+"""While a lockstep grant runs: wall-clock seconds between two services of the endpoint, at most."""
 
 
 class Runner:
@@ -82,6 +90,7 @@ class Runner:
         endpoint.service()
         n = 0
         lockstep = self.lockstep
+        serviced = wall0
         while not self.stop_flag.requested:
             if lockstep is not None and lockstep.holding():
                 held = self._hold(lockstep)
@@ -93,8 +102,16 @@ class Runner:
                 for _ in range(every):
                     vehicle.step()
             n += every
-            endpoint.service()
-            if lockstep is not None:
+            if lockstep is None:
+                endpoint.service()
+            else:
+                if not lockstep.running:
+                    endpoint.service()
+                else:
+                    now = clock()
+                    if now - serviced >= GRANT_SERVICE_S:
+                        endpoint.service()
+                        serviced = now
                 lockstep.after_batch()
             if until is not None and until():
                 break

@@ -10,6 +10,10 @@ Round trips are kept few for slow and lossy links: a move is one grant that ends
 (the settle check runs on the vehicle, in simulated time); waits for a state (mode, armed) ask
 for a snapshot without advancing time; only the climb and the landing advance in fixed steps.
 A lost grant or answer is sent again (the vehicle answers a repeated grant, never runs it twice).
+Held, the pilot needs no telemetry streams (each grant's snapshot has position, range, mode, target and
+battery), so it turns its link's streams off (`QUIET_STREAMS`) and back to their defaults when it gives the
+clock back: every streamed datagram woke the pilot during a move, and at --speedup max the vehicle's
+sends to a waking process cost it as much wall time as its physics.
 
 A vehicle that answers the first grant with anything but ACCEPTED (real ArduPilot: UNSUPPORTED),
 or not at all, is flown free-running, as before, and the pilot says so once.
@@ -33,6 +37,19 @@ SNAPSHOT_GRACE_S = 0.1
 """After an answer that came before its snapshot (a reordering link): wait this long, then ask again."""
 GIVE_UP_S = 7.5
 """Wall-clock seconds without any answer to a grant (not even IN_PROGRESS) before giving up."""
+QUIET_STREAMS = ("HEARTBEAT", "SYS_STATUS", "GPS_RAW_INT", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE",
+                 "VFR_HUD", "HOME_POSITION", "EXTENDED_SYS_STATE", "BATTERY_STATUS", "SYSTEM_TIME", "MISSION_CURRENT",
+                 "POSITION_TARGET_LOCAL_NED", "DISTANCE_SENSOR", "EKF_STATUS_REPORT")
+"""The telemetry an ArduCopter-like vehicle streams by default: off on the pilot's link while it holds the clock
+(rates are per link; a ground station on a link of its own keeps its streams)."""
+
+
+def set_intervals(link, names, interval_us: float) -> None:
+    """SET_MESSAGE_INTERVAL for each message named, without waiting for the answers (-1 off, 0 the default)."""
+    for name in names:
+        msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
+        link.mav.mav.command_long_send(link.target_system, link.target_component, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                       0, msg_id, interval_us, 0, 0, 0, 0, 0)
 
 
 class LockstepClient:
@@ -76,6 +93,7 @@ class LockstepClient:
                         "flying free-running (the flight will not repeat exactly)")
             return False
         self.active = True
+        set_intervals(self.link, QUIET_STREAMS, -1)  # a lost one only leaves a stream on
         self.held_from_boot = not ack.progress & LAPSED
         if not self.held_from_boot:
             self.notice(f"lockstep from t = {ack.result_param2 / 1000:.1f} s: the vehicle ran free before (start it "
@@ -111,6 +129,7 @@ class LockstepClient:
             link = self.link
             link.mav.mav.command_long_send(link.target_system, link.target_component, GRANT_CMD, 0, END,
                                            0, 0, 0, 0, 0, 0)
+            set_intervals(link, QUIET_STREAMS, 0)  # the link's defaults again, for whoever flies on it next
 
     # ------------------------------------------------------------------ the exchange
     def _grant(self, grant: Grant, first: bool = False, after_ms: int | None = None):

@@ -20,7 +20,7 @@ from typing import Callable
 
 from mavclient.heartbeats import Heartbeats
 from mavclient.errors import LinkError
-from mavclient.lockstep_client import LockstepClient
+from mavclient.lockstep_client import QUIET_STREAMS, LockstepClient, set_intervals
 from mavclient.prearm import wait_armable
 from mavclient.takeover import COPTER_MODES, takeover
 from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink
@@ -195,9 +195,8 @@ class VehicleLink:
                     and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
                 self.target_system, self.target_component = msg.get_srcSystem(), msg.get_srcComponent()
                 self.state.mode = int(msg.custom_mode)
-                self.request_rates()
-                if self.lockstep_wanted:
-                    self.lockstep.start()
+                if not (self.lockstep_wanted and self.lockstep.start()):
+                    self.request_rates()  # held, the grants' snapshots replace the streams (lockstep_client.py)
                 self.advance_until(lambda: not math.isnan(self.state.north) and self.state.range_time_s >= 0,
                                    sim_timeout=None, what="position and mailbox range telemetry")
                 return
@@ -243,8 +242,10 @@ class VehicleLink:
         """Ask for the telemetry the pilot flies by at useful simulated rates (SET_MESSAGE_INTERVAL).
 
         Sent without waiting for the acknowledgements: a vehicle that ignores them still streams
-        its defaults, which are enough.
+        its defaults, which are enough. The other streams are set to their defaults, in case an earlier
+        pilot held the clock on this link and ended without giving it back (its streams off).
         """
+        set_intervals(self, [name for name in QUIET_STREAMS if name not in self.PILOT_RATES_HZ], 0)
         for name, hz in self.PILOT_RATES_HZ.items():
             msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
             self.mav.mav.command_long_send(self.target_system, self.target_component,

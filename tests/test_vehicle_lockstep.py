@@ -7,6 +7,7 @@ a plain pymavlink client grants time and reads the answers.
 from __future__ import annotations
 
 import math
+import socket
 import threading
 import time
 
@@ -18,7 +19,7 @@ from autopilot.runner import Runner
 from autopilot.vehicle import Vehicle, VehicleConfig
 from mavclient.vehicle_link import VehicleLink
 from protocol.lockstep import ARRIVED, GRANT_CMD, LAPSED, OFF_TARGET, Grant
-from protocol.mavlink import connect, mavlink, send_heartbeat
+from protocol.mavlink import connect, gcs_heartbeat, mavlink, new_codec, parse_datagram, send_heartbeat
 
 M = mavlink
 
@@ -248,4 +249,57 @@ def test_a_pilot_thinking_longer_than_the_silence_timeout_keeps_the_clock():
         assert link.lockstep.repeatable and v.lockstep.stats["lapses"] == 0
     finally:
         link.close()
+        v.close()
+
+
+def test_the_snapshot_and_its_answer_come_in_one_datagram_twice(held):
+    """Each copy of a grant's answer is one datagram: the snapshot of the instant reached, the battery too, then the ACK."""
+    v, c = held
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    codec = new_codec(253, 191)
+    try:
+        sock.settimeout(0.2)
+        sock.sendto(gcs_heartbeat().pack(codec), ("127.0.0.1", v.port))
+        sock.sendto(M.MAVLink_command_long_message(1, 1, GRANT_CMD, 0, *Grant(700).params()).pack(codec),
+                    ("127.0.0.1", v.port))
+        answers = []
+        deadline = time.monotonic() + 10.0
+        while len(answers) < 2 and time.monotonic() < deadline:
+            try:
+                data = sock.recv(65535)
+            except TimeoutError:
+                continue
+            msgs = parse_datagram(codec, data)
+            if any(m.get_type() == "COMMAND_ACK" and m.command == GRANT_CMD for m in msgs):
+                answers.append(msgs)
+        assert len(answers) == 2
+        for msgs in answers:
+            kinds = [m.get_type() for m in msgs]
+            assert kinds == ["HEARTBEAT", "LOCAL_POSITION_NED", "DISTANCE_SENSOR", "BATTERY_STATUS", "COMMAND_ACK"]
+            reached = msgs[-1].result_param2
+            assert 700 <= reached and msgs[1].time_boot_ms == reached and msgs[2].time_boot_ms == reached
+        assert answers[0][-1].get_seq() != answers[1][-1].get_seq()  # packed per copy
+    finally:
+        sock.close()
+
+
+def test_a_pilot_holding_the_clock_turns_its_streams_off_and_gives_them_back():
+    v = HeldVehicle()
+    link = VehicleLink(f"udpout:127.0.0.1:{v.port}", notice=lambda text: None)
+    gcs = Client(v.port)  # a ground station on the same link: it gets its streams again once the pilot is done
+    heard: list[str] = []
+    try:
+        link.wait_heartbeat()
+        assert link.in_lockstep
+        link.listeners.append(lambda msg: heard.append(msg.get_type()))
+        link.lockstep.advance(20.0)  # a long grant: streamed in simulated time, ATTITUDE would come many times
+        assert "ATTITUDE" not in heard and "GLOBAL_POSITION_INT" not in heard
+        assert {"LOCAL_POSITION_NED", "DISTANCE_SENSOR", "BATTERY_STATUS"} <= set(heard)  # the snapshot has them
+        assert not math.isnan(link.state.battery_consumed_mah)
+        link.lockstep.end()  # the vehicle runs free: the link's default streams again
+        gcs.recv("ATTITUDE")
+        gcs.recv("GLOBAL_POSITION_INT")
+    finally:
+        link.close()
+        gcs.close()
         v.close()

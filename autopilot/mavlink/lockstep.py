@@ -12,13 +12,15 @@ GUIDED target, or the grant ends after one control step (the pilot then learns i
 trip that its target was refused or lost).
 
 The vehicle stops at the first physics batch (one control period) at or after T, sends the client
-HEARTBEAT, LOCAL_POSITION_NED, DISTANCE_SENSOR and (in GUIDED) POSITION_TARGET_LOCAL_NED for
-that instant, then COMMAND_ACK ACCEPTED with ``result_param2`` = the time_boot_ms reached and
+HEARTBEAT, LOCAL_POSITION_NED, DISTANCE_SENSOR, BATTERY_STATUS and (in GUIDED) POSITION_TARGET_LOCAL_NED
+for that instant, then COMMAND_ACK ACCEPTED with ``result_param2`` = the time_boot_ms reached and
 ``progress`` = 1 if it stopped early on arrival (+ 2 if lockstep had lapsed since the client's
 last grant, so the run is no longer repeatable). A grant is idempotent: a grant already done
 (T reached, or the same grant that stopped early) is answered again at once with the same
 snapshot; a repeat of the grant in progress gets MAV_RESULT_IN_PROGRESS. So a lost grant or a
-lost answer is simply resent.
+lost answer is simply resent. The snapshot and its answer travel in one datagram (on a datagram link),
+so a client that holds the clock is woken once per answer, not once per message: on a 2-core machine
+each datagram to a process waiting in select() cost the vehicle about 0.2 ms of wall time.
 
 While held the vehicle still answers every link (commands, parameters, missions, routing) and
 sends a HEARTBEAT on every link each wall-clock second, so ground stations see it alive. A
@@ -45,11 +47,12 @@ HEARTBEAT_S = 1.0
 HISTORY = 64
 """Completed grants remembered, so an old grant that arrives late is recognised (and not run again)."""
 SNAPSHOT = (M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_DISTANCE_SENSOR,
-            M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED)
-"""What the client gets at the end of each grant, before the COMMAND_ACK."""
+            M.MAVLINK_MSG_ID_BATTERY_STATUS, M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED)
+"""What the client gets at the end of each grant, before the COMMAND_ACK (the battery too: a client in lockstep
+needs no streams, and a streamed battery sample's instant depends on wall-clock pacing)."""
 COPIES = 2
-"""The snapshot and its answer go out twice: on a link losing 20 % of packets, all of them arrive in
-7 answers of 10 instead of 4, and each miss costs the client a resend (about 150 bytes a grant)."""
+"""The snapshot and its answer go out twice, each copy one datagram: on a link losing 20 % of packets both
+copies are lost in 1 answer of 25 (each miss costs the client a resend, about 200 bytes a grant)."""
 
 
 class Lockstep:
@@ -178,15 +181,20 @@ class Lockstep:
         self._reply(progress)
 
     def _reply(self, progress: int) -> None:
-        """The snapshot of this instant, then the final COMMAND_ACK, to the client."""
+        """The snapshot of this instant, then the final COMMAND_ACK, to the client: each copy in one datagram."""
         peer, sysid, compid = self.client
         ep = self.ep
+        link = peer.link
+        if peer not in link.peers:
+            return
         msgs = [msg for msg in map(ep.telemetry.build, SNAPSHOT) if msg is not None]
         msgs.append(M.MAVLink_command_ack_message(GRANT_CMD, M.MAV_RESULT_ACCEPTED, progress, self.v.time_boot_ms,
                                                   sysid, compid))
+        pacer = ep.pacers[link]
         for _ in range(COPIES):
-            for msg in msgs:
-                ep.send(msg, peer)
+            # packed per copy: each frame has its own sequence number (and signature timestamp)
+            pacer.push(b"".join(link.pack(msg) for msg in msgs), to=peer)
+        ep.stats["sent"] += COPIES * len(msgs)
 
     def _end(self, text: str) -> None:
         """Run free from now on (a later grant takes the clock again; its answer says lockstep lapsed)."""

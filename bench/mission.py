@@ -1,0 +1,246 @@
+"""Benchmark: a mission's speed at --speedup max against the whole vehicle's, and where a decision's wall time goes.
+
+Run: .venv/bin/python bench/mission.py [--file mission_files/demo-episodic.toml] [--seed N] [--no-estimates]
+                                      [--vehicle-rounds 6] [--cprofile 25]
+
+The vehicle and the ground station run as the mission runs them (`xdrone vehicle --lockstep`, `xdrone station`,
+child processes over UDP on 127.0.0.1, the mission's own arguments); the pilot is `xdrone fly` with the mission's
+arguments, run in this process so that its parts can be timed. The search is measured from its first decision to
+its last: decisions per wall second and simulated seconds per wall second. Beside it, the whole vehicle's
+real-time factor (bench/vehicle.py's measurement: 1 m GUIDED moves with the MAVLink endpoint streaming) measured
+in the same run, before the mission, and the ratio of the two (target >= 0.5).
+
+The breakdown times the pilot's parts by wrapping them (a few microseconds each): the clock grants by kind
+(the move's grant, the snapshots, the fixed steps of the climb and the landing), within the move's grant the
+vehicle's own simulation of it (its simulated seconds at the vehicle's measured real-time factor) and the rest
+(round trips and waits), the decision's estimate, the policy's Q-values, the publication of the decision. Prints
+figures; not a pass/fail test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import pstats
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.vehicle import Telemetry, airborne, timed_moves  # noqa: E402
+
+DEFAULT_FILE = Path(__file__).resolve().parents[1] / "mission_files" / "demo-episodic.toml"
+
+
+def vehicle_rtf(rounds: int, moves: int = 8, per_move: float = 2.0) -> float:
+    """The whole vehicle's real-time factor on the wall clock (bench/vehicle.py: moves with telemetry streaming)."""
+    v = airborne()
+    tel = Telemetry(v)
+    try:
+        sim = wall = 0.0
+        for _ in range(rounds):
+            s, w, _ = timed_moves(v, moves, per_move, tel)
+            sim, wall = sim + s, wall + w
+    finally:
+        tel.close()
+    return sim / wall
+
+
+class Timings:
+    """Wall seconds and calls of the wrapped parts, and the step times seen by the pilot's on_step."""
+
+    def __init__(self) -> None:
+        self.spent: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
+        self.move_sim_s = 0.0
+        self.step_wall: list[float] = []
+        self.step_sim: list[float] = []
+        self._undo: list = []
+
+    def add(self, part: str, seconds: float) -> None:
+        """Count `seconds` of wall time to `part`."""
+        self.spent[part] = self.spent.get(part, 0.0) + seconds
+        self.calls[part] = self.calls.get(part, 0) + 1
+
+    def wrap(self, owner, name: str, part: str | None = None, classify=None) -> None:
+        """Time every call of owner.name (a class's method or a module's function) as `part`."""
+        fn = getattr(owner, name)
+        timings = self
+
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                timings.add(classify(*a, **k) if classify else part, time.perf_counter() - t0)
+
+        setattr(owner, name, wrapper)
+        self._undo.append((owner, name, fn))
+
+    def undo(self) -> None:
+        """Put the wrapped functions back."""
+        for owner, name, fn in reversed(self._undo):
+            setattr(owner, name, fn)
+        self._undo.clear()
+
+
+def instrument(t: Timings) -> None:
+    """Wrap the pilot's parts (a decision's estimate, Q-values, publication, the grants by kind)."""
+    import learner.flight.pilot as pilot
+    from learner.flight.outbox import DecisionOutbox
+    from learner.flight.world import FlightWorld
+    from mavclient.lockstep_client import LockstepClient
+    from mavclient.vehicle_link import VehicleLink
+
+    t.wrap(pilot, "flight_estimates", "estimate (flight_estimates)")
+    t.wrap(FlightWorld, "extension", "estimate's companion (FlightWorld.extension)")
+    t.wrap(pilot, "q_values", "policy Q-values")
+    t.wrap(DecisionOutbox, "send", "publish decision (outbox.send)")
+    t.wrap(DecisionOutbox, "settle", "outbox.settle")
+    t.wrap(pilot.MailboxSearchEnv, "step", "env.step (the move, all of it)")
+    t.wrap(VehicleLink, "check_guided", "check_guided")
+    fly_to = LockstepClient.fly_to
+
+    def timed_fly_to(self, *a, **k):
+        start = self.clock_ms
+        t0 = time.perf_counter()
+        try:
+            return fly_to(self, *a, **k)
+        finally:
+            t.add("grant: the move (fly_to)", time.perf_counter() - t0)
+            t.move_sim_s += (self.clock_ms - start) / 1000.0
+
+    LockstepClient.fly_to = timed_fly_to
+    t._undo.append((LockstepClient, "fly_to", fly_to))
+    t.wrap(LockstepClient, "sync", "grant: snapshot (sync)")
+    t.wrap(LockstepClient, "advance", "grant: fixed step (advance)")
+
+
+def fly_pilot(args: argparse.Namespace, pilot_argv: list[str], t: Timings) -> int:
+    """`xdrone fly` with the mission's arguments, in this process, recording each step's wall and simulated time."""
+    import learner.flight.pilot as pilot
+    from xdrone.cli import build_parser
+
+    real_fly = pilot.fly
+
+    def fly(*a, **k):
+        shown = k.get("on_step")
+
+        def on_step(rec):
+            t.step_wall.append(time.perf_counter())
+            t.step_sim.append(rec.time_s)
+            if shown is not None and args.verbose:
+                shown(rec)
+        k["on_step"] = on_step
+        return real_fly(*a, **k)
+
+    pilot.fly = fly
+    try:
+        parsed = build_parser(pilot_argv).parse_args(pilot_argv)
+        return parsed._run(parsed)
+    finally:
+        pilot.fly = real_fly
+
+
+def run_mission(args: argparse.Namespace, t: Timings, out: Path) -> tuple[int, float]:
+    """Vehicle and station as the mission starts them, the pilot here; (pilot's exit code, wall seconds)."""
+    from xdrone.scenario.file import LINK_NAMES, load_scenario
+    from xdrone.scenario.launcher import READY_TIMEOUT_S, pilot_args, vehicle_args
+    from xdrone.scenario.processes import Child, free_udp_ports, stop_all
+
+    s = load_scenario(args.file)
+    s.mission.speedup = "max"
+    if args.seed is not None:
+        s.mission.seed = args.seed
+    ports = dict(zip(LINK_NAMES, free_udp_ports(len(LINK_NAMES))))
+    links = [f"udpin:127.0.0.1:{p}" for p in ports.values()]
+    children = []
+    try:
+        vehicle = Child("vehicle", vehicle_args(s, links), out / "vehicle.log", ready_marker="ready")
+        children.append(vehicle)
+        vehicle.wait_ready(READY_TIMEOUT_S)
+        children.append(Child("station", ["station", "--connect", f"udpout:127.0.0.1:{ports['station']}",
+                                          "--tlog", str(out / "session.tlog"), "--size", f"{s.world.size:g}",
+                                          "--sysid", str(s.station.sysid), "--no-console"], out / "station.log"))
+        argv = pilot_args(s, f"udpout:127.0.0.1:{ports['pilot']}", out / "flight.json")
+        if args.no_estimates:
+            argv.append("--no-estimates")
+        t0 = time.perf_counter()
+        code = fly_pilot(args, argv, t)
+        return code, time.perf_counter() - t0
+    finally:
+        stop_all(children)
+
+
+def report(t: Timings, rtf: float, wall_s: float) -> None:
+    """Print the figures and the breakdown."""
+    n = len(t.step_wall)
+    if n < 3:
+        print(f"only {n} steps flown: nothing to measure")
+        return
+    wall = t.step_wall[-1] - t.step_wall[0]
+    sim = t.step_sim[-1] - t.step_sim[0]
+    decisions = n - 1
+    mission_rtf = sim / wall
+    print(f"pilot process, connect to land     : {wall_s:7.1f} wall s, {n} decisions")
+    print(f"search, first step to last         : {wall:7.2f} wall s, {sim:.1f} simulated s, {decisions} decisions")
+    print(f"decisions per wall second          : {decisions / wall:7.1f}   ({1000 * wall / decisions:.1f} ms a decision)")
+    print(f"simulated s per wall s (mission)   : {mission_rtf:7.1f} x real time")
+    print(f"whole vehicle, same run            : {rtf:7.1f} x real time   (bench/vehicle.py's measurement)")
+    print(f"ratio mission / vehicle            : {mission_rtf / rtf:7.2f}   (target >= 0.5)")
+    per = 1000.0 / max(1, t.calls.get("env.step (the move, all of it)", 1))
+    print(f"where a decision's wall time goes (ms per decision, over {t.calls.get('env.step (the move, all of it)', 0)} "
+          "decisions, the whole flight):")
+    rows = sorted(t.spent.items(), key=lambda kv: -kv[1])
+    for part, s in rows:
+        print(f"  {part:46s}: {s * per:7.2f}   ({t.calls[part]} calls)")
+    moves = t.calls.get("grant: the move (fly_to)", 0)
+    if moves:
+        simulate = t.move_sim_s / rtf
+        grant = t.spent["grant: the move (fly_to)"]
+        print(f"  the move's grant, split ({moves} grants, {t.move_sim_s / moves:.2f} simulated s each):")
+        print(f"    {'the vehicle simulating it (at its RTF)':44s}: {simulate * 1000 / moves:7.2f} ms a grant")
+        print(f"    {'round trips, waits, snapshot':44s}: {(grant - simulate) * 1000 / moves:7.2f} ms a grant")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--file", type=Path, default=DEFAULT_FILE, help="mission file (default: the demo's episodic)")
+    ap.add_argument("--seed", type=int, default=None, help="the pilot's seed (default: the mission's)")
+    ap.add_argument("--no-estimates", action="store_true", help="fly without the decisions' carried estimates")
+    ap.add_argument("--vehicle-rounds", type=int, default=6, help="rounds of 8 moves for the vehicle's RTF")
+    ap.add_argument("--cprofile", type=int, default=0, metavar="N",
+                    help="also profile the pilot with cProfile and print its N costliest functions (slows it)")
+    ap.add_argument("--verbose", action="store_true", help="print each step as `xdrone fly` does")
+    ap.add_argument("--out", type=Path, default=None, help="folder for the logs (default: a temporary one)")
+    args = ap.parse_args(argv)
+
+    rtf = vehicle_rtf(args.vehicle_rounds)
+    t = Timings()
+    instrument(t)
+    out = args.out or Path(tempfile.mkdtemp(prefix="bench-mission-"))
+    prof = cProfile.Profile() if args.cprofile else None
+    try:
+        if prof:
+            prof.enable()
+        code, wall_s = run_mission(args, t, out)
+    finally:
+        if prof:
+            prof.disable()
+        t.undo()
+    if code != 0:
+        print(f"the pilot exited with {code} (logs in {out})")
+    report(t, rtf, wall_s)
+    if prof:
+        buf = io.StringIO()
+        pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(args.cprofile)
+        print(buf.getvalue())
+    print(f"logs: {out}")
+    return 0 if code == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
