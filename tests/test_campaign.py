@@ -135,14 +135,25 @@ def test_flight_fidelity_on_ray_equals_the_local_run(tmp_path, local_ray):
 
 
 @pytest.mark.slow
-def test_flight_evaluation_on_ray_equals_the_local_run(tmp_path, local_ray):
-    """Two short non-episodic flights: the evaluation's records and summary are the local run's."""
-    from learner.experiments.flight_evaluation import summarise
+def test_flight_evaluation_on_ray_writes_the_local_layout(tmp_path, local_ray):
+    """Two short non-episodic flights on Ray: the missions the local run would fly, every flight's files back in its
+    folder, the records those files give (the flights' equality with the local run is the fidelity test's)."""
+    from flightsim.world import WorldConfig
+    from introspection.explainer import Explainer
+    from introspection.replay import replay_log
+    from learner.experiments.flight_evaluation import flight_record
     from xdrone.commands.evaluate import fly
+    from xdrone.scenario.flight_fidelity import FlightSettings, plan
 
     agent = load_agent(MODELS / "non-episodic-history")
-    records = {c: fly(agent, 2, 0.5, (0.0, 0.0), 3, 8, tmp_path / c, c, show_progress=False) for c in ("local", "ray")}
-    assert [_without_timing(r) for r in records["ray"]] == [_without_timing(r) for r in records["local"]]
-    assert [r["moves"] for r in records["ray"]] == [8, 8] and all(r["error"] == "" for r in records["ray"])
-    summary = {c: _without_timing(summarise(agent.task, records[c])) for c in records}
-    assert summary["ray"] == summary["local"] and "finds_per_1000_moves" in summary["ray"]
+    records = fly(agent, 2, 0.5, (0.0, 0.0), 3, 8, tmp_path, "ray", show_progress=False)
+    planned = plan(agent.task, agent.path, FlightSettings(2, 3, 0.5), tmp_path, "evaluate", 8)
+    for rec, p in zip(records, planned):
+        folder = p.mission.folder
+        assert (folder / "mission.toml").read_text() == p.mission.toml and "steps = 8" in p.mission.toml
+        expl = replay_log(folder / "session.tlog", Explainer()).explanations
+        log = json.loads((folder / "flight.json").read_text())
+        assert len(expl) == rec["moves"] == len(log["steps"]) == 8 and rec["error"] == ""
+        assert rec == flight_record(rec["flight"], agent.task, p.start, p.mailboxes, log,
+                                    WorldConfig(respawn=True), expl)
+        assert (folder / "vehicle.log").exists() and (folder / "pilot.log").exists()

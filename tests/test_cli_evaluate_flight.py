@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,8 @@ from pathlib import Path
 import pytest
 
 from cli_support import one_line_error
+from introspection.explainer import Explainer
+from protocol.decision import Decision
 from learner.experiments.flight_evaluation import flight_record, format_table, summarise
 
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
@@ -35,6 +38,19 @@ def test_the_figures_over_flights():
     assert s["seconds_per_find"] == pytest.approx(2.0 * 169 / 2) and s["mah_per_find"] == pytest.approx(6.0 * 169 / 2)
     table = format_table({"model": "m", "range_noise": 1.0, "wind": [6.0, 2.0], "summary": s})
     assert "67%" in table and "1.50" in table and "6,2" in table
+
+
+def test_the_shortest_path_starts_from_the_mailbox_the_readings_fit():
+    """The vehicle found the list's first mailbox on the way to the start cell: the search's readings come from the
+    second, so the shortest path is counted to it (as the flight audit scores the claims), not to the first."""
+    boxes = [(18.5, 20.5), (30.5, 38.5), (1.5, 5.5)]
+    flown = [(16.5, 20.5), (17.5, 20.5), (18.5, 20.5)]
+    expl = [Explainer(method="paper").explain(Decision(step=i, action=0, q=(1.0, 0.5, 0.2, 0.1), r_max=100.0, task=1,
+                                                       north=n, east=e, range_m=math.hypot(n - 30.5, e - 38.5)))
+            for i, (n, e) in enumerate(flown)]
+    rec = flight_record(0, "non-episodic", (16, 20), boxes, _log(3, 0), explanations=expl)
+    assert rec["mailbox"] == [30.5, 38.5] and rec["shortest"] == (30 - 16) + (38 - 20)
+    assert flight_record(0, "non-episodic", (16, 20), boxes, _log(3, 0))["mailbox"] == [18.5, 20.5]  # no decisions
 
 
 def test_no_find_gives_no_per_find_figures():
