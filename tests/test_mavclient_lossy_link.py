@@ -91,6 +91,10 @@ def test_pilot_flies_through_a_slow_lossy_relay(tmp_path, vehicle_process, laten
         steps = flown["steps"]
         assert 1 <= len(steps) <= 4
         assert flown["lockstep"]["active"]  # the grants of simulated time survived the loss too (resent, idempotent)
+        # No station listens: each decision is sent once and kept, and the pilot never waits for an acknowledgement
+        delivery = flown["delivery"]
+        assert delivery["stations_heard"] == 0 and delivery["wait_s"] == 0 and delivery["resends"] == 0
+        assert delivery["sent"] == len(steps) and delivery["unacknowledged_steps"] == list(range(len(steps)))
         if loss:
             assert relay.dropped > 0
     finally:
