@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --flight: the missions' step budget (0 = none)")
     from xdrone.scenario.campaign import add_cluster_arguments
 
-    add_cluster_arguments(p, "mission (with --flight)")
+    add_cluster_arguments(p)
 
 
 def _wind(text: str | None) -> tuple[float, float]:
