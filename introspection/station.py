@@ -40,6 +40,9 @@ HEARTBEAT_PERIOD = 1.0
 HELLOS = 3
 """Heartbeats at start-up that go with a broadcast REQUEST of no step: pilots that keep their decisions say
 their STATUS, and the station asks for what it missed (docs/interfaces.md, "Delivery of decisions")."""
+ACK_COPIES = 2
+"""Copies of the acknowledgement of a new decision: the pilot waits for it before its next move, and a lossy
+link loses both copies as often as it loses one squared."""
 ACK_FOR_S = 30.0
 """A pilot heard within this many seconds gets the station's acknowledgement again with each heartbeat (a lost
 acknowledgement is repaired without the pilot resending)."""
@@ -218,7 +221,8 @@ class Station:
             return
         ready = self.order.arrive(source, step, msg, time.monotonic()) if self._outputs else [(msg, True)]
         if self._outputs:
-            self._ack(source, step)
+            for _ in range(ACK_COPIES):
+                self._ack(source, step)
         self._explain_all(ready)
 
     def _explain_all(self, ready: list[tuple[Any, bool]]) -> None:

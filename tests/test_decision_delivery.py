@@ -166,7 +166,8 @@ def test_every_decision_through_a_lossy_link_is_explained_once_in_order(tmp_path
         steps = explained_steps(station.tlog)
         assert steps == list(range(len(ds)))  # each once, in step order, whatever resends arrived
         d = outbox.as_dict()
-        assert d["resends"] > 0 and d["unacknowledged_steps"] == []
+        # the station stops at its last decision: the acknowledgement of that one may be lost with nobody to repeat it
+        assert d["resends"] > 0 and d["unacknowledged_steps"] in ([], [len(ds) - 1])
     finally:
         if station is not None:
             station.stop()

@@ -29,8 +29,11 @@ the time, 10 in a row once in a thousand decisions (and the station still asks f
 FIRST_TIMEOUT_S = 1.0
 """Wall-clock seconds before the first resend, until a round trip has been measured."""
 MIN_TIMEOUT_S, MAX_TIMEOUT_S = 0.1, 2.0
-"""Bounds of the resend timeout: the smoothed round trip plus four times its variation, as TCP's (a local station
-answers in milliseconds, one through a slow link in half a second)."""
+"""Bounds of the resend timeout, 1.5 times the smoothed round trip and 0.1 s (a local station answers in
+milliseconds, one through a slow link in half a second)."""
+COPIES_ON_LOSS = 2
+"""Copies of each decision sent once the link has lost one: the tries of a lossy link then fail as often as
+both copies are lost, 13 % instead of 36 % of them at 20 % loss on each of the two links to the station."""
 CHECK_S = 0.02
 """While the move flies, what is due is resent at most this often (checked as messages arrive)."""
 BURST = 16
@@ -71,7 +74,6 @@ class DecisionOutbox:
         self.requested_steps: set[int] = set()
         self.wait_s = 0.0
         self.srtt: float | None = None
-        self.rttvar = 0.0
         self._checked = 0.0
         self._silent = 0
         link.listeners.append(self.on_message)
@@ -85,9 +87,10 @@ class DecisionOutbox:
 
     def _send(self, kept: Kept) -> None:
         mav = self.link.mav
-        if kept.extension is not None:
-            kept.extension.send(mav)
-        kept.decision.send(mav)
+        for _ in range(COPIES_ON_LOSS if self.resends else 1):
+            if kept.extension is not None:
+                kept.extension.send(mav)
+            kept.decision.send(mav)
 
     def send(self, decision: Decision, extension: DecisionExtension | None = None) -> None:
         """Publish one decision before its move is flown: its STATUS, its companion, the decision; kept."""
@@ -96,11 +99,15 @@ class DecisionOutbox:
         self.kept[decision.step] = self.unacked[decision.step] = kept
         self._send(kept)
 
+    def _status(self, to: tuple[int, int]) -> None:
+        latest = next(reversed(self.kept)) if self.kept else -1
+        self.link.mav.mav.send(message(Status(self.flight, latest), to))
+
     def timeout(self) -> float:
         """Seconds to wait for an acknowledgement before sending again."""
         if self.srtt is None:
             return FIRST_TIMEOUT_S
-        return min(MAX_TIMEOUT_S, max(MIN_TIMEOUT_S, self.srtt + 4.0 * self.rttvar))
+        return min(MAX_TIMEOUT_S, max(MIN_TIMEOUT_S, 1.5 * self.srtt + 0.1))
 
     # -- receiving (called with every message the link pumps) -------------------------------
     def on_message(self, msg) -> None:
@@ -141,17 +148,12 @@ class DecisionOutbox:
             kept.acked = True
             if kept.sends == 1:  # Karn: only an unambiguous round trip measures the link
                 rtt = now - kept.sent_at
-                if self.srtt is None:
-                    self.srtt, self.rttvar = rtt, rtt / 2
-                else:
-                    self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt)
-                    self.srtt = 0.875 * self.srtt + 0.125 * rtt
+                self.srtt = rtt if self.srtt is None else 0.875 * self.srtt + 0.125 * rtt
 
     def _requested(self, req: Request, source: tuple[int, int]) -> None:
         if req.flight not in (0, self.flight):
             return
-        latest = next(reversed(self.kept)) if self.kept else -1
-        self.link.mav.mav.send(message(Status(self.flight, latest), source))
+        self._status(source)
         for step in req.steps:
             kept = self.kept.get(step)
             if kept is not None:
@@ -188,6 +190,8 @@ class DecisionOutbox:
         """Send again (a few at a time) the unacknowledged decisions whose timeout passed and that have tries left."""
         timeout = self.timeout()
         due = [k for k in self.unacked.values() if k.sends < ATTEMPTS and now - k.sent_at >= timeout][:BURST]
+        if due:  # the STATUS first: a station that has just started learns it may ask for the steps before these
+            self._status(self.station or (0, 0))
         for kept in due:
             kept.sends += 1
             kept.sent_at = now
