@@ -178,16 +178,36 @@ def test_fidelity_audits_a_belief_model(trained, tmp_path):
 
 @pytest.mark.slow
 def test_the_pilot_flies_belief_and_its_decisions_carry_the_filter_of_the_flown_readings(trained):
-    """The flight backend (JSBSim vehicle over MAVLink, held in lockstep): every decision carries the belief that
-    the readings flown so far give (replayed from the decisions' own positions and ranges), and survives the wire."""
-    from lockstep_support import fly_held
+    """The flight backend (JSBSim vehicle over MAVLink, held in lockstep): every decision carries the likelihood belief
+    that the readings flown so far give with the noise learnt so far (replayed from the decisions' own positions and
+    ranges and the flight log's noise), and survives the wire; the noise starts from the prior and is then learnt."""
+    from flightsim.world import WorldConfig
+    from learner.dqn.model_io import load_agent
+    from learner.estimates.decision_estimates import EstimateSource
+    from learner.flight.backend import FlightSettings
+    from learner.flight.pilot import FlightGoal, fly
+    from lockstep_support import end_process, start_held_vehicle
+    from protocol.mailbox_posterior import RANGE_SIGMA_M
+    from xdrone.scenario.processes import free_udp_port
 
-    decisions = fly_held(trained, "episodic", "belief", 4, (20, 20), "--mailboxes", "26.5,24.5", "--range-noise", "0",
-                         "--gps-noise", "0")
+    agent = load_agent(trained)
+    port = free_udp_port()
+    proc = start_held_vehicle(port, "--mailboxes", "26.5,24.5", "--range-noise", "0", "--gps-noise", "0")
+    try:
+        source = EstimateSource.for_model(agent.model, trained, "belief", WorldConfig())
+        log = fly(agent.model, f"udpout:127.0.0.1:{port}", "episodic", "belief", FlightGoal(steps=4, land=False),
+                  FlightSettings(start_cell=(20, 20)), estimates=source)
+    finally:
+        end_process(proc, 10)
+    decisions = [rec.decision for rec in log.steps]
+    noises = [rec.belief_noise for rec in log.steps]
     assert len(decisions) == 4 and {d.obs_mode for d in decisions} == {3}
+    # one reading says nothing of the noise (the prior's mean, about RANGE_SIGMA_M); four from an exact sensor do
+    assert noises[0] > RANGE_SIGMA_M and noises[-1] < RANGE_SIGMA_M / 2, noises
     for i, d in enumerate(decisions):
         readings = np.array([(e.north, e.east, e.range_m) for e in decisions[:i + 1]])
-        assert d.belief == belief.belief_values(belief.from_readings(readings, CFG), (d.x_cell, d.y_cell), CFG)
+        squares = belief.gaussian_from_readings(readings, CFG)[None, :]
+        assert d.belief == belief.belief_values(belief.gaussian_possible(squares, noises[i]), (d.x_cell, d.y_cell), CFG)
         assert Decision.from_floats(d.to_floats(), d.time_usec).state == d.state
     assert decisions[-1].belief[4] < decisions[0].belief[4]  # the flown readings narrowed it
     assert all(d.estimates.rollout_success is not None for d in decisions)

@@ -46,12 +46,13 @@ def test_decision_from_observation_q_values_and_vehicle_state(mode):
 
 def test_step_record_is_the_decision_plus_what_the_move_did():
     d = Decision(step=4, action=3, q=(0.5, 0.25, 0.125, 1.0), r_max=100.0, episode=1)
-    rec = StepRecord(d, reward=-1.1, refused=False, found=False, north=3.5, east=4.5, range_m=2.0, time_s=9.0)
+    rec = StepRecord(d, reward=-1.1, refused=False, found=False, north=3.5, east=4.5, range_m=2.0, time_s=9.0,
+                     belief_noise=0.4)
     assert (rec.step, rec.episode, rec.action) == (4, 1, 3)  # the decision's own step number, from 0
     log = FlightLog("episodic", "paper", steps=[rec])
     assert log.as_dict()["steps"] == [{"step": 4, "episode": 1, "action": 3, "q": [0.5, 0.25, 0.125, 1.0],
                                        "north": 3.5, "east": 4.5, "range_m": 2.0, "reward": -1.1,
-                                       "refused": False, "found": False, "time_s": 9.0}]
+                                       "refused": False, "found": False, "time_s": 9.0, "belief_noise": 0.4}]
 
 
 def test_per_action_columns_come_from_the_action_list():

@@ -35,6 +35,17 @@ def test_round_trip_as_float32() -> None:
     m = DecisionExtension.from_message(_wire(ordered.encode())).order_matrix()
     assert m[0][1] == pytest.approx(0.9) and m[1][0] == pytest.approx(0.1) and m[3][2] == pytest.approx(0.25)
     assert not is_extension(_wire(Decision(step=1, action=0, q=(1, 2, 3, 4), r_max=100.0).encode()))
+    assert math.isnan(back.belief_noise)
+    assert DecisionExtension.from_message(_wire(DecisionExtension(4, belief_noise=0.8).encode())).belief_noise == \
+        pytest.approx(0.8)
+
+
+def test_a_version_1_companion_reads_as_the_count_filter() -> None:
+    """A log written before the belief noise was carried: its data[20] is padding (0), not an exact likelihood."""
+    data = DecisionExtension(5, range_sigma=(0.3, 0.2, 0.4)).to_floats()
+    data[0], data[20] = 1.0, 0.0
+    back = DecisionExtension.from_message(_wire(mavlink.MAVLink_debug_float_array_message(0, b"xrl+", 5, data)))
+    assert back.range_sigma == pytest.approx((0.3, 0.2, 0.4)) and math.isnan(back.belief_noise)
 
 
 @pytest.mark.parametrize("kw, match", [
@@ -42,6 +53,7 @@ def test_round_trip_as_float32() -> None:
     ({"steps_high": (1.0, 2.0, 3.0)}, "steps_high must be 4 numbers"),
     ({"range_sigma": (math.inf, 0.0, 1.0)}, "range sigma must be 3 numbers"),
     ({"steps_order": (0.5,) * 5 + (1.5,)}, "steps order must be 6 shares"),
+    ({"belief_noise": -0.1}, "belief noise must be a number"),
 ])
 def test_bad_values_are_refused(kw, match) -> None:
     with pytest.raises(ValueError, match=match):

@@ -28,7 +28,7 @@ from introspection.contrast import STEPS
 from introspection.explainer import Explanation
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import FIELDS, Drones, action_outcome_stats
-from learner.task.belief import from_readings
+from learner.task.belief import from_readings, gaussian_from_readings
 from protocol.mailbox_posterior import RANGE_SIGMA_M, ReadingRun
 
 QUICKER_FLAG = 2.0
@@ -178,10 +178,21 @@ def score_flight(f: Flight, layers: list, mode: str, config: WorldConfig, into: 
             into.steps_high.append(float(ext.steps_high[c] if ext is not None else ro.steps_high[i, c]))
 
 
+def belief_noise(e: Explanation) -> float | None:
+    """The range noise the agent's likelihood belief weighed its readings with at this decision (None: the count
+    filter), as its companion carried it."""
+    ext = e.extension
+    return None if ext is None or math.isnan(ext.belief_noise) else float(ext.belief_noise)
+
+
 def _drones(expl: list[Explanation], readings: list[np.ndarray], mode: str, config: WorldConfig) -> Drones:
-    """The flown decision states as the rollouts' drones (the belief rebuilt from the readings)."""
+    """The flown decision states as the rollouts' drones (the agent's belief rebuilt from the readings)."""
+    noises = [belief_noise(e) if mode == "belief" else None for e in expl]
+    if len({n is None for n in noises}) > 1:
+        raise ValueError("a flight whose decisions mix the count filter and the likelihood belief")
     parts = [Drones.at(e.decision.state, e.decision.range_m,
-                       from_readings(r, config) if mode == "belief" else None) for e, r in zip(expl, readings)]
+                       None if mode != "belief" else from_readings(r, config) if n is None
+                       else gaussian_from_readings(r, config), n) for e, r, n in zip(expl, readings, noises)]
     stacked = [None if getattr(parts[0], name) is None else np.concatenate([getattr(d, name) for d in parts])
                for name in FIELDS]
     return Drones(*stacked)

@@ -101,7 +101,7 @@ def flight_estimates(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndar
     With `world`, the range noise, move failures and posterior error are the ones the flight learned and their
     uncertainty widens the spread; without, the measured failure share, an exact sensor and `RANGE_SIGMA_M`.
     """
-    drones = Drones.at(env.builder.discrete, readings[-1][2], env.builder.belief)
+    drones = Drones.at(env.builder.discrete, readings[-1][2], *env.builder.belief_filter())
     if world is not None:
         return world.estimates(source, drones, obs, readings, steps_left)
     return source.compute(obs[None], drones, [np.array(readings)], np.array([steps_left]), sigma=sigma,
@@ -120,6 +120,8 @@ class StepRecord:
     east: float
     range_m: float
     time_s: float
+    belief_noise: float | None = None
+    """The range noise the agent's likelihood belief weighed the readings with at the decision (None: no belief)."""
 
     @property
     def step(self) -> int:
@@ -141,7 +143,7 @@ class StepRecord:
         d = self.decision
         return {"step": self.step, "episode": d.episode, "action": d.action, "q": list(d.q), "north": self.north,
                 "east": self.east, "range_m": self.range_m, "reward": self.reward, "refused": self.refused,
-                "found": self.found, "time_s": self.time_s}
+                "found": self.found, "time_s": self.time_s, "belief_noise": self.belief_noise}
 
 
 @dataclass
@@ -268,10 +270,17 @@ class Search:
         return horizon(episode_left, budget - self.step if budget else None,
                        battery_steps_left(self.reserve, self.link.state.battery_consumed_mah, self.costs))
 
+    def reset(self, seed: int) -> np.ndarray:
+        """A new episode's first observation; the belief weighs readings by their likelihood (`GaussianFilter`) with
+        the range noise learnt so far, since a flown sensor's noise is not known beforehand."""
+        if self.env.obs_mode == "belief":
+            self.env.builder.range_sigma = self.world.weigh_noise()
+        return self.env.reset(seed=seed)[0]
+
     def run(self, seed: int) -> str:
         """Fly until the search ends; returns what ended it (ModeTakenOver when the vehicle took the flight)."""
         link, env, log, goal, task = self.link, self.env, self.log, self.goal, self.env.task
-        obs, _ = env.reset(seed=seed)
+        obs = self.reset(seed)
         self.reserve = BatteryReserve.from_params(read_params(link, RESERVE_PARAMS))
         readings, failures = self.readings, self.failures
         while True:
@@ -283,6 +292,8 @@ class Search:
             # grow it without bound (the soak, docs/faults/soak.md); the last horizon's readings
             # already pin the mailbox down.
             del readings[:-EPISODE_LIMIT]
+            if env.obs_mode == "belief":  # the readings weighed with the noise learnt so far, these included
+                obs = env.builder.weigh_with(self.world.weigh_noise())
             limit = self.horizon()
             carried = None
             if self.estimates is not None:
@@ -310,7 +321,8 @@ class Search:
             if info["found"]:
                 readings.clear()  # a new mailbox: the earlier ranges were to the old one
                 self.world.found(s.north, s.east)
-            rec = StepRecord(decision, reward, info["refused"], info["found"], s.north, s.east, s.range_m, s.time_s)
+            rec = StepRecord(decision, reward, info["refused"], info["found"], s.north, s.east, s.range_m, s.time_s,
+                             self.world.belief_noise)
             log.steps.append(rec)
             if info["found"]:
                 log.finds += 1
@@ -322,9 +334,9 @@ class Search:
                 self.episode_step = 0
                 if task == "episodic" and log.episodes >= goal.episodes:
                     return EPISODES
-                obs, _ = env.reset(seed=seed + log.episodes)
                 readings.clear()
                 self.world.new_episode()
+                obs = self.reset(seed + log.episodes)
             if goal.step_budget is not None and self.step >= goal.step_budget:
                 return STEP_BUDGET
             if goal.steps is not None and self.step >= goal.steps:

@@ -61,16 +61,37 @@ class FlightWorld:
         self.spread_runs = 0
         self.noise: Learned | None = None
         """The range noise the last estimate was computed with (None before the first reading)."""
+        self.belief_noise: float | None = None
+        """The range noise the agent's belief weighs its readings with at this decision (None: no belief)."""
+        self._posterior = None
+        self._changes = 0
+        self._posterior_at = -1
 
     def reading(self, north: float, east: float, range_m: float) -> None:
         """The reading taken at a decision."""
         self.learner.reading(north, east, range_m)
         del self.learner.segments[-1][:-MAX_SEGMENT_READINGS]
+        self._changes += 1
+
+    def noise_posterior(self):
+        """The range noise's posterior of the readings so far (`WorldLearner.noise`), computed once per change."""
+        if self._posterior_at != self._changes:
+            t0 = time.perf_counter()
+            self._posterior, self._posterior_at = self.learner.noise(), self._changes
+            self.seconds["world"] += time.perf_counter() - t0
+        return self._posterior
+
+    def weigh_noise(self) -> float:
+        """The range noise the agent's likelihood belief weighs readings with: the learnt value, the prior before."""
+        noise = self.noise_posterior()
+        self.belief_noise = float(noise.estimate.value) if noise else float(self.learner.prior_sigma)
+        return self.belief_noise
 
     def found(self, north: float, east: float) -> None:
         """A find at (north, east): the segment's mailbox is known, the next readings are to a new one."""
         self.learner.found(north, east)
         self.fresh = True
+        self._changes += 1
 
     def new_episode(self) -> None:
         """An episode reset without a find: the next readings are to another, unknown mailbox."""
@@ -78,6 +99,7 @@ class FlightWorld:
             self.learner.segments.append([])
             self.learner.mailboxes.append(None)
         self.fresh = True
+        self._changes += 1
 
     def move(self, failed: bool, seconds: float) -> None:
         """A move the failure statistics count, and its duration."""
@@ -86,8 +108,8 @@ class FlightWorld:
     def estimates(self, source: EstimateSource, drones: Drones, obs: np.ndarray, readings: list,
                   steps_left: int) -> Estimates:
         """The carried estimates with the learned world: its arguments, and the parameters' spread added."""
+        noise = self.noise_posterior()  # once: the posterior costs cells x readings (`arguments()` would redo it)
         t0 = time.perf_counter()
-        noise = self.learner.noise()  # once: the posterior costs cells x readings (`arguments()` would redo it)
         failures = self.learner.failures()
         learned_noise = self.noise = noise.estimate if noise else None
         learned_failures = failures.estimate if self.learner.moves >= MIN_MOVES_FOR_FAILURES else None
@@ -119,11 +141,12 @@ class FlightWorld:
                          for a in source.intervals)
         sigma = tuple(map(float, (self.noise.value, self.noise.low, self.noise.high))) if self.noise else (math.nan,) * 3
         order = PAIRS_NAN if source.orders is None else tuple(float(source.orders[0][a, b]) for a, b in PAIRS)
-        return DecisionExtension(step, episode, low, high, sigma, order)  # type: ignore[arg-type]
+        belief = math.nan if self.belief_noise is None else self.belief_noise
+        return DecisionExtension(step, episode, low, high, sigma, order, belief)  # type: ignore[arg-type]
 
     def as_dict(self) -> dict:
         """What was learned, for the flight log: each parameter as [value, low, high] (80 % interval)."""
-        noise = self.learner.noise()
+        noise = self.noise_posterior()
         failures = self.learner.failures().estimate
         spm = self.learner.seconds.learned()
         return {"range_sigma": _triple(noise.estimate if noise else None),

@@ -26,6 +26,7 @@ the decision messages (the change there in decimetres, an integer).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -178,11 +179,22 @@ class ObservationBuilder:
         self.discrete = self.discrete.after(self.mode, x, y, d, delta, action, belief)
         return self.observation()
 
+    def weigh_with(self, range_noise: float) -> np.ndarray:
+        """Weigh the readings with this range noise (learnt in flight) from now on, those so far included; the current
+        observation with it. Where the count filter runs, the likelihood belief takes over at the next start."""
+        self.range_sigma = range_noise
+        if self._gauss is not None and self._gauss.range_noise != range_noise:
+            self._gauss.range_noise = range_noise
+            self.belief = self._gauss.possible()
+            s = self.discrete
+            self.discrete = dataclasses.replace(s, belief=belief_values(self.belief, (s.x, s.y), self.config))
+        return self.observation()
+
     def belief_filter(self) -> tuple[np.ndarray | None, float | None]:
         """The filter behind the belief values, as the rollouts continue it (`learner.estimates.rollouts.Drones`):
-        (contradiction counts, None), or (log-likelihoods, the range noise they weigh readings with)."""
+        (contradiction counts, None), or (sums of squared residuals, the range noise they weigh readings with)."""
         if self._gauss is not None:
-            return self._gauss.log_lik, self._gauss.range_noise
+            return self._gauss.squares, self._gauss.range_noise
         return self.belief, None
 
     def observation(self) -> np.ndarray:
