@@ -64,6 +64,7 @@ def test_the_cli_writes_the_page_and_the_kml_of_the_flights(tmp_path):
     res = run_in_process("review", str(DATA), "--out", str(tmp_path / "p.html"), "--kml", str(tmp_path / "p.kml"))
     assert res.returncode == 0, res.stderr
     assert "no agent decisions (telemetry only)" in res.stderr
+    assert "packets this reader defines otherwise (283 of message id 142)" in res.stderr and "bad bytes" not in res.stderr
     assert "This log holds no agent decisions" in (tmp_path / "p.html").read_text()
     line = ET.parse(tmp_path / "p.kml").getroot().find(f".//{KML}LineString/{KML}coordinates")
     points = [tuple(map(float, p.split(","))) for p in line.text.split()]

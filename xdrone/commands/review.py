@@ -58,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
         raise XdroneError(f"cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
     what = f"{len(review.steps)} decisions" if review.steps else "no agent decisions (telemetry only)"
     damage = f"; skipped {rep.bad_bytes} bad bytes in {rep.bad_packets} packets" if rep.bad_bytes else ""
+    if review.mismatched:  # whole packets of a message this reader defines otherwise: not damage
+        ids = ", ".join(f"{n} of message id {k}" for k, n in sorted(review.mismatched.items()))
+        damage = f"; skipped {rep.bad_bytes} bytes of packets this reader defines otherwise ({ids})"
     print(f"review: {what} from {rep.messages} messages{damage}; {page.stat().st_size // 1024} KiB page in "
           f"{time.monotonic() - start:.1f} s", file=sys.stderr)
     print(f"review: wrote {page}", file=sys.stderr)
