@@ -22,7 +22,9 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import os
 import pstats
+import statistics
 import sys
 import tempfile
 import time
@@ -58,7 +60,23 @@ class Timings:
         self.move_sim_s = 0.0
         self.step_wall: list[float] = []
         self.step_sim: list[float] = []
+        self.step_cpu: list[dict[str, float]] = []
+        self.profile: cProfile.Profile | None = None
+        self.pids: dict[str, int] = {}
+        """The vehicle's and the station's process ids: their CPU time is read at each step."""
         self._undo: list = []
+
+    def cpu(self) -> dict[str, float]:
+        """CPU seconds so far of the pilot (this process) and of each child (Linux /proc)."""
+        out = {"pilot": time.process_time()}
+        for name, pid in self.pids.items():
+            try:
+                with open(f"/proc/{pid}/stat") as f:
+                    fields = f.read().rpartition(")")[2].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+            except (OSError, ValueError, IndexError):
+                out[name] = float("nan")
+        return out
 
     def add(self, part: str, seconds: float) -> None:
         """Count `seconds` of wall time to `part`."""
@@ -132,6 +150,9 @@ def fly_pilot(args: argparse.Namespace, pilot_argv: list[str], t: Timings) -> in
         def on_step(rec):
             t.step_wall.append(time.perf_counter())
             t.step_sim.append(rec.time_s)
+            t.step_cpu.append(t.cpu())
+            if t.profile is not None and len(t.step_wall) == 1:
+                t.profile.enable()  # the search only, not the start-up
             if shown is not None and args.verbose:
                 shown(rec)
         k["on_step"] = on_step
@@ -162,9 +183,11 @@ def run_mission(args: argparse.Namespace, t: Timings, out: Path) -> tuple[int, f
         vehicle = Child("vehicle", vehicle_args(s, links), out / "vehicle.log", ready_marker="ready")
         children.append(vehicle)
         vehicle.wait_ready(READY_TIMEOUT_S)
+        t.pids["vehicle"] = vehicle.proc.pid
         children.append(Child("station", ["station", "--connect", f"udpout:127.0.0.1:{ports['station']}",
                                           "--tlog", str(out / "session.tlog"), "--size", f"{s.world.size:g}",
                                           "--sysid", str(s.station.sysid), "--no-console"], out / "station.log"))
+        t.pids["station"] = children[-1].proc.pid
         argv = pilot_args(s, f"udpout:127.0.0.1:{ports['pilot']}", out / "flight.json")
         if args.no_estimates:
             argv.append("--no-estimates")
@@ -175,31 +198,36 @@ def run_mission(args: argparse.Namespace, t: Timings, out: Path) -> tuple[int, f
         stop_all(children)
 
 
-def report(t: Timings, rtf: float, wall_s: float) -> None:
-    """Print the figures and the breakdown."""
-    n = len(t.step_wall)
-    if n < 3:
-        print(f"only {n} steps flown: nothing to measure")
-        return
+def figures(t: Timings, rtf: float) -> dict[str, float]:
+    """The search's figures: decisions and simulated seconds per wall second, and the ratio to the vehicle's RTF."""
     wall = t.step_wall[-1] - t.step_wall[0]
     sim = t.step_sim[-1] - t.step_sim[0]
-    decisions = n - 1
-    mission_rtf = sim / wall
-    print(f"pilot process, connect to land     : {wall_s:7.1f} wall s, {n} decisions")
-    print(f"search, first step to last         : {wall:7.2f} wall s, {sim:.1f} simulated s, {decisions} decisions")
-    print(f"decisions per wall second          : {decisions / wall:7.1f}   ({1000 * wall / decisions:.1f} ms a decision)")
-    print(f"simulated s per wall s (mission)   : {mission_rtf:7.1f} x real time")
-    print(f"whole vehicle, same run            : {rtf:7.1f} x real time   (bench/vehicle.py's measurement)")
-    print(f"ratio mission / vehicle            : {mission_rtf / rtf:7.2f}   (target >= 0.5)")
-    per = 1000.0 / max(1, t.calls.get("env.step (the move, all of it)", 1))
-    print(f"where a decision's wall time goes (ms per decision, over {t.calls.get('env.step (the move, all of it)', 0)} "
-          "decisions, the whole flight):")
-    rows = sorted(t.spent.items(), key=lambda kv: -kv[1])
-    for part, s in rows:
+    decisions = len(t.step_wall) - 1
+    cpu = {name: (t.step_cpu[-1][name] - t.step_cpu[0][name]) * 1000.0 / decisions for name in t.step_cpu[0]}
+    return {"wall": wall, "sim": sim, "decisions": decisions, "per_s": decisions / wall, "rtf": sim / wall,
+            "vehicle": rtf, "ratio": sim / wall / rtf, "cpu": cpu}
+
+
+def report(t: Timings, f: dict[str, float], wall_s: float) -> None:
+    """Print the figures and the breakdown of one run."""
+    print(f"pilot process, connect to land     : {wall_s:7.1f} wall s, {f['decisions'] + 1} decisions")
+    print(f"search, first step to last         : {f['wall']:7.2f} wall s, {f['sim']:.1f} simulated s, "
+          f"{f['decisions']} decisions")
+    print(f"decisions per wall second          : {f['per_s']:7.1f}   ({1000 / f['per_s']:.1f} ms a decision)")
+    print(f"simulated s per wall s (mission)   : {f['rtf']:7.1f} x real time")
+    print(f"whole vehicle, same run            : {f['vehicle']:7.1f} x real time   (bench/vehicle.py's measurement, "
+          "mean of before and after the mission)")
+    print(f"ratio mission / vehicle            : {f['ratio']:7.2f}   (target >= 0.5)")
+    print("CPU ms per decision (the search)   : " + ", ".join(f"{k} {v:.1f}" for k, v in f["cpu"].items())
+          + "   (ticks of 10 ms: whole flights only)")
+    steps = t.calls.get("env.step (the move, all of it)", 0)
+    per = 1000.0 / max(1, steps)
+    print(f"where a decision's wall time goes (ms per decision, over {steps} decisions, the whole flight):")
+    for part, s in sorted(t.spent.items(), key=lambda kv: -kv[1]):
         print(f"  {part:46s}: {s * per:7.2f}   ({t.calls[part]} calls)")
     moves = t.calls.get("grant: the move (fly_to)", 0)
     if moves:
-        simulate = t.move_sim_s / rtf
+        simulate = t.move_sim_s / f["vehicle"]
         grant = t.spent["grant: the move (fly_to)"]
         print(f"  the move's grant, split ({moves} grants, {t.move_sim_s / moves:.2f} simulated s each):")
         print(f"    {'the vehicle simulating it (at its RTF)':44s}: {simulate * 1000 / moves:7.2f} ms a grant")
@@ -211,36 +239,55 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--file", type=Path, default=DEFAULT_FILE, help="mission file (default: the demo's episodic)")
     ap.add_argument("--seed", type=int, default=None, help="the pilot's seed (default: the mission's)")
     ap.add_argument("--no-estimates", action="store_true", help="fly without the decisions' carried estimates")
-    ap.add_argument("--vehicle-rounds", type=int, default=6, help="rounds of 8 moves for the vehicle's RTF")
+    ap.add_argument("--vehicle-rounds", type=int, default=6,
+                    help="rounds of 8 moves for the vehicle's RTF, measured before and after each mission")
     ap.add_argument("--cprofile", type=int, default=0, metavar="N",
-                    help="also profile the pilot with cProfile and print its N costliest functions (slows it)")
+                    help="also profile the pilot's search with cProfile and print its N costliest functions (slows it)")
     ap.add_argument("--verbose", action="store_true", help="print each step as `xdrone fly` does")
     ap.add_argument("--out", type=Path, default=None, help="folder for the logs (default: a temporary one)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="fly the mission this many times and print the medians (a shared machine moves one run a lot)")
     args = ap.parse_args(argv)
 
-    rtf = vehicle_rtf(args.vehicle_rounds)
-    t = Timings()
-    instrument(t)
-    out = args.out or Path(tempfile.mkdtemp(prefix="bench-mission-"))
-    prof = cProfile.Profile() if args.cprofile else None
-    try:
-        if prof:
-            prof.enable()
-        code, wall_s = run_mission(args, t, out)
-    finally:
-        if prof:
-            prof.disable()
-        t.undo()
-    if code != 0:
-        print(f"the pilot exited with {code} (logs in {out})")
-    report(t, rtf, wall_s)
+    runs = []
+    code = 0
+    for k in range(args.repeat):
+        before = vehicle_rtf(args.vehicle_rounds)
+        t = Timings()
+        instrument(t)
+        out = args.out or Path(tempfile.mkdtemp(prefix="bench-mission-"))
+        prof = t.profile = cProfile.Profile() if args.cprofile else None
+        try:
+            code, wall_s = run_mission(args, t, out)
+        finally:
+            if prof:
+                prof.disable()
+            t.undo()
+        after = vehicle_rtf(args.vehicle_rounds)
+        if code != 0 or len(t.step_wall) < 3:
+            print(f"the pilot exited with {code} after {len(t.step_wall)} steps (logs in {out})")
+            return 1
+        runs.append(figures(t, (before + after) / 2))
+        if args.repeat > 1:
+            r = runs[-1]
+            print(f"run {k + 1}/{args.repeat}: {r['per_s']:.1f} decisions per wall s, mission {r['rtf']:.1f}x, "
+                  f"vehicle {r['vehicle']:.1f}x, ratio {r['ratio']:.2f}; CPU ms a decision "
+                  + ", ".join(f"{k} {v:.1f}" for k, v in r["cpu"].items()), flush=True)
+        print(f"logs: {out}")
+    report(t, runs[-1], wall_s)
     if prof:
         buf = io.StringIO()
         pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(args.cprofile)
         print(buf.getvalue())
-    print(f"logs: {out}")
-    return 0 if code == 0 else 1
-
+    if args.repeat > 1:
+        print(f"median of {args.repeat} runs (the breakdown above is the last run's):")
+        for key, label in (("per_s", "decisions per wall second"), ("rtf", "simulated s per wall s (mission)"),
+                           ("vehicle", "whole vehicle (x real time)"), ("ratio", "ratio mission / vehicle"),
+                           ("cpu vehicle", "vehicle CPU ms a decision"), ("cpu station", "station CPU ms a decision"),
+                           ("cpu pilot", "pilot CPU ms a decision")):
+            values = sorted(r["cpu"][key[4:]] if key.startswith("cpu ") else r[key] for r in runs)
+            print(f"  {label:33s}: {statistics.median(values):7.2f}   (range {values[0]:.2f}-{values[-1]:.2f})")
+    return 0
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -13,7 +13,8 @@ A lost grant or answer is sent again (the vehicle answers a repeated grant, neve
 Held, the pilot needs no telemetry streams (each grant's snapshot has position, range, mode, target and
 battery), so it turns its link's streams off (`QUIET_STREAMS`) and back to their defaults when it gives the
 clock back: every streamed datagram woke the pilot during a move, and at --speedup max the vehicle's
-sends to a waking process cost it as much wall time as its physics.
+sends to a waking process cost it as much wall time as its physics. The other way, what the pilot sends
+between two reads goes out in one datagram while it holds the clock (mavclient/write_behind.py).
 
 A vehicle that answers the first grant with anything but ACCEPTED (real ArduPilot: UNSUPPORTED),
 or not at all, is flown free-running, as before, and the pilot says so once.
@@ -94,6 +95,8 @@ class LockstepClient:
             return False
         self.active = True
         set_intervals(self.link, QUIET_STREAMS, -1)  # a lost one only leaves a stream on
+        if hasattr(self.link, "outgoing"):
+            self.link.outgoing.on = True  # a decision's messages, its target and its grant: one datagram
         self.held_from_boot = not ack.progress & LAPSED
         if not self.held_from_boot:
             self.notice(f"lockstep from t = {ack.result_param2 / 1000:.1f} s: the vehicle ran free before (start it "
@@ -130,6 +133,8 @@ class LockstepClient:
             link.mav.mav.command_long_send(link.target_system, link.target_component, GRANT_CMD, 0, END,
                                            0, 0, 0, 0, 0, 0)
             set_intervals(link, QUIET_STREAMS, 0)  # the link's defaults again, for whoever flies on it next
+            if hasattr(link, "outgoing"):
+                link.outgoing.stop()
 
     # ------------------------------------------------------------------ the exchange
     def _grant(self, grant: Grant, first: bool = False, after_ms: int | None = None):

@@ -22,6 +22,7 @@ from mavclient.heartbeats import Heartbeats
 from mavclient.errors import LinkError
 from mavclient.lockstep_client import QUIET_STREAMS, LockstepClient, set_intervals
 from mavclient.prearm import wait_armable
+from mavclient.write_behind import WriteBehind
 from mavclient.takeover import COPTER_MODES, takeover
 from protocol.mavlink import PILOT_COMPID, PILOT_SYSID, VEHICLE_COMPID, VEHICLE_SYSID, mavlink
 from protocol.mavlink import connect as open_connection
@@ -98,6 +99,7 @@ class VehicleLink:
             raise LinkError(f"cannot open MAVLink connection {connect!r}: {exc}") from None
         # MAVLink 2 signing (protocol/signing.py): sign everything, accept only what is signed with the key
         apply_signing(self.mav, signing_key)
+        self.outgoing = WriteBehind(self.mav)  # on while the pilot holds the clock (mavclient/write_behind.py)
         self._beats = Heartbeats(self.mav)
         self._beats.start()
         self.connect = connect
@@ -117,6 +119,7 @@ class VehicleLink:
     # -- receiving -----------------------------------------------------------------------------
     def pump(self, wall_timeout: float = 0.05):
         """Receive one message (or time out) and keep the state current (our heartbeat has its own thread)."""
+        self.outgoing.flush()  # what was sent since the last read, in one datagram
         msg = self.mav.recv_match(blocking=True, timeout=wall_timeout)
         if msg is None:
             return None

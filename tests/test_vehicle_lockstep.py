@@ -303,3 +303,27 @@ def test_a_pilot_holding_the_clock_turns_its_streams_off_and_gives_them_back():
         link.close()
         gcs.close()
         v.close()
+
+
+def test_what_a_held_pilot_sends_before_a_grant_reaches_the_vehicle_with_it_in_one_datagram():
+    v = HeldVehicle()
+    datagrams: list[bytes] = []
+    poll = v.link.poll
+
+    def recorded():
+        got = poll()
+        datagrams.extend(data for _peer, data in got)
+        return got
+
+    v.link.poll = recorded
+    link = VehicleLink(f"udpout:127.0.0.1:{v.port}", notice=lambda text: None)
+    try:
+        link.wait_heartbeat()
+        link.mav.mav.named_value_float_send(0, b"probe", 1.0)  # stands in for a decision sent before its move
+        link.lockstep.advance(0.1)
+        codec = new_codec(1, 1)
+        kinds = [[m.get_type() for m in parse_datagram(codec, data)] for data in list(datagrams)]
+        assert ["NAMED_VALUE_FLOAT", "COMMAND_LONG"] in kinds
+    finally:
+        link.close()
+        v.close()
