@@ -112,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
         task = run_here if args.cluster == "local" else campaign_task
         units = run_units(task, [(name, args.limit) for name in names], args.cluster, args.address, "faults",
                           "campaigns", show_progress=args.cluster != "local")
-        for name, (code, wall, last, written) in zip(names, units):
+        for i, (code, wall, last, written) in enumerate(units):  # to the end: Ray shuts down before the table
+            name = names[i]
             for rel, data in written.items():
                 path = DOCS / rel
                 if not path.exists() or path.read_bytes() != data:  # ran on another machine

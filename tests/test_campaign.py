@@ -102,10 +102,9 @@ def test_ray_units_come_back_in_order(local_ray):
     assert local_ray.is_initialized()
 
 
-UNREPEATED = ("lockstep", "estimate_timing", "delivery", "mah_per_move", "mah")
-"""What differs between two runs of one seeded mission even one after another here: the wall-clock bookkeeping
-(lockstep resends, estimate timings) and the battery's consumed mAh the pilot reads (180 and 183 mAh for one
-flight in two local runs), so not the campaign's doing. Everything the flight did is compared."""
+UNREPEATED = ("lockstep", "estimate_timing", "delivery")
+"""A flight log's wall-clock bookkeeping (grants resent, seconds spent per estimate, delivery waits): it differs
+between two runs of one seeded mission one after another here too. Everything the flight did is compared."""
 
 
 def _without_timing(doc: dict) -> dict:

@@ -57,7 +57,8 @@ def fly(agent, flights: int, range_noise: float, wind_sg: tuple[float, float], s
     planned = plan(agent.task, Path(agent.path), settings, out, "evaluate", steps)
     records = []
     runs = fly_missions([p.mission for p in planned], cluster, address, "evaluate", show_progress)
-    for i, (p, run) in enumerate(zip(planned, runs)):
+    for i, run in enumerate(runs):  # to its end: a Ray started for the campaign is shut down after the last
+        p = planned[i]
         log = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {}
         # the decisions as the station had them: their readings tell which mailbox of the list the search began at
         expl = replay_log(run.tlog, Explainer()).explanations if run.tlog.exists() else []

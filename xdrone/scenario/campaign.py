@@ -140,6 +140,7 @@ def run_units(fn: Callable[..., Any], args: Sequence[tuple], cluster: str = "loc
     import ray
 
     started = start_ray(address)
+    pending: list = []
     try:
         remote = ray.remote(num_cpus=1)(fn)
         refs = [remote.remote(*a) for a in args]
@@ -156,6 +157,8 @@ def run_units(fn: Callable[..., Any], args: Sequence[tuple], cluster: str = "loc
                     yield done.pop(nxt)
                     nxt += 1
     finally:
+        for ref in pending:  # stopped early (an error, Ctrl-C): a cluster does not fly the rest for nobody
+            ray.cancel(ref, force=True)
         if started:
             ray.shutdown()
 
@@ -268,7 +271,9 @@ def fly_missions(missions: Sequence[Mission], cluster: str = "local", address: s
         if m.model not in shipped:
             shipped[m.model] = model_files(m.model)
         args.append((m, shipped[m.model]))
-    for m, flown in zip(missions, run_units(fly_task, args, cluster, address, label, "missions", show_progress)):
+    # iterated to its end (not zipped, which stops short of it), so the Ray this started is shut down right after
+    for i, flown in enumerate(run_units(fly_task, args, cluster, address, label, "missions", show_progress)):
+        m = missions[i]
         m.folder.mkdir(parents=True, exist_ok=True)
         (m.folder / "mission.toml").write_text(m.toml)
         for rel, data in flown.files.items():

@@ -118,8 +118,8 @@ def fly_audit(model_path: Path, task: str, obs_mode: str, model, settings: Fligh
     planned = plan(task, model_path, settings, out, "fidelity")
     runs = fly_missions([p.mission for p in planned], cluster, address, "fidelity", show_progress)
     # scored in flight order whatever order Ray finishes them in: the truth's stream runs through the flights
-    for i, (p, run) in enumerate(zip(planned, runs)):
-        boxes, start = p.mailboxes, p.start
+    for i, run in enumerate(runs):  # to its end: a Ray started for the campaign is shut down after the last
+        boxes, start = planned[i].mailboxes, planned[i].start
         log = json.loads(run.flight_log.read_text()) if run.flight_log.exists() else {}
         expl = replay_log(run.tlog, Explainer()).explanations if run.tlog.exists() else []
         f = Flight(expl, log, boxes, settings.range_noise, 0.0, "mission.toml")
