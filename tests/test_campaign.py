@@ -156,3 +156,35 @@ def test_flight_evaluation_on_ray_writes_the_local_layout(tmp_path, local_ray):
         assert rec == flight_record(rec["flight"], agent.task, p.start, p.mailboxes, log,
                                     WorldConfig(respawn=True), expl)
         assert (folder / "vehicle.log").exists() and (folder / "pilot.log").exists()
+
+
+@pytest.mark.slow
+def test_a_mission_whose_port_was_taken_is_flown_again(tmp_path, monkeypatch):
+    """Two missions starting side by side: the second takes a port the first picked before its vehicle bound it.
+    That vehicle cannot open its link and exits before anything flies; the mission is flown again on free ports."""
+    from xdrone.scenario import launcher
+    from xdrone.scenario.campaign import Mission, fly_here
+    from xdrone.scenario.flight_fidelity import FlightSettings, plan
+
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind(("127.0.0.1", 0))  # a neighbour's client socket, bound without SO_REUSEADDR
+    picks = []
+    real = launcher.free_udp_ports
+
+    def first_pick_taken(n: int, host: str = "127.0.0.1") -> list[int]:
+        ports = real(n, host)
+        if not picks:
+            ports[0] = taken.getsockname()[1]
+        picks.append(ports)
+        return ports
+
+    monkeypatch.setattr(launcher, "free_udp_ports", first_pick_taken)
+    agent = load_agent(MODELS / "non-episodic-history")
+    (p,) = plan(agent.task, agent.path, FlightSettings(1, seed=2), tmp_path, "retry", steps=3)
+    try:
+        flown = fly_here(Mission(p.mission.toml, tmp_path / "flight", p.mission.model))
+    finally:
+        taken.close()
+    assert len(picks) == 2 and picks[1][0] != picks[0][0]
+    assert flown.pilot_code == 0 and flown.child_failure == ""
+    assert len(json.loads(flown.flight_log.read_text())["steps"]) == 3
