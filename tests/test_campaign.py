@@ -55,6 +55,13 @@ def test_bad_cluster_options_are_one_line(command):
     one_line_error(run_in_process(*command, "--cluster", "ray", "--address", "nowhere"), "HOST:PORT")
 
 
+def test_ray_missing_is_one_line(monkeypatch):
+    """A machine without the extra: the install line, before anything flies."""
+    monkeypatch.setitem(sys.modules, "ray", None)  # the import fails as it would without Ray
+    one_line_error(run_in_process("evaluate", "--model", str(MODELS / "episodic-belief"), "--flight", "1",
+                                  "--cluster", "ray"), "pip install -e .[ray]")
+
+
 def test_the_grid_audit_refuses_a_cluster():
     """The grid audit runs in one process: a cluster option there says so."""
     one_line_error(run_in_process("fidelity", "--model", str(MODELS / "episodic-belief"), "--cluster", "ray"),
