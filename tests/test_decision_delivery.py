@@ -175,3 +175,22 @@ def test_every_decision_through_a_lossy_link_is_explained_once_in_order(tmp_path
         stats = relay.stop()
     dropped = sum(v["dropped"] for v in stats["directions"].values())
     assert dropped > 0
+
+
+def test_the_report_counts_each_links_datagrams_and_the_decisions_recovered():
+    from xdrone.scenario.link_report import decision_accounting, delivery_accounting, link_counts
+
+    relays = {"pilot": {"directions": {"forward": {"in": 200, "dropped": 40, "out": 160},
+                                       "back": {"in": 900, "dropped": 180, "out": 720}}}}
+    assert link_counts(relays) == {"pilot": {"to_vehicle": {"sent": 200, "lost": 40, "received": 160, "lost_share": 0.2},
+                                             "from_vehicle": {"sent": 900, "lost": 180, "received": 720,
+                                                              "lost_share": 0.2}}}
+    flown = [{"step": k} for k in range(6)]
+    acc = decision_accounting(flown, [0, 1, 2, 3, 5], None)
+    delivery = {"resends": 4, "resent_steps": [1, 4], "requested": 1, "requested_steps": [3],
+                "unacknowledged_steps": [4], "wait_s": 1.5, "round_trip_s": 0.4}
+    got = delivery_accounting(acc, delivery, {0, 1, 2, 3, 5})
+    # step 4 was resent but never reached the log: lost, not recovered; 1 (resent) and 3 (asked for) came
+    assert got["recovered_steps"] == [1, 3] and got["recovered"] == 2 and got["unacknowledged"] == 1
+    assert acc["lost_steps"] == [4]
+    assert delivery_accounting(acc, {}, {0, 1})["recovered"] == 0  # a pilot that sent each decision once
