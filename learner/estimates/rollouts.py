@@ -60,7 +60,7 @@ class Drones:
     """history2: the range change of the step before, decimetres; None: all 0."""
     belief: np.ndarray | None = None
     """belief: the filter's contradiction counts (N, cells^2) (`learner.task.belief`), or with `belief_noise` its
-    log-likelihoods; None until the belief mode first observes the batch (it then starts from the range read last)."""
+    sums of squared range residuals; None until the belief mode first observes the batch (it then starts from the range read last)."""
     belief_noise: np.ndarray | None = None
     """belief: the range noise (N,) each row's filter weighs readings with (`learner.task.belief.gaussian_update`, the
     agent's `GaussianFilter`); None: the contradiction count of an exact sensor."""
@@ -76,7 +76,7 @@ class Drones:
     def at(cls, state: Discrete, seen_range: float, belief: np.ndarray | None = None,
            belief_noise: float | None = None) -> Drones:
         """One drone in a discrete state (its cell and what it remembers), with the range it read and, in the belief
-        mode, the filter behind `state.belief` (counts, or log-likelihoods with the noise they weigh by); no mailbox."""
+        mode, the filter behind `state.belief` (counts, or squared residuals with the noise they weigh by); no mailbox."""
         return cls(np.array([[state.x, state.y]]), np.zeros((1, 2)), np.array([state.prev_action]),
                    np.array([state.delta]), np.array([seen_range]), np.array([state.prev_action_before]),
                    np.array([state.delta_before]), None if belief is None else np.array(belief).reshape(1, -1),
@@ -109,13 +109,13 @@ class Drones:
                       distance_bin: float) -> np.ndarray:
         d = range_bins(seen, config, distance_bin)
         if noise is not None:
-            return belief_filter.gaussian_start(cell, d, noise, config, distance_bin)
+            return belief_filter.gaussian_start(cell, d, config, distance_bin)
         return belief_filter.start(cell, d, config, distance_bin)
 
     def possible(self, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
         """The filter as `learner.task.belief.features` reads it (counts; the likelihood's mask of possible cells)."""
         b = self.ensure_belief(config, distance_bin)
-        return belief_filter.gaussian_possible(b) if self.belief_noise is not None else b
+        return b if self.belief_noise is None else belief_filter.gaussian_possible(b, self.belief_noise, distance_bin)
 
     def restart_belief(self, rows: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> None:
         """After a respawn: the rows' belief starts over from their last reading (a no-op outside the belief mode)."""
@@ -179,7 +179,7 @@ def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: 
     if mode == "belief":
         # A row that found its mailbox ends its search (or respawns: `restart_belief`); the rest count this reading.
         if d.belief_noise is not None:
-            belief_filter.gaussian_update(d.belief, d.cell, range_bins(after, config), d.belief_noise, config)
+            belief_filter.gaussian_update(d.belief, d.cell, range_bins(after, config), config)
         else:
             belief_filter.update(d.belief, before_cell, d.cell, range_bins(after, config), d.delta, config)
     return m.found

@@ -147,61 +147,63 @@ def reading_sigma(range_noise: float, distance_bin: float = 1.0) -> float:
     return math.sqrt(range_noise * range_noise + distance_bin * distance_bin / 12.0)
 
 
-def gaussian_update(log_lik: np.ndarray, cells: np.ndarray, d: np.ndarray, range_noise, config: WorldConfig,
+def gaussian_update(squares: np.ndarray, cells: np.ndarray, d: np.ndarray, config: WorldConfig,
                     distance_bin: float = 1.0) -> None:
-    """Add, in place, one range bin `d` read at each row's cell to the (N, C) log-likelihoods, with the row's range
-    noise (a number or (N,)): `protocol.mailbox_posterior.posterior`'s Gaussian of the reading seen from the cell
-    centre, up to a constant per row, and the cells within the found radius ruled out (stood on)."""
+    """Add, in place, one range bin `d` read at each row's cell to the (N, C) sums of squared range residuals (metres
+    squared, seen from the cell centre), and rule out the cells within the found radius (stood on): the Gaussian
+    log-likelihood of `protocol.mailbox_posterior.posterior` is -squares / (2 s^2) for any reading error s, so the
+    noise enters only where the cells are weighed (`gaussian_possible`) and can be learnt while the readings come."""
     _, dist, _ = _rows(cells, config, distance_bin)
-    noise = np.asarray(range_noise, dtype=float)
-    s = np.maximum(np.sqrt(noise * noise + distance_bin * distance_bin / 12.0), 1e-3)  # `reading_sigma`, batch-wide
-    reading = np.asarray(d, dtype=float).reshape(-1, 1) * distance_bin
-    log_lik -= 0.5 * ((dist - reading) / np.reshape(s, (-1, 1))) ** 2
-    log_lik[dist < config.found_radius] = -np.inf
+    squares += (dist - np.asarray(d, dtype=float).reshape(-1, 1) * distance_bin) ** 2
+    squares[dist < config.found_radius] = np.inf
 
 
-def gaussian_start(cells: np.ndarray, d: np.ndarray, range_noise, config: WorldConfig,
-                   distance_bin: float = 1.0) -> np.ndarray:
-    """(N, C) log-likelihoods after the first reading (`gaussian_update` from nothing)."""
+def gaussian_start(cells: np.ndarray, d: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """(N, C) sums of squared residuals after the first reading (`gaussian_update` from nothing)."""
     c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-    log_lik = np.zeros((len(c), config.cells * config.cells))
-    gaussian_update(log_lik, c, d, range_noise, config, distance_bin)
-    return log_lik
+    squares = np.zeros((len(c), config.cells * config.cells))
+    gaussian_update(squares, c, d, config, distance_bin)
+    return squares
 
 
-def gaussian_possible(log_lik: np.ndarray) -> np.ndarray:
-    """The contradiction-style mask `features` reads (0 possible, 1 not): the cells within POSSIBLE_NATS of each row's
-    best."""
-    return (log_lik < log_lik.max(axis=1, keepdims=True) - POSSIBLE_NATS).astype(np.int32)
+def gaussian_possible(squares: np.ndarray, range_noise, distance_bin: float = 1.0) -> np.ndarray:
+    """The contradiction-style mask `features` reads (0 possible, 1 not): the cells whose log-likelihood, with the
+    range noise of each row (a number or (N,)) plus the bin's rounding, is within POSSIBLE_NATS of the row's best."""
+    noise = np.asarray(range_noise, dtype=float)
+    s2 = np.maximum(noise * noise + distance_bin * distance_bin / 12.0, 1e-6)  # `reading_sigma` squared, batch-wide
+    best = squares.min(axis=1, keepdims=True)
+    return (squares > best + 2.0 * POSSIBLE_NATS * np.reshape(s2, (-1, 1))).astype(np.int32)
 
 
-def gaussian_from_readings(readings: np.ndarray, range_noise: float, config: WorldConfig,
-                           distance_bin: float = 1.0) -> np.ndarray:
-    """(C,) log-likelihoods of a run of (north, east, range) readings as the observation saw them (cell by floor,
-    range bin), the `GaussianFilter` of that run."""
+def gaussian_from_readings(readings: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """(C,) sums of squared residuals of a run of (north, east, range) readings as the observation saw them (cell by
+    floor, range bin): the `GaussianFilter` of that run."""
     r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
     cells = cell_index(r[:, :2], config).astype(np.int64)
     d = range_bins(r[:, 2], config, distance_bin)
-    log_lik = np.zeros((1, config.cells * config.cells))
+    squares = np.zeros((1, config.cells * config.cells))
     for t in range(len(r)):
-        gaussian_update(log_lik, cells[t:t + 1], d[t:t + 1], range_noise, config, distance_bin)
-    return log_lik[0]
+        gaussian_update(squares, cells[t:t + 1], d[t:t + 1], config, distance_bin)
+    return squares[0]
 
 
 class GaussianFilter:
-    """The belief of a noisy sensor: per cell, the summed Gaussian log-likelihood of the readings since the start
-    or the last find (`gaussian_update`, one reading added per step; the rollouts run the same rule batch-wide)."""
+    """The belief of a noisy sensor: per cell, the Gaussian log-likelihood of the readings since the start or the
+    last find (`gaussian_update`, one reading added per step; the rollouts run the same rule batch-wide). The range
+    noise may change as the flight learns it: the readings are then weighed anew."""
 
     def __init__(self, config: WorldConfig, range_noise: float, distance_bin: float = 1.0) -> None:
         self.config = config
         self.distance_bin = distance_bin
         self.range_noise = range_noise
-        self.sigma = reading_sigma(range_noise, distance_bin)
-        self.log_lik = np.zeros((1, config.cells * config.cells))
+        self.squares = np.zeros((1, config.cells * config.cells))
 
     def add(self, x: int, y: int, d: int) -> np.ndarray:
         """Count the range bin `d` read at cell (x, y); the (1, C) contradiction-style mask (0 possible, 1 not)
         that `features` reads."""
-        gaussian_update(self.log_lik, np.array([[x, y]]), np.array([d]), self.range_noise, self.config,
-                        self.distance_bin)
-        return gaussian_possible(self.log_lik)
+        gaussian_update(self.squares, np.array([[x, y]]), np.array([d]), self.config, self.distance_bin)
+        return self.possible()
+
+    def possible(self) -> np.ndarray:
+        """The (1, C) mask of the possible cells at the current range noise."""
+        return gaussian_possible(self.squares, self.range_noise, self.distance_bin)
