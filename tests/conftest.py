@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 from gcs_support import MavProxy, Observer
 from mavlink_support import InProcess, VehicleProcess
@@ -60,3 +65,29 @@ def mavproxy():
     yield start
     for mp in started:
         mp.close()
+
+
+@dataclass(frozen=True)
+class DemoRun:
+    """`xdrone demo --no-console` as `make demo` runs it: its exit code, output and folder (read-only for tests)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+    out: Path
+
+
+@pytest.fixture(scope="session")
+def demo_run(tmp_path_factory) -> DemoRun:
+    """The demo flown once for the whole test run: the test processes (pytest-xdist workers) share one run under
+    a file lock, since each of its missions takes half a minute and several modules look at the same outputs."""
+    shared = tmp_path_factory.getbasetemp().parent  # one folder above every worker's own
+    done = shared / "demo-run.json"
+    with FileLock(str(shared / "demo-run.lock"), timeout=600):
+        if not done.exists():
+            out = shared / "demo-run"
+            res = subprocess.run([sys.executable, "-m", "xdrone.cli", "demo", "--out", str(out), "--no-console"],
+                                 capture_output=True, text=True, timeout=400)
+            done.write_text(json.dumps({"returncode": res.returncode, "stdout": res.stdout, "stderr": res.stderr,
+                                        "out": str(out)}))
+    return DemoRun(**{**json.loads(done.read_text()), "out": Path(json.loads(done.read_text())["out"])})

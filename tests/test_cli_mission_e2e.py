@@ -129,11 +129,9 @@ found_within_steps = 3
     assert "FAIL" in res.stdout
 
 
-def test_the_demo_flies_both_missions(tmp_path):
+def test_the_demo_flies_both_missions(demo_run):
     """`xdrone demo` as `make demo` runs it (line output instead of the live view)."""
-    out = tmp_path / "demo"
-    res = subprocess.run([*XDRONE, "demo", "--out", str(out), "--no-console"], capture_output=True, text=True,
-                         timeout=400)
+    out, res = demo_run.out, demo_run
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     episodic = json.loads((out / "demo-episodic" / "report.json").read_text())
     non_episodic = json.loads((out / "demo-non-episodic" / "report.json").read_text())
@@ -149,5 +147,5 @@ def test_the_demo_flies_both_missions(tmp_path):
     assert "drawn at random: world.mailbox_seed = " in res.stdout
     for name in ("demo-episodic", "demo-non-episodic"):
         assert (out / name / "session.tlog").stat().st_size > 0
-        assert (out / name / "path.png").exists()
+        assert (out / name / "path.png").exists() and (out / name / "review.html").stat().st_size > 0
     assert "demo finished" in res.stdout

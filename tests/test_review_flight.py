@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -21,7 +19,6 @@ from test_review_browser import COUNT_JS, browser, needs_chromium, offline  # no
 from xdrone.review.data import read_review
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parents[1]
 READY = "window.Bokeh !== undefined && Bokeh.documents.length > 0 && document.readyState === 'complete'"
 SLIDER = "Bokeh.documents[0].get_model_by_name('step')"
 FIND_ROOT_JS = """(() => {
@@ -55,14 +52,11 @@ SHOW_JS = """(async () => {
 })()"""
 
 
-@pytest.fixture(scope="module", params=["demo-episodic", "demo-non-episodic"])
-def flown(request, tmp_path_factory):
-    """A demo mission flown once per module: its output folder."""
-    out = tmp_path_factory.mktemp(request.param) / "out"
-    res = subprocess.run([sys.executable, "-m", "xdrone.cli", "mission", str(ROOT / "mission_files" /
-                          f"{request.param}.toml"), "--out", str(out), "--no-review"], capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stdout + res.stderr
-    return out
+@pytest.fixture(params=["demo-episodic", "demo-non-episodic"])
+def flown(request, demo_run):
+    """A demo mission's output folder (the demo flown once for the test run)."""
+    assert demo_run.returncode == 0, demo_run.stdout[-2000:] + demo_run.stderr[-2000:]
+    return demo_run.out / request.param
 
 
 def test_the_review_holds_what_the_mission_recorded(flown):
