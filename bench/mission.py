@@ -1,14 +1,15 @@
 """Benchmark: a mission's speed at --speedup max against the whole vehicle's, and where a decision's wall time goes.
 
 Run: .venv/bin/python bench/mission.py [--file mission_files/demo-episodic.toml] [--seed N] [--no-estimates]
-                                      [--vehicle-rounds 6] [--cprofile 25]
+                                      [--repeat 5] [--vehicle-rounds 6] [--cprofile 25]
 
 The vehicle and the ground station run as the mission runs them (`xdrone vehicle --lockstep`, `xdrone station`,
 child processes over UDP on 127.0.0.1, the mission's own arguments); the pilot is `xdrone fly` with the mission's
 arguments, run in this process so that its parts can be timed. The search is measured from its first decision to
 its last: decisions per wall second and simulated seconds per wall second. Beside it, the whole vehicle's
 real-time factor (bench/vehicle.py's measurement: 1 m GUIDED moves with the MAVLink endpoint streaming) measured
-in the same run, before the mission, and the ratio of the two (target >= 0.5).
+in the same run, before and after each mission, the ratio of the two (target >= 0.5), and the CPU milliseconds per
+decision of the pilot, the vehicle and the station (less sensitive than wall time to a busy machine).
 
 The breakdown times the pilot's parts by wrapping them (a few microseconds each): the clock grants by kind
 (the move's grant, the snapshots, the fixed steps of the climb and the landing), within the move's grant the
