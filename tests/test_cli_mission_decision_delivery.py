@@ -2,7 +2,8 @@
 
 Each case is a real `xdrone mission` (vehicle, station and pilot processes, a fault-injecting relay per link) of
 mission_files/faults-lossy.toml with the link faults of one seed; before the pilot resent its decisions, the
-first seed lost 4 of 16 (the station never explained them, the tlog lacked them).
+first seed lost 4 of 16 (the station never explained them, the tlog lacked them). The suite flies the harshest
+case (30 % loss); bench/decision_delivery.py flies fault seeds 1-3 at 20 % and seed 1 at 30 % and prints the table.
 """
 
 from __future__ import annotations
@@ -30,14 +31,18 @@ def lossy_mission(tmp_path: Path, seed: int, loss: int) -> Path:
     return path
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("seed, loss", [(1, 20), (2, 20), (3, 20), (1, 30)],
-                         ids=["seed1-20%", "seed2-20%", "seed3-20%", "seed1-30%"])
-def test_a_lossy_mission_loses_no_decision_and_flies_no_move_twice(tmp_path, seed, loss):
-    out = tmp_path / "out"
-    res = subprocess.run([*XDRONE, "mission", str(lossy_mission(tmp_path, seed, loss)), "--out", str(out),
+def fly_lossy(folder: Path, seed: int, loss: int) -> tuple[subprocess.CompletedProcess, dict, Path]:
+    """Fly faults-lossy with the link faults of `seed` and `loss` percent: (the run, its report ({} if none), out)."""
+    out = folder / "out"
+    res = subprocess.run([*XDRONE, "mission", str(lossy_mission(folder, seed, loss)), "--out", str(out),
                           "--no-review"], capture_output=True, text=True, timeout=420)
     report = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else {}
+    return res, report, out
+
+
+@pytest.mark.slow
+def test_a_lossy_mission_loses_no_decision_and_flies_no_move_twice(tmp_path):
+    res, report, out = fly_lossy(tmp_path, 1, 30)
     assert res.returncode == 0 and report.get("passed"), res.stdout[-3000:] + res.stderr[-2000:]
     d = report["decisions"]
     assert d["lost"] == 0 and d["in_tlog"] == d["flown"] == report["steps"] and d["duplicated_in_tlog"] == 0, d
