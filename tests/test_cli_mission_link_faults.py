@@ -173,6 +173,8 @@ def test_the_monitor_switches_the_gps_off_and_on(tmp_path):
     res, report = mission(tmp_path, "gps", "[faults]\ngps_dropout = [2, 2]\n")
     assert res.returncode == 0 and report["passed"], res.stdout[-3000:]
     g = report["gps_dropout"]
-    assert g["done"] and g["takeoff_s"] + 2 <= g["off_at_s"] <= g["takeoff_s"] + 3
-    assert g["off_at_s"] + 2 <= g["on_at_s"] <= g["off_at_s"] + 3
+    # The echo's time lags the change by the clock's 2 Hz samples and by the vehicle's servicing of its links
+    # (at most once a wall millisecond while a grant runs: some 0.3 simulated s at --speedup max).
+    assert g["done"] and g["takeoff_s"] + 2 <= g["off_at_s"] <= g["takeoff_s"] + 3.5
+    assert g["off_at_s"] + 2 <= g["on_at_s"] <= g["off_at_s"] + 3.5
     assert "[PASS] gps dropout injected" in res.stdout
