@@ -110,6 +110,9 @@ class VehicleLink:
         self._find_base = 0
         self._find_raw = None
         self.listeners: list = []
+        """Called with every message from the vehicle's system (its components included)."""
+        self.peer_listeners: list = []
+        """Called with every message, from the vehicle's system or any other (a ground station's answers)."""
         self.last_resent = False
         """Whether the last command() needed more than one send (so an earlier one may have worked)."""
         self.notice = notice or (lambda text: print(f"pilot: {text}", file=sys.stderr, flush=True))
@@ -124,6 +127,9 @@ class VehicleLink:
         if msg is None:
             return None
         if msg.get_srcSystem() != self.target_system:
+            # A station of another system (`xdrone station` is 252 by default) acknowledges decisions too.
+            for fn in self.peer_listeners:
+                fn(msg)
             return msg
         t = msg.get_type()
         s = self.state
@@ -162,6 +168,8 @@ class VehicleLink:
             s.battery_remaining_pct = float(msg.battery_remaining) if msg.battery_remaining >= 0 else math.nan
             s.battery_voltage_v = msg.voltages[0] / 1000.0 if msg.voltages[0] != 65535 else math.nan
         for fn in self.listeners:
+            fn(msg)
+        for fn in self.peer_listeners:
             fn(msg)
         return msg
 

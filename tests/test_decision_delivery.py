@@ -64,11 +64,11 @@ def test_in_order_holds_a_decision_ahead_of_a_gap_asks_for_it_and_gives_up_bound
 class StationProcess:
     """`xdrone station` on a free port, headless, stopping after `decisions` explanations."""
 
-    def __init__(self, tmp: Path, port: int, decisions: int, name: str = "station") -> None:
+    def __init__(self, tmp: Path, port: int, decisions: int, name: str = "station", sysid: int = 1) -> None:
         self.tlog = tmp / f"{name}.tlog"
         self.log = open(tmp / f"{name}.log", "w")
         self.proc = subprocess.Popen([*XDRONE, "station", "--connect", f"udpin:127.0.0.1:{port}", "--tlog",
-                                      str(self.tlog), "--sysid", "1", "--no-console", "--max-decisions",
+                                      str(self.tlog), "--sysid", str(sysid), "--no-console", "--max-decisions",
                                       str(decisions), "--idle-timeout", "60"],
                                      stdout=self.log, stderr=subprocess.STDOUT)
 
@@ -122,6 +122,26 @@ def test_a_station_started_late_gets_every_decision_in_order(tmp_path):
         d = outbox.as_dict()
         assert d["stations_heard"] == 1 and d["unacknowledged_steps"] == []
         assert set(d["requested_steps"]) | set(d["resent_steps"]) >= set(range(6))  # the missed ones, sent again
+    finally:
+        if station is not None:
+            station.stop()
+        link.close()
+
+
+def test_a_station_of_its_own_system_is_heard_and_acknowledges(tmp_path):
+    """`xdrone station` as a user starts it (system 252, not the vehicle's): the pilot hears its acknowledgements."""
+    port = free_udp_port()
+    link = VehicleLink(f"udpout:127.0.0.1:{port}", lockstep=False)
+    station = None
+    try:
+        outbox = DecisionOutbox(link)
+        station = StationProcess(tmp_path, port, 6, sysid=252)
+        ds = list(decisions(6, seed=4))
+        fly(link, outbox, ds)
+        assert station.wait(link) == 0, (tmp_path / "station.log").read_text()[-2000:]
+        assert explained_steps(station.tlog) == list(range(6))
+        d = outbox.as_dict()
+        assert d["stations_heard"] == 1 and d["unacknowledged_steps"] == [], d
     finally:
         if station is not None:
             station.stop()

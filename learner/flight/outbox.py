@@ -76,7 +76,7 @@ class DecisionOutbox:
         self.srtt: float | None = None
         self._checked = 0.0
         self._silent = 0
-        link.listeners.append(self.on_message)
+        link.peer_listeners.append(self.on_message)  # a station of any system
 
     # -- sending ---------------------------------------------------------------------------
     @property
