@@ -75,11 +75,11 @@ def test_the_carried_estimate_uses_the_learned_noise_and_widens_by_its_uncertain
     est = world.estimates(source, drones, obs, readings, 60)
     noise = world.learner.noise().estimate
     kwargs, own_spread = calls[-1]
-    # The sensor's 1 m, not the assumed 0.3 m: simulated as the posterior mean, the mailbox posterior as wide as
-    # the interval's top, the failure share the one flown (1 of 12).
+    # The sensor's 1 m, not the assumed 0.3 m: simulated as the posterior mean, the mailbox posterior weighed with
+    # it too, the failure share the one flown (1 of 12).
     assert 0.75 < noise.value < 1.3 and noise.low < 1.0 < noise.high
     assert kwargs["range_noise"] == pytest.approx(noise.value)
-    assert kwargs["range_sigma"] == pytest.approx(noise.high) and kwargs["range_sigma"] > RANGE_SIGMA_M
+    assert kwargs["range_sigma"] == pytest.approx(noise.value) and kwargs["range_sigma"] > RANGE_SIGMA_M
     assert kwargs["sigma"] == pytest.approx(1 / 12)
     # The carried spread is the estimate's own and the parameters' contribution together, and that contribution
     # is not nothing: the interval of 60 readings and of 12 moves moves the success estimate.
@@ -165,12 +165,12 @@ def test_a_flight_with_a_noisy_range_sensor_learns_its_noise(agent):
     value, low, high = learned["range_sigma"]
     assert learned["range_readings"] >= 35
     assert 0.75 < value < 1.3 and low < high
-    # The pilot's last estimate was computed with it: simulated noise = the learned value, the posterior's error
-    # its top (the log's figures are rounded to 1e-4).
+    # The pilot's last estimate was computed with it: simulated noise and the posterior's error the learned value
+    # (the log's figures are rounded to 1e-4).
     assert len(calls) == len(noisy["steps"])
     kwargs, _ = calls[-1]
     assert kwargs["range_noise"] == pytest.approx(value, abs=1e-3) == learned["arguments"][1]
-    assert kwargs["range_sigma"] == pytest.approx(high, abs=1e-3) and kwargs["range_sigma"] > RANGE_SIGMA_M
+    assert kwargs["range_sigma"] == pytest.approx(value, abs=1e-3) and kwargs["range_sigma"] > RANGE_SIGMA_M
     assert learned["moves"] > 0 and learned["seconds_per_move"][0] > 0
     assert noisy["estimate_timing"]["decisions"] == len(noisy["steps"])
     # The same vehicle with an exact sensor: what is learned is well under the assumed 0.3 m.

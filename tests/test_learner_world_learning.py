@@ -113,7 +113,7 @@ def test_an_exact_sensor_is_simulated_as_exact() -> None:
     e = range_noise([h], CFG).estimate
     assert e.high < EXACT_BELOW_M
     args = world_arguments(e, None)
-    assert args.range_noise == 0.0 and args.range_sigma == e.high and args.sigma == 0.0
+    assert args.range_noise == 0.0 and args.range_sigma == e.value and args.sigma == 0.0
 
 
 def test_no_readings_give_no_estimate_and_the_defaults() -> None:
@@ -131,12 +131,12 @@ def test_no_readings_give_no_estimate_and_the_defaults() -> None:
 
 
 def test_world_arguments_from_learned_values() -> None:
-    """The noise is simulated at its value and the posterior allows its interval's top; failures at their share."""
+    """The noise is simulated and the posterior weighed at its value; failures at their share."""
     args = world_arguments(Learned(1.0, 0.8, 1.25, 30), move_failures(20, 2).estimate)
-    assert args == WorldArguments(0.1, 1.0, 1.25)
+    assert args == WorldArguments(0.1, 1.0, 1.0)
     kind, harsh = interval_ends(Learned(1.0, 0.8, 1.25, 30), move_failures(20, 2).estimate)
     assert (kind.range_noise, harsh.range_noise) == (0.8, 1.25)
-    assert kind.sigma < 0.1 < harsh.sigma and kind.range_sigma == harsh.range_sigma == 1.25
+    assert kind.sigma < 0.1 < harsh.sigma and kind.range_sigma == harsh.range_sigma == 1.0
 
 
 def test_move_failures_beta_posterior() -> None:
@@ -194,7 +194,7 @@ def test_world_learner_keeps_segments_and_moves() -> None:
     args = learner.arguments()
     e = learner.noise().estimate
     assert e == range_noise([h], CFG, [box]).estimate
-    assert args == WorldArguments(0.1, e.value, e.high)
+    assert args == WorldArguments(0.1, e.value, e.value)
     assert learner.seconds.count == 20
 
 

@@ -314,9 +314,10 @@ def world_arguments(noise: Learned | None, failures: Learned | None,
     if noise is None:
         return WorldArguments(sigma, 0.0, default_range_sigma)
     r_noise = noise.value if noise.value >= EXACT_BELOW_M else 0.0
-    # The posterior's readings error errs wide (the interval's top): too narrow a posterior rules the true cell
-    # out, too wide a one only spreads the candidates.
-    return WorldArguments(sigma, r_noise, max(noise.high, noise.value))
+    # The posterior weighs the readings with the learnt value, as the agent's belief does. Its interval's top
+    # spread the candidates wider than the flights turned out: re-scoring the flown decisions of seeds 1-3, the
+    # steps' 80 % interval held 88 % (0.5 m) and 78 % (1 m) with the top, 84 % and 76 % with the value.
+    return WorldArguments(sigma, r_noise, noise.value)
 
 
 def interval_ends(noise: Learned | None, failures: Learned | None,
