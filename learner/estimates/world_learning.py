@@ -24,6 +24,7 @@ estimate moves across those intervals, to add to the estimate's own spread.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
@@ -254,8 +255,10 @@ class FailurePosterior:
         return self.alpha / (self.alpha + self.beta)
 
 
+@lru_cache(maxsize=256)
 def move_failures(moves: int, failed: int, prior: tuple[float, float] = (0.5, 0.5)) -> FailurePosterior:
-    """The failure probability's Beta posterior from moves flown and failed (Jeffreys prior by default)."""
+    """The failure probability's Beta posterior from moves flown and failed (Jeffreys prior by default; cached: the
+    pilot asks at every decision, and the interval's quantiles cost about 4 ms)."""
     if not 0 <= failed <= moves:
         raise ValueError(f"failed moves must lie in 0..moves, got {failed} of {moves}")
     a, b = prior[0] + failed, prior[1] + moves - failed
