@@ -109,10 +109,8 @@ class VehicleLink:
         self.target_component = VEHICLE_COMPID
         self._find_base = 0
         self._find_raw = None
-        self.listeners: list = []
-        """Called with every message from the vehicle's system (its components included)."""
-        self.peer_listeners: list = []
-        """Called with every message, from the vehicle's system or any other (a ground station's answers)."""
+        self.listeners: list = []  # called with every message of the vehicle's system
+        self.peer_listeners: list = []  # called with every message, of any system (a ground station's answers)
         self.last_resent = False
         """Whether the last command() needed more than one send (so an earlier one may have worked)."""
         self.notice = notice or (lambda text: print(f"pilot: {text}", file=sys.stderr, flush=True))

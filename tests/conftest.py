@@ -91,3 +91,16 @@ def demo_run(tmp_path_factory) -> DemoRun:
             done.write_text(json.dumps({"returncode": res.returncode, "stdout": res.stdout, "stderr": res.stderr,
                                         "out": str(out)}))
     return DemoRun(**{**json.loads(done.read_text()), "out": Path(json.loads(done.read_text())["out"])})
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """A Ray on this machine (2 CPUs, the project's worker environment) for one test module, shut down after it."""
+    ray = pytest.importorskip("ray")
+    from learner.experiments.sweep_ray import WORKER_ENV
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": WORKER_ENV})
+    try:
+        yield ray
+    finally:
+        ray.shutdown()

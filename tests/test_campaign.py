@@ -87,18 +87,6 @@ def test_local_units_run_in_order():
     assert list(run_units(wind, [("8,3",), ("0,1",)], show_progress=False)) == [(8.0, 3.0), (0.0, 1.0)]
 
 
-@pytest.fixture(scope="module")
-def local_ray():
-    ray = pytest.importorskip("ray")
-    from learner.experiments.sweep_ray import WORKER_ENV
-
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": WORKER_ENV})
-    try:
-        yield ray
-    finally:
-        ray.shutdown()
-
-
 @pytest.mark.slow
 def test_ray_units_come_back_in_order(local_ray):
     """Submitted at once, yielded in the order asked, the caller's Ray left running; a task's error is one line."""

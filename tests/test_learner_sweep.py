@@ -21,18 +21,6 @@ TINY = {"sweep": {"tasks": ["non-episodic"], "obs": ["paper"], "seeds": [3], "st
                   "settings": [{"name": "paper"}, {"name": "g9-32", "gamma": 0.9, "net_arch": [32, 32]}]}}
 
 
-@pytest.fixture(scope="module")
-def local_ray():
-    ray = pytest.importorskip("ray")
-    from learner.experiments.sweep_ray import WORKER_ENV
-
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": WORKER_ENV})
-    try:
-        yield ray
-    finally:
-        ray.shutdown()
-
-
 def _same_agent(a: Path, b: Path) -> None:
     assert (a / "qlog.csv").read_bytes() == (b / "qlog.csv").read_bytes()
     assert (a / "problog.csv").read_bytes() == (b / "problog.csv").read_bytes()

@@ -76,8 +76,9 @@ def _write_tree(root: Path, files: dict[str, bytes]) -> None:
         path.write_bytes(data)
 
 
-def _init(address: str | None) -> bool:
-    """Connect to (or start) Ray; True if this call started it (and so should shut it down)."""
+def init_ray(address: str | None) -> bool:
+    """Connect to (or start) Ray with the project's worker environment; True if this call started it (and so should
+    shut it down). `address` (or RAY_ADDRESS) joins a cluster; none starts one on this machine's cores."""
     import ray
 
     if ray.is_initialized():
@@ -96,7 +97,7 @@ def run_on_ray(jobs: Sequence, trainer: str = "batched", eval_episodes: int = 20
     """Run every job as Ray tasks (see the module docstring); the result dicts, sorted as run_all sorts them."""
     import ray
 
-    started = _init(address)
+    started = init_ray(address)
     try:
         remote = ray.remote(num_cpus=1)(run_unit)
         parts = units(jobs, trainer)

@@ -62,6 +62,8 @@ class Event:
     east: float = math.nan
     key: tuple = ()
     """A lost decision's (source, episode, step), where known."""
+    vehicle_s: float = math.nan
+    """The vehicle's own time of it (time_boot_ms), where the message carries one."""
 
 
 @dataclass
@@ -216,7 +218,7 @@ def _telemetry(path: Path):
         elif mtype == "DISTANCE_SENSOR":
             # our vehicle's range sensor counts the finds in its id (docs/interfaces.md); used only with decisions
             if finds is not None and msg.id > finds:
-                events.append(Event(t, "find-sensor", "mailbox found"))
+                events.append(Event(t, "find-sensor", "mailbox found", vehicle_s=msg.time_boot_ms / 1000.0))
             finds = msg.id
     for name, fallback in (("alt", "lpn_alt"), ("battery", "battery_status"), ("battery", "battery_v")):
         if not series[name].t and fallback in series:
@@ -303,9 +305,13 @@ def _outcomes(steps: list[Step], events: list[Event]) -> tuple[list[Flight], int
                                                              f"{nxt.step} missing", nxt.north, nxt.east))
             if nxt is not None and nxt.episode == d.episode:
                 found = nxt.found > d.found
-            else:  # the run's last decision: a find the vehicle's range sensor counted before the next decision
+            else:  # the run's last decision: a find the vehicle's range sensor counted after it, before the next
+                # decision. Judged on the vehicle's clock: a station that shares a held pilot's link hears no streams
+                # while the clock is held, so the sensor's first count of an earlier find can reach the log late.
                 until = run[i + 1].t if nxt is not None else math.inf
-                found = any(ev.kind == "find-sensor" and s.t <= ev.t < until for ev in events)
+                decided_s = d.time_usec / 1e6
+                found = any(ev.kind == "find-sensor" and s.t <= ev.t < until and not ev.vehicle_s <= decided_s
+                            for ev in events)
             if nxt is not None and nxt.episode != d.episode:
                 start = i + 1
             if not found:

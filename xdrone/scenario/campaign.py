@@ -79,25 +79,20 @@ def check_address(address: str) -> None:
 
 
 def start_ray(address: str | None) -> bool:
-    """Connect to (or start) Ray as `xdrone sweep` does; True if this call started it (and so shuts it down)."""
+    """Connect to (or start) Ray as `xdrone sweep` does (`sweep_ray.init_ray`), an unreachable or failing address a
+    one-line error; True if this call started it (and so shuts it down)."""
     import ray
 
-    from learner.experiments.sweep_ray import WORKER_ENV
+    from learner.experiments.sweep_ray import init_ray
 
-    if ray.is_initialized():
-        return False
     address = address or os.environ.get("RAY_ADDRESS") or None
-    kwargs: dict = {"runtime_env": {"env_vars": WORKER_ENV}, "log_to_driver": False}
-    if address is None:
-        kwargs |= {"num_cpus": os.cpu_count() or 1, "include_dashboard": False}
-    else:
+    if address is not None and not ray.is_initialized():
         check_address(address)
     try:
-        ray.init(address=address, **kwargs)
+        return init_ray(address)
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise XdroneError(f"Ray at {address or 'this machine'} could not be joined: {first}") from None
-    return True
 
 
 class Progress:
