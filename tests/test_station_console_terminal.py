@@ -119,7 +119,7 @@ mailboxes = [[35.5, 35.5]]
 [flight]
 start = [5, 5]
 [run]
-step_budget = 40
+step_budget = 16
 """)
     out = tmp_path / "out"
     term = Terminal(f"{shlex.quote(sys.executable)} -m xdrone.cli mission {shlex.quote(str(tmp_path / 'm.toml'))} "
