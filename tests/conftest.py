@@ -78,10 +78,12 @@ class DemoRun:
 
 
 @pytest.fixture(scope="session")
-def demo_run(tmp_path_factory) -> DemoRun:
+def demo_run(tmp_path_factory, worker_id) -> DemoRun:
     """The demo flown once for the whole test run: the test processes (pytest-xdist workers) share one run under
     a file lock, since each of its missions takes half a minute and several modules look at the same outputs."""
-    shared = tmp_path_factory.getbasetemp().parent  # one folder above every worker's own
+    base = tmp_path_factory.getbasetemp()
+    # the workers' folders lie in this run's own; a run without workers has only its own (its parent outlives it)
+    shared = base if worker_id == "master" else base.parent
     done = shared / "demo-run.json"
     with FileLock(str(shared / "demo-run.lock"), timeout=600):
         if not done.exists():
