@@ -24,6 +24,10 @@ def train_command(meta: dict, out: Path) -> list[str]:
         args += ["--lr", f"{meta['settings']['learning_rate']:g}"]
     if meta.get("trainer") == "batched":
         args += ["--trainer", "batched"]
+    for key, option in (("range_noise", "--range-noise"), ("move_failure", "--move-failure")):
+        if meta.get("noise"):  # drawn per episode from [low, high]
+            low, high = meta["noise"][key]
+            args += [option, f"{low:g}:{high:g}"]
     return args
 
 
