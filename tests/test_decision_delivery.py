@@ -128,46 +128,49 @@ def test_a_station_started_late_gets_every_decision_in_order(tmp_path):
         link.close()
 
 
-def test_a_station_of_its_own_system_is_heard_and_acknowledges(tmp_path):
+@pytest.fixture
+def pilot():
+    """A pilot's link on a free port, and a starter of stations on it; every station and the link ended after."""
+    port = free_udp_port()
+    link = VehicleLink(f"udpout:127.0.0.1:{port}", lockstep=False)
+    started: list[StationProcess] = []
+
+    def station(tmp: Path, decisions: int, name: str = "station", sysid: int = 1) -> StationProcess:
+        started.append(StationProcess(tmp, port, decisions, name, sysid))
+        return started[-1]
+
+    try:
+        yield link, station
+    finally:
+        for s in started:
+            s.stop()
+        link.close()
+
+
+def test_a_station_of_its_own_system_is_heard_and_acknowledges(tmp_path, pilot):
     """`xdrone station` as a user starts it (system 252, not the vehicle's): the pilot hears its acknowledgements."""
-    port = free_udp_port()
-    link = VehicleLink(f"udpout:127.0.0.1:{port}", lockstep=False)
-    station = None
-    try:
-        outbox = DecisionOutbox(link)
-        station = StationProcess(tmp_path, port, 6, sysid=252)
-        ds = list(decisions(6, seed=4))
-        fly(link, outbox, ds)
-        assert station.wait(link) == 0, (tmp_path / "station.log").read_text()[-2000:]
-        assert explained_steps(station.tlog) == list(range(6))
-        d = outbox.as_dict()
-        assert d["stations_heard"] == 1 and d["unacknowledged_steps"] == [], d
-    finally:
-        if station is not None:
-            station.stop()
-        link.close()
+    link, start_station = pilot
+    outbox = DecisionOutbox(link)
+    station = start_station(tmp_path, 6, sysid=252)
+    fly(link, outbox, list(decisions(6, seed=4)))
+    assert station.wait(link) == 0, (tmp_path / "station.log").read_text()[-2000:]
+    assert explained_steps(station.tlog) == list(range(6))
+    d = outbox.as_dict()
+    assert d["stations_heard"] == 1 and d["unacknowledged_steps"] == [], d
 
 
-def test_a_restarted_station_asks_for_what_it_missed(tmp_path):
-    port = free_udp_port()
-    link = VehicleLink(f"udpout:127.0.0.1:{port}", lockstep=False)
-    first = second = None
-    try:
-        outbox = DecisionOutbox(link)
-        ds = list(decisions(10, seed=4))
-        first = StationProcess(tmp_path, port, 4, "first")
-        fly(link, outbox, ds[:4])
-        assert first.wait(link) == 0
-        second = StationProcess(tmp_path, port, len(ds), "second")  # a new station, a new log: it lacks 0..3
-        fly(link, outbox, ds[4:])
-        assert second.wait(link) == 0, (tmp_path / "second.log").read_text()[-2000:]
-        assert explained_steps(first.tlog) == [0, 1, 2, 3]
-        assert explained_steps(second.tlog) == list(range(len(ds)))
-    finally:
-        for s in (first, second):
-            if s is not None:
-                s.stop()
-        link.close()
+def test_a_restarted_station_asks_for_what_it_missed(tmp_path, pilot):
+    link, start_station = pilot
+    outbox = DecisionOutbox(link)
+    ds = list(decisions(10, seed=4))
+    first = start_station(tmp_path, 4, "first")
+    fly(link, outbox, ds[:4])
+    assert first.wait(link) == 0
+    second = start_station(tmp_path, len(ds), "second")  # a new station, a new log: it lacks 0..3
+    fly(link, outbox, ds[4:])
+    assert second.wait(link) == 0, (tmp_path / "second.log").read_text()[-2000:]
+    assert explained_steps(first.tlog) == [0, 1, 2, 3]
+    assert explained_steps(second.tlog) == list(range(len(ds)))
 
 
 @pytest.mark.parametrize("loss", [0.3])
