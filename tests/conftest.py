@@ -92,7 +92,8 @@ def demo_run(tmp_path_factory, worker_id) -> DemoRun:
                                  capture_output=True, text=True, timeout=400)
             done.write_text(json.dumps({"returncode": res.returncode, "stdout": res.stdout, "stderr": res.stderr,
                                         "out": str(out)}))
-    return DemoRun(**{**json.loads(done.read_text()), "out": Path(json.loads(done.read_text())["out"])})
+    record = json.loads(done.read_text())
+    return DemoRun(**{**record, "out": Path(record["out"])})
 
 
 @pytest.fixture(scope="module")

@@ -24,9 +24,9 @@ def start_held_vehicle(port: int, *options: str) -> subprocess.Popen:
     return proc
 
 
-def fly_held(model_dir: Path, task: str, mode: str, steps: int, start_cell: tuple[int, int], *vehicle_options: str):
+def fly_held_log(model_dir: Path, task: str, mode: str, steps: int, start_cell: tuple[int, int], *vehicle_options: str):
     """The pilot flies the trained agent in `model_dir` for `steps` decisions, with the carried estimates, through a
-    held vehicle started with `vehicle_options`; returns the decisions it sent (the flight log's)."""
+    held vehicle started with `vehicle_options`; returns its flight log."""
     from flightsim.world import WorldConfig
     from learner.estimates.decision_estimates import EstimateSource
     from learner.flight.backend import FlightSettings
@@ -39,8 +39,13 @@ def fly_held(model_dir: Path, task: str, mode: str, steps: int, start_cell: tupl
     proc = start_held_vehicle(port, *vehicle_options)
     try:
         source = EstimateSource.for_model(agent.model, model_dir, mode, WorldConfig(respawn=task == "non-episodic"))
-        log = fly(agent.model, f"udpout:127.0.0.1:{port}", task, mode, FlightGoal(steps=steps, land=False),
-                  FlightSettings(start_cell=start_cell), estimates=source)
+        return fly(agent.model, f"udpout:127.0.0.1:{port}", task, mode, FlightGoal(steps=steps, land=False),
+                   FlightSettings(start_cell=start_cell), estimates=source)
     finally:
         end_process(proc, 10)
+
+
+def fly_held(model_dir: Path, task: str, mode: str, steps: int, start_cell: tuple[int, int], *vehicle_options: str):
+    """`fly_held_log`'s decisions, as the pilot sent them."""
+    log = fly_held_log(model_dir, task, mode, steps, start_cell, *vehicle_options)
     return [rec.decision for rec in log.steps]

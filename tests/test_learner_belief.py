@@ -181,24 +181,11 @@ def test_the_pilot_flies_belief_and_its_decisions_carry_the_filter_of_the_flown_
     """The flight backend (JSBSim vehicle over MAVLink, held in lockstep): every decision carries the likelihood belief
     that the readings flown so far give with the noise learnt so far (replayed from the decisions' own positions and
     ranges and the flight log's noise), and survives the wire; the noise starts from the prior and is then learnt."""
-    from flightsim.world import WorldConfig
-    from learner.dqn.model_io import load_agent
-    from learner.estimates.decision_estimates import EstimateSource
-    from learner.flight.backend import FlightSettings
-    from learner.flight.pilot import FlightGoal, fly
-    from lockstep_support import end_process, start_held_vehicle
+    from lockstep_support import fly_held_log
     from protocol.mailbox_posterior import RANGE_SIGMA_M
-    from xdrone.scenario.processes import free_udp_port
 
-    agent = load_agent(trained)
-    port = free_udp_port()
-    proc = start_held_vehicle(port, "--mailboxes", "26.5,24.5", "--range-noise", "0", "--gps-noise", "0")
-    try:
-        source = EstimateSource.for_model(agent.model, trained, "belief", WorldConfig())
-        log = fly(agent.model, f"udpout:127.0.0.1:{port}", "episodic", "belief", FlightGoal(steps=4, land=False),
-                  FlightSettings(start_cell=(20, 20)), estimates=source)
-    finally:
-        end_process(proc, 10)
+    log = fly_held_log(trained, "episodic", "belief", 4, (20, 20), "--mailboxes", "26.5,24.5", "--range-noise", "0",
+                       "--gps-noise", "0")
     decisions = [rec.decision for rec in log.steps]
     noises = [rec.belief_noise for rec in log.steps]
     assert len(decisions) == 4 and {d.obs_mode for d in decisions} == {3}

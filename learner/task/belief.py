@@ -108,12 +108,16 @@ def belief_values(viol: np.ndarray, cell: tuple[int, int], config: WorldConfig) 
     return tuple(int(v) for v in features(viol.reshape(1, -1), np.array([cell]), config)[0])
 
 
+def _observed(readings: np.ndarray, config: WorldConfig, distance_bin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(readings (T, 3), cells (T, 2) by floor, range bins (T,)): a run of readings as the observation saw them."""
+    r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
+    return r, cell_index(r[:, :2], config).astype(np.int64), range_bins(r[:, 2], config, distance_bin)
+
+
 def from_readings(readings: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """(C,) contradiction counts of a run of (north, east, range) readings since the start or the last find, as the
     observation saw them (cell by floor, range bin and change rounded as `learner.task.observation` rounds them)."""
-    r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
-    cells = cell_index(r[:, :2], config).astype(np.int64)
-    d = range_bins(r[:, 2], config, distance_bin)
+    r, cells, d = _observed(readings, config, distance_bin)
     delta = change_steps(np.diff(r[:, 2]))
     viol = start(cells[:1], d[:1], config, distance_bin)
     for t in range(1, len(r)):
@@ -178,9 +182,7 @@ def gaussian_possible(squares: np.ndarray, range_noise, distance_bin: float = 1.
 def gaussian_from_readings(readings: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
     """(C,) sums of squared residuals of a run of (north, east, range) readings as the observation saw them (cell by
     floor, range bin): the `GaussianFilter` of that run."""
-    r = np.asarray(readings, dtype=np.float64).reshape(-1, 3)
-    cells = cell_index(r[:, :2], config).astype(np.int64)
-    d = range_bins(r[:, 2], config, distance_bin)
+    r, cells, d = _observed(readings, config, distance_bin)
     squares = np.zeros((1, config.cells * config.cells))
     for t in range(len(r)):
         gaussian_update(squares, cells[t:t + 1], d[t:t + 1], config, distance_bin)

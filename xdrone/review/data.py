@@ -306,12 +306,10 @@ def _outcomes(steps: list[Step], events: list[Event]) -> tuple[list[Flight], int
             if nxt is not None and nxt.episode == d.episode:
                 found = nxt.found > d.found
             else:  # the run's last decision: a find the vehicle's range sensor counted after it, before the next
-                # decision. Judged on the vehicle's clock: a station that shares a held pilot's link hears no streams
-                # while the clock is held, so the sensor's first count of an earlier find can reach the log late.
-                until = run[i + 1].t if nxt is not None else math.inf
-                decided_s = d.time_usec / 1e6
-                found = any(ev.kind == "find-sensor" and s.t <= ev.t < until and not ev.vehicle_s <= decided_s
-                            for ev in events)
+                # decision, on the vehicle's clock (a station that shares a held pilot's link hears no streams while
+                # the clock is held, so the sensor's first count of an earlier find can reach the log late)
+                until = nxt.time_usec / 1e6 if nxt is not None else math.inf
+                found = any(ev.kind == "find-sensor" and d.time_usec / 1e6 < ev.vehicle_s < until for ev in events)
             if nxt is not None and nxt.episode != d.episode:
                 start = i + 1
             if not found:
