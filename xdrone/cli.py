@@ -127,13 +127,14 @@ def main(argv: list[str] | None = None) -> int:
 def _exit_at_once_on_stop_signals() -> None:
     """After the command is done, a further Ctrl-C, SIGTERM or SIGHUP ends the process at once with 128 + the
     signal, instead of a traceback from the interpreter's teardown (a user hammering Ctrl-C)."""
+    # the handlers first: a signal landing during the flush would otherwise raise KeyboardInterrupt there
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda signum, _frame: os._exit(128 + signum))
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
         except (OSError, ValueError):
             pass
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, lambda signum, _frame: os._exit(128 + signum))
 
 
 def entry() -> None:
