@@ -184,6 +184,11 @@ def test_every_decision_through_a_lossy_link_is_explained_once_in_order(tmp_path
         outbox = DecisionOutbox(link)
         ds = list(decisions(30, seed=5))
         station = StationProcess(tmp_path, port, len(ds))
+        # the station up first (a late one is the late-start test's: through this loss its first decision can come
+        # without the pilot's STATUS, and is then explained before the steps it lacks)
+        deadline = time.monotonic() + 60
+        while outbox.station is None and time.monotonic() < deadline:
+            link.pump(0.05)
         fly(link, outbox, ds)
         assert station.wait(link) == 0, (tmp_path / "station.log").read_text()[-2000:]
         steps = explained_steps(station.tlog)
