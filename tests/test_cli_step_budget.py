@@ -94,3 +94,12 @@ def test_the_search_ends_at_the_budget_and_the_horizon_counts_down(folder):
     assert all(d.budget_limited and not d.battery_limited for d in decisions)
     # 60 moves from the mailbox with at most 6 to go: no move can succeed within the budget
     assert all(max(d.estimates.rollout_success) == 0.0 for d in decisions)
+
+
+def test_estimates_off_reaches_the_pilot_and_a_bad_value_names_the_field(folder):
+    on = pilot_args(load_scenario(write(folder, "episodic", "")), "udpout:127.0.0.1:1", folder / "f.json")
+    off = pilot_args(load_scenario(write(folder, "episodic", "estimates = false")), "udpout:127.0.0.1:1",
+                     folder / "f.json")
+    assert "--no-estimates" not in on and "--no-estimates" in off
+    with pytest.raises(ScenarioError, match="run.estimates must be true or false"):
+        load_scenario(write(folder, "episodic", 'estimates = "no"'))

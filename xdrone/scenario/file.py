@@ -14,7 +14,8 @@ A scenario is a handful of tables; every key has a default except `mission.model
     [wind]     speed, direction, gust
     [sensors]  gps_noise, baro_noise, range_noise, seed
     [run]      episodes, steps, finds, step_budget (the search ends after this many steps, and success is
-               judged within it: the estimates' horizon; 0 = none)
+               judged within it: the estimates' horizon; 0 = none), estimates (default true: each decision
+               carries the success estimates; false: the paper's figures only, for judging the agent alone)
     [expect]   found_within_steps, min_finds, never_outside_fence, min_explanations
     [faults]   loss, duplicate, reorder, corrupt (percent per datagram and direction), latency, jitter
                (a number of milliseconds, or "100ms" / "0.1s"), seed (default mission.seed): a relay
@@ -128,6 +129,9 @@ class RunTable:
     finds: int | None = None
     step_budget: int = 0
     """Steps the search may take in all (0: no budget); the estimates judge success within what is left of it."""
+    estimates: bool = True
+    """Each decision carries the success estimates (`xdrone fly` without `--no-estimates`); they never steer the
+    agent, so a flight without them flies the same moves, faster."""
 
 
 @dataclass

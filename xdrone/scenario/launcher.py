@@ -97,6 +97,8 @@ def pilot_args(s: Scenario, connect: str, flight_log: Path) -> list[str]:
         args += ["--finds", str(s.run.finds)]
     if s.run.step_budget:
         args += ["--step-budget", str(s.run.step_budget)]
+    if not s.run.estimates:
+        args.append("--no-estimates")
     return args + signing_args(s)
 
 
