@@ -33,6 +33,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import xdrone.cli  # noqa: E402,F401  (first: it sets the pilot's BLAS threads before numpy loads)
+
 from bench.vehicle import Telemetry, airborne, timed_moves  # noqa: E402
 
 DEFAULT_FILE = Path(__file__).resolve().parents[1] / "mission_files" / "demo-episodic.toml"

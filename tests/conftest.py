@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import xdrone.cli  # noqa: F401  (first: the pilot's BLAS threads, as every xdrone process runs them)
 import json
 import subprocess
 import sys

@@ -12,8 +12,13 @@ import os
 import signal
 import sys
 
-from protocol.errors import XdroneError
-from xdrone import __version__
+# Set before numpy loads: the pilot, the vehicle and the station share a few cores, and the pilot's rollouts multiply
+# small matrices, where BLAS threads waiting for a busy core cost more than they give (the carried estimate ran 2.5x
+# slower with them on 2 cores, bench/estimate_speed.py). A user's own setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from protocol.errors import XdroneError  # noqa: E402
+from xdrone import __version__  # noqa: E402
 
 DESCRIPTION = """An explainable drone autopilot. A reinforcement-learning agent (DQN) searches a square for a
 mailbox, flying a simulated quadcopter (JSBSim F450) through an ArduCopter-compatible MAVLink

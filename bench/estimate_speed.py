@@ -1,0 +1,109 @@
+"""Benchmark: the carried success estimate's cost per decision, as the pilot computes it, without a vehicle.
+
+Run: .venv/bin/python bench/estimate_speed.py [--model mission_files/models/episodic-belief] [--noise 0,0.3,1]
+                                              [--episodes 4] [--seed 1] [--digest]
+
+The pilot computes, before every move, the range noise it learnt from the readings so far, the agent's belief
+weighed with it, and the estimate the decision carries (`learner.flight.pilot.flight_estimates` with its
+`FlightWorld`: the rollouts of the agent's policy, the parameters' spread every few decisions). Here the same
+calls run on the grid world's episodes (the agent's own greedy moves, the readings from the cell centres with the
+range noise given), so the estimate's cost can be measured on its own: milliseconds per decision, median, 90th
+percentile and mean, and the share of each part (`FlightWorld.timing`). `--digest` prints a hash of every
+estimate and companion computed, so a change meant to leave the estimates alone can be checked number for number.
+Prints figures; not a pass/fail test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import xdrone.cli  # noqa: E402,F401  (first: it sets the pilot's BLAS threads before numpy loads)
+
+import numpy as np  # noqa: E402
+
+from flightsim.grid import Noise  # noqa: E402
+from learner.dqn.model_io import load_agent  # noqa: E402
+from learner.estimates.decision_estimates import EstimateSource  # noqa: E402
+from learner.flight.pilot import flight_estimates  # noqa: E402
+from learner.flight.world import FlightWorld  # noqa: E402
+from learner.policy import q_values  # noqa: E402
+from learner.task.grid_env import make_grid_env  # noqa: E402
+from learner.task.search_env import EPISODE_LIMIT  # noqa: E402
+
+DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "mission_files" / "models" / "episodic-belief"
+
+
+def run(model: Path, noise: float, episodes: int, seed: int, steps: int) -> tuple[list[float], dict, str]:
+    """(ms per decision, the world's timing per part, a digest of every estimate) over the episodes."""
+    agent = load_agent(model)
+    env = make_grid_env(agent.task, agent.obs_mode, noise=Noise(range_noise=(noise, noise)))
+    env.known_noise = False  # as in flight: the belief weighs with the noise learnt from the readings
+    config = env.backend.config
+    source = EstimateSource.for_model(agent.model, Path(model) if Path(model).is_dir() else Path(model).parent,
+                                      agent.obs_mode, config, seed=seed)
+    world = FlightWorld(config)
+    digest = hashlib.sha256()
+    spent: list[float] = []
+    decisions = 0
+    for episode in range(episodes):
+        readings: list[tuple[float, float, float]] = []
+        if agent.obs_mode == "belief":
+            env.builder.range_sigma = world.weigh_noise()
+        obs = env.reset(seed=seed * 1000 + episode)[0]
+        episode_step = 0
+        while True:
+            north, east = env.backend.position
+            readings.append((north, east, env.backend.range))
+            world.reading(north, east, env.backend.range)
+            del readings[:-EPISODE_LIMIT]
+            t0 = time.perf_counter()
+            if agent.obs_mode == "belief":
+                obs = env.builder.weigh_with(world.weigh_noise())
+            left = EPISODE_LIMIT - episode_step if agent.task == "episodic" else EPISODE_LIMIT
+            est = flight_estimates(source, env, obs, readings, left, 0.0, world)
+            ext = world.extension(decisions, episode, source)
+            spent.append(1000.0 * (time.perf_counter() - t0))
+            digest.update(repr((est, ext)).encode())
+            action = int(np.argmax(q_values(agent.model, obs[None])[0]))
+            obs, _, terminated, truncated, info = env.step(action)
+            world.move(bool(info.get("refused", False)), 2.0)
+            decisions += 1
+            episode_step += 1
+            if info["found"]:
+                readings.clear()
+                world.found(*env.backend.position)
+            if terminated or truncated or (agent.task != "episodic" and episode_step >= steps):
+                world.new_episode()
+                break
+    return spent, world.timing(source), digest.hexdigest()[:16]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--model", type=Path, default=DEFAULT_MODEL)
+    p.add_argument("--noise", default="0,0.3,1", help="range noise levels, metres, comma-separated")
+    p.add_argument("--episodes", type=int, default=4)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--steps", type=int, default=100, help="non-episodic: decisions per episode")
+    p.add_argument("--digest", action="store_true", help="print a hash of every estimate computed")
+    args = p.parse_args(argv)
+    print(f"model {args.model}, {args.episodes} episodes from seed {args.seed}")
+    for level in (float(v) for v in args.noise.split(",")):
+        spent, timing, digest = run(args.model, level, args.episodes, args.seed, args.steps)
+        s = sorted(spent)
+        parts = ", ".join(f"{k} {1000 * v:.1f}" for k, v in timing["per_decision_s"].items())
+        print(f"range noise {level:g} m: {len(s)} decisions, ms per decision median {statistics.median(s):.1f}, "
+              f"p90 {s[int(0.9 * (len(s) - 1))]:.1f}, mean {statistics.fmean(s):.1f}  ({parts}; "
+              f"{timing['spread_runs']} spread runs)" + (f"  digest {digest}" if args.digest else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
