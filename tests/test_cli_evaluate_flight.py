@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from cli_support import one_line_error
+from cli_support import one_line_error, run_in_process
 from introspection.explainer import Explainer
 from protocol.decision import Decision
 from learner.experiments.flight_evaluation import flight_record, format_table, summarise
@@ -79,3 +79,59 @@ def test_one_flight_through_the_stack(tmp_path):
     assert s["seconds_per_find"] > rec["moves"] and s["mah_per_find"] > 0  # a flown move takes more than a second
     assert (tmp_path / "evaluation.png").stat().st_size > 1000
     assert "| episodic |" in res.stdout and (tmp_path / "flight-000" / "mission.toml").exists()
+
+
+def _missions_asked(monkeypatch, *args: str) -> list:
+    """The missions `xdrone evaluate ARGS` would fly (caught before any flies: the run then stops with one line)."""
+    from protocol.errors import XdroneError
+    from xdrone.scenario import campaign
+
+    asked = []
+
+    def catch(missions, *rest, **kw):
+        asked.extend(missions)
+        raise XdroneError("caught before flying")
+
+    monkeypatch.setattr(campaign, "fly_missions", catch)
+    one_line_error(run_in_process("evaluate", "--model", str(MODELS / "episodic-belief"), "--flight", "2", *args),
+                   "caught before flying")
+    return asked
+
+
+def test_the_estimates_are_off_unless_asked_and_the_option_reaches_the_pilot(monkeypatch, tmp_path):
+    """The evaluation flies without the carried estimates (`[run] estimates = false`, the pilot's --no-estimates);
+    --estimates keeps them; the fidelity audit, which scores them, keeps them too."""
+    from xdrone.scenario.file import load_scenario
+    from xdrone.scenario.flight_fidelity import FlightSettings, plan
+    from xdrone.scenario.launcher import pilot_args
+
+    def pilot(mission) -> list[str]:
+        path = tmp_path / "m.toml"
+        path.write_text(mission.toml)
+        return pilot_args(load_scenario(path), "udpout:127.0.0.1:1", tmp_path / "f.json")
+
+    off = _missions_asked(monkeypatch, "--out", str(tmp_path / "off"))
+    on = _missions_asked(monkeypatch, "--out", str(tmp_path / "on"), "--estimates")
+    assert len(off) == len(on) == 2
+    assert all("--no-estimates" in pilot(m) for m in off) and not any("--no-estimates" in pilot(m) for m in on)
+    # the same layouts, starts and world either way: only the one line differs
+    assert [m.toml.replace("\nestimates = false", "") for m in off] == [m.toml for m in on]
+    audit = plan("episodic", MODELS / "episodic-belief", FlightSettings(1), tmp_path / "audit", "fidelity")
+    assert "--no-estimates" not in pilot(audit[0].mission)
+
+
+@pytest.mark.slow
+def test_the_estimates_never_steer_the_agent(tmp_path):
+    """The same flight (seed, layout, 1 m range noise) with and without the carried estimates: the same decisions
+    and the same positions after every move; only the flight with them spent time on them."""
+    logs = {}
+    for name, extra in (("off", ()), ("on", ("--estimates",))):
+        res = _xdrone("evaluate", "--model", str(MODELS / "episodic-belief"), "--flight", "1", "--range-noise", "1",
+                      "--seed", "1", "--out", str(tmp_path / name), *extra)
+        assert res.returncode == 0, res.stdout + res.stderr
+        logs[name] = json.loads((tmp_path / name / "flight-000" / "flight.json").read_text())
+    off, on = logs["off"], logs["on"]
+    assert off["finds"] == on["finds"] == 1 and len(off["steps"]) == len(on["steps"]) >= 5
+    keys = ("step", "action", "q", "north", "east", "range_m", "found", "time_s", "belief_noise")
+    assert [[s[k] for k in keys] for s in off["steps"]] == [[s[k] for k in keys] for s in on["steps"]]
+    assert off["estimate_timing"]["decisions"] == 0 and on["estimate_timing"]["decisions"] == len(on["steps"])

@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=None,
                    help="non-episodic: moves per mission (default 200); episodic missions fly one episode")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/evaluate-<model>-<time>)")
+    p.add_argument("--estimates", action="store_true",
+                   help="the decisions carry the success estimates, as in a mission (default off: they never steer "
+                        "the agent, so the same moves fly faster without them)")
     from xdrone.scenario.campaign import add_cluster_arguments
 
     add_cluster_arguments(p)
@@ -42,9 +45,10 @@ def wind(text: str | None) -> tuple[float, float]:
 
 
 def fly(agent, flights: int, range_noise: float, wind_sg: tuple[float, float], seed: int, steps: int | None,
-        out: Path, cluster: str = "local", address: str | None = None, show_progress: bool = True) -> list[dict]:
+        out: Path, cluster: str = "local", address: str | None = None, show_progress: bool = True,
+        estimates: bool = True) -> list[dict]:
     """Fly the missions (the layouts and mission files of `xdrone fidelity --flight`, here or on Ray); one record
-    per flight, in flight order."""
+    per flight, in flight order. `estimates=False` flies them without the carried estimates (the command's default)."""
     from flightsim.world import WorldConfig
     from introspection.explainer import Explainer
     from introspection.replay import replay_log
@@ -52,7 +56,7 @@ def fly(agent, flights: int, range_noise: float, wind_sg: tuple[float, float], s
     from xdrone.scenario.campaign import fly_missions
     from xdrone.scenario.flight_fidelity import FlightSettings, plan
 
-    settings = FlightSettings(flights, seed, range_noise, wind_sg, 0)
+    settings = FlightSettings(flights, seed, range_noise, wind_sg, 0, estimates)
     config = WorldConfig(respawn=(agent.task == "non-episodic"))
     planned = plan(agent.task, Path(agent.path), settings, out, "evaluate", steps)
     records = []
@@ -95,9 +99,10 @@ def run(args: argparse.Namespace) -> int:
     from learner.experiments.flight_evaluation import figure, format_table, summarise
 
     t0 = time.perf_counter()
-    records = fly(agent, args.flight, args.range_noise, wind_sg, args.seed, args.steps, out, args.cluster, args.address)
+    records = fly(agent, args.flight, args.range_noise, wind_sg, args.seed, args.steps, out, args.cluster, args.address,
+                  estimates=args.estimates)
     result = {"model": str(agent.path), "task": agent.task, "obs_mode": agent.obs_mode, "range_noise": args.range_noise,
-              "wind": list(wind_sg), "seed": args.seed, "records": records,
+              "wind": list(wind_sg), "seed": args.seed, "estimates": args.estimates, "records": records,
               "summary": summarise(agent.task, records)}
     (out / "evaluation.json").write_text(json.dumps(result, indent=2))
     table = format_table(result)

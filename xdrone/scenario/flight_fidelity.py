@@ -37,6 +37,9 @@ class FlightSettings:
     wind: tuple[float, float] = (0.0, 0.0)
     """(mean speed, gust) in m/s; the direction is drawn per flight."""
     step_budget: int = 0
+    estimates: bool = True
+    """Each decision carries the success estimates (`[run] estimates`); they never steer the agent, so an evaluation
+    of the agent alone flies without them, faster, while the fidelity audit needs them."""
 
 
 def layout(task: str, config: WorldConfig, rng: np.random.Generator) -> tuple[list[tuple[float, float]], tuple[int, int]]:
@@ -60,6 +63,8 @@ def mission_toml(name: str, model: Path, task: str, seed: int, boxes: list, star
         run = f"steps = {settings.step_budget or NON_EPISODIC_STEPS}"
     if settings.step_budget:
         run += f"\nstep_budget = {settings.step_budget}"
+    if not settings.estimates:
+        run += "\nestimates = false"
     speed, gust = settings.wind
     return "\n".join([
         "[mission]", f'name = "{name}"', f'task = "{task}"', f"seed = {seed}", f"model = {json.dumps(str(model))}",
