@@ -40,8 +40,19 @@ from learner.task.search_env import EPISODE_LIMIT  # noqa: E402
 DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "mission_files" / "models" / "episodic-belief"
 
 
-def run(model: Path, noise: float, episodes: int, seed: int, steps: int) -> tuple[list[float], dict, str]:
-    """(ms per decision, the world's timing per part, a digest of every estimate) over the episodes."""
+def numbers(est, ext) -> list[float]:
+    """Every number of an estimate and its companion, flat (NaN where none)."""
+    out: list[float] = []
+    for v in (*est.rollout_success, *est.rollout_steps, *est.rollout_spread, est.rollout_candidates,
+              *ext.steps_low, *ext.steps_high, *ext.range_sigma, *ext.steps_order, ext.belief_noise):
+        out.append(float(v))
+    return out
+
+
+def run(model: Path, noise: float, episodes: int, seed: int, steps: int,
+        record: list | None = None) -> tuple[list[float], dict, str]:
+    """(ms per decision, the world's timing per part, a digest of every estimate) over the episodes; `record` gets
+    every estimate's numbers."""
     agent = load_agent(model)
     env = make_grid_env(agent.task, agent.obs_mode, noise=Noise(range_noise=(noise, noise)))
     env.known_noise = False  # as in flight: the belief weighs with the noise learnt from the readings
@@ -71,6 +82,8 @@ def run(model: Path, noise: float, episodes: int, seed: int, steps: int) -> tupl
             ext = world.extension(decisions, episode, source)
             spent.append(1000.0 * (time.perf_counter() - t0))
             digest.update(repr((est, ext)).encode())
+            if record is not None:
+                record.append(numbers(est, ext))
             action = int(np.argmax(q_values(agent.model, obs[None])[0]))
             obs, _, terminated, truncated, info = env.step(action)
             world.move(bool(info.get("refused", False)), 2.0)
@@ -93,15 +106,29 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--steps", type=int, default=100, help="non-episodic: decisions per episode")
     p.add_argument("--digest", action="store_true", help="print a hash of every estimate computed")
+    p.add_argument("--save", type=Path, help="write every estimate's numbers (.npy, one row a decision) for --compare")
+    p.add_argument("--compare", type=Path, help="the largest difference from the numbers --save wrote")
     args = p.parse_args(argv)
     print(f"model {args.model}, {args.episodes} episodes from seed {args.seed}")
+    record: list = []
     for level in (float(v) for v in args.noise.split(",")):
-        spent, timing, digest = run(args.model, level, args.episodes, args.seed, args.steps)
+        spent, timing, digest = run(args.model, level, args.episodes, args.seed, args.steps, record)
         s = sorted(spent)
         parts = ", ".join(f"{k} {1000 * v:.1f}" for k, v in timing["per_decision_s"].items())
         print(f"range noise {level:g} m: {len(s)} decisions, ms per decision median {statistics.median(s):.1f}, "
               f"p90 {s[int(0.9 * (len(s) - 1))]:.1f}, mean {statistics.fmean(s):.1f}  ({parts}; "
               f"{timing['spread_runs']} spread runs)" + (f"  digest {digest}" if args.digest else ""))
+    got = np.array(record)
+    if args.save:
+        np.save(args.save, got)
+    if args.compare:
+        want = np.load(args.compare)
+        if want.shape != got.shape:
+            print(f"compare: {len(want)} decisions there, {len(got)} here")
+        else:
+            same_nan = np.array_equal(np.isnan(want), np.isnan(got))
+            diff = np.nanmax(np.abs(want - got)) if same_nan else np.inf
+            print(f"compare: largest difference {diff:.3g} over {got.size} numbers (NaNs {'alike' if same_nan else 'differ'})")
     return 0
 
 

@@ -130,7 +130,9 @@ def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histo
         owner.append(idx)
     row_state = np.concatenate(rows)
     w = np.concatenate(weights)
-    sim = drones.take(row_state)
+    # The rollouts share the decision states' beliefs (`rollout`'s `belief`) rather than copy one per rollout.
+    belief = None if mode != "belief" else drones.ensure_belief(config)
+    sim = drones.take(row_state, belief=False)
     sim.mailbox = cand[np.concatenate(owner)]
     # `rollouts.action_outcomes` step for step (the same batch, the same draws), keeping every rollout's steps
     # for the interval where it keeps only their mean.
@@ -138,7 +140,8 @@ def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histo
     idx = np.repeat(np.arange(m), N_ACTIONS * repeats)
     first = np.tile(np.repeat(np.arange(N_ACTIONS), repeats), m)
     left = np.asarray(steps_left)[row_state][idx]
-    out = rollout(layers, mode, config, sim.take(idx), first, left, sigma, range_noise, rng)
+    out = rollout(layers, mode, config, sim.take(idx, belief=False), first, left, sigma, range_noise, rng,
+                  belief=None if belief is None else (belief, row_state[idx]))
     succ = out.success.reshape(m, N_ACTIONS, repeats)
     all_st = out.steps.reshape(m, N_ACTIONS, repeats).astype(float)
     p = succ.mean(axis=2)

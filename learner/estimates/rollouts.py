@@ -22,6 +22,7 @@ import numpy as np
 from flightsim.grid import centre_range, change_steps, move_batch, range_bins, searched_change
 from flightsim.world import WorldConfig
 from learner.task import belief as belief_filter
+from learner.task.belief_window import BeliefWindow
 from learner.task.observation import N_ACTIONS, Discrete, distance_bins, encode_rows, history_steps
 from protocol.mailbox_posterior import cell_centres as posterior_centres
 from protocol.mailbox_posterior import posterior
@@ -147,23 +148,29 @@ def _with_noise(r: np.ndarray, range_noise: float, rng: np.random.Generator | No
     return r
 
 
-def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
-    """The network inputs of a batch (`learner.task.observation.encode_rows`, the encoding of one state too)."""
+def observe(d: Drones, mode: str, config: WorldConfig, distance_bin: float = 1.0,
+            window: BeliefWindow | None = None) -> np.ndarray:
+    """The network inputs of a batch (`learner.task.observation.encode_rows`, the encoding of one state too); with a
+    `window`, the belief's features are its (the batch's likelihood belief kept there)."""
     belief = None
-    if mode == "belief":
+    if window is not None:
+        belief = window.features(d.cell)
+    elif mode == "belief":
         belief = belief_filter.features(d.possible(config, distance_bin), d.cell, config)
     return encode_rows(d.cell[:, 0], d.cell[:, 1], range_bins(d.seen_range, config, distance_bin), d.memory(mode),
                        max(config.cells - 1, 1), distance_bins(config, distance_bin), belief)
 
 
 def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: float = 0.0,
-         range_noise: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
-    """Move every drone one cell (in place, by `flightsim.grid.move_batch`); returns which rows found their mailbox."""
+         range_noise: float = 0.0, rng: np.random.Generator | None = None,
+         window: BeliefWindow | None = None) -> np.ndarray:
+    """Move every drone one cell (in place, by `flightsim.grid.move_batch`); returns which rows found their mailbox.
+    With a `window`, the reading goes to it instead of the batch's belief."""
     actions = np.asarray(actions, dtype=np.int64)
     failed = rng.random(len(actions)) < sigma if sigma > 0 else None
     before_seen = d.seen_range
     before_cell = d.cell
-    if mode == "belief":
+    if mode == "belief" and window is None:
         d.ensure_belief(config)
     d.cell, m = move_batch(d.cell, d.mailbox, actions, config, failed)
     after = _with_noise(m.after, range_noise, rng)
@@ -176,7 +183,9 @@ def move(d: Drones, actions: np.ndarray, config: WorldConfig, mode: str, sigma: 
         d.delta = change_steps(change).astype(np.int64)
         d.prev = actions.copy()
     d.seen_range = after
-    if mode == "belief":
+    if window is not None:
+        window.update(d.cell, range_bins(after, config))
+    elif mode == "belief":
         # A row that found its mailbox ends its search (or respawns: `restart_belief`); the rest count this reading.
         if d.belief_noise is not None:
             belief_filter.gaussian_update(d.belief, d.cell, range_bins(after, config), config)
@@ -195,10 +204,13 @@ class Outcomes:
 
 def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.ndarray | None,
             steps_left: np.ndarray | int, sigma: float = 0.0, range_noise: float = 0.0,
-            rng: np.random.Generator | None = None) -> Outcomes:
+            rng: np.random.Generator | None = None,
+            belief: tuple[np.ndarray, np.ndarray] | None = None) -> Outcomes:
     """Take `first` (or the greedy action where None / -1), then the greedy policy, until a find or no steps left.
 
-    `d` is consumed. A row with 0 steps left has already failed.
+    `d` is consumed. A row with 0 steps left has already failed. `belief` = (base, origin): row i's belief is
+    base[origin[i]] (many rollouts of few states share their rows instead of copying them; `d.belief` is then None).
+    The likelihood belief runs in a `BeliefWindow`: the same outcomes, on the cells that can still be possible.
     """
     n = len(d.cell)
     left = np.broadcast_to(np.asarray(steps_left, dtype=np.int64), (n,)).copy()
@@ -206,20 +218,33 @@ def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.n
     steps = np.zeros(n, dtype=np.int64)
     forced = np.full(n, -1, dtype=np.int64) if first is None else np.asarray(first, dtype=np.int64).copy()
     rows = np.flatnonzero(left > 0)
-    cur = d.take(rows)
+    window = None
+    if mode == "belief":
+        base, origin = belief if belief is not None else (d.ensure_belief(config), np.arange(n))
+        if d.belief_noise is not None:
+            window = BeliefWindow(base, origin[rows], d.belief_noise[rows], config)
+        elif d.belief is None:
+            d.belief = base[origin]
+    cur = d.take(rows, belief=window is None)
     t = 0
     while len(rows):
         t += 1
-        acts = q_forward(layers, observe(cur, mode, config)).argmax(axis=1)
-        if t == 1:
-            f = forced[rows]
-            acts = np.where(f >= 0, f, acts)
-        found = move(cur, acts, config, mode, sigma, range_noise, rng)
+        f = forced[rows] if t == 1 else None
+        if f is not None and np.all(f >= 0):
+            acts = f  # every first move is given: the network's choice would be thrown away
+        else:
+            acts = q_forward(layers, observe(cur, mode, config, window=window)).argmax(axis=1)
+            if f is not None:
+                acts = np.where(f >= 0, f, acts)
+        found = move(cur, acts, config, mode, sigma, range_noise, rng, window)
         success[rows[found]] = True
         steps[rows[found]] = t
         keep = ~found & (left[rows] > t)
         rows = rows[keep]
-        cur = cur.take(np.flatnonzero(keep))
+        kept = np.flatnonzero(keep)
+        cur = cur.take(kept, belief=window is None)
+        if window is not None:
+            window.take(kept)
     return Outcomes(success, steps)
 
 

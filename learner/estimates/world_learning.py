@@ -82,27 +82,35 @@ def _grid_quantiles(values: np.ndarray, weights: np.ndarray, qs: Sequence[float]
     return [float(values[min(int(np.searchsorted(c, q - 1e-12)), len(values) - 1)]) for q in qs]
 
 
-def _segment_loglik(readings: np.ndarray, config: WorldConfig, sigmas: np.ndarray,
-                    mailbox: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
-    """(log evidence per sigma up to a constant, smallest sum of squared residuals over the cells (or at the mailbox))."""
+def _segment_squares(readings: np.ndarray, config: WorldConfig, mailbox: tuple[float, float] | None) -> np.ndarray:
+    """A segment's sums of squared range residuals: per cell the mailbox may be in, or at the known mailbox."""
     h = np.asarray(readings, dtype=float).reshape(-1, 3)
-    k = len(h)
     if mailbox is not None:
         d = np.hypot(h[:, 0] - mailbox[0], h[:, 1] - mailbox[1])
-        ss = np.array([np.sum((d - h[:, 2]) ** 2)])
-    else:
-        cand = cell_centres(config)
-        # The cells the mailbox posterior allows at all (not stood on since): its own rule, at a noise so wide that
-        # every other cell keeps some weight.
-        allowed = mailbox_posterior(h, config, 1e6) > 0
-        cand = cand[allowed]
-        pred = np.hypot(cand[:, None, 0] - h[None, :, 0], cand[:, None, 1] - h[None, :, 1])
-        ss = np.sum((pred - h[None, :, 2]) ** 2, axis=1)
+        return np.array([np.sum((d - h[:, 2]) ** 2)])
+    cand = cell_centres(config)
+    # The cells the mailbox posterior allows at all (not stood on since): its own rule, at a noise so wide that
+    # every other cell keeps some weight.
+    allowed = mailbox_posterior(h, config, 1e6) > 0
+    cand = cand[allowed]
+    pred = np.hypot(cand[:, None, 0] - h[None, :, 0], cand[:, None, 1] - h[None, :, 1])
+    return np.sum((pred - h[None, :, 2]) ** 2, axis=1)
+
+
+def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
+    """Log evidence per sigma (up to a constant) of k readings whose cells' sums of squares are `ss`."""
     # Gaussian readings: log L(cell, s) = -ss / (2 s^2) - k log s (+ const); the cells are summed out (log-sum-exp).
     a = -0.5 * ss[None, :] / sigmas[:, None] ** 2
     top = a.max(axis=1, keepdims=True)
-    log_ev = top[:, 0] + np.log(np.exp(a - top).sum(axis=1)) - k * np.log(sigmas)
-    return log_ev, ss
+    return top[:, 0] + np.log(np.exp(a - top).sum(axis=1)) - k * np.log(sigmas)
+
+
+COARSE_EVERY = 8
+"""The posterior is first computed on every 8th sigma of the grid (16 % apart) to find where its weight lies."""
+REGION_NATS = 60.0
+"""Sigmas whose coarse log posterior lies more than this below the best (and beyond the next coarse point) carry
+less than e^-60 of the weight: they are left at zero instead of computed (cells x sigmas exponentials is most of
+the cost of learning the noise)."""
 
 
 def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
@@ -128,12 +136,16 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
     if prior_log_sd is not None:
         log_post -= 0.5 * ((np.log(sigmas) - math.log(prior_sigma)) / prior_log_sd) ** 2
     # The grid is geometric, so equal weights per point are a prior flat in log sigma: no Jacobian to add.
-    ss_min, count = 0.0, 0
-    for s, b in used:
-        log_ev, ss = _segment_loglik(s, config, sigmas, b)
-        log_post += log_ev
-        ss_min += float(ss.min())
-        count += len(s)
+    squares = [(_segment_squares(s, config, b), len(s)) for s, b in used]
+    ss_min = sum(float(ss.min()) for ss, _ in squares)
+    count = sum(k for _, k in squares)
+    coarse = np.unique(np.r_[np.arange(0, len(sigmas), COARSE_EVERY), len(sigmas) - 1])
+    rough = log_post[coarse] + sum(_log_evidence(ss, k, sigmas[coarse]) for ss, k in squares)
+    near = np.flatnonzero(rough >= rough.max() - REGION_NATS)
+    fine = np.arange(coarse[max(near[0] - 1, 0)], coarse[min(near[-1] + 1, len(coarse) - 1)] + 1)
+    region = np.full(len(sigmas), -np.inf)
+    region[fine] = log_post[fine] + sum(_log_evidence(ss, k, sigmas[fine]) for ss, k in squares)
+    log_post = region
     w = np.exp(log_post - log_post.max())
     w /= w.sum()
     mean = float(np.sum(w * sigmas))

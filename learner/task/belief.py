@@ -33,7 +33,7 @@ from flightsim.grid import cell_index, centre, centre_range, change_steps, max_b
 from flightsim.world import WorldConfig
 from protocol.state import BELIEF_FIELDS
 
-__all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "from_readings",
+__all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "features_of_counts", "distance_table", "from_readings",
            "belief_values", "encode_belief", "log_counts", "POSSIBLE_NATS", "reading_sigma", "GaussianFilter",
            "gaussian_update", "gaussian_start", "gaussian_possible", "gaussian_from_readings"]
 
@@ -50,6 +50,11 @@ def _tables(cells: int, cell: float, distance_bin: float, top: int) -> tuple[np.
     dist = centre_range(n[:, None], e[:, None], centre(n, cell)[None, :], centre(e, cell)[None, :], cell)
     bins = round_bins(dist, distance_bin, top).astype(np.int16)
     return dist, bins
+
+
+def distance_table(config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:
+    """(C, C) metres between every two cell centres of the square (`_tables`, computed once)."""
+    return _tables(config.cells, config.cell, distance_bin, max_bin(config, distance_bin))[0]
 
 
 def _rows(cells: np.ndarray, config: WorldConfig, distance_bin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -88,11 +93,16 @@ def features(viol: np.ndarray, cells: np.ndarray, config: WorldConfig) -> np.nda
     """(N, 6) integers: the BELIEF_FIELDS of each row (shares in percent of the possible cells left, right,
     forward and backward of the drone; how many are possible; their mean Manhattan distance in moves, rounded)."""
     k = config.cells
-    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
     possible = (viol == viol.min(axis=1, keepdims=True)).reshape(-1, k, k)
     # Possible cells per north index (a row of the square) and per east index (a column): the shares and the
     # Manhattan sum follow from these 2 x 40 numbers instead of four masks over the 1600 cells.
-    per_north, per_east = possible.sum(axis=2), possible.sum(axis=1)
+    return features_of_counts(possible.sum(axis=2), possible.sum(axis=1), cells, config)
+
+
+def features_of_counts(per_north: np.ndarray, per_east: np.ndarray, cells: np.ndarray, config: WorldConfig) -> np.ndarray:
+    """`features` from the possible cells counted per north index and per east index ((N, cells) each)."""
+    k = config.cells
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
     count = per_north.sum(axis=1)
     idx = np.arange(k)
     x, y = c[:, :1], c[:, 1:]
