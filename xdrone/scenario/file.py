@@ -12,7 +12,8 @@ A scenario is a handful of tables; every key has a default except `mission.model
     [world]    size (m), mailboxes ("random" or a list of [north, east] in metres), mailbox_seed
     [flight]   altitude, start ([x, y] cell or "random"), tolerance, settle, move_timeout
     [wind]     speed, direction, gust
-    [sensors]  gps_noise, baro_noise, range_noise, seed
+    [sensors]  gps_noise, baro_noise, range_noise, seed (None: the vehicle's defaults, except range_noise,
+               DEFAULT_RANGE_NOISE_M = 0.3 m: a realistic ranging sensor; 0 flies an exact one)
     [run]      episodes, steps, finds, step_budget (the search ends after this many steps, and success is
                judged within it: the estimates' horizon; 0 = none), estimates (default true: each decision
                carries the success estimates; false: the paper's figures only, for judging the agent alone)
@@ -110,13 +111,18 @@ class WindTable:
     gust: float = 0.0
 
 
+DEFAULT_RANGE_NOISE_M = 0.3
+"""The range sensor's noise (1 sigma, m) of a mission that does not set it, not the vehicle's exact 0 (SITL's): the
+range to a mailbox is a radio ranging such as UWB, whose errors are about 0.1-0.3 m; a mission takes the upper end."""
+
+
 @dataclass
 class SensorsTable:
-    """[sensors]; None keeps the vehicle's defaults."""
+    """[sensors]; None keeps the vehicle's defaults (range_noise: DEFAULT_RANGE_NOISE_M; 0 is an exact sensor)."""
 
     gps_noise: float | None = None
     baro_noise: float | None = None
-    range_noise: float | None = None
+    range_noise: float | None = DEFAULT_RANGE_NOISE_M
     seed: int | None = None
 
 
