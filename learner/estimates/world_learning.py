@@ -105,6 +105,23 @@ def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
     return top[:, 0] + np.log(np.exp(a - top).sum(axis=1)) - k * np.log(sigmas)
 
 
+_CLOSED: dict[tuple, tuple[np.ndarray, float]] = {}
+CLOSED_KEPT = 256
+"""Closed segments whose evidence is kept (a flight has one per find or episode; the soak a few hundred)."""
+
+
+def _closed_evidence(readings: np.ndarray, mailbox: tuple[float, float] | None, config: WorldConfig,
+                     sigmas: np.ndarray) -> tuple[np.ndarray, float]:
+    """(log evidence over the whole grid, smallest sum of squares) of a closed segment, computed once."""
+    key = (readings.tobytes(), mailbox, config.size, config.cell, config.found_radius, sigmas.tobytes())
+    if key not in _CLOSED:
+        if len(_CLOSED) >= CLOSED_KEPT:
+            del _CLOSED[next(iter(_CLOSED))]  # the oldest first
+        ss = _segment_squares(readings, config, mailbox)
+        _CLOSED[key] = (_log_evidence(ss, len(readings), sigmas), float(ss.min()))
+    return _CLOSED[key]
+
+
 COARSE_EVERY = 8
 """The posterior is first computed on every 8th sigma of the grid (16 % apart) to find where its weight lies."""
 REGION_NATS = 60.0
@@ -136,15 +153,22 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
     if prior_log_sd is not None:
         log_post -= 0.5 * ((np.log(sigmas) - math.log(prior_sigma)) / prior_log_sd) ** 2
     # The grid is geometric, so equal weights per point are a prior flat in log sigma: no Jacobian to add.
-    squares = [(_segment_squares(s, config, b), len(s)) for s, b in used]
-    ss_min = sum(float(ss.min()) for ss, _ in squares)
-    count = sum(k for _, k in squares)
+    # The segments before the last are closed (a find or a new episode ended them): their evidence is computed once
+    # over the whole grid and kept. The last one grows by a reading a decision.
+    *closed, (last, last_box) = used
+    ss = _segment_squares(last, config, last_box)
+    ss_min = float(ss.min())
+    for s, b in closed:
+        log_ev, least = _closed_evidence(s, b, config, sigmas)
+        log_post = log_post + log_ev
+        ss_min += least
+    count = sum(len(s) for s, _ in used)
     coarse = np.unique(np.r_[np.arange(0, len(sigmas), COARSE_EVERY), len(sigmas) - 1])
-    rough = log_post[coarse] + sum(_log_evidence(ss, k, sigmas[coarse]) for ss, k in squares)
+    rough = log_post[coarse] + _log_evidence(ss, len(last), sigmas[coarse])
     near = np.flatnonzero(rough >= rough.max() - REGION_NATS)
     fine = np.arange(coarse[max(near[0] - 1, 0)], coarse[min(near[-1] + 1, len(coarse) - 1)] + 1)
     region = np.full(len(sigmas), -np.inf)
-    region[fine] = log_post[fine] + sum(_log_evidence(ss, k, sigmas[fine]) for ss, k in squares)
+    region[fine] = log_post[fine] + _log_evidence(ss, len(last), sigmas[fine])
     log_post = region
     w = np.exp(log_post - log_post.max())
     w /= w.sum()
