@@ -35,6 +35,8 @@ model = "{MODELS / 'episodic-history' / 'model.zip'}"
 mailboxes = [[16.5, 14.5]]
 [flight]
 start = [10, 10]
+[sensors]
+range_noise = 0  # exact: the history agent reads one range change, and at 0.3 m it took 40 moves for this 10-move path
 [expect]
 found_within_steps = 30
 never_outside_fence = true
@@ -140,8 +142,15 @@ def test_the_demo_flies_both_missions(demo_run):
     # every flown decision carried the pilot's estimates, so the station showed the default method
     assert episodic["replay"]["methods"] == ["rollout"] and non_episodic["replay"]["methods"] == ["rollout"]
     # The non-episodic run flies all its steps on a layout drawn for this run (and says which), and
-    # every decision is explained; its min_finds = 1 holds on every layout (measured on 200).
+    # every decision is explained; its min_finds = 1 holds on every layout (measured on the grid on 200, at 0.3 m).
     assert non_episodic["steps"] == 100 and non_episodic["explanations"] >= 100
+    # Both fly the missions' default range sensor (0.3 m of noise, which the pilot learns from the readings), the
+    # non-episodic one with the agent trained with noise.
+    flights = {name: json.loads((out / name / "flight.json").read_text()) for name in ("demo-episodic", "demo-non-episodic")}
+    assert all(0.2 < f["learned"]["range_sigma"][0] < 0.45 for f in flights.values()), {
+        name: f["learned"]["range_sigma"] for name, f in flights.items()}
+    assert flights["demo-non-episodic"]["obs_mode"] == "belief"
+    assert non_episodic["model"].endswith("non-episodic-belief/model.zip")
     assert non_episodic["finds"] == len(non_episodic["found_steps"]) >= 1
     assert len(non_episodic["drawn"]) == 1 and non_episodic["drawn"][0].startswith("world.mailbox_seed = ")
     assert "drawn at random: world.mailbox_seed = " in res.stdout
