@@ -146,7 +146,8 @@ def test_the_demo_flies_both_missions(demo_run):
     assert non_episodic["steps"] == 100 and non_episodic["explanations"] >= 100
     # Both fly the missions' default range sensor (0.3 m of noise, which the pilot learns from the readings), the
     # non-episodic one with the agent trained with noise.
-    flights = {name: json.loads((out / name / "flight.json").read_text()) for name in ("demo-episodic", "demo-non-episodic")}
+    flights = {name: json.loads((out / name / "flight.json").read_text())
+               for name in ("demo-episodic", "demo-non-episodic")}
     assert all(0.2 < f["learned"]["range_sigma"][0] < 0.45 for f in flights.values()), {
         name: f["learned"]["range_sigma"] for name, f in flights.items()}
     assert flights["demo-non-episodic"]["obs_mode"] == "belief"
