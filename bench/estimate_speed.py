@@ -8,7 +8,8 @@ weighed with it, and the estimate the decision carries (`learner.flight.pilot.fl
 `FlightWorld`: the rollouts of the agent's policy, the parameters' spread every few decisions). Here the same
 calls run on the grid world's episodes (the agent's own greedy moves, the readings from the cell centres with the
 range noise given), so the estimate's cost can be measured on its own: milliseconds per decision, median, 90th
-percentile and mean, and the share of each part (`FlightWorld.timing`). `--digest` prints a hash of every
+percentile and mean (CPU time of this process: a busy machine moves it far less than wall time), and the wall
+time of each part (`FlightWorld.timing`). `--digest` prints a hash of every
 estimate and companion computed, so a change meant to leave the estimates alone can be checked number for number.
 Prints figures; not a pass/fail test.
 """
@@ -74,13 +75,13 @@ def run(model: Path, noise: float, episodes: int, seed: int, steps: int,
             readings.append((north, east, env.backend.range))
             world.reading(north, east, env.backend.range)
             del readings[:-EPISODE_LIMIT]
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             if agent.obs_mode == "belief":
                 obs = env.builder.weigh_with(world.weigh_noise())
             left = EPISODE_LIMIT - episode_step if agent.task == "episodic" else EPISODE_LIMIT
             est = flight_estimates(source, env, obs, readings, left, 0.0, world)
             ext = world.extension(decisions, episode, source)
-            spent.append(1000.0 * (time.perf_counter() - t0))
+            spent.append(1000.0 * (time.process_time() - t0))
             digest.update(repr((est, ext)).encode())
             if record is not None:
                 record.append(numbers(est, ext))
@@ -115,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         spent, timing, digest = run(args.model, level, args.episodes, args.seed, args.steps, record)
         s = sorted(spent)
         parts = ", ".join(f"{k} {1000 * v:.1f}" for k, v in timing["per_decision_s"].items())
-        print(f"range noise {level:g} m: {len(s)} decisions, ms per decision median {statistics.median(s):.1f}, "
+        print(f"range noise {level:g} m: {len(s)} decisions, CPU ms per decision median {statistics.median(s):.1f}, "
               f"p90 {s[int(0.9 * (len(s) - 1))]:.1f}, mean {statistics.fmean(s):.1f}  ({parts}; "
               f"{timing['spread_runs']} spread runs)" + (f"  digest {digest}" if args.digest else ""))
     got = np.array(record)

@@ -47,10 +47,13 @@ def test_window_features_equal_the_whole_square_step_for_step(monkeypatch, margi
         keep = np.flatnonzero(~found)
         whole, windowed, rows = whole.take(keep), windowed.take(keep, belief=False), rows[keep]
         window.take(keep)
-        # the window's sums are the filter's own numbers on its cells
-        assert np.array_equal(window.squares, whole.belief[:, window.columns])
+        # each row's sums are the filter's own numbers on its cells, and no cell it left out lies below its floor
+        assert np.array_equal(window.sq, whole.belief[window.row, window.col])
+        left_out = np.ones(whole.belief.shape, dtype=bool)
+        left_out[window.row, window.col] = False
+        assert np.all(np.where(left_out, whole.belief, np.inf).min(axis=1) >= window.floor)
     if margin_nats < 1:
-        assert window.widenings > 0  # the check failed and the window widened: that path was taken
+        assert window.rebuilt > 0  # the check failed and rows were rebuilt: that path was taken
 
 
 def test_window_of_shared_rows_equals_copied_rows():
