@@ -233,6 +233,8 @@ def chi2_quantile(q: float, k: int) -> float:
     lo, hi = 0.0, max(10.0 * k, 100.0)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break  # the ends are neighbouring floats: further halvings change nothing
         lo, hi = (mid, hi) if _gamma_p(k / 2, mid / 2) < q else (lo, mid)
     return 0.5 * (lo + hi)
 
@@ -272,6 +274,8 @@ def beta_quantile(q: float, a: float, b: float) -> float:
     lo, hi = 0.0, 1.0
     for _ in range(100):
         mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break  # the ends are neighbouring floats: further halvings change nothing
         lo, hi = (mid, hi) if beta_cdf(mid, a, b) < q else (lo, mid)
     return 0.5 * (lo + hi)
 
