@@ -86,6 +86,20 @@ def test_vehicle_params_file_is_resolved_and_checked(folder):
         load_scenario(write(folder, GOOD + '\n[vehicle]\nparams = "nope.parm"\n'))
 
 
+def test_a_mission_flies_a_noisy_range_sensor_unless_it_says_otherwise(folder):
+    from xdrone.scenario.file import DEFAULT_RANGE_NOISE_M
+    from xdrone.scenario.launcher import vehicle_args
+
+    def vehicle_range_noise(text: str) -> str:
+        args = vehicle_args(load_scenario(write(folder, text)), [])
+        return args[args.index("--range-noise") + 1]
+
+    assert DEFAULT_RANGE_NOISE_M == 0.3 and vehicle_range_noise(GOOD) == "0.3"
+    assert vehicle_range_noise(GOOD + "\n[sensors]\ngps_noise = 1\n") == "0.3"  # a table without the key keeps it
+    assert vehicle_range_noise(GOOD + "\n[sensors]\nrange_noise = 0\n") == "0"  # an exact sensor, when asked
+    assert vehicle_range_noise(GOOD + "\n[sensors]\nrange_noise = 1.5\n") == "1.5"
+
+
 FAULTS = GOOD + """
 [faults]
 loss = 20
