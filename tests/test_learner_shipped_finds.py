@@ -17,8 +17,8 @@ MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 @pytest.mark.parametrize("name", ["non-episodic-history2", "non-episodic-history"])
 def test_shipped_non_episodic_model_finds_25_per_1000_steps_on_average_and_10_on_every_seed(name):
-    # history2 (the demo's): training seed 0, the first of eight, 7 of which meet this goal; history: chosen
-    # among eight training seeds on mailbox seeds 100-119 (1 of 8 met it), kept for comparison.
+    # history2 (the demo's before non-episodic-belief): training seed 0, the first of eight, 7 of which meet this
+    # goal; history: chosen among eight training seeds on mailbox seeds 100-119 (1 of 8 met it), kept for comparison.
     meta = json.loads((MODELS / name / "train.json").read_text())
     assert meta["task"] == "non-episodic"
     model = DQN.load(MODELS / name / "model.zip", device="cpu")
