@@ -30,7 +30,7 @@ def test_python_page_explains_every_field_of_the_state_column():
     text = (ROOT / "docs" / "python.md").read_text()
     row = re.search(r'row = "([-\d ]+)"', text).group(1).split()
     assert len(row) == key_width("belief") == 3 + 2 + len(BELIEF_FIELDS)
-    assert "`12 8 27 0 -1 13 85 79 20 61 33`" in text and " ".join(row) == "12 8 27 0 -1 13 85 79 20 61 33"
+    assert "`12 8 27 0 -1 12 86 78 20 137 33`" in text and " ".join(row) == "12 8 27 0 -1 12 86 78 20 137 33"
 
 
 def test_ground_station_recipes_match_the_defaults():
