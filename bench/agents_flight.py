@@ -217,13 +217,15 @@ def figure(figs: dict, path: Path) -> None:
                                        (axes[1], "non-episodic", "per_1000", "finds per 1000 moves", 25.0)):
         agents = [a for a in AGENTS if task_of(a) == task]
         width = 0.8 / len(agents)
+        named: set[str] = set()
         for j, a in enumerate(agents):
             xs = np.arange(len(SETTINGS)) + (j - (len(agents) - 1) / 2) * width
             for x, s in zip(xs, SETTINGS):
                 f = figs.get((a.name, s.name))
                 if f is None or f["all"][key] is None:
                     continue
-                ax.bar(x, f["all"][key], width * 0.9, color=f"C{j}", label=a.name if s is SETTINGS[0] else None)
+                ax.bar(x, f["all"][key], width * 0.9, color=f"C{j}", label=None if a.name in named else a.name)
+                named.add(a.name)
                 vals = [c[key] for c in f["seeds"].values() if c[key] is not None]
                 ax.plot([x] * len(vals), vals, "k.", ms=6)
         if goal is not None:
