@@ -47,11 +47,12 @@ class Setting:
     label: str
 
 
-AGENTS = [Agent("episodic-belief", "mission_files/models/episodic-belief", "shipped, the demo's"),
+AGENTS = [Agent("episodic-belief", "mission_files/models/episodic-belief", "shipped, the episodic demo's"),
           Agent("episodic-belief-dr", DR, "trained with noise (domain randomised), training seed 0 (the first, not chosen); "
                 "a candidate"),
-          Agent("non-episodic-belief", "mission_files/models/non-episodic-belief", "trained with noise, shipped"),
-          Agent("non-episodic-history2", "mission_files/models/non-episodic-history2", "shipped, the demo's")]
+          Agent("non-episodic-belief", "mission_files/models/non-episodic-belief",
+                "trained with noise, shipped, the non-episodic demo's"),
+          Agent("non-episodic-history2", "mission_files/models/non-episodic-history2", "shipped, for reference")]
 SETTINGS = [Setting("n0", 0.0, (0.0, 0.0), "exact"), Setting("n1", 1.0, (0.0, 0.0), "1 m"),
             Setting("n1-w6", 1.0, (6.0, 2.0), "1 m + wind 6 m/s")]
 SEEDS = (1, 2, 3)
