@@ -15,7 +15,7 @@ pytestmark = pytest.mark.slow
 MODELS = Path(__file__).resolve().parents[1] / "mission_files" / "models"
 
 
-@pytest.mark.parametrize("name", ["non-episodic-history2", "non-episodic-history"])
+@pytest.mark.parametrize("name", ["non-episodic-belief", "non-episodic-history2", "non-episodic-history"])
 def test_shipped_non_episodic_model_finds_25_per_1000_steps_on_average_and_10_on_every_seed(name):
     # history2 (the demo's before non-episodic-belief): training seed 0, the first of eight, 7 of which meet this
     # goal; history: chosen among eight training seeds on mailbox seeds 100-119 (1 of 8 met it), kept for comparison.
@@ -34,9 +34,11 @@ def shipped_episodic_evaluation(name: str):
     return evaluate(model, "episodic", meta["obs_mode"], episodes=1000)
 
 
-def test_shipped_belief_model_succeeds_in_99_percent_of_1000_episodes_at_most_1_15_times_the_optimal_path():
-    # Training seed 0, the first of eight; all eight meet this goal (1.067-1.083x, mission_files/models/README.md).
-    res = shipped_episodic_evaluation("episodic-belief")
+@pytest.mark.parametrize("name", ["episodic-belief", "episodic-belief-noise"])
+def test_shipped_belief_model_succeeds_in_99_percent_of_1000_episodes_at_most_1_15_times_the_optimal_path(name):
+    # episodic-belief: training seed 0, the first of eight; all eight meet this goal (1.067-1.083x,
+    # mission_files/models/README.md). episodic-belief-noise: trained with noise, training seed 0 of three.
+    res = shipped_episodic_evaluation(name)
     assert res.success_rate >= 0.99 and res.mean_ratio <= 1.15, res
 
 
