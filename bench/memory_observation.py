@@ -179,10 +179,14 @@ def bayes_step(filt, cell: tuple[int, int], cfg) -> int:
     """The Bayes one-step policy over a `GaussianFilter`: the move (inside the square) that minimises the expected
     Manhattan distance to the mailbox under the posterior of the readings so far."""
     from flightsim.grid import MOVES, inside
+    from learner.task.belief import reading_sigma
+    from protocol.mailbox_posterior import cell_centres
 
-    w = np.exp(filt.log_lik - filt.log_lik.max())
+    # the filter keeps sums of squared residuals: the Gaussian log-likelihood is -squares / (2 s^2)
+    log_lik = -filt.squares[0] / (2.0 * max(reading_sigma(filt.range_noise, filt.distance_bin) ** 2, 1e-6))
+    w = np.exp(log_lik - log_lik.max())
     w /= w.sum()
-    cand = filt.centres
+    cand = cell_centres(cfg.size, cfg.cell)
     best, best_cost = 0, np.inf
     for a, (dn, de) in enumerate(MOVES):
         n, e = cell[0] + dn, cell[1] + de
