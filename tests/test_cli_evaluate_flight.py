@@ -65,20 +65,30 @@ def test_bad_options_are_one_line(args, words):
     one_line_error(_xdrone("evaluate", "--model", str(MODELS / "episodic-belief"), *args, timeout=120), *words)
 
 
+FLIGHT = ("--model", str(MODELS / "episodic-belief"), "--flight", "1", "--range-noise", "1", "--seed", "1")
+"""One episodic mission with a 1 m noise sensor: flown once without the estimates (the command's default), for the
+figures and as the one the flight with them must equal."""
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
+    out = tmp_path_factory.mktemp("evaluate") / "off"
+    return out, _xdrone("evaluate", *FLIGHT, "--out", str(out))
+
+
 @pytest.mark.slow
-def test_one_flight_through_the_stack(tmp_path):
-    """One episodic mission with a noisy sensor: the table, the figure and the figures that the flight log holds."""
-    res = _xdrone("evaluate", "--model", str(MODELS / "episodic-belief"), "--flight", "1", "--range-noise", "0.5",
-                  "--seed", "2", "--out", str(tmp_path))
+def test_one_flight_through_the_stack(flown):
+    """The table, the figure and the figures that the flight log holds."""
+    out, res = flown
     assert res.returncode == 0, res.stdout + res.stderr
-    result = json.loads((tmp_path / "evaluation.json").read_text())
+    result = json.loads((out / "evaluation.json").read_text())
     (rec,) = result["records"]
     assert rec["error"] == "" and rec["finds"] == 1 and rec["moves"] >= rec["shortest"] >= 1
     s = result["summary"]
     assert s["success"] == 1.0 and s["moves_over_shortest"] == pytest.approx(rec["moves"] / rec["shortest"])
     assert s["seconds_per_find"] > rec["moves"] and s["mah_per_find"] > 0  # a flown move takes more than a second
-    assert (tmp_path / "evaluation.png").stat().st_size > 1000
-    assert "| episodic |" in res.stdout and (tmp_path / "flight-000" / "mission.toml").exists()
+    assert (out / "evaluation.png").stat().st_size > 1000
+    assert "| episodic |" in res.stdout and (out / "flight-000" / "mission.toml").exists()
 
 
 def _missions_asked(monkeypatch, *args: str) -> list:
@@ -121,15 +131,13 @@ def test_the_estimates_are_off_unless_asked_and_the_option_reaches_the_pilot(mon
 
 
 @pytest.mark.slow
-def test_the_estimates_never_steer_the_agent(tmp_path):
+def test_the_estimates_never_steer_the_agent(tmp_path, flown):
     """The same flight (seed, layout, 1 m range noise) with and without the carried estimates: the same decisions
     and the same positions after every move; only the flight with them spent time on them."""
-    logs = {}
-    for name, extra in (("off", ()), ("on", ("--estimates",))):
-        res = _xdrone("evaluate", "--model", str(MODELS / "episodic-belief"), "--flight", "1", "--range-noise", "1",
-                      "--seed", "1", "--out", str(tmp_path / name), *extra)
-        assert res.returncode == 0, res.stdout + res.stderr
-        logs[name] = json.loads((tmp_path / name / "flight-000" / "flight.json").read_text())
+    logs = {"off": json.loads((flown[0] / "flight-000" / "flight.json").read_text())}
+    res = _xdrone("evaluate", *FLIGHT, "--out", str(tmp_path / "on"), "--estimates")
+    assert res.returncode == 0, res.stdout + res.stderr
+    logs["on"] = json.loads((tmp_path / "on" / "flight-000" / "flight.json").read_text())
     off, on = logs["off"], logs["on"]
     assert off["finds"] == on["finds"] == 1 and len(off["steps"]) == len(on["steps"]) >= 5
     keys = ("step", "action", "q", "north", "east", "range_m", "found", "time_s", "belief_noise")

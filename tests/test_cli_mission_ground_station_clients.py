@@ -42,6 +42,8 @@ model = "{MODEL}"
 # overflows and texts are lost, as they would be on a saturated radio link. 10x is what a user
 # watching along would run.
 speedup = 10
+[sensors]
+range_noise = 0  # a history agent learnt on an exact range sensor and needs one (its path grows 3x at 0.3 m)
 [world]
 mailboxes = [[14.5, 16.5]]
 [flight]

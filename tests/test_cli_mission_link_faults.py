@@ -110,6 +110,8 @@ name = "{name}"
 seed = 1
 model = "{MODEL}"
 timeout_s = 150
+[sensors]
+range_noise = 0  # a history agent learnt on an exact range sensor and needs one (its path grows 3x at 0.3 m)
 [world]
 mailboxes = [[21.5, 20.5]]
 [flight]

@@ -38,6 +38,8 @@ task = "episodic"
 seed = {seed}
 model = "{MODEL}"
 speedup = "max"
+[sensors]
+range_noise = 0  # a history agent learnt on an exact range sensor and needs one (its path grows 3x at 0.3 m)
 [world]
 mailboxes = [[14.5, 16.5]]
 [flight]

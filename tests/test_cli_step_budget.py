@@ -25,6 +25,8 @@ name = "budget"
 task = "{task}"
 seed = 5
 model = "model.zip"
+[sensors]
+range_noise = 0  # a history agent learnt on an exact range sensor and needs one (its path grows 3x at 0.3 m)
 [world]
 mailboxes = [[35.5, 35.5]]
 [flight]

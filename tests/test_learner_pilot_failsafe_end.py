@@ -56,6 +56,8 @@ model = "{MODEL}"
 timeout_s = 200
 [vehicle]
 params = "batt.parm"
+[sensors]
+range_noise = 0  # a history agent learnt on an exact range sensor and needs one (its path grows 3x at 0.3 m)
 [world]
 mailboxes = [[30.5, 30.5]]
 [flight]
@@ -152,6 +154,8 @@ task = "episodic"
 seed = 5
 model = "{ROOT / 'mission_files' / 'models' / 'episodic-history' / 'model.zip'}"
 timeout_s = 200
+[sensors]
+range_noise = 0  # a history agent learnt on an exact range sensor and needs one (its path grows 3x at 0.3 m)
 [world]
 mailboxes = [[35.5, 35.5]]
 [flight]

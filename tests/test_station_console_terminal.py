@@ -114,6 +114,8 @@ task = "episodic"
 seed = 2
 model = "{MODEL}"
 speedup = 4
+[sensors]
+range_noise = 0  # a history agent learnt on an exact range sensor and needs one (its path grows 3x at 0.3 m)
 [world]
 mailboxes = [[35.5, 35.5]]
 [flight]
