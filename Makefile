@@ -23,7 +23,7 @@ demo: $(STAMP)
 	$(VENV)/bin/xdrone demo
 
 test: $(STAMP)
-	$(PY) -m pytest $(if $(filter 1,$(WORKERS)),,-n $(WORKERS))
+	$(PY) -m pytest $(if $(filter 1,$(WORKERS)),,-n $(WORKERS) --dist worksteal)
 
 test-quick: $(STAMP)
 	$(PY) -m pytest $(if $(filter 1,$(WORKERS)),,-n $(WORKERS)) -m "not slow"

@@ -39,11 +39,11 @@ def test_every_shipped_model_has_its_command_in_the_readme():
         assert command in readme, command
 
 
-# An episodic one: the cheapest to remake (35 000 steps); the belief model, the one the episodic demo flies (the
-# history model, made by the same SB3 path, was checked here until it was shipped). The non-episodic models
-# (200 000 and 400 000 steps, the batched trainer) were remade by their commands once and matched byte for byte
-# (README.md there).
-@pytest.mark.parametrize("name", ["episodic-belief"])
+# The cheapest to remake: the non-episodic demo's belief agent, trained with noise by the batched trainer (35 000
+# steps, about 25 s; the noise drawn per episode and the move failures are part of what must repeat). The episodic
+# demo's (SB3's own trainer, twice as long) and the other shipped models were remade by their commands and matched
+# byte for byte (README.md there).
+@pytest.mark.parametrize("name", ["non-episodic-belief"])
 def test_the_documented_train_command_remakes_a_shipped_model_byte_for_byte(tmp_path, name):
     shipped = MODELS / name
     meta = json.loads((shipped / "train.json").read_text())
