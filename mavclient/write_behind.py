@@ -7,7 +7,8 @@ sent, at the same held instant as before, so the flight is the same. MAVLink fra
 parser here and pymavlink parse a datagram as a stream of frames).
 
 Only the thread that made the link gathers: the heartbeat thread's sends go at once, so a pilot thinking for
-seconds still sounds alive.
+seconds still sounds alive; what was gathered goes out just before them, since it was packed (sequence numbers,
+signing timestamps) before them, and a signed receiver drops a frame whose timestamp is older than the last it took.
 """
 
 from __future__ import annotations
@@ -27,19 +28,26 @@ class WriteBehind:
         self.limit = limit
         self.buf = bytearray()
         self.on = False
+        self.lock = threading.Lock()
         conn.write = self.write  # pymavlink's MAVLink.send writes through the connection's write()
 
     def write(self, buf) -> None:
         """Send `buf`, or keep it for the next flush()."""
-        if not self.on or threading.get_ident() != self.owner:
-            self.raw(buf)
-            return
-        if self.buf and len(self.buf) + len(buf) > self.limit:
-            self.flush()
-        self.buf += buf
+        with self.lock:
+            if not self.on or threading.get_ident() != self.owner:
+                self._flush()  # packed before `buf`: on the wire before it too
+                self.raw(buf)
+                return
+            if self.buf and len(self.buf) + len(buf) > self.limit:
+                self._flush()
+            self.buf += buf
 
     def flush(self) -> None:
         """Send what was gathered, as one datagram."""
+        with self.lock:
+            self._flush()
+
+    def _flush(self) -> None:
         if self.buf:
             data = bytes(self.buf)
             self.buf.clear()
