@@ -33,7 +33,7 @@ from flightsim.grid import cell_index, centre, centre_range, change_steps, max_b
 from flightsim.world import WorldConfig
 from protocol.state import BELIEF_FIELDS
 
-__all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "features_of_counts", "distance_table", "from_readings",
+__all__ = ["BELIEF_FIELDS", "RULED_OUT", "start", "update", "features", "features_of_counts", "distance_table", "add_residuals", "possible_threshold", "from_readings",
            "belief_values", "encode_belief", "log_counts", "POSSIBLE_NATS", "reading_sigma", "GaussianFilter",
            "gaussian_update", "gaussian_start", "gaussian_possible", "gaussian_from_readings"]
 
@@ -168,7 +168,14 @@ def gaussian_update(squares: np.ndarray, cells: np.ndarray, d: np.ndarray, confi
     log-likelihood of `protocol.mailbox_posterior.posterior` is -squares / (2 s^2) for any reading error s, so the
     noise enters only where the cells are weighed (`gaussian_possible`) and can be learnt while the readings come."""
     _, dist, _ = _rows(cells, config, distance_bin)
-    squares += (dist - np.asarray(d, dtype=float).reshape(-1, 1) * distance_bin) ** 2
+    add_residuals(squares, dist, np.asarray(d, dtype=float).reshape(-1, 1), config, distance_bin)
+
+
+def add_residuals(squares: np.ndarray, dist: np.ndarray, d: np.ndarray, config: WorldConfig,
+                  distance_bin: float = 1.0) -> None:
+    """`gaussian_update`'s rule on any selection of cells: add, in place, the squared residual of the range bin `d`
+    (broadcast against `dist`) to each cell `dist` metres away, and rule out those within the found radius."""
+    squares += (dist - d * distance_bin) ** 2
     squares[dist < config.found_radius] = np.inf
 
 
@@ -183,10 +190,15 @@ def gaussian_start(cells: np.ndarray, d: np.ndarray, config: WorldConfig, distan
 def gaussian_possible(squares: np.ndarray, range_noise, distance_bin: float = 1.0) -> np.ndarray:
     """The contradiction-style mask `features` reads (0 possible, 1 not): the cells whose log-likelihood, with the
     range noise of each row (a number or (N,)) plus the bin's rounding, is within POSSIBLE_NATS of the row's best."""
-    noise = np.asarray(range_noise, dtype=float)
-    s2 = np.maximum(noise * noise + distance_bin * distance_bin / 12.0, 1e-6)  # `reading_sigma` squared, batch-wide
     best = squares.min(axis=1, keepdims=True)
-    return (squares > best + 2.0 * POSSIBLE_NATS * np.reshape(s2, (-1, 1))).astype(np.int32)
+    return (squares > best + np.reshape(possible_threshold(range_noise, distance_bin), (-1, 1))).astype(np.int32)
+
+
+def possible_threshold(range_noise, distance_bin: float = 1.0) -> np.ndarray:
+    """How far above the best sum of squares a cell is still possible (m^2; per row where the noise is (N,)):
+    2 POSSIBLE_NATS times `reading_sigma` squared."""
+    noise = np.asarray(range_noise, dtype=float)
+    return 2.0 * POSSIBLE_NATS * np.maximum(noise * noise + distance_bin * distance_bin / 12.0, 1e-6)
 
 
 def gaussian_from_readings(readings: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:

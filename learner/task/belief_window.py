@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from flightsim.world import WorldConfig
-from learner.task.belief import POSSIBLE_NATS, distance_table, features_of_counts
+from learner.task.belief import (POSSIBLE_NATS, add_residuals, distance_table, features_of_counts,
+                                 possible_threshold)
 
 MARGIN_NATS = 40.0
 """A row keeps the cells within this many nats of its best (a likelihood ratio of e^-40): narrower windows are
@@ -37,9 +38,8 @@ class BeliefWindow:
         self.config, self.distance_bin = config, distance_bin
         n = len(self.origin)
         noise = np.broadcast_to(np.asarray(noise, dtype=float), (n,))
-        s2 = np.maximum(noise * noise + distance_bin * distance_bin / 12.0, 1e-6)  # `gaussian_possible`'s
-        self.threshold = 2.0 * POSSIBLE_NATS * s2
-        self.margin = MARGIN_NATS * 2.0 * s2
+        self.threshold = possible_threshold(noise, distance_bin)  # `gaussian_possible`'s, per row
+        self.margin = self.threshold * (MARGIN_NATS / POSSIBLE_NATS)
         self.dist = distance_table(config, distance_bin)
         self.history = np.zeros((n, 0), dtype=np.int64)
         """(R, T) flat cell index of each reading since the start, in order."""
@@ -77,9 +77,8 @@ class BeliefWindow:
         d = np.asarray(d, dtype=float)
         self.history = np.column_stack([self.history, own])
         self.bins = np.column_stack([self.bins, d])
-        dist = self.dist[own[self.row], self.col]
-        self.sq += (dist - d[self.row] * self.distance_bin) ** 2
-        self.sq[dist < self.config.found_radius] = np.inf  # a dropped cell's sum grows too: its floor stays a bound
+        # (a dropped cell's sum grows too: its floor stays a bound)
+        add_residuals(self.sq, self.dist[own[self.row], self.col], d[self.row], self.config, self.distance_bin)
 
     def take(self, idx: np.ndarray) -> None:
         """Keep the rows `idx` (ascending, as `learner.estimates.rollouts.rollout` keeps its drones)."""
@@ -96,9 +95,8 @@ class BeliefWindow:
         """Rows whose check failed: their sums over every cell from the start and their readings, a wider margin."""
         full = self.base[self.origin[rows]].copy()
         for t in range(self.history.shape[1]):
-            dist = self.dist[self.history[rows, t]]
-            full += (dist - self.bins[rows, t].reshape(-1, 1) * self.distance_bin) ** 2
-            full[dist < self.config.found_radius] = np.inf
+            add_residuals(full, self.dist[self.history[rows, t]], self.bins[rows, t].reshape(-1, 1), self.config,
+                          self.distance_bin)
         self.margin[rows] *= WIDEN
         self.rebuilt += len(rows)
         others = ~np.isin(self.row, rows)
