@@ -86,3 +86,22 @@ def test_noise_posterior_where_its_weight_lies_equals_the_whole_grid(monkeypatch
         assert a == pytest.approx(b, rel=1e-12, abs=1e-15)
     assert got.mailbox == want.mailbox
     assert np.count_nonzero(got.weights) < len(got.weights) or noise >= 3.0  # the region left sigmas out
+
+
+def test_a_flights_learner_keeps_the_ended_segments_evidence_and_gives_the_same_posterior():
+    rng = np.random.default_rng(5)
+    learner = world_learning.WorldLearner(CONFIG)
+    for j in range(3):
+        box = (rng.integers(0, CONFIG.cells, 2) + 0.5) * CONFIG.cell
+        for _ in range(int(rng.integers(3, 30))):
+            pos = rng.uniform(0, 40, 2)
+            learner.reading(*pos, float(np.hypot(*(pos - box)) + rng.normal(0, 0.3)))
+        if j < 2:
+            learner.found(*box)
+    first = learner.noise()
+    assert sorted(learner.closed_evidence) == [0, 1]  # the two ended segments, kept
+    learner.reading(20.0, 20.0, 10.0)  # the open one grows: only it is computed again
+    again = learner.noise()
+    plain = world_learning.range_noise([np.array(s) for s in learner.segments], CONFIG, learner.mailboxes)
+    assert again.estimate == plain.estimate and np.array_equal(again.weights, plain.weights)
+    assert first.estimate != again.estimate

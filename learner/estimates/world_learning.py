@@ -105,23 +105,6 @@ def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
     return top[:, 0] + np.log(np.exp(a - top).sum(axis=1)) - k * np.log(sigmas)
 
 
-_CLOSED: dict[tuple, tuple[np.ndarray, float]] = {}
-CLOSED_KEPT = 256
-"""Closed segments whose evidence is kept (a flight has one per find or episode; the soak a few hundred)."""
-
-
-def _closed_evidence(readings: np.ndarray, mailbox: tuple[float, float] | None, config: WorldConfig,
-                     sigmas: np.ndarray) -> tuple[np.ndarray, float]:
-    """(log evidence over the whole grid, smallest sum of squares) of a closed segment, computed once."""
-    key = (readings.tobytes(), mailbox, config.size, config.cell, config.found_radius, sigmas.tobytes())
-    if key not in _CLOSED:
-        if len(_CLOSED) >= CLOSED_KEPT:
-            del _CLOSED[next(iter(_CLOSED))]  # the oldest first
-        ss = _segment_squares(readings, config, mailbox)
-        _CLOSED[key] = (_log_evidence(ss, len(readings), sigmas), float(ss.min()))
-    return _CLOSED[key]
-
-
 COARSE_EVERY = 8
 """The posterior is first computed on every 8th sigma of the grid (16 % apart) to find where its weight lies."""
 REGION_NATS = 60.0
@@ -132,12 +115,14 @@ the cost of learning the noise)."""
 
 def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
                 mailboxes: Sequence[tuple[float, float] | None] | None = None, prior_sigma: float = PRIOR_SIGMA_M,
-                prior_log_sd: float | None = PRIOR_LOG_SD, sigmas: np.ndarray = SIGMA_GRID) -> NoisePosterior | None:
+                prior_log_sd: float | None = PRIOR_LOG_SD, sigmas: np.ndarray = SIGMA_GRID,
+                closed: dict[int, tuple[np.ndarray, float]] | None = None) -> NoisePosterior | None:
     """The range noise's posterior from (north, east, range) readings per segment; None without any reading.
 
     `mailboxes[j]` is segment j's mailbox (north, east) once it was found, None while unknown.
     `prior_log_sd=None` gives the scale-invariant prior (flat in log sigma), under which a known
-    mailbox's interval is the chi-square interval of the residuals.
+    mailbox's interval is the chi-square interval of the residuals. `closed` keeps, between calls, the evidence of
+    the segments before the last, for a caller that never changes those (a flight's `WorldLearner`; same grid).
     """
     segs = [np.asarray(s, dtype=float).reshape(-1, 3) for s in segments]
     boxes = list(mailboxes) if mailboxes is not None else [None] * len(segs)
@@ -145,7 +130,7 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
         raise ValueError(f"{len(segs)} segments but {len(boxes)} mailboxes")
     # A reading with a non-finite number (a lost range message) says nothing; the segment's others still count.
     segs = [s[np.all(np.isfinite(s), axis=1)] for s in segs]
-    used = [(s, b) for s, b in zip(segs, boxes) if len(s)]
+    used = [(j, s, b) for j, (s, b) in enumerate(zip(segs, boxes)) if len(s)]
     if not used:
         return None
     sigmas = np.asarray(sigmas, dtype=float)
@@ -153,16 +138,20 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
     if prior_log_sd is not None:
         log_post -= 0.5 * ((np.log(sigmas) - math.log(prior_sigma)) / prior_log_sd) ** 2
     # The grid is geometric, so equal weights per point are a prior flat in log sigma: no Jacobian to add.
-    # The segments before the last are closed (a find or a new episode ended them): their evidence is computed once
-    # over the whole grid and kept. The last one grows by a reading a decision.
-    *closed, (last, last_box) = used
+    # The segments before the last are closed (a find or a new episode ended them): their evidence over the whole grid
+    # is kept by the caller that asks for it. The last one grows by a reading a decision.
+    *before, (_, last, last_box) = used
     ss = _segment_squares(last, config, last_box)
     ss_min = float(ss.min())
-    for s, b in closed:
-        log_ev, least = _closed_evidence(s, b, config, sigmas)
-        log_post = log_post + log_ev
-        ss_min += least
-    count = sum(len(s) for s, _ in used)
+    for j, s, b in before:  # each ended before the last one began
+        evidence = None if closed is None else closed.get(j)
+        if evidence is None:
+            whole = _segment_squares(s, config, b)
+            evidence = (_log_evidence(whole, len(s), sigmas), float(whole.min()))
+            if closed is not None:
+                closed[j] = evidence
+        log_post, ss_min = log_post + evidence[0], ss_min + evidence[1]
+    count = sum(len(s) for _, s, _ in used)
     coarse = np.unique(np.r_[np.arange(0, len(sigmas), COARSE_EVERY), len(sigmas) - 1])
     rough = log_post[coarse] + _log_evidence(ss, len(last), sigmas[coarse])
     near = np.flatnonzero(rough >= rough.max() - REGION_NATS)
@@ -175,7 +164,7 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
     mean = float(np.sum(w * sigmas))
     sd = float(np.sqrt(max(np.sum(w * sigmas ** 2) - mean ** 2, 0.0)))
     low, high = _grid_quantiles(sigmas, w, ((1 - INTERVAL) / 2, (1 + INTERVAL) / 2))
-    unknown = [s for s, b in used if b is None]
+    unknown = [s for _, s, b in used if b is None]
     mailbox = None
     if unknown:
         post = mailbox_posterior(unknown[-1], config, mean)
@@ -408,6 +397,8 @@ class WorldLearner:
     moves: int = 0
     failed: int = 0
     seconds: RunningMean = field(default_factory=RunningMean)
+    closed_evidence: dict[int, tuple[np.ndarray, float]] = field(default_factory=dict, repr=False)
+    """The noise evidence of each segment a find or a new episode ended (`range_noise`'s `closed`)."""
 
     def reading(self, north: float, east: float, range_m: float) -> None:
         """One range reading, taken at (north, east)."""
@@ -429,7 +420,8 @@ class WorldLearner:
 
     def noise(self) -> NoisePosterior | None:
         """The range noise's posterior over all segments so far (None before the first reading)."""
-        return range_noise([np.array(s) for s in self.segments], self.config, self.mailboxes, self.prior_sigma)
+        return range_noise([np.array(s) for s in self.segments], self.config, self.mailboxes, self.prior_sigma,
+                           closed=self.closed_evidence)
 
     def failures(self) -> FailurePosterior:
         """The move failures' Beta posterior."""
