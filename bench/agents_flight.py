@@ -25,6 +25,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from learner.experiments.flight_evaluation import summarise  # noqa: E402
+
 DR = "runs/noise/episodic-belief-dr/dr-noise0-1.5-fail0-0.1/belief/episodic/seed0"
 
 
@@ -79,7 +81,6 @@ def fly_cell(agent: Agent, setting: Setting, seed: int, folder: Path, flights: i
     """One `xdrone evaluate --flight` campaign (`flights`: the task's default); its evaluation.json as the command
     writes it."""
     from learner.dqn.model_io import load_agent
-    from learner.experiments.flight_evaluation import summarise
     from xdrone.commands.evaluate import fly
 
     model = load_agent(ROOT / agent.path)
@@ -107,12 +108,11 @@ def load(out: Path) -> dict[tuple[str, str, int], dict]:
 
 
 def _episodic(records: list[dict], exact: list[dict] | None) -> dict:
-    """Success, moves / shortest (successes), and moves against the exact sensor's on the same layouts (flights
-    found in both)."""
-    ok = [r for r in records if r["finds"] >= 1]
-    out = {"flights": len(records), "found": len(ok), "success": len(ok) / len(records) if records else None,
-           "over_shortest": float(np.mean([r["moves"] / max(r["shortest"], 1) for r in ok])) if ok else None,
-           "moves": sum(r["moves"] for r in records), "errors": sum(bool(r["error"]) for r in records)}
+    """`summarise`'s success and moves / shortest (successes), and the moves against the exact sensor's on the same
+    layouts (flights found in both)."""
+    s = summarise("episodic", records)
+    out = {"flights": s["flights"], "found": sum(r["finds"] >= 1 for r in records), "success": s["success"],
+           "over_shortest": s["moves_over_shortest"], "moves": s["moves"], "errors": s["errors"]}
     if exact is not None:
         pairs = [(r["moves"], e["moves"]) for r, e in zip(records, exact) if r["finds"] >= 1 and e["finds"] >= 1]
         out["vs_exact"] = sum(a for a, _ in pairs) / sum(b for _, b in pairs) if pairs else None
@@ -120,11 +120,10 @@ def _episodic(records: list[dict], exact: list[dict] | None) -> dict:
 
 
 def _non_episodic(records: list[dict]) -> dict:
-    """Finds per 1000 moves over the flights, and the fewest finds on one flight."""
-    moves, finds = sum(r["moves"] for r in records), sum(r["finds"] for r in records)
-    return {"flights": len(records), "moves": moves, "finds": finds, "per_1000": 1000.0 * finds / moves if moves else None,
-            "fewest": min((r["finds"] for r in records), default=None),
-            "errors": sum(bool(r["error"]) for r in records)}
+    """`summarise`'s finds per 1000 moves over the flights, and the fewest finds on one flight."""
+    s = summarise("non-episodic", records)
+    return {"flights": s["flights"], "moves": s["moves"], "finds": s["finds"], "per_1000": s["finds_per_1000_moves"],
+            "fewest": min((r["finds"] for r in records), default=None), "errors": s["errors"]}
 
 
 def figures(found: dict) -> dict[tuple[str, str], dict]:
