@@ -14,10 +14,10 @@ margin four times wider.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from flightsim.world import WorldConfig
-from learner.task.belief import (POSSIBLE_NATS, add_residuals, distance_table, features_of_counts,
-                                 possible_threshold)
+from learner.task.belief import POSSIBLE_NATS, add_residuals, distance_table, possible_threshold, row_features
 
 MARGIN_NATS = 40.0
 """A row keeps the cells within this many nats of its best (a likelihood ratio of e^-40): narrower windows are
@@ -78,18 +78,17 @@ class BeliefWindow:
         self.history = np.column_stack([self.history, own])
         self.bins = np.column_stack([self.bins, d])
         # (a dropped cell's sum grows too: its floor stays a bound)
-        add_residuals(self.sq, self.dist[own[self.row], self.col], d[self.row], self.config, self.distance_bin)
+        _add_readings(self.row, self.col, self.sq, own, d, self.dist, float(self.distance_bin),
+                      float(self.config.found_radius))
 
     def take(self, idx: np.ndarray) -> None:
         """Keep the rows `idx` (ascending, as `learner.estimates.rollouts.rollout` keeps its drones)."""
         idx = np.asarray(idx, dtype=np.int64)
         renumber = np.full(len(self.origin), -1, dtype=np.int64)
         renumber[idx] = np.arange(len(idx))
-        keep = renumber[self.row] >= 0
-        self.row, self.col, self.sq = renumber[self.row[keep]], self.col[keep], self.sq[keep]
+        self.row, self.col, self.sq, self.starts = _compact(renumber[self.row], self.col, self.sq, len(idx))
         self.origin, self.threshold, self.margin = self.origin[idx], self.threshold[idx], self.margin[idx]
         self.floor, self.history, self.bins = self.floor[idx], self.history[idx], self.bins[idx]
-        self._starts()
 
     def _rebuild(self, rows: np.ndarray) -> None:
         """Rows whose check failed: their sums over every cell from the start and their readings, a wider margin."""
@@ -115,23 +114,87 @@ class BeliefWindow:
         """(N, 6) the BELIEF_FIELDS of each row (`learner.task.belief.features` of the whole square's mask)."""
         n = len(self.origin)
         while True:
-            best = np.minimum.reduceat(self.sq, self.starts[:-1]) if len(self.sq) else np.zeros(0)
-            limit = best + self.threshold
+            best = _best(self.starts, self.sq)
             # (a row that left no cell out is the whole square's already)
-            failed = np.flatnonzero(~(limit < self.floor) & np.isfinite(self.floor))
+            failed = np.flatnonzero(~(best + self.threshold < self.floor) & np.isfinite(self.floor))
             if not len(failed):
                 break
             self._rebuild(failed)
-        possible = self.sq <= limit[self.row]
-        row, col = self.row[possible], self.col[possible]
-        k = self.config.cells
-        per_north = np.bincount(row * k + col // k, minlength=n * k).reshape(n, k)
-        per_east = np.bincount(row * k + col % k, minlength=n * k).reshape(n, k)
-        # drop what lies beyond each row's margin: its floor is the least of what was dropped
-        far = self.sq > (best + self.margin)[self.row]
-        if far.any():
-            np.minimum.at(self.floor, self.row[far], self.sq[far])
-            near = ~far
-            self.row, self.col, self.sq = self.row[near], self.col[near], self.sq[near]
-            self._starts()
-        return features_of_counts(per_north, per_east, cells, self.config)
+        # the features of the possible cells; what lies beyond each row's margin dropped, its floor the least of it
+        out, keep = _features_and_drop(self.starts, self.col, self.sq, best, self.threshold, self.margin, self.floor,
+                                       np.asarray(cells, dtype=np.int64).reshape(-1, 2), self.config.cells)
+        if not keep.all():
+            self.row, self.col, self.sq, self.starts = _compact(np.where(keep, self.row, -1), self.col, self.sq, n)
+        return out
+
+
+@njit(cache=True)
+def _best(starts: np.ndarray, sq: np.ndarray) -> np.ndarray:
+    """Each row's least sum (inf for a row with no cell kept)."""
+    n = len(starts) - 1
+    best = np.full(n, np.inf)
+    for i in range(n):
+        for j in range(starts[i], starts[i + 1]):
+            if sq[j] < best[i]:
+                best[i] = sq[j]
+    return best
+
+
+@njit(cache=True)
+def _features_and_drop(starts, col, sq, best, threshold, margin, floor, cells, k):
+    """(features (N, 6), the kept entries' mask): `row_features` of each row's possible cells, counted per north and
+    per east index, and the cells beyond its margin dropped into its floor (in place)."""
+    n = len(starts) - 1
+    out = np.zeros((n, 6), dtype=np.int64)
+    keep = np.ones(len(sq), dtype=np.bool_)
+    per_north = np.zeros(k, dtype=np.int64)
+    per_east = np.zeros(k, dtype=np.int64)
+    for i in range(n):
+        limit = best[i] + threshold[i]
+        far = best[i] + margin[i]
+        per_north[:] = 0
+        per_east[:] = 0
+        for j in range(starts[i], starts[i + 1]):
+            s = sq[j]
+            if s <= limit:
+                per_north[col[j] // k] += 1
+                per_east[col[j] % k] += 1
+            if s > far:
+                keep[j] = False
+                if s < floor[i]:
+                    floor[i] = s
+        row_features(per_north, per_east, cells[i, 0], cells[i, 1], out[i])
+    return out, keep
+
+
+@njit(cache=True)
+def _add_readings(row, col, sq, own, d, dist, distance_bin, found_radius):
+    """`add_residuals` on the kept entries: row r's reading, range bin d[r] at flat cell own[r]."""
+    for j in range(len(sq)):
+        r = row[j]
+        m = dist[own[r], col[j]]
+        e = m - d[r] * distance_bin
+        sq[j] += e * e
+        if m < found_radius:
+            sq[j] = np.inf
+
+
+@njit(cache=True)
+def _compact(row, col, sq, n):
+    """(row, col, sq, starts) of the entries whose row is not -1 (rows renumbered below n, order kept)."""
+    m = 0
+    for j in range(len(row)):
+        m += row[j] >= 0
+    new_row = np.empty(m, dtype=np.int64)
+    new_col = np.empty(m, dtype=col.dtype)
+    new_sq = np.empty(m, dtype=sq.dtype)
+    starts = np.zeros(n + 1, dtype=np.int64)
+    at = 0
+    for j in range(len(row)):
+        if row[j] >= 0:
+            new_row[at], new_col[at], new_sq[at] = row[j], col[j], sq[j]
+            starts[row[j] + 1] += 1
+            at += 1
+    for i in range(n):
+        starts[i + 1] += starts[i]
+    return new_row, new_col, new_sq, starts
