@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
 import numpy as np
+from numba import njit
 
 from flightsim.world import WorldConfig
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
@@ -97,12 +98,32 @@ def _segment_squares(readings: np.ndarray, config: WorldConfig, mailbox: tuple[f
     return np.sum((pred - h[None, :, 2]) ** 2, axis=1)
 
 
+CELL_NATS = 60.0
+"""A cell whose log-likelihood at a sigma lies more than this below the best cell's adds under e^-60 of the best's
+weight to the evidence (below a float's last digit for any square's cells): the sum over cells stops there."""
+
+
 def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
     """Log evidence per sigma (up to a constant) of k readings whose cells' sums of squares are `ss`."""
-    # Gaussian readings: log L(cell, s) = -ss / (2 s^2) - k log s (+ const); the cells are summed out (log-sum-exp).
-    a = -0.5 * ss[None, :] / sigmas[:, None] ** 2
-    top = a.max(axis=1, keepdims=True)
-    return top[:, 0] + np.log(np.exp(a - top).sum(axis=1)) - k * np.log(sigmas)
+    # Gaussian readings: log L(cell, s) = -ss / (2 s^2) - k log s (+ const); the cells are summed out (log-sum-exp)
+    # from the best one up, in order of their sums.
+    return _log_sum_cells(np.sort(np.asarray(ss, dtype=float)), np.asarray(sigmas, dtype=float)) - k * np.log(sigmas)
+
+
+@njit(cache=True)
+def _log_sum_cells(ordered: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
+    out = np.empty(len(sigmas))
+    lo = ordered[0]
+    for i in range(len(sigmas)):
+        scale = -0.5 / (sigmas[i] * sigmas[i])
+        total = 0.0
+        for s in ordered:
+            a = (s - lo) * scale
+            if a < -CELL_NATS:
+                break
+            total += math.exp(a)
+        out[i] = lo * scale + math.log(total)
+    return out
 
 
 COARSE_EVERY = 8
