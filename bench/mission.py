@@ -116,7 +116,7 @@ def instrument(t: Timings) -> None:
     from mavclient.lockstep_client import LockstepClient
     from mavclient.vehicle_link import VehicleLink
 
-    t.wrap(pilot, "flight_estimates", "estimate (flight_estimates)")
+    t.wrap(FlightWorld, "estimates", "estimate (FlightWorld.estimates, while the move flies)")
     t.wrap(FlightWorld, "extension", "estimate's companion (FlightWorld.extension)")
     t.wrap(pilot, "q_values", "policy Q-values")
     t.wrap(DecisionOutbox, "send", "publish decision (outbox.send)")
@@ -126,12 +126,13 @@ def instrument(t: Timings) -> None:
     fly_to = LockstepClient.fly_to
 
     def timed_fly_to(self, *a, **k):
-        start = self.clock_ms
+        start, work = self.clock_ms, self.work_s
         t0 = time.perf_counter()
         try:
             return fly_to(self, *a, **k)
         finally:
-            t.add("grant: the move (fly_to)", time.perf_counter() - t0)
+            # the decision's estimate runs inside the move's grant (LockstepClient.during_move): counted apart
+            t.add("grant: the move (fly_to), less the estimate", time.perf_counter() - t0 - (self.work_s - work))
             t.move_sim_s += (self.clock_ms - start) / 1000.0
 
     LockstepClient.fly_to = timed_fly_to
@@ -228,10 +229,10 @@ def report(t: Timings, f: dict[str, float], wall_s: float) -> None:
     print(f"where a decision's wall time goes (ms per decision, over {steps} decisions, the whole flight):")
     for part, s in sorted(t.spent.items(), key=lambda kv: -kv[1]):
         print(f"  {part:46s}: {s * per:7.2f}   ({t.calls[part]} calls)")
-    moves = t.calls.get("grant: the move (fly_to)", 0)
+    moves = t.calls.get("grant: the move (fly_to), less the estimate", 0)
     if moves:
         simulate = t.move_sim_s / f["vehicle"]
-        grant = t.spent["grant: the move (fly_to)"]
+        grant = t.spent["grant: the move (fly_to), less the estimate"]
         print(f"  the move's grant, split ({moves} grants, {t.move_sim_s / moves:.2f} simulated s each):")
         print(f"    {'the vehicle simulating it (at its RTF)':44s}: {simulate * 1000 / moves:7.2f} ms a grant")
         print(f"    {'round trips, waits, snapshot':44s}: {(grant - simulate) * 1000 / moves:7.2f} ms a grant")

@@ -74,6 +74,11 @@ class LockstepClient:
         self.longest_hold_s = 0.0
         """The longest wall-clock time the pilot kept the vehicle held (from an answer to the next grant):
         the margin to the vehicle's silence timeout."""
+        self.during_move: Callable[[], None] | None = None
+        """Work to do once while the vehicle flies the next move's grant (the pilot's estimate of the decision it
+        flies): run right after the grant is sent, so the pilot computes while the vehicle simulates."""
+        self.work_s = 0.0
+        """Wall-clock seconds spent on `during_move` work inside move grants."""
         self._answered_at: float | None = None
 
     @property
@@ -120,7 +125,8 @@ class LockstepClient:
         """
         start = self.clock_ms
         grant = Grant(start + int(round(timeout_s * 1000.0)), tolerance, max_speed, north, east, settle_s)
-        ack = self._grant(grant, after_ms=start)
+        work, self.during_move = self.during_move, None
+        ack = self._grant(grant, after_ms=start, work=work)
         if ack.progress & ARRIVED:
             return "arrived"
         return "off target" if ack.progress & OFF_TARGET else "timeout"
@@ -137,8 +143,10 @@ class LockstepClient:
                 link.outgoing.stop()
 
     # ------------------------------------------------------------------ the exchange
-    def _grant(self, grant: Grant, first: bool = False, after_ms: int | None = None):
-        """Send `grant` until its answer and its snapshot are in; returns the COMMAND_ACK."""
+    def _grant(self, grant: Grant, first: bool = False, after_ms: int | None = None,
+               work: Callable[[], None] | None = None):
+        """Send `grant` until its answer and its snapshot are in; returns the COMMAND_ACK. `work` runs once, after the
+        first send: the vehicle simulates meanwhile, and the waits count from when it is done."""
         link = self.link
         s = link.state
         answers: list = []
@@ -187,6 +195,16 @@ class LockstepClient:
                             self.longest_hold_s = max(self.longest_hold_s, now - self._answered_at)
                     sends += 1
                     resend_at, ack_at = now + (RESEND_S if seen else self._resend_s()), None
+                    if work is not None:
+                        if hasattr(link, "outgoing"):
+                            link.outgoing.flush()  # the grant on the wire first (it waits for the next read otherwise)
+                        began = time.monotonic()
+                        work()
+                        work, spent = None, time.monotonic() - began
+                        self.work_s += spent
+                        # the answer may be waiting unread: no resend, no give-up, no round trip for the work's time
+                        first_sent, heard, resend_at = first_sent + spent, heard + spent, resend_at + spent
+                        continue
                 if now - heard > GIVE_UP_S:
                     raise LinkError(f"the vehicle did not answer the lockstep grant (MAV_CMD_USER_1) within "
                                     f"{GIVE_UP_S:g} s")

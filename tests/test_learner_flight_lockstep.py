@@ -52,3 +52,34 @@ def test_repeated_seeded_flights_are_identical():
     assert len(runs[0]) > 1
     for other in runs[1:]:
         assert other == runs[0]
+
+
+def test_work_given_to_the_move_runs_once_while_its_grant_flies_and_changes_nothing():
+    def flight(with_work: bool) -> tuple[list, list]:
+        port = free_udp_port()
+        proc = start_held_vehicle(port, *MAILBOXES)
+        ran: list = []
+        try:
+            env = gym.make("xdrone/MailboxFlight-v0", connect=f"udpout:127.0.0.1:{port}", task="episodic",
+                           obs_mode="history").unwrapped
+            link = env.backend.link
+            env.reset(seed=3)
+            record = []
+            for action in (0, 2, 0):
+                start = link.lockstep.clock_ms
+                if with_work:
+                    link.lockstep.during_move = lambda start=start: ran.append((start, link.lockstep.clock_ms))
+                obs, reward, *_ = env.step(action)
+                assert link.lockstep.during_move is None, "the work is taken by the move's grant"
+                record.append((obs.tolist(), reward, env.backend.position, link.state.time_s, link.lockstep.clock_ms))
+            link.close()
+            return record, ran
+        finally:
+            end_process(proc, 10)
+
+    plain, _ = flight(False)
+    worked, ran = flight(True)
+    assert worked == plain, "the work inside the grant changes no observation, position or time"
+    assert len(ran) == 3
+    for (start, during), step in zip(ran, worked):
+        assert during == start < step[-1], "the work ran after the grant was sent, before its answer was taken"

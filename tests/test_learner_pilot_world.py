@@ -173,6 +173,8 @@ def test_a_flight_with_a_noisy_range_sensor_learns_its_noise(agent):
     assert kwargs["range_sigma"] == pytest.approx(value, abs=1e-3) and kwargs["range_sigma"] > RANGE_SIGMA_M
     assert learned["moves"] > 0 and learned["seconds_per_move"][0] > 0
     assert noisy["estimate_timing"]["decisions"] == len(noisy["steps"])
+    # In lockstep each estimate was computed while the vehicle simulated its decision's move.
+    assert noisy["lockstep"]["active"] and noisy["lockstep"]["estimates_in_moves_s"] > 0
     # The same vehicle with an exact sensor: what is learned is well under the assumed 0.3 m.
     calls.clear()
     exact, decisions = fly_noisy(agent, 0.0, 15, calls)

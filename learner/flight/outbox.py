@@ -1,6 +1,6 @@
 """How the pilot's decisions reach the station: sent, acknowledged, resent until acknowledged (bounded), kept.
 
-Each decision (its companion first) goes out once, before its move, after a STATUS saying which flight it
+Each decision (its companion first) goes out once, as its move starts, after a STATUS saying which flight it
 belongs to and that the pilot keeps it (protocol/decision_ack.py). A station acknowledges what it receives;
 once one has (or has announced itself), `settle()`, after the move and before the next decision, resends
 what is unacknowledged after a timeout, a few times at most, as MAVLink's mission protocol does, and waits
@@ -93,7 +93,7 @@ class DecisionOutbox:
             kept.decision.send(mav)
 
     def send(self, decision: Decision, extension: DecisionExtension | None = None) -> None:
-        """Publish one decision before its move is flown: its STATUS, its companion, the decision; kept."""
+        """Publish one decision as its move starts: its STATUS, its companion, the decision; kept."""
         self.link.mav.mav.send(message(Status(self.flight, decision.step), self.station or (0, 0)))
         kept = Kept(decision, extension, self.clock())
         self.kept[decision.step] = self.unacked[decision.step] = kept

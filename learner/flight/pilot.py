@@ -1,13 +1,16 @@
 """The pilot: a trained DQN flying the mailbox search through a MAVLink vehicle.
 
 Each decision is published as a DEBUG_FLOAT_ARRAY (layout in docs/interfaces.md, codec in
-`protocol.decision`) before the move is flown, so every listener and the telemetry log has
-what it needs to explain it. The pilot's own record of a step is that same decision plus what
+`protocol.decision`) as its move starts, so every listener and the telemetry log has what it
+needs to explain it. Holding the vehicle's clock, the pilot sends the move's grant first and
+computes the decision's carried estimate while the vehicle simulates the move (the decision
+follows the grant on the wire); without lockstep the decision goes out before the move. The pilot's own record of a step is that same decision plus what
 the move did.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -101,11 +104,19 @@ def flight_estimates(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndar
     With `world`, the range noise, move failures and posterior error are the ones the flight learned and their
     uncertainty widens the spread; without, the measured failure share, an exact sensor and `RANGE_SIGMA_M`.
     """
-    drones = Drones.at(env.builder.discrete, readings[-1][2], *env.builder.belief_filter())
+    return estimate_job(source, env, obs, readings, steps_left, sigma, world)()
+
+
+def estimate_job(source: EstimateSource, env: MailboxSearchEnv, obs: np.ndarray, readings: list,
+                 steps_left: int, sigma: float, world: FlightWorld | None = None) -> Callable[[], Estimates]:
+    """`flight_estimates` of the state now, computed when called: the agent's state and the readings are taken now,
+    so the move may fly meanwhile (the world learner must not change before the call)."""
+    drones = Drones.at(env.builder.discrete, readings[-1][2], *env.builder.belief_filter())  # copies
+    history, obs = list(readings), np.array(obs)
     if world is not None:
-        return world.estimates(source, drones, obs, readings, steps_left)
-    return source.compute(obs[None], drones, [np.array(readings)], np.array([steps_left]), sigma=sigma,
-                          range_sigma=RANGE_SIGMA_M)[0]
+        return lambda: world.estimates(source, drones, obs, history, steps_left)
+    return lambda: source.compute(obs[None], drones, [np.array(history)], np.array([steps_left]), sigma=sigma,
+                                  range_sigma=RANGE_SIGMA_M)[0]
 
 
 @dataclass
@@ -160,7 +171,8 @@ class FlightLog:
     """Step number within its episode at which each find happened."""
     lockstep: dict = field(default_factory=dict)
     """How the clock was held: active, repeatable (held from the vehicle's boot, never lapsed), grants, resends, lapses,
-    the longest wall-clock hold between two grants."""
+    the longest wall-clock hold between two grants, and the wall seconds of decision estimates computed while the
+    vehicle simulated their moves."""
     error: str = ""
     """Why the flight ended early ("" when it reached its goal): a partial log keeps the steps flown until then."""
     ended_by: str = ""
@@ -239,10 +251,29 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
             link.land()  # after a takeover the vehicle flies its failsafe (RTL, LAND): the pilot does not interfere
         ls = link.lockstep
         log.lockstep = {"active": ls.active, "repeatable": ls.repeatable, "grants": ls.grants,
-                        "resends": ls.resends, "lapses": ls.lapses, "longest_hold_s": round(ls.longest_hold_s, 3)}
+                        "resends": ls.resends, "lapses": ls.lapses, "longest_hold_s": round(ls.longest_hold_s, 3),
+                       "estimates_in_moves_s": round(ls.work_s, 3)}
         return log
     finally:
         link.close()
+
+
+class Publication:
+    """A decision's publication: its estimate computed, then the decision sent; once, whenever first called."""
+
+    def __init__(self, search: Search, decision: Decision, job: Callable[[], Estimates] | None) -> None:
+        self.search, self.decision, self.job = search, decision, job
+        self.done = False
+
+    def __call__(self) -> None:
+        if self.done:
+            return
+        self.done = True
+        search, extension = self.search, None
+        if self.job is not None:
+            self.decision = dataclasses.replace(self.decision, estimates=self.job())
+            extension = search.world.extension(self.decision.step, self.decision.episode, search.estimates)
+        search.outbox.send(self.decision, extension)
 
 
 class Search:
@@ -295,20 +326,24 @@ class Search:
             if env.obs_mode == "belief":  # the readings weighed with the noise learnt so far, these included
                 obs = env.builder.weigh_with(self.world.weigh_noise())
             limit = self.horizon()
-            carried = None
-            if self.estimates is not None:
-                carried = flight_estimates(self.estimates, env, obs, readings, limit.steps_left, failures.sigma,
-                                           self.world)
             cell = (env.builder.discrete.x, env.builder.discrete.y)
             decision = make_decision(env, q_values(self.model, obs[None])[0], s, self.step, log.episodes, log.finds,
-                                     carried, failures.sigma, failures.moves, failures.failed, limit,
+                                     None, failures.sigma, failures.moves, failures.failed, limit,
                                      self.costs.seconds_per_move)
-            extension = None if carried is None else self.world.extension(decision.step, decision.episode,
-                                                                          self.estimates)
-            self.outbox.send(decision, extension)
+            publish = Publication(self, decision, None if self.estimates is None else estimate_job(
+                self.estimates, env, obs, readings, limit.steps_left, failures.sigma, self.world))
+            if publish.job is not None and link.in_lockstep:
+                link.lockstep.during_move = publish  # computed and sent while the vehicle simulates the move
+            else:
+                publish()
             self.pending = decision.step
             before_s, before_mah = s.time_s, s.battery_consumed_mah
-            obs, reward, terminated, truncated, info = env.step(decision.action)
+            try:
+                obs, reward, terminated, truncated, info = env.step(decision.action)
+            finally:
+                link.lockstep.during_move = None
+                publish()  # (once: a refused move flies no grant; a takeover mid-move still sends what was flown)
+            decision = publish.decision
             self.pending = None
             self.outbox.settle()
             self.step += 1
