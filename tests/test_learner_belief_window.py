@@ -3,16 +3,27 @@ and the noise posterior computed where its weight lies equal to the one computed
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from flightsim.grid import range_bins
 from flightsim.world import WorldConfig
 from learner.estimates import world_learning
-from learner.estimates.rollouts import Drones, move, observe
+from learner.estimates.rollouts import Drones, move, observe, q_forward, rollout
 from learner.task import belief, belief_window
 
 CONFIG = WorldConfig()
+BELIEF_MODEL = Path(__file__).resolve().parents[1] / "mission_files" / "models" / "episodic-belief"
+
+
+@pytest.fixture(scope="module")
+def belief_layers():
+    from learner.dqn.model_io import load_agent
+    from learner.estimates.rollouts import greedy_layers
+
+    return greedy_layers(load_agent(BELIEF_MODEL).model)
 
 
 def _batch(rng: np.random.Generator, n: int, noise: float) -> Drones:
@@ -31,41 +42,55 @@ def test_window_features_equal_the_whole_square_step_for_step(monkeypatch, margi
     monkeypatch.setattr(belief_window, "MARGIN_NATS", margin_nats)
     rng = np.random.default_rng(int(10 * noise) + int(100 * margin_nats))
     whole = _batch(rng, 40, noise)
-    windowed = whole.take(np.arange(40))
     window = belief_window.BeliefWindow(whole.belief.copy(), np.arange(40), whole.belief_noise, CONFIG)
-    windowed.belief = None
-    draws = np.random.default_rng(7), np.random.default_rng(7)
-    rows = np.arange(40)
+    draws = np.random.default_rng(7)
+    live = np.arange(40)
     for _ in range(25):
-        want = observe(whole, "belief", CONFIG)
-        got = observe(windowed, "belief", CONFIG, window=window)
-        assert np.array_equal(want, got)
-        acts = rng.integers(0, 4, size=len(rows))
-        found = move(whole, acts, CONFIG, "belief", 0.1, noise, draws[0])
-        found_w = move(windowed, acts, CONFIG, "belief", 0.1, noise, draws[1], window)
-        assert np.array_equal(found, found_w)
+        want = belief.features(whole.possible(CONFIG), whole.cell, CONFIG)
+        assert np.array_equal(window.features(live, whole.cell), want)
+        found = move(whole, rng.integers(0, 4, size=len(live)), CONFIG, "belief", 0.1, noise, draws)
+        window.update(live, whole.cell[:, 0] * CONFIG.cells + whole.cell[:, 1], range_bins(whole.seen_range, CONFIG))
         keep = np.flatnonzero(~found)
-        whole, windowed, rows = whole.take(keep), windowed.take(keep, belief=False), rows[keep]
-        window.take(keep)
-        # each row's sums are the filter's own numbers on its cells, and no cell it left out lies below its floor
-        assert np.array_equal(window.sq, whole.belief[window.row, window.col])
-        left_out = np.ones(whole.belief.shape, dtype=bool)
-        left_out[window.row, window.col] = False
-        assert np.all(np.where(left_out, whole.belief, np.inf).min(axis=1) >= window.floor)
+        whole, live = whole.take(keep), live[keep]
+        # each slot's sums are the filter's own numbers on its cells, and no cell it left out lies below its floor
+        for row, slot in enumerate(live):
+            cols, sums = window.entries(slot)
+            assert np.array_equal(sums, whole.belief[row, cols])
+            left_out = np.ones(whole.belief.shape[1], dtype=bool)
+            left_out[cols] = False
+            assert np.where(left_out, whole.belief[row], np.inf).min() >= window.floor[slot]
     if margin_nats < 1:
-        assert window.rebuilt > 0  # the check failed and rows were rebuilt: that path was taken
+        assert window.rebuilt > 0  # the check failed and slots were rebuilt: that path was taken
 
 
-def test_window_of_shared_rows_equals_copied_rows():
-    rng = np.random.default_rng(3)
-    d = _batch(rng, 3, 0.5)
-    origin = np.array([0, 0, 1, 2, 2, 2])
-    shared = belief_window.BeliefWindow(d.belief, origin, np.full(6, 0.5), CONFIG)
-    copied = belief_window.BeliefWindow(d.belief[origin], np.arange(6), np.full(6, 0.5), CONFIG)
-    cells = d.cell[origin]
-    assert np.array_equal(shared.features(cells), copied.features(cells))
-    assert np.array_equal(shared.features(cells), belief.features(
-        belief.gaussian_possible(d.belief[origin], 0.5), cells, CONFIG))
+def _whole_square_rollout(layers, d: Drones, first, left, sigma, noise, rng) -> tuple[np.ndarray, np.ndarray]:
+    """`rollout`'s loop on the whole square's likelihood filter (`observe`, `move`): the reference."""
+    n = len(d.cell)
+    success, steps = np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64)
+    rows, t = np.arange(n), 0
+    while len(rows):
+        t += 1
+        acts = first[rows] if t == 1 else q_forward(layers, observe(d, "belief", CONFIG)).argmax(axis=1)
+        found = move(d, acts, CONFIG, "belief", sigma, noise, rng)
+        success[rows[found]], steps[rows[found]] = True, t
+        keep = ~found & (left[rows] > t)
+        rows, d = rows[keep], d.take(np.flatnonzero(keep))
+    return success, steps
+
+
+@pytest.mark.parametrize("margin_nats", [belief_window.MARGIN_NATS, 0.05])
+@pytest.mark.parametrize("noise,sigma", [(0.0, 0.0), (0.3, 0.1), (1.0, 0.0)])
+def test_the_compiled_rollout_equals_the_whole_square_rollout(monkeypatch, belief_layers, margin_nats, noise, sigma):
+    monkeypatch.setattr(belief_window, "MARGIN_NATS", margin_nats)
+    rng = np.random.default_rng(int(10 * noise) + 3)
+    d = _batch(rng, 60, max(noise, 0.05))
+    first = rng.integers(0, 4, size=60)
+    left = rng.integers(1, 60, size=60)
+    want = _whole_square_rollout(belief_layers, d.take(np.arange(60)), first, left, sigma, noise,
+                                 np.random.default_rng(5))
+    got = rollout(belief_layers, "belief", CONFIG, d, first, left, sigma, noise, np.random.default_rng(5))
+    assert np.array_equal(got.success, want[0]) and np.array_equal(got.steps, want[1])
+    assert want[0].sum() > 10 and len(np.unique(want[1][want[0]])) > 3  # rollouts that find, at many steps
 
 
 @pytest.mark.parametrize("noise", [0.01, 0.3, 1.0, 3.0])

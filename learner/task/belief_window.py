@@ -9,6 +9,9 @@ checked against the floor: below it, every dropped cell is above the threshold, 
 features the agent sees, are exactly the whole square's. Where the check fails, that row is rebuilt from its
 start and its readings over every cell, in their order (the same numbers the whole-square filter holds), with a
 margin four times wider.
+
+Rows are slots: a rollout's drones keep their slot while they fly, and each call names the slots still flying
+(`live`), so nothing is copied when drones stop. The per-row, per-cell work runs in compiled loops (numba).
 """
 
 from __future__ import annotations
@@ -27,174 +30,154 @@ WIDEN = 4.0
 
 
 class BeliefWindow:
-    """Rows of the likelihood belief, each on its own cells, with the readings that make them (module docstring)."""
+    """Slots of the likelihood belief, each on its own cells, with the readings that make them (module docstring)."""
 
     def __init__(self, base: np.ndarray, origin: np.ndarray, noise: np.ndarray, config: WorldConfig,
                  distance_bin: float = 1.0) -> None:
         self.base = base
-        """(B, C) the starting sums of squared residuals; row i starts from base[origin[i]]. Read again when a row is
-        rebuilt, so it must not change while the window is in use."""
+        """(B, C) the starting sums of squared residuals; slot i starts from base[origin[i]]. Read again when a slot
+        is rebuilt, so it must not change while the window is in use."""
         self.origin = np.asarray(origin, dtype=np.int64)
         self.config, self.distance_bin = config, distance_bin
         n = len(self.origin)
         noise = np.broadcast_to(np.asarray(noise, dtype=float), (n,))
-        self.threshold = possible_threshold(noise, distance_bin)  # `gaussian_possible`'s, per row
+        self.threshold = possible_threshold(noise, distance_bin)  # `gaussian_possible`'s, per slot
         self.margin = self.threshold * (MARGIN_NATS / POSSIBLE_NATS)
         self.dist = distance_table(config, distance_bin)
-        self.history = np.zeros((n, 0), dtype=np.int64)
-        """(R, T) flat cell index of each reading since the start, in order."""
-        self.bins = np.zeros((n, 0))
-        """(R, T) the readings' range bins (floats, as `gaussian_update` subtracts them)."""
+        self.history = np.zeros((n, 8), dtype=np.int64)
+        """(slots, capacity) flat cell index of each reading since the start, in order (the first `readings`)."""
+        self.bins = np.zeros((n, 8))
+        """(slots, capacity) the readings' range bins (floats, as `gaussian_update` subtracts them)."""
+        self.readings = np.zeros(n, dtype=np.int64)
         self.rebuilt = 0
-        """Rows rebuilt because the check failed (the wider path was taken)."""
-        # Rows from one start share its kept cells (the widest margin among them: keeping more is always exact).
+        """Slots rebuilt because the check failed (the wider path was taken)."""
+        # Slots from one start share its kept cells (the widest margin among them: keeping more is always exact).
         sources, at = np.unique(self.origin, return_inverse=True)
         widest = np.zeros(len(sources))
         np.maximum.at(widest, at, self.margin)
         per_source = [self._keep(self.base[b], float(m)) for b, m in zip(sources, widest)]
         counts = np.array([len(cols) for cols, _, _ in per_source], dtype=np.int64)[at]
-        self.row = np.repeat(np.arange(n), counts)
+        self.end = np.cumsum(counts)
+        self.start = self.end - counts
         self.col = np.concatenate([per_source[a][0] for a in at]) if n else np.zeros(0, dtype=np.int64)
         self.sq = np.concatenate([per_source[a][1] for a in at]) if n else np.zeros(0)
         self.floor = np.array([per_source[a][2] for a in at], dtype=float)
-        self._starts()
 
     @staticmethod
     def _keep(squares: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """(kept cells, their sums, the least sum left out (inf: none)) of one row's sums."""
+        """(kept cells, their sums, the least sum left out (inf: none)) of one slot's sums."""
         near = squares <= squares.min() + margin
         cols = np.flatnonzero(near)
         rest = squares[~near]
         return cols, squares[cols], float(rest.min()) if len(rest) else np.inf
 
-    def _starts(self) -> None:
-        self.starts = np.r_[0, np.cumsum(np.bincount(self.row, minlength=len(self.origin)))]
+    def entries(self, slot: int) -> tuple[np.ndarray, np.ndarray]:
+        """(cells, sums) the slot keeps."""
+        return self.col[self.start[slot]:self.end[slot]], self.sq[self.start[slot]:self.end[slot]]
 
-    def update(self, cells: np.ndarray, d: np.ndarray) -> None:
-        """One more reading per row: range bin `d` at the row's cell (N, 2), as `gaussian_update` adds it."""
-        c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-        own = c[:, 0] * self.config.cells + c[:, 1]
+    def update(self, live: np.ndarray, own: np.ndarray, d: np.ndarray) -> None:
+        """One more reading per live slot: range bin `d` at flat cell `own`, as `gaussian_update` adds it."""
+        live = np.asarray(live, dtype=np.int64)
+        own = np.asarray(own, dtype=np.int64)
         d = np.asarray(d, dtype=float)
-        self.history = np.column_stack([self.history, own])
-        self.bins = np.column_stack([self.bins, d])
+        t = self.readings[live]
+        if len(t) and t.max() >= self.history.shape[1]:
+            more = self.history.shape[1]
+            self.history = np.pad(self.history, ((0, 0), (0, more)))
+            self.bins = np.pad(self.bins, ((0, 0), (0, more)))
+        self.history[live, t] = own
+        self.bins[live, t] = d
+        self.readings[live] += 1
         # (a dropped cell's sum grows too: its floor stays a bound)
-        _add_readings(self.row, self.col, self.sq, own, d, self.dist, float(self.distance_bin),
+        _add_readings(live, self.start, self.end, self.col, self.sq, own, d, self.dist, float(self.distance_bin),
                       float(self.config.found_radius))
 
-    def take(self, idx: np.ndarray) -> None:
-        """Keep the rows `idx` (ascending, as `learner.estimates.rollouts.rollout` keeps its drones)."""
-        idx = np.asarray(idx, dtype=np.int64)
-        renumber = np.full(len(self.origin), -1, dtype=np.int64)
-        renumber[idx] = np.arange(len(idx))
-        self.row, self.col, self.sq, self.starts = _compact(renumber[self.row], self.col, self.sq, len(idx))
-        self.origin, self.threshold, self.margin = self.origin[idx], self.threshold[idx], self.margin[idx]
-        self.floor, self.history, self.bins = self.floor[idx], self.history[idx], self.bins[idx]
-
-    def _rebuild(self, rows: np.ndarray) -> None:
-        """Rows whose check failed: their sums over every cell from the start and their readings, a wider margin."""
-        full = self.base[self.origin[rows]].copy()
-        for t in range(self.history.shape[1]):
-            add_residuals(full, self.dist[self.history[rows, t]], self.bins[rows, t].reshape(-1, 1), self.config,
-                          self.distance_bin)
-        self.margin[rows] *= WIDEN
-        self.rebuilt += len(rows)
-        others = ~np.isin(self.row, rows)
-        row, col, sq = [self.row[others]], [self.col[others]], [self.sq[others]]
-        for i, r in enumerate(rows):
-            cols, kept, self.floor[r] = self._keep(full[i], float(self.margin[r]))
-            row.append(np.full(len(cols), r))
-            col.append(cols)
-            sq.append(kept)
-        row_all = np.concatenate(row)
-        order = np.argsort(row_all, kind="stable")
-        self.row, self.col, self.sq = row_all[order], np.concatenate(col)[order], np.concatenate(sq)[order]
-        self._starts()
-
-    def features(self, cells: np.ndarray) -> np.ndarray:
-        """(N, 6) the BELIEF_FIELDS of each row (`learner.task.belief.features` of the whole square's mask)."""
-        n = len(self.origin)
+    def features(self, live: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """(len(live), 6) the BELIEF_FIELDS of each live slot at its cell (N, 2) (`learner.task.belief.features` of
+        the whole square's mask)."""
+        live = np.asarray(live, dtype=np.int64)
         while True:
-            best = _best(self.starts, self.sq)
-            # (a row that left no cell out is the whole square's already)
-            failed = np.flatnonzero(~(best + self.threshold < self.floor) & np.isfinite(self.floor))
+            best = _best(live, self.start, self.end, self.sq)
+            # (a slot that left no cell out is the whole square's already)
+            floor = self.floor[live]
+            failed = live[~(best + self.threshold[live] < floor) & np.isfinite(floor)]
             if not len(failed):
                 break
             self._rebuild(failed)
-        # the features of the possible cells; what lies beyond each row's margin dropped, its floor the least of it
-        out, keep = _features_and_drop(self.starts, self.col, self.sq, best, self.threshold, self.margin, self.floor,
-                                       np.asarray(cells, dtype=np.int64).reshape(-1, 2), self.config.cells)
-        if not keep.all():
-            self.row, self.col, self.sq, self.starts = _compact(np.where(keep, self.row, -1), self.col, self.sq, n)
-        return out
+        # the features of the possible cells; what lies beyond each slot's margin dropped, its floor the least of it
+        return _features_and_drop(live, self.start, self.end, self.col, self.sq, best, self.threshold, self.margin,
+                                  self.floor, np.asarray(cells, dtype=np.int64).reshape(-1, 2), self.config.cells)
+
+    def _rebuild(self, slots: np.ndarray) -> None:
+        """Slots whose check failed: their sums over every cell from the start and their readings, a wider margin."""
+        full = self.base[self.origin[slots]].copy()
+        t = self.readings[slots]
+        for k in range(int(t.max()) if len(t) else 0):
+            add_residuals(full, self.dist[self.history[slots, k]], self.bins[slots, k].reshape(-1, 1), self.config,
+                          self.distance_bin)
+        self.margin[slots] *= WIDEN
+        self.rebuilt += len(slots)
+        cols, sqs = [self.col], [self.sq]
+        at = len(self.sq)
+        for i, s in enumerate(slots):
+            kept_cols, kept, self.floor[s] = self._keep(full[i], float(self.margin[s]))
+            self.start[s], self.end[s] = at, at + len(kept_cols)
+            at += len(kept_cols)
+            cols.append(kept_cols)
+            sqs.append(kept)
+        self.col, self.sq = np.concatenate(cols), np.concatenate(sqs)
 
 
 @njit(cache=True)
-def _best(starts: np.ndarray, sq: np.ndarray) -> np.ndarray:
-    """Each row's least sum (inf for a row with no cell kept)."""
-    n = len(starts) - 1
-    best = np.full(n, np.inf)
-    for i in range(n):
-        for j in range(starts[i], starts[i + 1]):
+def _best(live, start, end, sq):
+    """Each live slot's least sum (inf for a slot with no cell kept)."""
+    best = np.full(len(live), np.inf)
+    for i in range(len(live)):
+        s = live[i]
+        for j in range(start[s], end[s]):
             if sq[j] < best[i]:
                 best[i] = sq[j]
     return best
 
 
 @njit(cache=True)
-def _features_and_drop(starts, col, sq, best, threshold, margin, floor, cells, k):
-    """(features (N, 6), the kept entries' mask): `row_features` of each row's possible cells, counted per north and
-    per east index, and the cells beyond its margin dropped into its floor (in place)."""
-    n = len(starts) - 1
-    out = np.zeros((n, 6), dtype=np.int64)
-    keep = np.ones(len(sq), dtype=np.bool_)
+def _features_and_drop(live, start, end, col, sq, best, threshold, margin, floor, cells, k):
+    """`row_features` of each live slot's possible cells, counted per north and per east index; the cells beyond its
+    margin dropped (its entries packed in place) into its floor."""
+    out = np.zeros((len(live), 6), dtype=np.int64)
     per_north = np.zeros(k, dtype=np.int64)
     per_east = np.zeros(k, dtype=np.int64)
-    for i in range(n):
-        limit = best[i] + threshold[i]
-        far = best[i] + margin[i]
+    for i in range(len(live)):
+        s = live[i]
+        limit = best[i] + threshold[s]
+        far = best[i] + margin[s]
         per_north[:] = 0
         per_east[:] = 0
-        for j in range(starts[i], starts[i + 1]):
-            s = sq[j]
-            if s <= limit:
+        w = start[s]
+        for j in range(start[s], end[s]):
+            v = sq[j]
+            if v <= limit:
                 per_north[col[j] // k] += 1
                 per_east[col[j] % k] += 1
-            if s > far:
-                keep[j] = False
-                if s < floor[i]:
-                    floor[i] = s
+            if v > far:
+                if v < floor[s]:
+                    floor[s] = v
+            else:
+                col[w], sq[w] = col[j], v
+                w += 1
+        end[s] = w
         row_features(per_north, per_east, cells[i, 0], cells[i, 1], out[i])
-    return out, keep
+    return out
 
 
 @njit(cache=True)
-def _add_readings(row, col, sq, own, d, dist, distance_bin, found_radius):
-    """`add_residuals` on the kept entries: row r's reading, range bin d[r] at flat cell own[r]."""
-    for j in range(len(sq)):
-        r = row[j]
-        m = dist[own[r], col[j]]
-        e = m - d[r] * distance_bin
-        sq[j] += e * e
-        if m < found_radius:
-            sq[j] = np.inf
-
-
-@njit(cache=True)
-def _compact(row, col, sq, n):
-    """(row, col, sq, starts) of the entries whose row is not -1 (rows renumbered below n, order kept)."""
-    m = 0
-    for j in range(len(row)):
-        m += row[j] >= 0
-    new_row = np.empty(m, dtype=np.int64)
-    new_col = np.empty(m, dtype=col.dtype)
-    new_sq = np.empty(m, dtype=sq.dtype)
-    starts = np.zeros(n + 1, dtype=np.int64)
-    at = 0
-    for j in range(len(row)):
-        if row[j] >= 0:
-            new_row[at], new_col[at], new_sq[at] = row[j], col[j], sq[j]
-            starts[row[j] + 1] += 1
-            at += 1
-    for i in range(n):
-        starts[i + 1] += starts[i]
-    return new_row, new_col, new_sq, starts
+def _add_readings(live, start, end, col, sq, own, d, dist, distance_bin, found_radius):
+    """`add_residuals` on the live slots' kept cells: slot live[i]'s reading, range bin d[i] at flat cell own[i]."""
+    for i in range(len(live)):
+        s = live[i]
+        for j in range(start[s], end[s]):
+            m = dist[own[i], col[j]]
+            e = m - d[i] * distance_bin
+            sq[j] += e * e
+            if m < found_radius:
+                sq[j] = np.inf
