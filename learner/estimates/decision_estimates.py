@@ -17,7 +17,7 @@ import numpy as np
 from flightsim.world import WorldConfig
 from learner.task.observation import distance_bins
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
-from learner.estimates.rollouts import Drones, greedy_layers
+from learner.estimates.rollouts import Drones, greedy_layers, warm_up
 from learner.dqn.training_estimates import TrainingEstimates, state_keys
 from protocol.decision import Estimates
 
@@ -47,7 +47,17 @@ class EstimateSource:
                   settings: RolloutSettings | None = None) -> EstimateSource:
         """The source of a loaded SB3 model; the training record is read from its folder if there is one."""
         training = TrainingEstimates.load(folder) if folder is not None else None
-        return cls(greedy_layers(model), mode, config, training, settings or RolloutSettings(), seed)
+        source = cls(greedy_layers(model), mode, config, training, settings or RolloutSettings(), seed)
+        source.warm_up()
+        return source
+
+    def warm_up(self) -> None:
+        """The compiled loops loaded before the first decision (`rollouts.warm_up`, the noise posterior's sum)."""
+        from learner.estimates.world_learning import warm_up as warm_up_world
+
+        if self.mode == "belief":
+            warm_up(self.layers, self.config)
+        warm_up_world()
 
     def _tick(self, name: str, t0: float) -> float:
         now = time.perf_counter()

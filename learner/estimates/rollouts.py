@@ -283,6 +283,14 @@ def _window_rollout(layers: list, mode: str, config: WorldConfig, d: Drones, for
     return Outcomes(success, steps)
 
 
+def warm_up(layers: list, config: WorldConfig) -> None:
+    """Load (or compile) the rollouts' compiled loops with a two-drone rollout, so the first decision does not pay
+    it (about 0.1 s from numba's on-disk cache, seconds on a fresh checkout)."""
+    d = Drones.start(np.array([[1, 1], [2, 3]]), np.array([[5.5, 5.5], [7.5, 1.5]]), config)
+    d.belief_noise = np.full(2, 0.3)
+    rollout(layers, "belief", config, d, np.array([0, 1]), 2, 0.1, 0.3, np.random.default_rng(0))
+
+
 _inside = njit(grid.inside)
 _centre_range = njit(grid.centre_range)
 _searched_change = njit(grid.searched_change)
@@ -388,4 +396,4 @@ def standard_error(p: np.ndarray, n_eff: float) -> np.ndarray:
 
 
 __all__ = ["FIELDS", "Drones", "Outcomes", "action_outcomes", "cell_centres", "effective_size", "greedy_layers", "mailbox_posterior",
-           "move", "observe", "posterior_sample", "q_forward", "rollout", "standard_error"]
+           "move", "observe", "posterior_sample", "q_forward", "rollout", "standard_error", "warm_up"]

@@ -110,6 +110,11 @@ def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
     return _log_sum_cells(np.sort(np.asarray(ss, dtype=float)), np.asarray(sigmas, dtype=float)) - k * np.log(sigmas)
 
 
+def warm_up() -> None:
+    """Load (or compile) the posterior's compiled sum before the first decision."""
+    _log_evidence(np.array([0.0, 1.0]), 1, SIGMA_GRID[:2])
+
+
 @njit(cache=True)
 def _log_sum_cells(ordered: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     out = np.empty(len(sigmas))

@@ -48,7 +48,8 @@ class BeliefWindow:
         """(slots, capacity) flat cell index of each reading since the start, in order (the first `readings`)."""
         self.bins = np.zeros((n, 8))
         """(slots, capacity) the readings' range bins (floats, as `gaussian_update` subtracts them)."""
-        self.readings = np.zeros(n, dtype=np.int64)
+        self.readings = 0
+        """Readings added since the start (every live slot has them all: a slot stops for good)."""
         self.rebuilt = 0
         """Slots rebuilt because the check failed (the wider path was taken)."""
         # Slots from one start share its kept cells (the widest margin among them: keeping more is always exact).
@@ -62,6 +63,8 @@ class BeliefWindow:
         self.col = np.concatenate([per_source[a][0] for a in at]) if n else np.zeros(0, dtype=np.int64)
         self.sq = np.concatenate([per_source[a][1] for a in at]) if n else np.zeros(0)
         self.floor = np.array([per_source[a][2] for a in at], dtype=float)
+        self.best = np.array([per_source[a][1].min() if len(per_source[a][1]) else np.inf for a in at], dtype=float)
+        """Each slot's least kept sum (kept current by `update`)."""
 
     @staticmethod
     def _keep(squares: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -77,67 +80,51 @@ class BeliefWindow:
 
     def update(self, live: np.ndarray, own: np.ndarray, d: np.ndarray) -> None:
         """One more reading per live slot: range bin `d` at flat cell `own`, as `gaussian_update` adds it."""
-        live = np.asarray(live, dtype=np.int64)
-        own = np.asarray(own, dtype=np.int64)
-        d = np.asarray(d, dtype=float)
-        t = self.readings[live]
-        if len(t) and t.max() >= self.history.shape[1]:
-            more = self.history.shape[1]
-            self.history = np.pad(self.history, ((0, 0), (0, more)))
-            self.bins = np.pad(self.bins, ((0, 0), (0, more)))
-        self.history[live, t] = own
-        self.bins[live, t] = d
-        self.readings[live] += 1
+        if self.readings == self.history.shape[1]:
+            self.history = np.pad(self.history, ((0, 0), (0, self.readings)))
+            self.bins = np.pad(self.bins, ((0, 0), (0, self.readings)))
         # (a dropped cell's sum grows too: its floor stays a bound)
-        _add_readings(live, self.start, self.end, self.col, self.sq, own, d, self.dist, float(self.distance_bin),
-                      float(self.config.found_radius))
+        _add_readings(np.asarray(live, dtype=np.int64), self.start, self.end, self.col, self.sq, self.best,
+                      self.history, self.bins, self.readings, np.asarray(own, dtype=np.int64),
+                      np.asarray(d, dtype=float), self.dist, float(self.distance_bin), float(self.config.found_radius))
+        self.readings += 1
 
     def features(self, live: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """(len(live), 6) the BELIEF_FIELDS of each live slot at its cell (N, 2) (`learner.task.belief.features` of
         the whole square's mask)."""
         live = np.asarray(live, dtype=np.int64)
-        while True:
-            best = _best(live, self.start, self.end, self.sq)
-            # (a slot that left no cell out is the whole square's already)
-            floor = self.floor[live]
-            failed = live[~(best + self.threshold[live] < floor) & np.isfinite(floor)]
-            if not len(failed):
-                break
-            self._rebuild(failed)
+        floor = self.floor[live]
+        # (a slot that left no cell out is the whole square's already)
+        failed = live[~(self.best[live] + self.threshold[live] < floor) & np.isfinite(floor)]
+        if len(failed):
+            self._rebuild(failed)  # wide enough afterwards: its floor lies beyond its threshold
         # the features of the possible cells; what lies beyond each slot's margin dropped, its floor the least of it
-        return _features_and_drop(live, self.start, self.end, self.col, self.sq, best, self.threshold, self.margin,
-                                  self.floor, np.asarray(cells, dtype=np.int64).reshape(-1, 2), self.config.cells)
+        return _features_and_drop(live, self.start, self.end, self.col, self.sq, self.best, self.threshold,
+                                  self.margin, self.floor, np.asarray(cells, dtype=np.int64).reshape(-1, 2),
+                                  self.config.cells)
 
     def _rebuild(self, slots: np.ndarray) -> None:
-        """Slots whose check failed: their sums over every cell from the start and their readings, a wider margin."""
+        """Slots whose check failed: their sums over every cell from the start and their readings, margins widened
+        until the check holds."""
         full = self.base[self.origin[slots]].copy()
-        t = self.readings[slots]
-        for k in range(int(t.max()) if len(t) else 0):
+        for k in range(self.readings):
             add_residuals(full, self.dist[self.history[slots, k]], self.bins[slots, k].reshape(-1, 1), self.config,
                           self.distance_bin)
-        self.margin[slots] *= WIDEN
         self.rebuilt += len(slots)
         cols, sqs = [self.col], [self.sq]
         at = len(self.sq)
         for i, s in enumerate(slots):
-            kept_cols, kept, self.floor[s] = self._keep(full[i], float(self.margin[s]))
+            while True:
+                self.margin[s] *= WIDEN
+                kept_cols, kept, self.floor[s] = self._keep(full[i], float(self.margin[s]))
+                self.best[s] = kept.min() if len(kept) else np.inf
+                if self.best[s] + self.threshold[s] < self.floor[s] or not np.isfinite(self.floor[s]):
+                    break
             self.start[s], self.end[s] = at, at + len(kept_cols)
             at += len(kept_cols)
             cols.append(kept_cols)
             sqs.append(kept)
         self.col, self.sq = np.concatenate(cols), np.concatenate(sqs)
-
-
-@njit(cache=True)
-def _best(live, start, end, sq):
-    """Each live slot's least sum (inf for a slot with no cell kept)."""
-    best = np.full(len(live), np.inf)
-    for i in range(len(live)):
-        s = live[i]
-        for j in range(start[s], end[s]):
-            if sq[j] < best[i]:
-                best[i] = sq[j]
-    return best
 
 
 @njit(cache=True)
@@ -149,8 +136,8 @@ def _features_and_drop(live, start, end, col, sq, best, threshold, margin, floor
     per_east = np.zeros(k, dtype=np.int64)
     for i in range(len(live)):
         s = live[i]
-        limit = best[i] + threshold[s]
-        far = best[i] + margin[s]
+        limit = best[s] + threshold[s]
+        far = best[s] + margin[s]
         per_north[:] = 0
         per_east[:] = 0
         w = start[s]
@@ -171,13 +158,19 @@ def _features_and_drop(live, start, end, col, sq, best, threshold, margin, floor
 
 
 @njit(cache=True)
-def _add_readings(live, start, end, col, sq, own, d, dist, distance_bin, found_radius):
-    """`add_residuals` on the live slots' kept cells: slot live[i]'s reading, range bin d[i] at flat cell own[i]."""
+def _add_readings(live, start, end, col, sq, best, history, bins, t, own, d, dist, distance_bin, found_radius):
+    """`add_residuals` on the live slots' kept cells (slot live[i]'s reading: range bin d[i] at flat cell own[i]),
+    the reading kept as the slot's t-th, and each slot's least sum after it."""
     for i in range(len(live)):
         s = live[i]
+        history[s, t], bins[s, t] = own[i], d[i]
+        low = np.inf
         for j in range(start[s], end[s]):
             m = dist[own[i], col[j]]
             e = m - d[i] * distance_bin
             sq[j] += e * e
             if m < found_radius:
                 sq[j] = np.inf
+            if sq[j] < low:
+                low = sq[j]
+        best[s] = low
