@@ -67,16 +67,27 @@ def posterior(history: np.ndarray, centres: np.ndarray, found_radius: float, ran
     """P(mailbox at each centre | the (north, east, range) readings since the last find), uniform prior."""
     h = np.asarray(history, dtype=float).reshape(-1, 3)
     s = max(range_sigma, 1e-3)  # a floor keeps exact grid readings from dividing by zero
-    pred = np.hypot(centres[:, None, 0] - h[None, :, 0], centres[:, None, 1] - h[None, :, 1])
+    pred = predicted_ranges(h, centres)
     loglik = -0.5 * (((pred - h[None, :, 2]) / s) ** 2).sum(axis=1)
-    # the mailbox was not found at any cell the drone stood on since (the find would have ended the search)
-    visited = (pred < found_radius).any(axis=1)
+    visited = stood_on(pred, found_radius)
     loglik[visited] = -np.inf
     if not np.isfinite(loglik).any():
         loglik = np.zeros(len(centres))
         loglik[visited] = -np.inf
     w = np.exp(loglik - loglik.max())
     return w / w.sum()
+
+
+def predicted_ranges(history: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(centres, readings) the range each reading would have read of a mailbox at each centre."""
+    h = np.asarray(history, dtype=float).reshape(-1, 3)
+    return np.hypot(centres[:, None, 0] - h[None, :, 0], centres[:, None, 1] - h[None, :, 1])
+
+
+def stood_on(pred: np.ndarray, found_radius: float) -> np.ndarray:
+    """The centres no mailbox can be at: the drone stood within the found radius of them since (the find would have
+    ended the search). `pred` is `predicted_ranges`."""
+    return (pred < found_radius).any(axis=1)
 
 
 @dataclass(frozen=True)

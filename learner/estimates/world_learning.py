@@ -34,7 +34,7 @@ from numba import njit
 from flightsim.world import WorldConfig
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import Drones, cell_centres, mailbox_posterior
-from protocol.mailbox_posterior import RANGE_SIGMA_M
+from protocol.mailbox_posterior import RANGE_SIGMA_M, predicted_ranges, stood_on
 
 INTERVAL = 0.8
 """The probability every interval here holds (10th to 90th percentile)."""
@@ -89,12 +89,11 @@ def _segment_squares(readings: np.ndarray, config: WorldConfig, mailbox: tuple[f
     if mailbox is not None:
         d = np.hypot(h[:, 0] - mailbox[0], h[:, 1] - mailbox[1])
         return np.array([np.sum((d - h[:, 2]) ** 2)])
-    cand = cell_centres(config)
-    # The cells the mailbox posterior allows at all (not stood on since): its own rule, at a noise so wide that
-    # every other cell keeps some weight.
-    allowed = mailbox_posterior(h, config, 1e6) > 0
-    cand = cand[allowed]
-    pred = np.hypot(cand[:, None, 0] - h[None, :, 0], cand[:, None, 1] - h[None, :, 1])
+    # The cells the mailbox posterior allows at all: not stood on since (its own rule), or every cell if the drone
+    # stood on them all.
+    pred = predicted_ranges(h, cell_centres(config))
+    allowed = ~stood_on(pred, config.found_radius)
+    pred = pred[allowed] if allowed.any() else pred
     return np.sum((pred - h[None, :, 2]) ** 2, axis=1)
 
 

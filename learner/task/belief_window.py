@@ -63,7 +63,7 @@ class BeliefWindow:
         self.col = np.concatenate([per_source[a][0] for a in at]) if n else np.zeros(0, dtype=np.int64)
         self.sq = np.concatenate([per_source[a][1] for a in at]) if n else np.zeros(0)
         self.floor = np.array([per_source[a][2] for a in at], dtype=float)
-        self.best = np.array([per_source[a][1].min() if len(per_source[a][1]) else np.inf for a in at], dtype=float)
+        self.best = np.array([kept.min() if len(kept) else np.inf for _, kept, _ in per_source], dtype=float)[at]
         """Each slot's least kept sum (kept current by `update`)."""
 
     @staticmethod
