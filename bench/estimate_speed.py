@@ -1,7 +1,7 @@
 """Benchmark: the carried success estimate's cost per decision, as the pilot computes it, without a vehicle.
 
 Run: .venv/bin/python bench/estimate_speed.py [--model mission_files/models/episodic-belief] [--noise 0,0.3,1]
-                                              [--episodes 4] [--seed 1] [--digest]
+                                              [--episodes 4] [--seed 1] [--repeat 3] [--digest]
 
 The pilot computes, before every move, the range noise it learnt from the readings so far, the agent's belief
 weighed with it, and the estimate the decision carries (`learner.flight.pilot.flight_estimates` with its
@@ -9,7 +9,9 @@ weighed with it, and the estimate the decision carries (`learner.flight.pilot.fl
 calls run on the grid world's episodes (the agent's own greedy moves, the readings from the cell centres with the
 range noise given), so the estimate's cost can be measured on its own: milliseconds per decision, median, 90th
 percentile and mean (CPU time of this process: a busy machine moves it far less than wall time), and the wall
-time of each part (`FlightWorld.timing`). `--digest` prints a hash of every
+time of each part (`FlightWorld.timing`). This machine's CPU time moves by a quarter between runs of the same work,
+so `--repeat N` runs each level N times (the same decisions) and prints the median run and the range of the means.
+`--digest` prints a hash of every
 estimate and companion computed, so a change meant to leave the estimates alone can be checked number for number.
 Prints figures; not a pass/fail test.
 """
@@ -106,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=4)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--steps", type=int, default=100, help="non-episodic: decisions per episode")
+    p.add_argument("--repeat", type=int, default=1, help="runs of each level (the same decisions): the median run")
     p.add_argument("--digest", action="store_true", help="print a hash of every estimate computed")
     p.add_argument("--save", type=Path, help="write every estimate's numbers (.npy, one row a decision) for --compare")
     p.add_argument("--compare", type=Path, help="the largest difference from the numbers --save wrote")
@@ -113,12 +116,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"model {args.model}, {args.episodes} episodes from seed {args.seed}")
     record: list = []
     for level in (float(v) for v in args.noise.split(",")):
-        spent, timing, digest = run(args.model, level, args.episodes, args.seed, args.steps, record)
+        runs = [run(args.model, level, args.episodes, args.seed, args.steps, record if k == 0 else None)
+                for k in range(max(1, args.repeat))]
+        means = sorted(statistics.fmean(r[0]) for r in runs)
+        spent, timing, digest = sorted(runs, key=lambda r: statistics.fmean(r[0]))[len(runs) // 2]
         s = sorted(spent)
         parts = ", ".join(f"{k} {1000 * v:.1f}" for k, v in timing["per_decision_s"].items())
+        spread = f"; means of {len(runs)} runs {means[0]:.1f}-{means[-1]:.1f}" if len(runs) > 1 else ""
         print(f"range noise {level:g} m: {len(s)} decisions, CPU ms per decision median {statistics.median(s):.1f}, "
               f"p90 {s[int(0.9 * (len(s) - 1))]:.1f}, mean {statistics.fmean(s):.1f}  ({parts}; "
-              f"{timing['spread_runs']} spread runs)" + (f"  digest {digest}" if args.digest else ""))
+              f"{timing['spread_runs']} spread runs{spread})" + (f"  digest {digest}" if args.digest else ""))
     got = np.array(record)
     if args.save:
         np.save(args.save, got)

@@ -14,6 +14,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from mavclient.write_behind import MAX_DATAGRAM
 from protocol.mavlink import connect, mavlink
 from xdrone.scenario import gps_dropout
 from xdrone.scenario.gps_dropout import GpsDropout
@@ -159,13 +160,16 @@ def test_a_signed_mission_survives_every_fault_at_once(tmp_path):
         assert sum(d[kind] for d in dirs) > 0, kind
     # The vehicle signed and counted no unsigned message: every link signed with the one key (the monitor and the
     # onboard view too). What it rejected the relay made: a corruption in the 13 signature bytes (the CRC does not
-    # cover them) is a bad signature, and a datagram duplicated or reordered towards it is a replay (timestamps grow).
+    # cover them) is a bad signature, and every message of a datagram duplicated or reordered towards it is a replay
+    # (timestamps grow; a datagram holds up to MAX_DATAGRAM bytes of messages, 26 bytes the smallest signed one).
     vehicle = (tmp_path / "out-every-fault" / "vehicle.log").read_text()
     counts = re.search(r"signing rejected (\d+) unsigned, (\d+) bad signature, (\d+) replayed", vehicle)
     assert "MAVLink 2 signing" in vehicle and counts and counts[1] == "0", vehicle[-1500:]
     towards = {kind: sum(link["directions"]["forward"][kind] for link in report["links"].values())
                for kind in ("corrupted", "duplicated", "reordered")}
-    assert int(counts[2]) <= towards["corrupted"] and int(counts[3]) <= towards["duplicated"] + towards["reordered"]
+    most = MAX_DATAGRAM // 26
+    assert int(counts[2]) <= towards["corrupted"]
+    assert int(counts[3]) <= most * (towards["duplicated"] + towards["reordered"])
     station = (tmp_path / "out-every-fault" / "station.log").read_text()
     assert "rejected 0 unsigned" in station, station[-1500:]
 
