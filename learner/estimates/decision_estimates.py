@@ -52,12 +52,9 @@ class EstimateSource:
         return source
 
     def warm_up(self) -> None:
-        """The compiled loops loaded before the first decision (`rollouts.warm_up`, the noise posterior's sum)."""
-        from learner.estimates.world_learning import warm_up as warm_up_world
-
+        """The likelihood belief's compiled loops loaded before the first decision (`rollouts.warm_up`)."""
         if self.mode == "belief":
             warm_up(self.layers, self.config)
-        warm_up_world()
 
     def _tick(self, name: str, t0: float) -> float:
         now = time.perf_counter()

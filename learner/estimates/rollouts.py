@@ -18,13 +18,10 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit
 
-from flightsim import grid
-from flightsim.grid import MOVE_ARRAY, centre_range, change_steps, max_bin, move_batch, range_bins, searched_change
+from flightsim.grid import centre_range, change_steps, move_batch, range_bins, searched_change
 from flightsim.world import WorldConfig
 from learner.task import belief as belief_filter
-from learner.task.belief_window import BeliefWindow
 from learner.task.observation import N_ACTIONS, Discrete, distance_bins, encode_rows, history_steps
 from protocol.mailbox_posterior import cell_centres as posterior_centres
 from protocol.mailbox_posterior import posterior
@@ -204,7 +201,7 @@ def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.n
 
     `d` is consumed. A row with 0 steps left has already failed. `belief` = (base, origin): row i's belief is
     base[origin[i]] (many rollouts of few states share their rows instead of copying them; `d.belief` is then None).
-    The likelihood belief runs in a `BeliefWindow` with the drones in compiled loops (`_window_rollout`): the same
+    The likelihood belief runs in a `BeliefWindow` with the drones in compiled loops (`window_rollout`): the same
     outcomes, on the cells that can still be possible.
     """
     n = len(d.cell)
@@ -213,7 +210,10 @@ def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.n
     if mode == "belief":
         base, origin = belief if belief is not None else (d.ensure_belief(config), np.arange(n))
         if d.belief_noise is not None:
-            return _window_rollout(layers, mode, config, d, forced, left, sigma, range_noise, rng, base, origin)
+            from learner.estimates.window_rollout import window_rollout  # compiled: numba loads only where used
+
+            return Outcomes(*window_rollout(layers, mode, config, d, forced, left, sigma, range_noise, rng, base,
+                                            origin))
         if d.belief is None:
             d.belief = base[origin]
     success = np.zeros(n, dtype=bool)
@@ -239,97 +239,12 @@ def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.n
     return Outcomes(success, steps)
 
 
-def _window_rollout(layers: list, mode: str, config: WorldConfig, d: Drones, forced: np.ndarray, left: np.ndarray,
-                    sigma: float, range_noise: float, rng: np.random.Generator | None, base: np.ndarray,
-                    origin: np.ndarray) -> Outcomes:
-    """`rollout` of the likelihood belief: `observe` and `move` step for step (the same draws), each drone a slot of
-    a `BeliefWindow` and of flat state arrays that the compiled `_move_rows` moves in place."""
-    n = len(d.cell)
-    success = np.zeros(n, dtype=bool)
-    steps = np.zeros(n, dtype=np.int64)
-    live = np.flatnonzero(left > 0)
-    window = BeliefWindow(base, origin, d.belief_noise, config)
-    cell = d.cell.astype(np.int64)  # (copies: `d` is consumed)
-    box = d.mailbox.astype(float)
-    seen = d.seen_range.astype(float)
-    memory = [a.astype(np.int64) for a in (d.delta, d.prev, d.delta_before, d.prev_before)]
-    history = history_steps(mode)
-    last, bins, top = max(config.cells - 1, 1), distance_bins(config), max_bin(config)
-    t = 0
-    while len(live):
-        t += 1
-        f = forced[live] if t == 1 else None
-        if f is not None and np.all(f >= 0):
-            acts = f  # every first move is given: the network's choice would be thrown away
-        else:
-            c = cell[live]
-            features = window.features(live, c)
-            delta, prev, delta_before, prev_before = (a[live] for a in memory)
-            obs = encode_rows(c[:, 0], c[:, 1], range_bins(seen[live], config), [(delta, prev), (delta_before,
-                              prev_before)][:history], last, bins, features)
-            acts = q_forward(layers, obs).argmax(axis=1)
-            if f is not None:
-                acts = np.where(f >= 0, f, acts)
-        m = len(live)
-        failed = rng.random(m) < sigma if sigma > 0 else np.zeros(0, dtype=bool)
-        noise = rng.normal(0.0, range_noise, size=m) if range_noise > 0 else np.zeros(0)
-        found, own, d_bin = _move_rows(live, np.asarray(acts, dtype=np.int64), failed, noise, cell, box, seen,
-                                       *memory, history, config.cells, float(config.cell),
-                                       float(config.found_radius), 1.0, top)
-        window.update(live, own, d_bin)
-        success[live[found]] = True
-        steps[live[found]] = t
-        live = live[~found & (left[live] > t)]
-    return Outcomes(success, steps)
-
-
 def warm_up(layers: list, config: WorldConfig) -> None:
-    """Load (or compile) the rollouts' compiled loops with a two-drone rollout, so the first decision does not pay
-    it (about 0.1 s from numba's on-disk cache, seconds on a fresh checkout)."""
+    """Load (or compile) the likelihood belief's compiled loops (`window_rollout`) with a two-drone rollout, so the first decision does not pay it (about
+    1 s with numba's import from its on-disk cache, several seconds on a fresh checkout)."""
     d = Drones.start(np.array([[1, 1], [2, 3]]), np.array([[5.5, 5.5], [7.5, 1.5]]), config)
     d.belief_noise = np.full(2, 0.3)
     rollout(layers, "belief", config, d, np.array([0, 1]), 2, 0.1, 0.3, np.random.default_rng(0))
-
-
-_inside = njit(grid.inside)
-_centre_range = njit(grid.centre_range)
-_searched_change = njit(grid.searched_change)
-_change_steps = njit(grid.change_steps)
-_round_bins = njit(grid.round_bins)
-
-
-@njit(cache=True)
-def _move_rows(live, acts, failed, noise, cell, box, seen, delta, prev, delta_before, prev_before, history, cells,
-               cell_m, found_radius, distance_bin, top):
-    """`move` of the live slots, in place, by the grid's own rules (`flightsim.grid`, compiled): the step, the
-    reading (`noise` added, never below zero), the change the agent sees and its memory. Returns (found, the flat
-    cells after, the readings' range bins) per live slot."""
-    found = np.zeros(len(live), dtype=np.bool_)
-    own = np.zeros(len(live), dtype=np.int64)
-    d_bin = np.zeros(len(live))
-    for i in range(len(live)):
-        s = live[i]
-        a = acts[i]
-        north, east = cell[s, 0] + MOVE_ARRAY[a, 0], cell[s, 1] + MOVE_ARRAY[a, 1]
-        moved = _inside(north, east, cells)
-        if len(failed) > 0 and failed[i]:
-            moved = False
-        if moved:
-            cell[s, 0], cell[s, 1] = north, east
-        after = _centre_range(float(cell[s, 0]), float(cell[s, 1]), box[s, 0], box[s, 1], cell_m)
-        found[i] = moved and after < found_radius  # `flightsim.world.is_found`
-        if len(noise):
-            after = max(after + noise[i], 0.0)
-        change = _searched_change(seen[s], after, found[i])
-        if history >= 2:
-            delta_before[s], prev_before[s] = delta[s], prev[s]
-        if history >= 1:
-            delta[s] = _change_steps(change)
-            prev[s] = a
-        seen[s] = after
-        own[i] = cell[s, 0] * cells + cell[s, 1]
-        d_bin[i] = _round_bins(after, distance_bin, top)
-    return found, own, d_bin
 
 
 def action_outcomes(layers: list, mode: str, config: WorldConfig, d: Drones, steps_left: np.ndarray | int,

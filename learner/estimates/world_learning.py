@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
 import numpy as np
-from numba import njit
 
 from flightsim.world import WorldConfig
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
@@ -106,29 +105,14 @@ weight to the evidence (below a float's last digit for any square's cells): the 
 def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
     """Log evidence per sigma (up to a constant) of k readings whose cells' sums of squares are `ss`."""
     # Gaussian readings: log L(cell, s) = -ss / (2 s^2) - k log s (+ const); the cells are summed out (log-sum-exp)
-    # from the best one up, in order of their sums.
-    return _log_sum_cells(np.sort(np.asarray(ss, dtype=float)), np.asarray(sigmas, dtype=float)) - k * np.log(sigmas)
-
-
-def warm_up() -> None:
-    """Load (or compile) the posterior's compiled sum before the first decision."""
-    _log_evidence(np.array([0.0, 1.0]), 1, SIGMA_GRID[:2])
-
-
-@njit(cache=True)
-def _log_sum_cells(ordered: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
-    out = np.empty(len(sigmas))
+    # over those within CELL_NATS of the best cell at each sigma (in order of their sums: a prefix per sigma).
+    sigmas = np.asarray(sigmas, dtype=float)
+    ordered = np.sort(np.asarray(ss, dtype=float))
     lo = ordered[0]
-    for i in range(len(sigmas)):
-        scale = -0.5 / (sigmas[i] * sigmas[i])
-        total = 0.0
-        for s in ordered:
-            a = (s - lo) * scale
-            if a < -CELL_NATS:
-                break
-            total += math.exp(a)
-        out[i] = lo * scale + math.log(total)
-    return out
+    scale = -0.5 / (sigmas * sigmas)
+    ends = np.searchsorted(ordered, lo + CELL_NATS / -scale, side="right") if np.isfinite(lo) else np.ones(len(scale))
+    total = np.array([np.exp((ordered[:max(int(e), 1)] - lo) * c).sum() for e, c in zip(ends, scale)])
+    return lo * scale + np.log(total) - k * np.log(sigmas)
 
 
 COARSE_EVERY = 8

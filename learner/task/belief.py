@@ -28,7 +28,6 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
 from flightsim.grid import cell_index, centre, centre_range, change_steps, max_bin, range_bins, round_bins
 from flightsim.world import WorldConfig
@@ -103,34 +102,11 @@ def features(viol: np.ndarray, cells: np.ndarray, config: WorldConfig) -> np.nda
 def features_of_counts(per_north: np.ndarray, per_east: np.ndarray, cells: np.ndarray, config: WorldConfig) -> np.ndarray:
     """`features` from the possible cells counted per north index and per east index ((N, cells) each)."""
     c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    from learner.task.belief_kernels import features_of_counts_rows  # compiled: numba loads only where it is used
+
     out = np.zeros((len(c), len(BELIEF_FIELDS)), dtype=np.int64)
-    _features_of_counts(np.asarray(per_north, dtype=np.int64), np.asarray(per_east, dtype=np.int64), c, out)
+    features_of_counts_rows(np.asarray(per_north, dtype=np.int64), np.asarray(per_east, dtype=np.int64), c, out)
     return out
-
-
-@njit(cache=True)
-def _features_of_counts(per_north, per_east, cells, out) -> None:
-    for i in range(len(cells)):
-        row_features(per_north[i], per_east[i], cells[i, 0], cells[i, 1], out[i])
-
-
-@njit(cache=True, error_model="numpy")
-def row_features(per_north, per_east, x, y, out) -> None:
-    """One row of `features_of_counts` into `out` (the rule the rollouts' belief window computes with too)."""
-    count = left = right = fwd = back = manhattan = 0
-    for j in range(len(per_north)):
-        count += per_north[j]
-        fwd += per_north[j] * (j > x)
-        back += per_north[j] * (j < x)
-        left += per_east[j] * (j < y)
-        right += per_east[j] * (j > y)
-        manhattan += per_north[j] * abs(j - x) + per_east[j] * abs(j - y)
-    out[0] = np.int64(np.rint(100.0 * left / count))
-    out[1] = np.int64(np.rint(100.0 * right / count))
-    out[2] = np.int64(np.rint(100.0 * fwd / count))
-    out[3] = np.int64(np.rint(100.0 * back / count))
-    out[4] = count
-    out[5] = np.int64(np.rint(manhattan / count))
 
 
 def belief_values(viol: np.ndarray, cell: tuple[int, int], config: WorldConfig) -> tuple[int, ...]:

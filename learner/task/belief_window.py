@@ -20,7 +20,8 @@ import numpy as np
 from numba import njit
 
 from flightsim.world import WorldConfig
-from learner.task.belief import POSSIBLE_NATS, add_residuals, distance_table, possible_threshold, row_features
+from learner.task.belief import POSSIBLE_NATS, add_residuals, distance_table, possible_threshold
+from learner.task.belief_kernels import row_features
 
 MARGIN_NATS = 40.0
 """A row keeps the cells within this many nats of its best (a likelihood ratio of e^-40): narrower windows are
