@@ -83,14 +83,24 @@ def beta_cdf(x: float, a: float, b: float) -> float:
 
 
 def beta_quantile(q: float, a: float, b: float) -> float:
-    """The q-quantile of Beta(a, b) (bisection on its CDF)."""
+    """The q-quantile of Beta(a, b): Newton's steps on its CDF, kept inside a bisection bracket (a step that leaves
+    the bracket halves it instead), until a step changes nothing."""
     lo, hi = 0.0, 1.0
-    for _ in range(100):
-        mid = 0.5 * (lo + hi)
-        if not lo < mid < hi:
-            break  # the ends are neighbouring floats: further halvings change nothing
-        lo, hi = (mid, hi) if beta_cdf(mid, a, b) < q else (lo, mid)
-    return 0.5 * (lo + hi)
+    log_norm = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
+    x = a / (a + b)
+    for _ in range(200):
+        f = beta_cdf(x, a, b) - q
+        if f < 0:
+            lo = x
+        else:
+            hi = x
+        pdf = math.exp(log_norm + (a - 1) * math.log(x) + (b - 1) * math.log1p(-x)) if 0 < x < 1 else 0.0
+        step = x - f / pdf if pdf > 0 else math.nan
+        nxt = step if lo < step < hi else 0.5 * (lo + hi)
+        if nxt == x or not lo < nxt < hi:
+            break  # converged, or the bracket's ends are neighbouring floats
+        x = nxt
+    return x
 
 
 __all__ = ["beta_cdf", "beta_quantile", "chi2_quantile"]

@@ -73,8 +73,18 @@ class NoisePosterior:
     """Posterior mean, 10th and 90th percentiles, readings, posterior standard deviation."""
     ml: float
     """The joint maximum-likelihood sigma (mailbox cell and sigma fitted together; biased low, for reference)."""
-    mailbox: tuple[float, float] | None
-    """The most likely mailbox of the last segment with an unknown one (cell centre), at the posterior-mean sigma."""
+    unknown: np.ndarray | None = field(default=None, repr=False, compare=False)
+    """The readings of the last segment with an unknown mailbox (None: every mailbox found)."""
+    config: WorldConfig | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def mailbox(self) -> tuple[float, float] | None:
+        """The most likely mailbox of the last segment with an unknown one (cell centre), at the posterior-mean sigma
+        (computed when asked: a posterior over every cell, which the pilot's decisions do not need)."""
+        if self.unknown is None or self.config is None:
+            return None
+        post = mailbox_posterior(self.unknown, self.config, self.estimate.value)
+        return tuple(map(float, cell_centres(self.config)[int(np.argmax(post))]))
 
 
 def _grid_quantiles(values: np.ndarray, weights: np.ndarray, qs: Sequence[float]) -> list[float]:
@@ -175,12 +185,8 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
     sd = float(np.sqrt(max(np.sum(w * sigmas ** 2) - mean ** 2, 0.0)))
     low, high = _grid_quantiles(sigmas, w, ((1 - INTERVAL) / 2, (1 + INTERVAL) / 2))
     unknown = [s for _, s, b in used if b is None]
-    mailbox = None
-    if unknown:
-        post = mailbox_posterior(unknown[-1], config, mean)
-        mailbox = tuple(map(float, cell_centres(config)[int(np.argmax(post))]))
     ml = math.sqrt(ss_min / count)
-    return NoisePosterior(sigmas, w, Learned(mean, low, high, count, sd), ml, mailbox)
+    return NoisePosterior(sigmas, w, Learned(mean, low, high, count, sd), ml, unknown[-1] if unknown else None, config)
 
 
 def known_mailbox_noise(readings: np.ndarray, mailbox: tuple[float, float]) -> Learned | None:
