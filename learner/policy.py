@@ -93,3 +93,13 @@ def numpy_forward(layers: list[tuple[np.ndarray, np.ndarray] | None], x: np.ndar
         else:
             x = x @ layer[0] + layer[1]
     return x
+
+
+def greedy_actions(layers: list[tuple[np.ndarray, np.ndarray] | None], first: np.ndarray | None,
+                   observe) -> np.ndarray:
+    """A rollout step's actions: `first` where given (>= 0), the greedy action of `observe()`'s batch elsewhere; when
+    every first move is given, the network's pass (and the observation) is skipped: its choice would be thrown away."""
+    if first is not None and np.all(first >= 0):
+        return first
+    acts = numpy_forward(layers, observe()).argmax(axis=1)
+    return acts if first is None else np.where(first >= 0, first, acts)

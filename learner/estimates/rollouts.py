@@ -204,6 +204,8 @@ def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.n
     The likelihood belief runs in a `BeliefWindow` with the drones in compiled loops (`window_rollout`): the same
     outcomes, on the cells that can still be possible.
     """
+    from learner.policy import greedy_actions
+
     n = len(d.cell)
     left = np.broadcast_to(np.asarray(steps_left, dtype=np.int64), (n,)).copy()
     forced = np.full(n, -1, dtype=np.int64) if first is None else np.asarray(first, dtype=np.int64).copy()
@@ -223,13 +225,7 @@ def rollout(layers: list, mode: str, config: WorldConfig, d: Drones, first: np.n
     t = 0
     while len(rows):
         t += 1
-        f = forced[rows] if t == 1 else None
-        if f is not None and np.all(f >= 0):
-            acts = f  # every first move is given: the network's choice would be thrown away
-        else:
-            acts = q_forward(layers, observe(cur, mode, config)).argmax(axis=1)
-            if f is not None:
-                acts = np.where(f >= 0, f, acts)
+        acts = greedy_actions(layers, forced[rows] if t == 1 else None, lambda: observe(cur, mode, config))
         found = move(cur, acts, config, mode, sigma, range_noise, rng)
         success[rows[found]] = True
         steps[rows[found]] = t

@@ -13,7 +13,7 @@ from numba import njit
 from flightsim import grid
 from flightsim.grid import MOVE_ARRAY, max_bin, range_bins
 from flightsim.world import WorldConfig
-from learner.policy import numpy_forward
+from learner.policy import greedy_actions
 from learner.task.belief_window import BeliefWindow
 from learner.task.observation import distance_bins, encode_rows, history_steps
 
@@ -38,18 +38,14 @@ def window_rollout(layers: list, mode: str, config: WorldConfig, d, forced: np.n
     t = 0
     while len(live):
         t += 1
-        f = forced[live] if t == 1 else None
-        if f is not None and np.all(f >= 0):
-            acts = f  # every first move is given: the network's choice would be thrown away
-        else:
-            c = cell[live]
-            features = window.features(live, c)
+        c = cell[live]
+
+        def observe() -> np.ndarray:
             delta, prev, delta_before, prev_before = (a[live] for a in memory)
-            obs = encode_rows(c[:, 0], c[:, 1], range_bins(seen[live], config), [(delta, prev), (delta_before,
-                              prev_before)][:history], last, bins, features)
-            acts = numpy_forward(layers, obs).argmax(axis=1)
-            if f is not None:
-                acts = np.where(f >= 0, f, acts)
+            return encode_rows(c[:, 0], c[:, 1], range_bins(seen[live], config), [(delta, prev), (delta_before,
+                               prev_before)][:history], last, bins, window.features(live, c))
+
+        acts = greedy_actions(layers, forced[live] if t == 1 else None, observe)
         m = len(live)
         failed = rng.random(m) < sigma if sigma > 0 else np.zeros(0, dtype=bool)
         noise = rng.normal(0.0, range_noise, size=m) if range_noise > 0 else np.zeros(0)
