@@ -89,7 +89,10 @@ def encode(mode: str, s: Discrete, config: WorldConfig, distance_bin: float = 1.
 def encode_rows(x: np.ndarray, y: np.ndarray, d: np.ndarray, memory, last: int, bins: int, belief=None) -> np.ndarray:
     """`encode_columns` of a batch as (N, width) float32 rows; `belief` is the (N, 6) filter features or None."""
     cols = encode_columns(x, y, d, memory, last, bins, None if belief is None else list(np.asarray(belief).T))
-    return np.stack(cols, axis=1).astype(np.float32)
+    out = np.empty((len(x), len(cols)), dtype=np.float32)
+    for i, col in enumerate(cols):  # each float64 column rounded to float32 as it is written (as astype rounds)
+        out[:, i] = col
+    return out
 
 
 def _memory_columns(mode: str) -> range:
