@@ -4,8 +4,8 @@ Each decision is published as a DEBUG_FLOAT_ARRAY (layout in docs/interfaces.md,
 `protocol.decision`) as its move starts, so every listener and the telemetry log has what it
 needs to explain it. Holding the vehicle's clock, the pilot sends the move's grant first and
 computes the decision's carried estimate while the vehicle simulates the move (the decision
-follows the grant on the wire); without lockstep the decision goes out before the move. The pilot's own record of a step is that same decision plus what
-the move did.
+follows the grant on the wire); without lockstep the decision goes out before the move. The
+pilot's own record of a step is that same decision plus what the move did.
 """
 
 from __future__ import annotations
@@ -252,7 +252,7 @@ def fly(model, connect: str, task: str, obs_mode: str, goal: FlightGoal, setting
         ls = link.lockstep
         log.lockstep = {"active": ls.active, "repeatable": ls.repeatable, "grants": ls.grants,
                         "resends": ls.resends, "lapses": ls.lapses, "longest_hold_s": round(ls.longest_hold_s, 3),
-                       "estimates_in_moves_s": round(ls.work_s, 3)}
+                        "estimates_in_moves_s": round(ls.work_s, 3)}
         return log
     finally:
         link.close()
