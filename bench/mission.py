@@ -38,6 +38,8 @@ import xdrone.cli  # noqa: E402,F401  (first: it sets the pilot's BLAS threads b
 from bench.vehicle import Telemetry, airborne, timed_moves  # noqa: E402
 
 DEFAULT_FILE = Path(__file__).resolve().parents[1] / "mission_files" / "demo-episodic.toml"
+MOVE_GRANT = "grant: the move (fly_to), less the estimate"
+"""The move's grant, without the decision's estimate computed inside it (`LockstepClient.during_move`)."""
 
 
 def vehicle_rtf(rounds: int, moves: int = 8, per_move: float = 2.0) -> float:
@@ -132,7 +134,7 @@ def instrument(t: Timings) -> None:
             return fly_to(self, *a, **k)
         finally:
             # the decision's estimate runs inside the move's grant (LockstepClient.during_move): counted apart
-            t.add("grant: the move (fly_to), less the estimate", time.perf_counter() - t0 - (self.work_s - work))
+            t.add(MOVE_GRANT, time.perf_counter() - t0 - (self.work_s - work))
             t.move_sim_s += (self.clock_ms - start) / 1000.0
 
     LockstepClient.fly_to = timed_fly_to
@@ -229,10 +231,10 @@ def report(t: Timings, f: dict[str, float], wall_s: float) -> None:
     print(f"where a decision's wall time goes (ms per decision, over {steps} decisions, the whole flight):")
     for part, s in sorted(t.spent.items(), key=lambda kv: -kv[1]):
         print(f"  {part:46s}: {s * per:7.2f}   ({t.calls[part]} calls)")
-    moves = t.calls.get("grant: the move (fly_to), less the estimate", 0)
+    moves = t.calls.get(MOVE_GRANT, 0)
     if moves:
         simulate = t.move_sim_s / f["vehicle"]
-        grant = t.spent["grant: the move (fly_to), less the estimate"]
+        grant = t.spent[MOVE_GRANT]
         print(f"  the move's grant, split ({moves} grants, {t.move_sim_s / moves:.2f} simulated s each):")
         print(f"    {'the vehicle simulating it (at its RTF)':44s}: {simulate * 1000 / moves:7.2f} ms a grant")
         print(f"    {'round trips, waits, snapshot':44s}: {(grant - simulate) * 1000 / moves:7.2f} ms a grant")

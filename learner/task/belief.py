@@ -169,10 +169,13 @@ def gaussian_update(squares: np.ndarray, cells: np.ndarray, d: np.ndarray, confi
 
 def add_residuals(squares: np.ndarray, dist: np.ndarray, d: np.ndarray, config: WorldConfig,
                   distance_bin: float = 1.0) -> None:
-    """`gaussian_update`'s rule on any selection of cells: add, in place, the squared residual of the range bin `d`
-    (broadcast against `dist`) to each cell `dist` metres away, and rule out those within the found radius."""
-    squares += (dist - d * distance_bin) ** 2
-    squares[dist < config.found_radius] = np.inf
+    """`gaussian_update`'s rule on (N, C) `squares`: add, in place, the squared residual of row i's range bin d[i] to
+    each cell `dist` (N, C) metres away, and rule out those within the found radius (`belief_kernels.residual`)."""
+    from learner.task.belief_kernels import add_residuals_rows  # compiled: numba loads only where it is used
+
+    rows = np.asarray(d, dtype=float).reshape(-1)
+    add_residuals_rows(squares, np.broadcast_to(dist, squares.shape), np.broadcast_to(rows, (squares.shape[0],)),
+                       float(distance_bin), float(config.found_radius))
 
 
 def gaussian_start(cells: np.ndarray, d: np.ndarray, config: WorldConfig, distance_bin: float = 1.0) -> np.ndarray:

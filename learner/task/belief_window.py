@@ -21,7 +21,7 @@ from numba import njit
 
 from flightsim.world import WorldConfig
 from learner.task.belief import POSSIBLE_NATS, add_residuals, distance_table, possible_threshold
-from learner.task.belief_kernels import row_features
+from learner.task.belief_kernels import residual, row_features
 
 MARGIN_NATS = 40.0
 """A row keeps the cells within this many nats of its best (a likelihood ratio of e^-40): narrower windows are
@@ -167,11 +167,7 @@ def _add_readings(live, start, end, col, sq, best, history, bins, t, own, d, dis
         history[s, t], bins[s, t] = own[i], d[i]
         low = np.inf
         for j in range(start[s], end[s]):
-            m = dist[own[i], col[j]]
-            e = m - d[i] * distance_bin
-            sq[j] += e * e
-            if m < found_radius:
-                sq[j] = np.inf
+            sq[j] = residual(sq[j], dist[own[i], col[j]], d[i], distance_bin, found_radius)
             if sq[j] < low:
                 low = sq[j]
         best[s] = low
