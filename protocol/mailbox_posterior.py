@@ -65,17 +65,68 @@ def cell_centres(size: float, cell: float) -> np.ndarray:
 
 def posterior(history: np.ndarray, centres: np.ndarray, found_radius: float, range_sigma: float) -> np.ndarray:
     """P(mailbox at each centre | the (north, east, range) readings since the last find), uniform prior."""
-    h = np.asarray(history, dtype=float).reshape(-1, 3)
-    s = max(range_sigma, 1e-3)  # a floor keeps exact grid readings from dividing by zero
-    pred = predicted_ranges(h, centres)
-    loglik = -0.5 * (((pred - h[None, :, 2]) / s) ** 2).sum(axis=1)
-    visited = stood_on(pred, found_radius)
-    loglik[visited] = -np.inf
-    if not np.isfinite(loglik).any():
-        loglik = np.zeros(len(centres))
+    return ResidualSums(centres, found_radius).update(history).posterior(range_sigma)
+
+
+class ResidualSums:
+    """Per centre, the sum of the readings' squared range residuals and how many readings stood on it, kept from
+    call to call: a caller whose readings grow by one a decision (a flight) pays one pass over the centres for it
+    instead of one per reading. `update` checks what it is given against what it holds, so a stale cache gives the
+    same answer as a fresh one (readings that are not the held ones plus some are summed afresh)."""
+
+    REBUILD_AFTER = 64
+    """Readings taken off the front (a capped window sliding on) before the sums are summed afresh: subtracting
+    leaves rounding in a float's last digits, and this keeps it from piling up."""
+
+    def __init__(self, centres: np.ndarray, found_radius: float) -> None:
+        self.centres = centres
+        self.found_radius = found_radius
+        self.readings = np.zeros((0, 3))
+        self.squares = np.zeros(len(centres))
+        """Per centre: the sum over the readings of (predicted range - range)^2."""
+        self.stood = np.zeros(len(centres), dtype=np.int64)
+        """Per centre: the readings taken within the found radius of it (`stood_on`)."""
+        self._dropped = 0
+
+    def update(self, history: np.ndarray) -> ResidualSums:
+        """Hold the sums of `history` ((north, east, range) rows): the held readings plus new ones at the end, or one
+        fewer at the front, cost only the rows that changed."""
+        h = np.asarray(history, dtype=float).reshape(-1, 3)
+        held = self.readings
+        for shift in (0, 1):  # the same readings and more; or the oldest dropped from a capped window as well
+            keep = len(held) - shift
+            if 0 < keep <= len(h) and (shift == 0 or self._dropped < self.REBUILD_AFTER) \
+                    and np.array_equal(h[:keep], held[shift:]):
+                if shift:
+                    self._add(held[:shift], -1)
+                    self._dropped += shift
+                self._add(h[keep:], 1)
+                self.readings = h.copy()
+                return self
+        self.squares[:] = 0.0
+        self.stood[:] = 0
+        self._dropped = 0
+        self._add(h, 1)
+        self.readings = h.copy()
+        return self
+
+    def _add(self, rows: np.ndarray, sign: int) -> None:
+        if len(rows):
+            pred = predicted_ranges(rows, self.centres)
+            self.squares += sign * np.square(pred - rows[None, :, 2]).sum(axis=1)
+            self.stood += sign * (pred < self.found_radius).sum(axis=1)
+
+    def posterior(self, range_sigma: float) -> np.ndarray:
+        """P(mailbox at each centre | the readings held), uniform prior (`posterior`)."""
+        s = max(range_sigma, 1e-3)  # a floor keeps exact grid readings from dividing by zero
+        loglik = -0.5 * self.squares / (s * s)
+        visited = self.stood > 0
         loglik[visited] = -np.inf
-    w = np.exp(loglik - loglik.max())
-    return w / w.sum()
+        if not np.isfinite(loglik).any():
+            loglik = np.zeros(len(self.centres))
+            loglik[visited] = -np.inf
+        w = np.exp(loglik - loglik.max())
+        return w / w.sum()
 
 
 def predicted_ranges(history: np.ndarray, centres: np.ndarray) -> np.ndarray:

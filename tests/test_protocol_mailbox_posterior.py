@@ -70,3 +70,42 @@ def test_describe_holds_the_asked_mass() -> None:
     assert b.cells == 3 and b.mass == pytest.approx(1.0)
     w2 = np.full(16, 1 / 16)
     assert describe(w2, centres, (0.5, 0.5)).cells == 13  # ceil(0.8 * 16)
+
+
+def _readings(rng: np.random.Generator, k: int, box=(23.5, 11.5)) -> np.ndarray:
+    cells = rng.integers(0, 40, size=(k, 2)) + 0.5
+    ranges = np.hypot(cells[:, 0] - box[0], cells[:, 1] - box[1]) + rng.normal(0.0, 0.3, k)
+    return np.column_stack([cells, ranges])
+
+
+def test_residual_sums_kept_between_calls_give_the_posterior_of_the_readings_themselves():
+    from protocol.mailbox_posterior import ResidualSums, cell_centres, posterior
+
+    rng = np.random.default_rng(3)
+    centres = cell_centres(40.0, 1.0)
+    h = _readings(rng, 90)
+    sums = ResidualSums(centres, 0.5)
+    # grown a reading a call, then a window of 40 sliding on (the oldest dropped each call), then a new segment
+    calls = [h[:k] for k in range(1, 60)] + [h[k - 40:k] for k in range(60, 90)] + [h[70:75], h[:3]]
+    for got in calls:
+        want = posterior(got, centres, 0.5, 0.3)
+        np.testing.assert_allclose(sums.update(got).posterior(0.3), want, rtol=1e-9, atol=1e-300)
+        fresh = ResidualSums(centres, 0.5).update(got)
+        np.testing.assert_array_equal(sums.stood, fresh.stood)
+        np.testing.assert_allclose(sums.squares, fresh.squares, rtol=1e-12)
+    # a stale cache handed other readings of the same length sums them afresh
+    other = _readings(rng, 3)
+    np.testing.assert_allclose(sums.update(other).posterior(0.3), posterior(other, centres, 0.5, 0.3), rtol=1e-9)
+
+
+def test_residual_sums_sum_afresh_after_a_window_slid_far():
+    from protocol.mailbox_posterior import ResidualSums, cell_centres
+
+    rng = np.random.default_rng(4)
+    centres = cell_centres(40.0, 1.0)
+    h = _readings(rng, 200)
+    sums = ResidualSums(centres, 0.5).update(h[:10])
+    for k in range(11, 200):
+        sums.update(h[k - 10:k])
+    assert sums._dropped < ResidualSums.REBUILD_AFTER  # the subtractions were started over along the way
+    np.testing.assert_allclose(sums.squares, ResidualSums(centres, 0.5).update(h[189:199]).squares, rtol=1e-12)

@@ -9,6 +9,7 @@ thousands in the fidelity audit) and returns `protocol.decision.Estimates`.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import Drones, greedy_layers, warm_up
 from learner.dqn.training_estimates import TrainingEstimates, state_keys
 from protocol.decision import Estimates
+from protocol.mailbox_posterior import ResidualSums
 
 
 @dataclass
@@ -62,12 +64,13 @@ class EstimateSource:
         return now
 
     def compute(self, obs: np.ndarray, drones: Drones, histories: list[np.ndarray], steps_left: np.ndarray,
-                sigma: float = 0.0, range_noise: float = 0.0, range_sigma: float | None = None) -> list[Estimates]:
-        """The carried estimates of each decision state."""
+                sigma: float = 0.0, range_noise: float = 0.0, range_sigma: float | None = None,
+                sums: Sequence[ResidualSums] | None = None) -> list[Estimates]:
+        """The carried estimates of each decision state (`sums`: the rollout estimate's, kept between calls)."""
         n = len(obs)
         t0 = time.perf_counter()
         ro = estimate(self.layers, self.mode, self.config, drones, histories, np.asarray(steps_left), self.rng,
-                      sigma, range_noise, range_sigma, self.settings)
+                      sigma, range_noise, range_sigma, self.settings, sums)
         # the decision message has no room for these: its companion carries them
         self.intervals = (ro.steps_low, ro.steps_high)
         self.orders = ro.steps_order

@@ -23,6 +23,7 @@ message, so a station or a replay shows it without the model.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,7 @@ from flightsim.world import WorldConfig
 from learner.estimates.rollouts import (Drones, cell_centres, effective_size, mailbox_posterior, posterior_sample,
                                         rollout, standard_error)
 from learner.task.observation import N_ACTIONS
+from protocol.mailbox_posterior import ResidualSums
 
 STEPS_INTERVAL = (0.1, 0.9)
 """The quantiles of the steps to the find that `steps_low` and `steps_high` are: an 80 % interval."""
@@ -113,8 +115,10 @@ def _steps_order(row_state: np.ndarray, w: np.ndarray, succ: np.ndarray, st: np.
 
 def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histories: list[np.ndarray],
              steps_left: np.ndarray, rng: np.random.Generator, sigma: float = 0.0, range_noise: float = 0.0,
-             range_sigma: float | None = None, settings: RolloutSettings = RolloutSettings()) -> RolloutEstimate:
-    """The rollout estimate for a batch of decision states (one simulation batch for all of them)."""
+             range_sigma: float | None = None, settings: RolloutSettings = RolloutSettings(),
+             sums: Sequence[ResidualSums] | None = None) -> RolloutEstimate:
+    """The rollout estimate for a batch of decision states (one simulation batch for all of them). `sums`: per state,
+    residual sums kept between calls for its mailbox posterior (`ResidualSums`, updated here with its history)."""
     n = len(drones.cell)
     random = sigma > 0 or range_noise > 0
     repeats = settings.random_repeats if random else settings.repeats
@@ -122,7 +126,8 @@ def estimate(layers: list, mode: str, config: WorldConfig, drones: Drones, histo
     cand = cell_centres(config)
     rows, weights, owner, exact = [], [], [], np.ones(n, dtype=bool)
     for i in range(n):
-        post = mailbox_posterior(histories[i], config, r_sigma)
+        post = (mailbox_posterior(histories[i], config, r_sigma) if sums is None
+                else sums[i].update(histories[i]).posterior(r_sigma))
         idx, w = posterior_sample(post, settings.max_candidates, rng)
         exact[i] = len(np.unique(idx)) == len(idx) and np.isclose(post[idx].sum(), 1.0)
         rows.append(np.full(len(idx), i))

@@ -34,7 +34,7 @@ from flightsim.world import WorldConfig
 from learner.estimates.rollout_estimate import RolloutSettings, estimate
 from learner.estimates.rollouts import Drones, cell_centres, mailbox_posterior
 from learner.estimates.quantiles import beta_cdf, beta_quantile, chi2_quantile
-from protocol.mailbox_posterior import RANGE_SIGMA_M, predicted_ranges, stood_on
+from protocol.mailbox_posterior import RANGE_SIGMA_M, ResidualSums
 
 INTERVAL = 0.8
 """The probability every interval here holds (10th to 90th percentile)."""
@@ -93,18 +93,19 @@ def _grid_quantiles(values: np.ndarray, weights: np.ndarray, qs: Sequence[float]
     return [float(values[min(int(np.searchsorted(c, q - 1e-12)), len(values) - 1)]) for q in qs]
 
 
-def _segment_squares(readings: np.ndarray, config: WorldConfig, mailbox: tuple[float, float] | None) -> np.ndarray:
-    """A segment's sums of squared range residuals: per cell the mailbox may be in, or at the known mailbox."""
+def _segment_squares(readings: np.ndarray, config: WorldConfig, mailbox: tuple[float, float] | None,
+                     sums: ResidualSums | None = None) -> np.ndarray:
+    """A segment's sums of squared range residuals: per cell the mailbox may be in (`sums`, if given, kept between
+    calls), or at the known mailbox."""
     h = np.asarray(readings, dtype=float).reshape(-1, 3)
     if mailbox is not None:
         d = np.hypot(h[:, 0] - mailbox[0], h[:, 1] - mailbox[1])
         return np.array([np.sum((d - h[:, 2]) ** 2)])
     # The cells the mailbox posterior allows at all: not stood on since (its own rule), or every cell if the drone
     # stood on them all.
-    pred = predicted_ranges(h, cell_centres(config))
-    allowed = ~stood_on(pred, config.found_radius)
-    pred = pred[allowed] if allowed.any() else pred
-    return np.sum((pred - h[None, :, 2]) ** 2, axis=1)
+    sums = (sums or ResidualSums(cell_centres(config), config.found_radius)).update(h)
+    allowed = sums.stood == 0
+    return sums.squares[allowed] if allowed.any() else sums.squares.copy()
 
 
 CELL_NATS = 60.0
@@ -121,8 +122,19 @@ def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
     lo = ordered[0]
     scale = -0.5 / (sigmas * sigmas)
     ends = np.searchsorted(ordered, lo + CELL_NATS / -scale, side="right") if np.isfinite(lo) else np.ones(len(scale))
-    total = np.array([np.exp((ordered[:max(int(e), 1)] - lo) * c).sum() for e, c in zip(ends, scale)])
+    ends = np.maximum(np.asarray(ends, dtype=np.int64), 1)
+    total = np.empty(len(scale))
+    for b in range(0, len(scale), EVIDENCE_BLOCK):  # a block of sigmas at once, each row cut at its own prefix
+        e, c = ends[b:b + EVIDENCE_BLOCK], scale[b:b + EVIDENCE_BLOCK]
+        terms = np.exp(np.multiply.outer(c, ordered[:e.max()] - lo))
+        terms[np.arange(e.max())[None, :] >= e[:, None]] = 0.0
+        total[b:b + EVIDENCE_BLOCK] = terms.sum(axis=1)
     return lo * scale + np.log(total) - k * np.log(sigmas)
+
+
+EVIDENCE_BLOCK = 16
+"""Sigmas whose sums over cells `_log_evidence` takes in one array: the prefixes of neighbouring sigmas differ
+little, so a block wastes few exponentials on cells past a row's own prefix, and costs one numpy call, not 16."""
 
 
 COARSE_EVERY = 8
@@ -136,13 +148,15 @@ the cost of learning the noise)."""
 def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
                 mailboxes: Sequence[tuple[float, float] | None] | None = None, prior_sigma: float = PRIOR_SIGMA_M,
                 prior_log_sd: float | None = PRIOR_LOG_SD, sigmas: np.ndarray = SIGMA_GRID,
-                closed: dict[int, tuple[np.ndarray, float]] | None = None) -> NoisePosterior | None:
+                closed: dict[int, tuple[np.ndarray, float]] | None = None,
+                open_sums: ResidualSums | None = None) -> NoisePosterior | None:
     """The range noise's posterior from (north, east, range) readings per segment; None without any reading.
 
     `mailboxes[j]` is segment j's mailbox (north, east) once it was found, None while unknown.
     `prior_log_sd=None` gives the scale-invariant prior (flat in log sigma), under which a known
     mailbox's interval is the chi-square interval of the residuals. `closed` keeps, between calls, the evidence of
-    the segments before the last, for a caller that never changes those (a flight's `WorldLearner`; same grid).
+    the segments before the last, for a caller that never changes those (a flight's `WorldLearner`; same grid);
+    `open_sums` the last segment's residual sums (`ResidualSums`, which checks them against the readings).
     """
     segs = [np.asarray(s, dtype=float).reshape(-1, 3) for s in segments]
     boxes = list(mailboxes) if mailboxes is not None else [None] * len(segs)
@@ -161,7 +175,7 @@ def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
     # The segments before the last are closed (a find or a new episode ended them): their evidence over the whole grid
     # is kept by the caller that asks for it. The last one grows by a reading a decision.
     *before, (_, last, last_box) = used
-    ss = _segment_squares(last, config, last_box)
+    ss = _segment_squares(last, config, last_box, open_sums)
     ss_min = float(ss.min())
     for j, s, b in before:  # each ended before the last one began
         evidence = None if closed is None else closed.get(j)
@@ -299,7 +313,8 @@ def interval_ends(noise: Learned | None, failures: Learned | None,
 
 def parameter_spread(layers: list, mode: str, config: WorldConfig, drones: Drones, histories: list[np.ndarray],
                      steps_left: np.ndarray, noise: Learned | None, failures: Learned | None, seed: int = 0,
-                     settings: RolloutSettings = RolloutSettings()) -> np.ndarray:
+                     settings: RolloutSettings = RolloutSettings(),
+                     sums: Sequence[ResidualSums] | None = None) -> np.ndarray:
     """Per state and action, the standard deviation the parameters' uncertainty adds to the success estimate.
 
     The estimate at the kind and at the harsh end of the intervals, with the same random numbers (its own
@@ -310,7 +325,7 @@ def parameter_spread(layers: list, mode: str, config: WorldConfig, drones: Drone
     if kind == harsh:
         return np.zeros((len(drones.cell), 4))
     ends = [estimate(layers, mode, config, drones, histories, steps_left, np.random.default_rng([seed, 0x3E7]), *w,
-                     settings=settings).success for w in (kind, harsh)]
+                     settings=settings, sums=sums).success for w in (kind, harsh)]
     return np.abs(ends[0] - ends[1]) / (2 * Z_INTERVAL)
 
 
@@ -332,6 +347,8 @@ class WorldLearner:
     seconds: RunningMean = field(default_factory=RunningMean)
     closed_evidence: dict[int, tuple[np.ndarray, float]] = field(default_factory=dict, repr=False)
     """The noise evidence of each segment a find or a new episode ended (`range_noise`'s `closed`)."""
+    open_sums: ResidualSums | None = field(default=None, repr=False)
+    """The last segment's residual sums per cell, grown a reading a decision (`range_noise`'s `open_sums`)."""
 
     def reading(self, north: float, east: float, range_m: float) -> None:
         """One range reading, taken at (north, east)."""
@@ -353,8 +370,10 @@ class WorldLearner:
 
     def noise(self) -> NoisePosterior | None:
         """The range noise's posterior over all segments so far (None before the first reading)."""
+        if self.open_sums is None:
+            self.open_sums = ResidualSums(cell_centres(self.config), self.config.found_radius)
         return range_noise([np.array(s) for s in self.segments], self.config, self.mailboxes, self.prior_sigma,
-                           closed=self.closed_evidence)
+                           closed=self.closed_evidence, open_sums=self.open_sums)
 
     def failures(self) -> FailurePosterior:
         """The move failures' Beta posterior."""

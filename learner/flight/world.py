@@ -23,7 +23,7 @@ from learner.estimates.world_learning import (Learned, WorldArguments, WorldLear
                                               parameter_spread, world_arguments)
 from protocol.decision import Estimates
 from protocol.decision_extension import PAIRS, PAIRS_NAN, DecisionExtension
-from protocol.mailbox_posterior import RANGE_SIGMA_M
+from protocol.mailbox_posterior import RANGE_SIGMA_M, ResidualSums, cell_centres
 
 MIN_MOVES_FOR_FAILURES = 10
 """Moves counted before the failure share's interval enters the spread: before that the Jeffreys interval of a
@@ -64,6 +64,8 @@ class FlightWorld:
         self.belief_noise: float | None = None
         """The range noise the agent's belief weighs its readings with at this decision (None: no belief)."""
         self._posterior = None
+        self.mailbox_sums = ResidualSums(cell_centres(config.size, config.cell), config.found_radius)
+        """The rollout estimate's mailbox posterior, grown a reading a decision (`ResidualSums`)."""
         self._changes = 0
         self._posterior_at = -1
 
@@ -117,7 +119,7 @@ class FlightWorld:
         self.seconds["world"] += time.perf_counter() - t0
         history = [np.array(readings)]
         est = source.compute(obs[None], drones, history, np.array([steps_left]), sigma=args.sigma,
-                             range_noise=args.range_noise, range_sigma=args.range_sigma)[0]
+                             range_noise=args.range_noise, range_sigma=args.range_sigma, sums=[self.mailbox_sums])[0]
         if self.fresh or self.extra is None or self.decisions % self.spread_every == 0:
             t0 = time.perf_counter()
             st = source.settings
@@ -125,7 +127,7 @@ class FlightWorld:
                                         random_repeats=max(1, st.random_repeats // SPREAD_SHARE))
             self.extra = parameter_spread(source.layers, source.mode, source.config, drones, history,
                                           np.array([steps_left]), learned_noise, learned_failures, seed=source.seed,
-                                          settings=cheap)[0]
+                                          settings=cheap, sums=[self.mailbox_sums])[0]
             self.seconds["parameter_spread"] += time.perf_counter() - t0
             self.spread_runs += 1
             self.fresh = False
