@@ -28,10 +28,11 @@ def window_rollout(layers: list, mode: str, config: WorldConfig, d, forced: np.n
     success = np.zeros(n, dtype=bool)
     steps = np.zeros(n, dtype=np.int64)
     live = np.flatnonzero(left > 0)
-    window = BeliefWindow(base, origin, d.belief_noise, config)
+    window = BeliefWindow(base, origin, d.belief_noise, config, capacity=int(left.max()) if n else 1)
     cell = d.cell.astype(np.int64)  # (copies: `d` is consumed)
     box = d.mailbox.astype(float)
     seen = d.seen_range.astype(float)
+    seen_bin = range_bins(seen, config)  # what the agent reads of `seen` (written by `_move_rows` as it moves)
     memory = [a.astype(np.int64) for a in (d.delta, d.prev, d.delta_before, d.prev_before)]
     history = history_steps(mode)
     last, bins, top = max(config.cells - 1, 1), distance_bins(config), max_bin(config)
@@ -42,7 +43,7 @@ def window_rollout(layers: list, mode: str, config: WorldConfig, d, forced: np.n
 
         def observe() -> np.ndarray:
             delta, prev, delta_before, prev_before = (a[live] for a in memory)
-            return encode_rows(c[:, 0], c[:, 1], range_bins(seen[live], config), [(delta, prev), (delta_before,
+            return encode_rows(c[:, 0], c[:, 1], seen_bin[live], [(delta, prev), (delta_before,
                                prev_before)][:history], last, bins, window.features(live, c))
 
         acts = greedy_actions(layers, forced[live] if t == 1 else None, observe)
@@ -50,7 +51,7 @@ def window_rollout(layers: list, mode: str, config: WorldConfig, d, forced: np.n
         failed = rng.random(m) < sigma if sigma > 0 else np.zeros(0, dtype=bool)
         noise = rng.normal(0.0, range_noise, size=m) if range_noise > 0 else np.zeros(0)
         found, own, d_bin = _move_rows(live, np.asarray(acts, dtype=np.int64), failed, noise, cell, box, seen,
-                                       *memory, history, config.cells, float(config.cell),
+                                       seen_bin, *memory, history, config.cells, float(config.cell),
                                        float(config.found_radius), 1.0, top)
         window.update(live, own, d_bin)
         success[live[found]] = True
@@ -67,10 +68,10 @@ _round_bins = njit(grid.round_bins)
 
 
 @njit(cache=True)
-def _move_rows(live, acts, failed, noise, cell, box, seen, delta, prev, delta_before, prev_before, history, cells,
-               cell_m, found_radius, distance_bin, top):
+def _move_rows(live, acts, failed, noise, cell, box, seen, seen_bin, delta, prev, delta_before, prev_before, history,
+               cells, cell_m, found_radius, distance_bin, top):
     """`move` of the live slots, in place, by the grid's own rules (`flightsim.grid`, compiled): the step, the
-    reading (`noise` added, never below zero), the change the agent sees and its memory. Returns (found, the flat
+    reading (`noise` added, never below zero) and its range bin, the change the agent sees and its memory. Returns (found, the flat
     cells after, the readings' range bins) per live slot."""
     found = np.zeros(len(live), dtype=np.bool_)
     own = np.zeros(len(live), dtype=np.int64)
@@ -97,6 +98,7 @@ def _move_rows(live, acts, failed, noise, cell, box, seen, delta, prev, delta_be
         seen[s] = after
         own[i] = cell[s, 0] * cells + cell[s, 1]
         d_bin[i] = _round_bins(after, distance_bin, top)
+        seen_bin[s] = d_bin[i]
     return found, own, d_bin
 
 

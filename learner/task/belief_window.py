@@ -34,7 +34,7 @@ class BeliefWindow:
     """Slots of the likelihood belief, each on its own cells, with the readings that make them (module docstring)."""
 
     def __init__(self, base: np.ndarray, origin: np.ndarray, noise: np.ndarray, config: WorldConfig,
-                 distance_bin: float = 1.0) -> None:
+                 distance_bin: float = 1.0, capacity: int = 8) -> None:
         self.base = base
         """(B, C) the starting sums of squared residuals; slot i starts from base[origin[i]]. Read again when a slot
         is rebuilt, so it must not change while the window is in use."""
@@ -45,9 +45,10 @@ class BeliefWindow:
         self.threshold = possible_threshold(noise, distance_bin)  # `gaussian_possible`'s, per slot
         self.margin = self.threshold * (MARGIN_NATS / POSSIBLE_NATS)
         self.dist = distance_table(config, distance_bin)
-        self.history = np.zeros((n, 8), dtype=np.int64)
+        capacity = max(int(capacity), 1)  # readings to room for (more grow it): a rollout's steps left
+        self.history = np.zeros((n, capacity), dtype=np.int64)
         """(slots, capacity) flat cell index of each reading since the start, in order (the first `readings`)."""
-        self.bins = np.zeros((n, 8))
+        self.bins = np.zeros((n, capacity))
         """(slots, capacity) the readings' range bins (floats, as `gaussian_update` subtracts them)."""
         self.readings = 0
         """Readings added since the start (every live slot has them all: a slot stops for good)."""
