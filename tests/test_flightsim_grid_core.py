@@ -148,3 +148,21 @@ def test_one_encoder_for_one_state_and_a_batch_and_its_decoder_inverts_it(mode):
     keys = [s.key(mode) for s in states]
     assert [tuple(k) for k in state_keys(batch, mode, 40, 57)] == keys
     assert [state_key(o, mode, 40, 57) for o in batch] == keys
+
+
+@pytest.mark.parametrize("mode", OBS_MODES)
+def test_the_codec_table_encodes_every_key_as_the_encoder_does(mode):
+    """`codec_table` looks each encoded column up by the one key column it depends on: the same float32 bits as
+    `encode_rows` for keys anywhere in their ranges, the ends included, on two squares."""
+    from learner.task.observation import _encode_keys, codec_table, key_ranges
+
+    rng = np.random.default_rng(2)
+    for cells, bins in ((40, 57), (10, 15)):
+        codec = codec_table(mode, cells, bins)
+        ranges = key_ranges(mode, cells, bins)
+        keys = np.stack([rng.integers(lo, hi + 1, 3000) for lo, hi in ranges], axis=1)
+        keys[:2] = [[lo for lo, _ in ranges], [hi for _, hi in ranges]]
+        want = _encode_keys(list(keys.T), mode, cells, bins)
+        got = codec.table[np.arange(len(codec.table))[None, :], keys[:, codec.source] - codec.low[codec.source]]
+        assert got.dtype == np.float32 and got.tobytes() == want.tobytes()
+        assert codec.table.shape[0] == want.shape[1]

@@ -15,7 +15,7 @@ from flightsim.grid import MOVE_ARRAY, max_bin, range_bins
 from flightsim.world import WorldConfig
 from learner.policy import greedy_actions
 from learner.task.belief_window import BeliefWindow
-from learner.task.observation import distance_bins, encode_rows, history_steps
+from learner.task.observation import codec_table, distance_bins, history_steps
 
 
 def window_rollout(layers: list, mode: str, config: WorldConfig, d, forced: np.ndarray, left: np.ndarray,
@@ -35,28 +35,26 @@ def window_rollout(layers: list, mode: str, config: WorldConfig, d, forced: np.n
     seen_bin = range_bins(seen, config)  # what the agent reads of `seen` (written by `_move_rows` as it moves)
     memory = [a.astype(np.int64) for a in (d.delta, d.prev, d.delta_before, d.prev_before)]
     history = history_steps(mode)
-    last, bins, top = max(config.cells - 1, 1), distance_bins(config), max_bin(config)
+    bins, top = distance_bins(config), max_bin(config)
+    codec = codec_table(mode, config.cells, bins)
     t = 0
     while len(live):
         t += 1
-        c = cell[live]
 
         def observe() -> np.ndarray:
-            delta, prev, delta_before, prev_before = (a[live] for a in memory)
-            return encode_rows(c[:, 0], c[:, 1], seen_bin[live], [(delta, prev), (delta_before,
-                               prev_before)][:history], last, bins, window.features(live, c))
+            features = window.features(live, cell[live])
+            return _encode_slots(live, cell, seen_bin, *memory, history, features, codec.table, codec.source,
+                                 codec.low)
 
         acts = greedy_actions(layers, forced[live] if t == 1 else None, observe)
         m = len(live)
         failed = rng.random(m) < sigma if sigma > 0 else np.zeros(0, dtype=bool)
         noise = rng.normal(0.0, range_noise, size=m) if range_noise > 0 else np.zeros(0)
-        found, own, d_bin = _move_rows(live, np.asarray(acts, dtype=np.int64), failed, noise, cell, box, seen,
+        own, d_bin, still = _move_rows(live, np.asarray(acts, dtype=np.int64), failed, noise, cell, box, seen,
                                        seen_bin, *memory, history, config.cells, float(config.cell),
-                                       float(config.found_radius), 1.0, top)
+                                       float(config.found_radius), 1.0, top, success, steps, left, t)
         window.update(live, own, d_bin)
-        success[live[found]] = True
-        steps[live[found]] = t
-        live = live[~found & (left[live] > t)]
+        live = still
     return success, steps
 
 
@@ -69,13 +67,15 @@ _round_bins = njit(grid.round_bins)
 
 @njit(cache=True)
 def _move_rows(live, acts, failed, noise, cell, box, seen, seen_bin, delta, prev, delta_before, prev_before, history,
-               cells, cell_m, found_radius, distance_bin, top):
+               cells, cell_m, found_radius, distance_bin, top, success, steps, left, t):
     """`move` of the live slots, in place, by the grid's own rules (`flightsim.grid`, compiled): the step, the
-    reading (`noise` added, never below zero) and its range bin, the change the agent sees and its memory. Returns (found, the flat
-    cells after, the readings' range bins) per live slot."""
-    found = np.zeros(len(live), dtype=np.bool_)
+    reading (`noise` added, never below zero) and its range bin, the change the agent sees and its memory; a find
+    marked in `success` and `steps` (at step `t`). Returns (the flat cells after, the readings' range bins) per live
+    slot, and the slots still flying (no find, steps left after `t`)."""
     own = np.zeros(len(live), dtype=np.int64)
     d_bin = np.zeros(len(live))
+    still = np.zeros(len(live), dtype=np.int64)
+    kept = 0
     for i in range(len(live)):
         s = live[i]
         a = acts[i]
@@ -86,10 +86,10 @@ def _move_rows(live, acts, failed, noise, cell, box, seen, seen_bin, delta, prev
         if moved:
             cell[s, 0], cell[s, 1] = north, east
         after = _centre_range(float(cell[s, 0]), float(cell[s, 1]), box[s, 0], box[s, 1], cell_m)
-        found[i] = moved and after < found_radius  # `flightsim.world.is_found`
+        found = moved and after < found_radius  # `flightsim.world.is_found`
         if len(noise):
             after = max(after + noise[i], 0.0)
-        change = _searched_change(seen[s], after, found[i])
+        change = _searched_change(seen[s], after, found)
         if history >= 2:
             delta_before[s], prev_before[s] = delta[s], prev[s]
         if history >= 1:
@@ -99,6 +99,32 @@ def _move_rows(live, acts, failed, noise, cell, box, seen, seen_bin, delta, prev
         own[i] = cell[s, 0] * cells + cell[s, 1]
         d_bin[i] = _round_bins(after, distance_bin, top)
         seen_bin[s] = d_bin[i]
-    return found, own, d_bin
+        if found:
+            success[s] = True
+            steps[s] = t
+        elif left[s] > t:
+            still[kept] = s
+            kept += 1
+    return own, d_bin, still[:kept]
 
 
+@njit(cache=True)
+def _encode_slots(live, cell, seen_bin, delta, prev, delta_before, prev_before, history, features, table, source,
+                  low):
+    """The network inputs of the live slots: each slot's state key (cell, range bin, `history` remembered steps, its
+    belief `features`), encoded by the codec's table (`learner.task.observation.CodecTable`, `encode_rows`' bits)."""
+    out = np.empty((len(live), table.shape[0]), dtype=np.float32)
+    key = np.zeros(3 + 2 * history + features.shape[1], dtype=np.int64)
+    for i in range(len(live)):
+        s = live[i]
+        key[0], key[1], key[2] = cell[s, 0], cell[s, 1], np.int64(seen_bin[s])
+        if history >= 1:
+            key[3], key[4] = delta[s], prev[s]
+        if history >= 2:
+            key[5], key[6] = delta_before[s], prev_before[s]
+        for j in range(features.shape[1]):
+            key[3 + 2 * history + j] = features[i, j]
+        for c in range(table.shape[0]):
+            k = source[c]
+            out[i, c] = table[c, key[k] - low[k]]
+    return out

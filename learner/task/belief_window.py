@@ -95,15 +95,16 @@ class BeliefWindow:
         """(len(live), 6) the BELIEF_FIELDS of each live slot at its cell (N, 2) (`learner.task.belief.features` of
         the whole square's mask)."""
         live = np.asarray(live, dtype=np.int64)
-        floor = self.floor[live]
-        # (a slot that left no cell out is the whole square's already)
-        failed = live[~(self.best[live] + self.threshold[live] < floor) & np.isfinite(floor)]
-        if len(failed):
-            self._rebuild(failed)  # wide enough afterwards: its floor lies beyond its threshold
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
         # the features of the possible cells; what lies beyond each slot's margin dropped, its floor the least of it
-        return _features_and_drop(live, self.start, self.end, self.col, self.sq, self.best, self.threshold,
-                                  self.margin, self.floor, np.asarray(cells, dtype=np.int64).reshape(-1, 2),
-                                  self.config.cells)
+        out, failed = _features_and_drop(live, self.start, self.end, self.col, self.sq, self.best, self.threshold,
+                                         self.margin, self.floor, cells, self.config.cells)
+        if len(failed):  # (their check failed: rebuilt, they are wide enough afterwards, and counted again)
+            self._rebuild(live[failed])
+            out[failed] = _features_and_drop(live[failed], self.start, self.end, self.col, self.sq, self.best,
+                                             self.threshold, self.margin, self.floor, cells[failed],
+                                             self.config.cells)[0]
+        return out
 
     def _rebuild(self, slots: np.ndarray) -> None:
         """Slots whose check failed: their sums over every cell from the start and their readings, margins widened
@@ -132,13 +133,17 @@ class BeliefWindow:
 @njit(cache=True)
 def _features_and_drop(live, start, end, col, sq, best, threshold, margin, floor, cells, k):
     """`row_features` of each live slot's possible cells, counted per north and per east index; the cells beyond its
-    margin dropped (its entries packed in place) into its floor."""
+    margin dropped (its entries packed in place) into its floor. Also the positions of the slots whose check failed
+    (a dropped cell may be possible: their features are not the whole square's until they are rebuilt)."""
     out = np.zeros((len(live), 6), dtype=np.int64)
+    failed = np.zeros(len(live), dtype=np.bool_)
     per_north = np.zeros(k, dtype=np.int64)
     per_east = np.zeros(k, dtype=np.int64)
     for i in range(len(live)):
         s = live[i]
         limit = best[s] + threshold[s]
+        # (a slot that left no cell out is the whole square's already)
+        failed[i] = not (limit < floor[s]) and np.isfinite(floor[s])
         far = best[s] + margin[s]
         per_north[:] = 0
         per_east[:] = 0
@@ -156,7 +161,7 @@ def _features_and_drop(live, start, end, col, sq, best, threshold, margin, floor
                 w += 1
         end[s] = w
         row_features(per_north, per_east, cells[i, 0], cells[i, 1], out[i])
-    return out
+    return out, np.flatnonzero(failed)
 
 
 @njit(cache=True)

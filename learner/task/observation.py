@@ -27,6 +27,7 @@ the decision messages (the change there in decimetres, an integer).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -43,7 +44,7 @@ from protocol.state import CHANGE_STEPS, OBS_MODES, Discrete, check_mode, histor
 
 __all__ = ["OBS_MODES", "CHANGE_STEPS", "N_ACTIONS", "Discrete", "check_mode", "history_steps", "change_steps",
            "distance_bins", "discretise", "observation_space", "encode", "encode_columns", "encode_rows",
-           "state_keys", "state_key", "ObservationBuilder"]
+           "state_keys", "state_key", "ObservationBuilder", "CodecTable", "codec_table", "key_ranges"]
 
 
 _ONE_HOT = [[0.0] * N_ACTIONS] + [[float(a == b) for b in range(N_ACTIONS)] for a in range(N_ACTIONS)]
@@ -93,6 +94,72 @@ def encode_rows(x: np.ndarray, y: np.ndarray, d: np.ndarray, memory, last: int, 
     for i, col in enumerate(cols):  # each float64 column rounded to float32 as it is written (as astype rounds)
         out[:, i] = col
     return out
+
+
+def key_ranges(mode: str, cells: int, bins: int) -> list[tuple[int, int]]:
+    """The (lowest, highest) value of each column of a state key (`state_keys`' order): x, y, d, then per remembered
+    step (change in decimetres, previous action), then the belief's fields (shares in percent, count, mean moves)."""
+    last = max(cells - 1, 1)
+    ranges = [(0, last), (0, last), (0, max(bins, 0))]
+    ranges += [(-CHANGE_STEPS, CHANGE_STEPS), (-1, N_ACTIONS - 1)] * history_steps(mode)
+    if mode == "belief":
+        ranges += [(0, 100)] * 4 + [(0, cells * cells), (0, 2 * last)]
+    return ranges
+
+
+@dataclasses.dataclass(frozen=True)
+class CodecTable:
+    """`encode_rows` tabulated: every encoded column depends on one column of the state key, so its float32 value
+    for each value that column can take is looked up instead of computed (`table[c, key[source[c]] - low[source[c]]]`).
+    Built by running `encode_rows` itself over every value (`codec_table`): the same bits, one codec."""
+
+    table: np.ndarray
+    """(width, values) float32: encoded column c for each value of its source key column, from that column's low."""
+    source: np.ndarray
+    """(width,) the state key column each encoded column is computed from."""
+    low: np.ndarray
+    """(key columns,) each key column's lowest value (`key_ranges`)."""
+
+
+@functools.lru_cache(maxsize=8)
+def codec_table(mode: str, cells: int, bins: int) -> CodecTable:
+    """The `CodecTable` of a mode and square (`cells` per side, `bins` the largest range bin)."""
+    ranges = key_ranges(mode, cells, bins)
+    size = max(hi - lo + 1 for lo, hi in ranges)
+    span = np.arange(size)
+    lows = np.array([lo for lo, _ in ranges], dtype=np.int64)
+
+    def encoded(varied: int | None) -> np.ndarray:
+        # every key column at its lowest, except `varied`, which takes each of its values (repeating its highest)
+        cols = [np.full(size, lo, dtype=np.int64) for lo, _ in ranges]
+        if varied is not None:
+            lo, hi = ranges[varied]
+            cols[varied] = lo + np.minimum(span, hi - lo)
+        return _encode_keys(cols, mode, cells, bins)
+
+    base = encoded(None)
+    width = base.shape[1]
+    source = np.full(width, -1, dtype=np.int64)
+    for k in range(len(ranges)):
+        moved = np.flatnonzero(np.any(encoded(k) != base, axis=0))
+        if np.any(source[moved] >= 0):
+            raise ValueError(f"{mode}: an encoded column depends on two key columns; the codec cannot be tabulated")
+        source[moved] = k
+    source[source < 0] = 0  # constant columns: any source gives their one value
+    table = np.zeros((width, size), dtype=np.float32)
+    for k in range(len(ranges)):
+        cols = np.flatnonzero(source == k)
+        table[cols] = encoded(k)[:, cols].T
+    table.flags.writeable = False
+    return CodecTable(table, source, lows)
+
+
+def _encode_keys(cols: list[np.ndarray], mode: str, cells: int, bins: int) -> np.ndarray:
+    """`encode_rows` of state key columns (`key_ranges`' order)."""
+    steps = history_steps(mode)
+    memory = [(cols[3 + 2 * k], cols[4 + 2 * k]) for k in range(steps)]
+    belief = np.stack(cols[3 + 2 * steps:], axis=1) if mode == "belief" else None
+    return encode_rows(cols[0], cols[1], cols[2], memory, max(cells - 1, 1), bins, belief)
 
 
 def _memory_columns(mode: str) -> range:
