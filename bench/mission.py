@@ -1,7 +1,7 @@
 """Benchmark: a mission's speed at --speedup max against the whole vehicle's, and where a decision's wall time goes.
 
 Run: .venv/bin/python bench/mission.py [--file mission_files/demo-episodic.toml] [--seed N] [--no-estimates]
-                                      [--repeat 5] [--vehicle-rounds 6] [--cprofile 25]
+                                      [--repeat 5] [--paired] [--vehicle-rounds 6] [--cprofile 25]
 
 The vehicle and the ground station run as the mission runs them (`xdrone vehicle --lockstep`, `xdrone station`,
 child processes over UDP on 127.0.0.1, the mission's own arguments); the pilot is `xdrone fly` with the mission's
@@ -9,7 +9,9 @@ arguments, run in this process so that its parts can be timed. The search is mea
 its last: decisions per wall second and simulated seconds per wall second. Beside it, the whole vehicle's
 real-time factor (bench/vehicle.py's measurement: 1 m GUIDED moves with the MAVLink endpoint streaming) measured
 in the same run, before and after each mission, the ratio of the two (target >= 0.5), and the CPU milliseconds per
-decision of the pilot, the vehicle and the station (less sensitive than wall time to a busy machine).
+decision of the pilot, the vehicle and the station (less sensitive than wall time to a busy machine). `--paired`
+flies each repeat without and then with the estimates: the difference of their milliseconds a decision is what the
+estimate, computed while the move flies, still adds to a decision's wall time.
 
 The breakdown times the pilot's parts by wrapping them (a few microseconds each): the clock grants by kind
 (the move's grant, the snapshots, the fixed steps of the climb and the landing), within the move's grant the
@@ -253,11 +255,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="folder for the logs (default: a temporary one)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="fly the mission this many times and print the medians (a shared machine moves one run a lot)")
+    ap.add_argument("--paired", action="store_true",
+                    help="fly each repeat twice, without and with the estimates, and print what the estimate adds to a "
+                         "decision's wall time (the difference of each pair)")
     args = ap.parse_args(argv)
 
     runs = []
+    added: list[float] = []
     code = 0
-    for k in range(args.repeat):
+    total = args.repeat * (2 if args.paired else 1)
+    for k in range(total):
+        if args.paired:
+            args.no_estimates = k % 2 == 0
         before = vehicle_rtf(args.vehicle_rounds)
         t = Timings()
         instrument(t)
@@ -274,9 +283,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"the pilot exited with {code} after {len(t.step_wall)} steps (logs in {out})")
             return 1
         runs.append(figures(t, (before + after) / 2))
-        if args.repeat > 1:
+        if args.paired and not args.no_estimates:
+            added.append(1000.0 / runs[-1]["per_s"] - 1000.0 / runs.pop(-2)["per_s"])
+            print(f"pair {k // 2 + 1}/{args.repeat}: the estimate adds {added[-1]:.1f} ms to a decision's wall time")
+        if args.repeat > 1 or args.paired:
             r = runs[-1]
-            print(f"run {k + 1}/{args.repeat}: {r['per_s']:.1f} decisions per wall s, mission {r['rtf']:.1f}x, "
+            print(f"run {k + 1}/{total}"
+                  f"{' (no estimates)' if args.no_estimates else ''}: {r['per_s']:.1f} decisions per wall s, "
+                  f"mission {r['rtf']:.1f}x, "
                   f"vehicle {r['vehicle']:.1f}x, ratio {r['ratio']:.2f}; CPU ms a decision "
                   + ", ".join(f"{k} {v:.1f}" for k, v in r["cpu"].items()), flush=True)
         print(f"logs: {out}")
@@ -293,6 +307,10 @@ def main(argv: list[str] | None = None) -> int:
                            ("cpu pilot", "pilot CPU ms a decision")):
             values = sorted(r["cpu"][key[4:]] if key.startswith("cpu ") else r[key] for r in runs)
             print(f"  {label:33s}: {statistics.median(values):7.2f}   (range {values[0]:.2f}-{values[-1]:.2f})")
+    if added:
+        a = sorted(added)
+        print(f"the estimate adds to a decision's wall time: {statistics.median(a):.1f} ms   (median of {len(a)} pairs, "
+              f"range {a[0]:.1f}-{a[-1]:.1f})")
     return 0
 
 if __name__ == "__main__":
