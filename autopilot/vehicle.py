@@ -261,13 +261,15 @@ class Vehicle:
 
     @property
     def time_boot_ms(self) -> int:
-        """Simulation milliseconds since boot (MAVLink time_boot_ms)."""
-        return int(self.loop.tick * self.dt * 1000.0)
+        """Simulation milliseconds since boot (MAVLink time_boot_ms): whole milliseconds of `time_us`."""
+        return self.time_us // 1000
 
     @property
     def time_us(self) -> int:
-        """Simulation microseconds since boot (MAVLink time_usec)."""
-        return int(self.loop.tick * self.dt * 1e6)
+        """Simulation microseconds since boot (MAVLink time_usec), to the nearest: the ticks' float product lies a
+        rounding error either side of a whole count (1.85 s as 1.8499999...), and truncating it would read an instant
+        on the control grid as the one before it (a grant to 1850 ms then ran one control period more)."""
+        return int(round(self.loop.tick * self.dt * 1e6))
 
     step = _forward("loop", FlightLoop.step)
     run_for = _forward("loop", FlightLoop.run_for)

@@ -26,6 +26,20 @@ def test_boots_disarmed_on_the_ground_in_stabilize():
     assert abs(v.time_s - 0.5) < 1e-9 and v.time_boot_ms == 500
 
 
+def test_the_clock_reads_every_tick_as_its_whole_microseconds_and_milliseconds():
+    """time_us and time_boot_ms are the ticks' exact time, not the float product truncated (1.85 s read as 1849 ms
+    would make a grant to 1850 ms run one control period more)."""
+    from fractions import Fraction
+
+    v = Vehicle()
+    dt = Fraction(v.dt).limit_denominator(10_000)
+    assert float(dt) == v.dt
+    for tick in range(0, 60_000, 7):
+        v.loop.tick = tick
+        exact = tick * dt * 1_000_000
+        assert v.time_us == round(exact) and v.time_boot_ms == int(exact // 1000), tick
+
+
 def test_prearm_failures_are_reported_as_text():
     v = Vehicle()
     got = []
