@@ -5,7 +5,10 @@ Run: .venv/bin/python bench/mission.py [--file mission_files/demo-episodic.toml]
 
 The vehicle and the ground station run as the mission runs them (`xdrone vehicle --lockstep`, `xdrone station`,
 child processes over UDP on 127.0.0.1, the mission's own arguments); the pilot is `xdrone fly` with the mission's
-arguments, run in this process so that its parts can be timed. The search is measured from its first decision to
+arguments, run in this process so that its parts can be timed. The pilot starts once the station has heard the
+vehicle: the station's start-up (about a second of CPU) would otherwise land in the first decisions of a search a
+second long and move its figures by a third from run to run (`--station-alongside` starts them together, as
+`xdrone mission` does). The search is measured from its first decision to
 its last: decisions per wall second and simulated seconds per wall second. Beside it, the whole vehicle's
 real-time factor (bench/vehicle.py's measurement: 1 m GUIDED moves with the MAVLink endpoint streaming) measured
 in the same run, before and after each mission, the ratio of the two (target >= 0.5), and the CPU milliseconds per
@@ -196,6 +199,8 @@ def run_mission(args: argparse.Namespace, t: Timings, out: Path) -> tuple[int, f
                                           "--tlog", str(out / "session.tlog"), "--size", f"{s.world.size:g}",
                                           "--sysid", str(s.station.sysid), "--no-console"], out / "station.log"))
         t.pids["station"] = children[-1].proc.pid
+        if not args.station_alongside:
+            wait_for_line(out / "station.log", "heartbeat from the vehicle", READY_TIMEOUT_S)
         argv = pilot_args(s, f"udpout:127.0.0.1:{ports['pilot']}", out / "flight.json")
         if args.no_estimates:
             argv.append("--no-estimates")
@@ -204,6 +209,16 @@ def run_mission(args: argparse.Namespace, t: Timings, out: Path) -> tuple[int, f
         return code, time.perf_counter() - t0
     finally:
         stop_all(children)
+
+
+def wait_for_line(log: Path, text: str, timeout_s: float) -> None:
+    """Wait until a child's log holds `text` (the station's start-up, about a second of CPU, then stays out of the
+    search's figures)."""
+    deadline = time.monotonic() + timeout_s
+    while not (log.exists() and text in log.read_text(errors="replace")):
+        if time.monotonic() > deadline:
+            raise SystemExit(f"no '{text}' in {log} within {timeout_s:g} s")
+        time.sleep(0.05)
 
 
 def figures(t: Timings, rtf: float) -> dict[str, float]:
@@ -255,6 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="folder for the logs (default: a temporary one)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="fly the mission this many times and print the medians (a shared machine moves one run a lot)")
+    ap.add_argument("--station-alongside", action="store_true",
+                    help="start the pilot with the station, as `xdrone mission` does, instead of once the station has "
+                         "heard the vehicle (its start-up then lands in the first decisions)")
     ap.add_argument("--paired", action="store_true",
                     help="fly each repeat twice, without and with the estimates, and print what the estimate adds to a "
                          "decision's wall time (the difference of each pair)")
