@@ -163,8 +163,9 @@ class Explainer:
 
     def _belief(self, decision: Decision, source: Source, range_sigma: float | None = None) -> Belief:
         """Where the readings since this pilot's last find (or episode start) put the mailbox."""
-        readings = self._readings.setdefault(source, ReadingRun()).add(decision)
-        return belief_of(readings, range_sigma=RANGE_SIGMA_M if range_sigma is None else range_sigma)[0]
+        run = self._readings.setdefault(source, ReadingRun())
+        readings = run.add(decision)
+        return belief_of(readings, range_sigma=RANGE_SIGMA_M if range_sigma is None else range_sigma, run=run)[0]
 
     def _seconds_per_move(self, decision: Decision, source: Source) -> float | None:
         """Mean simulated seconds between consecutive decisions of this pilot (None until two were seen)."""

@@ -41,6 +41,13 @@ class ReadingRun:
     def __init__(self) -> None:
         self._key: tuple[int, int] | None = None
         self.readings: list[tuple[float, float, float]] = []
+        self._sums: ResidualSums | None = None
+
+    def sums(self, centres: np.ndarray, found_radius: float) -> ResidualSums:
+        """The run's residual sums on these centres, kept from decision to decision (`ResidualSums`)."""
+        if self._sums is None or self._sums.centres is not centres or self._sums.found_radius != found_radius:
+            self._sums = ResidualSums(centres, found_radius)
+        return self._sums
 
     def add(self, decision) -> list[tuple[float, float, float]]:
         """Add a decision's reading (a new episode or a find starts a new run); the run, this reading last."""
@@ -200,9 +207,13 @@ def describe(weights: np.ndarray, centres: np.ndarray, drone: tuple[float, float
 
 
 def belief_of(readings: list[tuple[float, float, float]], size: float = 40.0, cell: float = 1.0,
-              found_radius: float = 0.5, range_sigma: float = RANGE_SIGMA_M) -> tuple[Belief, np.ndarray, np.ndarray]:
-    """(description, weights, centres) of the readings since the last find; the drone is at the last reading."""
+              found_radius: float = 0.5, range_sigma: float = RANGE_SIGMA_M,
+              run: ReadingRun | None = None) -> tuple[Belief, np.ndarray, np.ndarray]:
+    """(description, weights, centres) of the readings since the last find; the drone is at the last reading.
+    `run`, the `ReadingRun` the readings come from, keeps their residual sums for the next decision."""
     centres = cell_centres(size, cell)
-    w = posterior(np.asarray(readings, dtype=float), centres, found_radius, range_sigma)
+    h = np.asarray(readings, dtype=float)
+    w = (posterior(h, centres, found_radius, range_sigma) if run is None
+         else run.sums(centres, found_radius).update(h).posterior(range_sigma))
     last = readings[-1]
     return describe(w, centres, (float(last[0]), float(last[1]))), w, centres

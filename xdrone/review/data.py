@@ -269,11 +269,12 @@ def _beliefs(explanations: list[Explanation]) -> list[tuple[np.ndarray, str]]:
     runs: dict[tuple[int, int], ReadingRun] = {}
     out = []
     for e in explanations:
-        readings = runs.setdefault(e.source, ReadingRun()).add(e.decision)
+        run = runs.setdefault(e.source, ReadingRun())
+        readings = run.add(e.decision)
         # the explainer's rule: the pilot's learnt range noise (its interval's top) where the companion carried it
         carried = e.extension.range_sigma if e.extension is not None else (math.nan,) * 3
         sigma = max(carried[0], carried[2]) if all(map(math.isfinite, carried)) else RANGE_SIGMA_M
-        belief, w, _ = belief_of(readings, size=SQUARE_M, cell=CELL_M, range_sigma=sigma)
+        belief, w, _ = belief_of(readings, size=SQUARE_M, cell=CELL_M, range_sigma=sigma, run=run)
         out.append((w, belief.words()))
     return out
 
