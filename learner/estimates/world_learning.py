@@ -108,9 +108,10 @@ def _segment_squares(readings: np.ndarray, config: WorldConfig, mailbox: tuple[f
     return sums.squares[allowed] if allowed.any() else sums.squares.copy()
 
 
-CELL_NATS = 60.0
-"""A cell whose log-likelihood at a sigma lies more than this below the best cell's adds under e^-60 of the best's
-weight to the evidence (below a float's last digit for any square's cells): the sum over cells stops there."""
+CELL_NATS = 40.0
+"""A cell whose log-likelihood at a sigma lies more than this below the best cell's adds under e^-40 (4e-18) of the
+best's weight to the evidence, 1600 such cells under 7e-15 of it (a float's last digits): the sum over cells stops
+there."""
 
 
 def _log_evidence(ss: np.ndarray, k: int, sigmas: np.ndarray) -> np.ndarray:
@@ -139,10 +140,10 @@ little, so a block wastes few exponentials on cells past a row's own prefix, and
 
 COARSE_EVERY = 8
 """The posterior is first computed on every 8th sigma of the grid (16 % apart) to find where its weight lies."""
-REGION_NATS = 60.0
+REGION_NATS = 40.0
 """Sigmas whose coarse log posterior lies more than this below the best (and beyond the next coarse point) carry
-less than e^-60 of the weight: they are left at zero instead of computed (cells x sigmas exponentials is most of
-the cost of learning the noise)."""
+less than e^-40 of the weight each, the whole grid's under 2e-15: they are left at zero instead of computed (cells x
+sigmas exponentials is most of the cost of learning the noise)."""
 
 
 def range_noise(segments: Sequence[np.ndarray], config: WorldConfig,
