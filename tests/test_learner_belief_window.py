@@ -130,3 +130,29 @@ def test_a_flights_learner_keeps_the_ended_segments_evidence_and_gives_the_same_
     plain = world_learning.range_noise([np.array(s) for s in learner.segments], CONFIG, learner.mailboxes)
     assert again.estimate == plain.estimate and np.array_equal(again.weights, plain.weights)
     assert first.estimate != again.estimate
+
+
+def test_the_compiled_encoding_is_the_encoders_and_refuses_a_state_outside_its_ranges():
+    """`_encode_slots` gives `encode_rows`' rows for the live slots; a state the codec has no entry for is an error,
+    not a read past the table's end."""
+    from learner.estimates.window_rollout import _encode_slots
+    from learner.task.observation import codec_table, distance_bins, encode_rows
+
+    rng = np.random.default_rng(5)
+    n, bins = 30, distance_bins(CONFIG)
+    cell = rng.integers(0, CONFIG.cells, (n, 2))
+    seen_bin = rng.integers(0, bins + 1, n).astype(float)
+    delta, prev = rng.integers(-10, 11, n), rng.integers(-1, 4, n)
+    zeros = np.zeros(n, dtype=np.int64)
+    live = np.sort(rng.choice(n, 12, replace=False))
+    features = np.column_stack([rng.integers(0, 101, (12, 4)), rng.integers(1, 1601, 12), rng.integers(0, 79, 12)])
+    codec = codec_table("belief", CONFIG.cells, bins)
+    got = _encode_slots(live, cell, seen_bin, delta, prev, zeros, zeros - 1, 1, features, codec.table, codec.source,
+                        codec.low)
+    want = encode_rows(cell[live, 0], cell[live, 1], seen_bin[live], [(delta[live], prev[live])], CONFIG.cells - 1,
+                       bins, features)
+    assert got.tobytes() == want.tobytes()
+    delta[live[3]] = -11  # one decimetre more than a move can change the range
+    with pytest.raises(ValueError, match="outside the observation codec"):
+        _encode_slots(live, cell, seen_bin, delta, prev, zeros, zeros - 1, 1, features, codec.table, codec.source,
+                      codec.low)

@@ -126,5 +126,8 @@ def _encode_slots(live, cell, seen_bin, delta, prev, delta_before, prev_before, 
             key[3 + 2 * history + j] = features[i, j]
         for c in range(table.shape[0]):
             k = source[c]
-            out[i, c] = table[c, key[k] - low[k]]
+            v = key[k] - low[k]
+            if v < 0 or v >= table.shape[1]:  # (compiled loops read past an array's end unchecked)
+                raise ValueError("a rollout's state lies outside the observation codec's ranges")
+            out[i, c] = table[c, v]
     return out
