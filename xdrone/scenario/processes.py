@@ -38,7 +38,8 @@ _active: StopFlag | None = None
 
 @contextmanager
 def stop_signals() -> Iterator[None]:
-    """Within the block Ctrl-C, SIGTERM and SIGHUP only set a flag; the launcher's waits raise at safe points.
+    """Within the block Ctrl-C, SIGTERM and SIGHUP only set a flag; the launcher's waits raise at safe points. A
+    block that a stop signal ended leaves them so (the process is ending by that signal).
 
     Why not raise from the handler: an exception raised there lands anywhere in the main thread, and one
     that lands inside `Popen.wait` between its lock's acquire and its `try` leaks the lock, after which
@@ -54,7 +55,11 @@ def stop_signals() -> Iterator[None]:
     try:
         yield
     finally:
-        restore_handlers(old)
+        if not flag.requested:
+            restore_handlers(old)
+        # else the run ends by that signal, and further ones keep only setting the flag: restored, Ctrl-C's handler
+        # would raise again anywhere in the unwinding, in a weakref callback too ("Exception ignored ... Traceback"
+        # for a user hammering Ctrl-C); the command line's exit path (`xdrone.cli.entry`) takes them over
         _active = None
     _raise_if_requested(flag)  # a signal after the last safe point still ends the run as a stopped one
 
