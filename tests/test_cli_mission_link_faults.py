@@ -174,13 +174,19 @@ def test_a_signed_mission_survives_every_fault_at_once(tmp_path):
     assert "rejected 0 unsigned" in station, station[-1500:]
 
 
+LAG_S = 4.0
+"""Simulated seconds a wall-clock injection may lag at --speedup max (xdrone/scenario/gps_dropout.py): about 20 ms of
+wall time at 200x."""
+
+
 @pytest.mark.slow
 def test_the_monitor_switches_the_gps_off_and_on(tmp_path):
     res, report = mission(tmp_path, "gps", "[faults]\ngps_dropout = [2, 2]\n")
     assert res.returncode == 0 and report["passed"], res.stdout[-3000:]
     g = report["gps_dropout"]
-    # The echo's time lags the change by the clock's 2 Hz samples and by the vehicle's servicing of its links
-    # (at most once a wall millisecond while a grant runs: some 0.3 simulated s at --speedup max).
-    assert g["done"] and g["takeoff_s"] + 2 <= g["off_at_s"] <= g["takeoff_s"] + 3.5
-    assert g["off_at_s"] + 2 <= g["on_at_s"] <= g["off_at_s"] + 3.5
+    # The echo's time lags the change by the clock's 2 Hz samples, the vehicle's servicing of its links (at most
+    # once a wall millisecond while a grant runs) and the monitor's own wall-clock delay, all of it times the
+    # mission's speed: a mission at 100-200x real time turns 10 ms of a busy machine's scheduling into 1-2 s.
+    assert g["done"] and g["takeoff_s"] + 2 <= g["off_at_s"] <= g["takeoff_s"] + 2 + LAG_S
+    assert g["off_at_s"] + 2 <= g["on_at_s"] <= g["off_at_s"] + 2 + LAG_S
     assert "[PASS] gps dropout injected" in res.stdout
