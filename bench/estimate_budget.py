@@ -37,14 +37,9 @@ import xdrone.cli  # noqa: E402,F401  (first: it sets the pilot's BLAS threads b
 
 import numpy as np  # noqa: E402
 
-from flightsim.grid import Noise  # noqa: E402
-from learner.dqn.model_io import load_agent  # noqa: E402
+from bench.estimate_speed import grid_decisions, grid_setup  # noqa: E402
 from learner.estimates.rollout_estimate import RolloutSettings, estimate  # noqa: E402
 from learner.estimates.rollouts import Drones, greedy_layers, warm_up  # noqa: E402
-from learner.flight.world import FlightWorld  # noqa: E402
-from learner.policy import q_values  # noqa: E402
-from learner.task.grid_env import make_grid_env  # noqa: E402
-from learner.task.search_env import EPISODE_LIMIT  # noqa: E402
 
 DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "mission_files" / "models" / "episodic-belief"
 
@@ -70,39 +65,16 @@ def best(success: np.ndarray, steps: np.ndarray) -> tuple[int, float]:
 
 
 def decisions(model: Path, noise: float, episodes: int, seed: int, steps: int):
-    """Each decision state of the agent's grid episodes: (drones, readings, steps left, world arguments, agent)."""
-    agent = load_agent(model)
-    env = make_grid_env(agent.task, agent.obs_mode, noise=Noise(range_noise=(noise, noise)))
-    env.known_noise = False  # as in flight: the belief weighs with the noise learnt from the readings
-    world = FlightWorld(env.backend.config)
-    for episode in range(episodes):
-        readings: list[tuple[float, float, float]] = []
+    """Each decision state of the agent's grid episodes (`estimate_speed.grid_decisions`): (drones, readings, steps
+    left, world arguments, agent, config)."""
+    agent, env, world = grid_setup(model, noise)
+    for d in grid_decisions(agent, env, world, episodes, seed, steps):
         if agent.obs_mode == "belief":
-            env.builder.range_sigma = world.weigh_noise()
-        obs = env.reset(seed=seed * 1000 + episode)[0]
-        step = 0
-        while True:
-            north, east = env.backend.position
-            readings.append((north, east, env.backend.range))
-            world.reading(north, east, env.backend.range)
-            del readings[:-EPISODE_LIMIT]
-            if agent.obs_mode == "belief":
-                obs = env.builder.weigh_with(world.weigh_noise())
-            noise_post = world.noise_posterior()
-            args = world.arguments(noise_post.estimate if noise_post else None, world.learner.failures().estimate)
-            left = EPISODE_LIMIT - step if agent.task == "episodic" else EPISODE_LIMIT
-            drones = Drones.at(env.builder.discrete, readings[-1][2], *env.builder.belief_filter())
-            yield drones, np.array(readings), left, args, agent, env.backend.config
-            action = int(np.argmax(q_values(agent.model, obs[None])[0]))
-            obs, _, terminated, truncated, info = env.step(action)
-            world.move(bool(info.get("refused", False)), 2.0)
-            step += 1
-            if info["found"]:
-                readings.clear()
-                world.found(*env.backend.position)
-            if terminated or truncated or (agent.task != "episodic" and step >= steps):
-                world.new_episode()
-                break
+            d.obs = env.builder.weigh_with(world.weigh_noise())
+        noise_post = world.noise_posterior()
+        args = world.arguments(noise_post.estimate if noise_post else None, world.learner.failures().estimate)
+        drones = Drones.at(env.builder.discrete, d.readings[-1][2], *env.builder.belief_filter())
+        yield drones, np.array(d.readings), d.left, args, agent, env.backend.config
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,6 +23,8 @@ import hashlib
 import statistics
 import sys
 import time
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -52,20 +54,20 @@ def numbers(est, ext) -> list[float]:
     return out
 
 
-def run(model: Path, noise: float, episodes: int, seed: int, steps: int,
-        record: list | None = None) -> tuple[list[float], dict, str]:
-    """(ms per decision, the world's timing per part, a digest of every estimate) over the episodes; `record` gets
-    every estimate's numbers."""
-    agent = load_agent(model)
-    env = make_grid_env(agent.task, agent.obs_mode, noise=Noise(range_noise=(noise, noise)))
-    env.known_noise = False  # as in flight: the belief weighs with the noise learnt from the readings
-    config = env.backend.config
-    source = EstimateSource.for_model(agent.model, Path(model) if Path(model).is_dir() else Path(model).parent,
-                                      agent.obs_mode, config, seed=seed)
-    world = FlightWorld(config)
-    digest = hashlib.sha256()
-    spent: list[float] = []
-    decisions = 0
+@dataclass
+class GridDecision:
+    """One decision of a grid episode as the pilot meets it: the readings since the episode began or the last find,
+    the steps left, the episode, and the observation the agent moves on (the caller may weigh it again)."""
+
+    readings: list
+    left: int
+    episode: int
+    obs: np.ndarray
+
+
+def grid_decisions(agent, env, world: FlightWorld, episodes: int, seed: int, steps: int) -> Iterator[GridDecision]:
+    """The decisions of the agent's greedy grid episodes, each reading told to the flight's `world` as the pilot tells
+    it; after each is yielded the agent takes its greedy move on the decision's `obs`."""
     for episode in range(episodes):
         readings: list[tuple[float, float, float]] = []
         if agent.obs_mode == "belief":
@@ -77,20 +79,12 @@ def run(model: Path, noise: float, episodes: int, seed: int, steps: int,
             readings.append((north, east, env.backend.range))
             world.reading(north, east, env.backend.range)
             del readings[:-EPISODE_LIMIT]
-            t0 = time.process_time()
-            if agent.obs_mode == "belief":
-                obs = env.builder.weigh_with(world.weigh_noise())
             left = EPISODE_LIMIT - episode_step if agent.task == "episodic" else EPISODE_LIMIT
-            est = flight_estimates(source, env, obs, readings, left, 0.0, world)
-            ext = world.extension(decisions, episode, source)
-            spent.append(1000.0 * (time.process_time() - t0))
-            digest.update(repr((est, ext)).encode())
-            if record is not None:
-                record.append(numbers(est, ext))
-            action = int(np.argmax(q_values(agent.model, obs[None])[0]))
+            d = GridDecision(readings, left, episode, obs)
+            yield d
+            action = int(np.argmax(q_values(agent.model, d.obs[None])[0]))
             obs, _, terminated, truncated, info = env.step(action)
             world.move(bool(info.get("refused", False)), 2.0)
-            decisions += 1
             episode_step += 1
             if info["found"]:
                 readings.clear()
@@ -98,6 +92,37 @@ def run(model: Path, noise: float, episodes: int, seed: int, steps: int,
             if terminated or truncated or (agent.task != "episodic" and episode_step >= steps):
                 world.new_episode()
                 break
+
+
+def grid_setup(model: Path, noise: float):
+    """(agent, its grid env with the range noise, the flight's world) as the pilot starts them."""
+    agent = load_agent(model)
+    env = make_grid_env(agent.task, agent.obs_mode, noise=Noise(range_noise=(noise, noise)))
+    env.known_noise = False  # as in flight: the belief weighs with the noise learnt from the readings
+    return agent, env, FlightWorld(env.backend.config)
+
+
+def run(model: Path, noise: float, episodes: int, seed: int, steps: int,
+        record: list | None = None) -> tuple[list[float], dict, str]:
+    """(ms per decision, the world's timing per part, a digest of every estimate) over the episodes; `record` gets
+    every estimate's numbers."""
+    agent, env, world = grid_setup(model, noise)
+    source = EstimateSource.for_model(agent.model, Path(model) if Path(model).is_dir() else Path(model).parent,
+                                      agent.obs_mode, env.backend.config, seed=seed)
+    digest = hashlib.sha256()
+    spent: list[float] = []
+    decisions = 0
+    for d in grid_decisions(agent, env, world, episodes, seed, steps):
+        t0 = time.process_time()
+        if agent.obs_mode == "belief":
+            d.obs = env.builder.weigh_with(world.weigh_noise())
+        est = flight_estimates(source, env, d.obs, d.readings, d.left, 0.0, world)
+        ext = world.extension(decisions, d.episode, source)
+        spent.append(1000.0 * (time.process_time() - t0))
+        digest.update(repr((est, ext)).encode())
+        if record is not None:
+            record.append(numbers(est, ext))
+        decisions += 1
     return spent, world.timing(source), digest.hexdigest()[:16]
 
 
