@@ -121,7 +121,7 @@ class ResidualSums:
         if len(rows):
             pred = predicted_ranges(rows, self.centres)
             self.squares += sign * np.square(pred - rows[None, :, 2]).sum(axis=1)
-            self.stood += sign * (pred < self.found_radius).sum(axis=1)
+            self.stood += sign * stood_on(pred, self.found_radius)
 
     def posterior(self, range_sigma: float) -> np.ndarray:
         """P(mailbox at each centre | the readings held), uniform prior (`posterior`)."""
@@ -143,9 +143,9 @@ def predicted_ranges(history: np.ndarray, centres: np.ndarray) -> np.ndarray:
 
 
 def stood_on(pred: np.ndarray, found_radius: float) -> np.ndarray:
-    """The centres no mailbox can be at: the drone stood within the found radius of them since (the find would have
-    ended the search). `pred` is `predicted_ranges`."""
-    return (pred < found_radius).any(axis=1)
+    """Per centre, the readings taken within the found radius of it: where any was, no mailbox can be (the find would
+    have ended the search). `pred` is `predicted_ranges`."""
+    return (pred < found_radius).sum(axis=1)
 
 
 @dataclass(frozen=True)
